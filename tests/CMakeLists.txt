@@ -1,0 +1,22 @@
+# Tests: GoogleTest per module, RT rule tests, integration and CLI tests. Labels:
+#   unit, rt (rules of the real-time path), tsan (run again in the ThreadSanitizer
+#   build by tools/test), cli, integration, data (needs ../shared/data).
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+add_custom_target(ahead_tsan_tests)
+
+# ahead_add_test(NAME SOURCES ... LIBS ... LABELS ...)
+function(ahead_add_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main ahead_warnings)
+  gtest_discover_tests(${name} PROPERTIES LABELS "${T_LABELS}" DISCOVERY_TIMEOUT 60)
+  if("tsan" IN_LIST T_LABELS)
+    add_dependencies(ahead_tsan_tests ${name})
+  endif()
+endfunction()
+
+add_subdirectory(support)
+add_subdirectory(rt)
+add_subdirectory(cli)

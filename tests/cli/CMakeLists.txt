@@ -1,0 +1,7 @@
+find_package(nlohmann_json 3 REQUIRED)
+ahead_add_test(cli_tests
+  SOURCES test_cli.cpp
+  LIBS nlohmann_json::nlohmann_json
+  LABELS cli)
+target_compile_definitions(cli_tests PRIVATE AHEAD_CLI="$<TARGET_FILE:ahead>")
+add_dependencies(cli_tests ahead)

@@ -1,0 +1,134 @@
+// Two-thread stress tests of the handoff primitives; run again under ThreadSanitizer
+// by tools/test (label tsan). Records are self-checking: every field derives from one
+// sequence number, so a torn read shows as inconsistent fields.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <thread>
+#include <vector>
+
+#include "rt/spsc_ring.hpp"
+#include "rt/triple_buffer.hpp"
+#include "rt/versioned_slot.hpp"
+
+namespace ahead::rt {
+namespace {
+
+#ifdef AHEAD_SANITIZED
+constexpr uint64_t kItems = 200'000;  // sanitizers are ~10x slower
+#else
+constexpr uint64_t kItems = 2'000'000;
+#endif
+
+struct Checked {
+  uint64_t seq;
+  uint64_t copies[7];
+  static Checked make(uint64_t seq) {
+    Checked c{seq, {}};
+    for (uint64_t i = 0; i < 7; ++i) c.copies[i] = seq * 31 + i;
+    return c;
+  }
+  bool consistent() const {
+    for (uint64_t i = 0; i < 7; ++i) {
+      if (copies[i] != seq * 31 + i) return false;
+    }
+    return true;
+  }
+};
+
+TEST(HandoffStress, SpscRingDeliversEverythingInOrder) {
+  SpscRing<Checked, 1024> ring;
+  std::thread producer([&] {
+    for (uint64_t i = 1; i <= kItems; ++i) {
+      while (!ring.try_push(Checked::make(i))) std::this_thread::yield();
+    }
+  });
+  uint64_t expected = 1, torn = 0, out_of_order = 0;
+  Checked item{};
+  while (expected <= kItems) {
+    if (!ring.try_pop(item)) continue;
+    if (!item.consistent()) ++torn;
+    if (item.seq != expected) ++out_of_order;
+    expected = item.seq + 1;
+  }
+  producer.join();
+  EXPECT_EQ(torn, 0u);
+  EXPECT_EQ(out_of_order, 0u);
+  EXPECT_EQ(ring.size(), 0u);
+}
+
+TEST(HandoffStress, TripleBufferReaderSeesWholeMonotonicValues) {
+  TripleBuffer<Checked> tb;
+  std::atomic<bool> done{false};
+  std::thread writer([&] {
+    for (uint64_t i = 1; i <= kItems; ++i) {
+      Checked& slot = tb.write_buffer();
+      slot = Checked::make(i);
+      tb.publish();
+    }
+    done.store(true, std::memory_order_release);
+  });
+  uint64_t last = 0, torn = 0, backwards = 0, fresh = 0;
+  Checked out{};
+  while (!done.load(std::memory_order_acquire) || last < kItems) {
+    if (!tb.read(out)) continue;
+    ++fresh;
+    if (!out.consistent()) ++torn;
+    if (out.seq <= last) ++backwards;
+    last = out.seq;
+  }
+  writer.join();
+  EXPECT_EQ(torn, 0u);
+  EXPECT_EQ(backwards, 0u);
+  EXPECT_EQ(last, kItems);
+  EXPECT_GT(fresh, 0u);
+}
+
+TEST(HandoffStress, VersionedSlotsNeverTornUnderConcurrentWriters) {
+  constexpr size_t kSlots = 5;
+  SlotPool<Checked, kSlots> pool;
+  std::atomic<bool> stop{false};
+  std::vector<std::thread> writers;
+  for (uint64_t w = 0; w < 3; ++w) {
+    writers.emplace_back([&, w] {
+      for (uint64_t i = 1; i <= kItems / 4; ++i) pool.write(i % kSlots, Checked::make(w * 1'000'000'000 + i));
+    });
+  }
+  std::thread stopper([&] {
+    for (auto& t : writers) t.join();
+    stop.store(true, std::memory_order_release);
+  });
+  uint64_t ok = 0, busy = 0, torn = 0;
+  uint64_t last_version[kSlots] = {};
+  uint64_t version_regressions = 0;
+  Checked out{};
+  while (!stop.load(std::memory_order_acquire)) {
+    for (size_t s = 0; s < kSlots; ++s) {
+      uint64_t version = 0;
+      switch (pool.try_read(s, out, &version)) {
+        case SlotRead::kOk:
+          ++ok;
+          if (!out.consistent()) ++torn;
+          if (version < last_version[s]) ++version_regressions;
+          last_version[s] = version;
+          break;
+        case SlotRead::kBusy:
+          ++busy;
+          break;
+        case SlotRead::kEmpty:
+          break;
+      }
+    }
+  }
+  stopper.join();
+  EXPECT_EQ(torn, 0u);
+  EXPECT_EQ(version_regressions, 0u);
+  EXPECT_GT(ok, 0u);
+  uint64_t total_versions = 0;
+  for (size_t s = 0; s < kSlots; ++s) total_versions += pool.version(s);
+  EXPECT_EQ(total_versions, 3 * (kItems / 4));  // every write landed exactly once
+  RecordProperty("busy_reads", static_cast<int>(busy));
+}
+
+}  // namespace
+}  // namespace ahead::rt

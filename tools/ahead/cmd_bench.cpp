@@ -1,0 +1,141 @@
+// `ahead bench ...`: measurement tools. bench executive: cyclictest-style latency of the
+// periodic executive on the real clock.
+#include <cstdio>
+#include <memory>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "firmware_like/executive_bench.hpp"
+#include "rt/time.hpp"
+#include "tools/ahead/commands.hpp"
+#include "tools/ahead/output.hpp"
+
+namespace ahead::cli {
+namespace {
+
+nlohmann::json percentiles_us(const rt::LatencyHistogram& h) {
+  return {{"p50", rt::ns_to_us(h.percentile_ns(0.50))},
+          {"p99", rt::ns_to_us(h.percentile_ns(0.99))},
+          {"p999", rt::ns_to_us(h.percentile_ns(0.999))},
+          {"max", rt::ns_to_us(h.max_ns())},
+          {"mean", h.mean_ns() / rt::kNsPerUs},
+          {"count", h.count()}};
+}
+
+nlohmann::json rt_step_json(const rt::RtSetupStep& step) {
+  return {{"requested", step.requested}, {"took_effect", step.took_effect}, {"detail", step.detail.c_str()}};
+}
+
+void print_rt_step(const char* name, const rt::RtSetupStep& step) {
+  const char* state = !step.requested ? "off" : step.took_effect ? "yes" : "NO";
+  std::printf("  %-16s %-4s %s\n", name, state, step.detail.c_str());
+}
+
+void print_row(const char* name, const rt::LatencyHistogram& h) {
+  std::printf("  %-16s %9.1f %9.1f %9.1f %9.1f %9.1f\n", name, rt::ns_to_us(h.min_ns()),
+              rt::ns_to_us(h.percentile_ns(0.50)), rt::ns_to_us(h.percentile_ns(0.99)),
+              rt::ns_to_us(h.percentile_ns(0.999)), rt::ns_to_us(h.max_ns()));
+}
+
+struct ExecutiveOptions {
+  double period_ms = 1.0;
+  uint64_t ticks = 2000;
+  double load_us = 100.0;
+  double budget_us = 0.0;
+  int priority = 80;
+  int cpu = -1;
+  bool no_mlock = false;
+  std::string json_path;
+};
+
+int run_bench_executive(const ExecutiveOptions& o) {
+  if (o.period_ms <= 0.0 || o.ticks == 0 || o.load_us < 0.0) {
+    std::fprintf(stderr, "ahead bench executive: --period-ms and --ticks must be positive, --load-us >= 0\n");
+    return kExitBadInput;
+  }
+  firmware::ExecutiveBenchConfig config;
+  config.period_ns = rt::ms_to_ns(o.period_ms);
+  config.ticks = o.ticks;
+  config.load_ns = rt::us_to_ns(o.load_us);
+  config.budget_ns = rt::us_to_ns(o.budget_us);
+  config.rt.fifo_priority = o.priority;
+  config.rt.cpu = o.cpu;
+  config.rt.lock_memory = !o.no_mlock;
+  if (o.ticks > 10'000 && o.period_ms * static_cast<double>(o.ticks) > 10'000.0) {
+    std::fprintf(stderr, "running %llu ticks of %.3f ms (%.0f s)...\n", static_cast<unsigned long long>(o.ticks),
+                 o.period_ms, o.period_ms * static_cast<double>(o.ticks) / 1000.0);
+  }
+  const firmware::ExecutiveBenchReport r = firmware::run_executive_bench(config);
+
+  std::printf("AHead executive bench: period %.3f ms, %llu ticks, synthetic load %.1f us, budget %.1f us\n",
+              o.period_ms, static_cast<unsigned long long>(r.ticks), o.load_us, rt::ns_to_us(r.config.budget_ns));
+  std::printf("kernel: %s %s -> %s\n", r.kernel.release.c_str(), r.kernel.version.c_str(),
+              r.kernel.preempt_rt ? "PREEMPT_RT" : "not PREEMPT_RT");
+  std::printf("rt setup:\n");
+  print_rt_step("mlockall", r.rt_setup.memory_lock);
+  print_rt_step("stack prefault", r.rt_setup.stack_prefault);
+  print_rt_step("heap prefault", r.rt_setup.heap_prefault);
+  print_rt_step("SCHED_FIFO", r.rt_setup.fifo_scheduling);
+  print_rt_step("CPU affinity", r.rt_setup.cpu_affinity);
+  std::printf("\n  %-16s %9s %9s %9s %9s %9s   (us)\n", "", "min", "p50", "p99", "p99.9", "max");
+  print_row("wake-up latency", r.wakeup_latency);
+  print_row("stage time", r.stage_time);
+  std::printf("\n  stage misses: %llu of %llu runs; cycle slips: %llu; wall %.2f s\n",
+              static_cast<unsigned long long>(r.misses), static_cast<unsigned long long>(r.ticks),
+              static_cast<unsigned long long>(r.cycle_slips), r.wall_s);
+
+  if (!o.json_path.empty()) {
+    const nlohmann::json j = {
+        {"period_ms", o.period_ms},
+        {"load_us", o.load_us},
+        {"budget_us", rt::ns_to_us(r.config.budget_ns)},
+        {"ticks", r.ticks},
+        {"misses", r.misses},
+        {"cycle_slips", r.cycle_slips},
+        {"wall_s", r.wall_s},
+        {"wakeup_latency_us", percentiles_us(r.wakeup_latency)},
+        {"stage_time_us", percentiles_us(r.stage_time)},
+        {"rt_setup",
+         {{"memory_lock", rt_step_json(r.rt_setup.memory_lock)},
+          {"stack_prefault", rt_step_json(r.rt_setup.stack_prefault)},
+          {"heap_prefault", rt_step_json(r.rt_setup.heap_prefault)},
+          {"fifo_scheduling", rt_step_json(r.rt_setup.fifo_scheduling)},
+          {"cpu_affinity", rt_step_json(r.rt_setup.cpu_affinity)},
+          {"all_took_effect", r.rt_setup.all_requested_took_effect()}}},
+        {"kernel",
+         {{"release", r.kernel.release.c_str()}, {"version", r.kernel.version.c_str()},
+          {"preempt_rt", r.kernel.preempt_rt}}},
+    };
+    std::string error;
+    if (!write_json_file(o.json_path, j, error)) {
+      std::fprintf(stderr, "ahead bench executive: %s\n", error.c_str());
+      return kExitFailure;
+    }
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+void add_bench_commands(CLI::App& app, int& exit_code) {
+  CLI::App* bench = app.add_subcommand("bench", "Measurement tools (latency, throughput, quality)");
+  bench->require_subcommand(1);
+
+  auto options = std::make_shared<ExecutiveOptions>();
+  CLI::App* exec = bench->add_subcommand(
+      "executive", "Wake-up latency and stage time of the periodic executive on the real clock (cyclictest-style)");
+  exec->add_option("--period-ms", options->period_ms, "Tick period in ms")->capture_default_str();
+  exec->add_option("--ticks", options->ticks, "Number of ticks")->capture_default_str();
+  exec->add_option("--load-us", options->load_us, "Synthetic work per tick in us")->capture_default_str();
+  exec->add_option("--budget-us", options->budget_us, "Stage budget in us (0: half the period)")->capture_default_str();
+  exec->add_option("--priority", options->priority, "SCHED_FIFO priority (0: do not change)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 99));
+  exec->add_option("--cpu", options->cpu, "Pin the loop to this CPU (-1: no pinning)")->capture_default_str();
+  exec->add_flag("--no-mlock", options->no_mlock, "Do not lock memory");
+  exec->add_option("--json", options->json_path, "Also write the results as JSON to this file");
+  exec->callback([options, &exit_code] { exit_code = run_bench_executive(*options); });
+}
+
+}  // namespace ahead::cli

@@ -1,0 +1,11 @@
+// Subcommand registration: each command file adds its subcommands to the app and sets
+// the exit code through the callback.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace ahead::cli {
+
+void add_bench_commands(CLI::App& app, int& exit_code);
+
+}  // namespace ahead::cli
