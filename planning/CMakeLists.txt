@@ -1,3 +1,5 @@
-# ahead_planning: PRA, risk schema, Brain, Cerebellum, script pool, selector, backends.
-add_library(ahead_planning INTERFACE)
-target_link_libraries(ahead_planning INTERFACE ahead_rt)
+# ahead_planning: PRA, risk schema, Brain, Cerebellum, script pool, selector, backends,
+# and the reference agents.
+add_library(ahead_planning
+  route_follower.cpp)
+target_link_libraries(ahead_planning PUBLIC ahead_rt ahead_hal PRIVATE ahead_warnings)

@@ -1,3 +1,18 @@
-# ahead_sim_hal: the simulated HAL (worlds, people, RGB-D, base plant, sim clock).
-add_library(ahead_sim_hal INTERFACE)
-target_link_libraries(ahead_sim_hal INTERFACE ahead_hal)
+# ahead_sim_hal: the simulated HAL: worlds (built-in scenarios, Matterport3D), people,
+# RGB-D panorama renderer, base plant, HA-VLN metrics, top-down pictures.
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
+find_package(nlohmann_json 3 REQUIRED)
+add_library(ahead_sim_hal
+  base_plant.cpp
+  metrics.cpp
+  mp3d.cpp
+  people.cpp
+  renderer.cpp
+  scenarios.cpp
+  sim_world.cpp
+  topdown.cpp
+  world_map.cpp)
+target_link_libraries(ahead_sim_hal
+  PUBLIC ahead_hal Eigen3::Eigen opencv_core opencv_imgproc
+  PRIVATE opencv_imgcodecs opencv_videoio nlohmann_json::nlohmann_json ahead_warnings)

@@ -16,7 +16,8 @@ using ahead::test::fresh_test_dir;
 using ahead::test::run_cli;
 
 TEST(Cli, HelpOnEverySubcommand) {
-  for (const char* args : {"--help", "version --help", "bench --help", "bench executive --help"}) {
+  for (const char* args : {"--help", "version --help", "bench --help", "bench executive --help", "bench sim --help",
+                           "episode --help"}) {
     const CliRun r = run_cli(args);
     EXPECT_EQ(r.exit_code, 0) << args << "\n" << r.output;
     EXPECT_NE(r.output.find("Usage"), std::string::npos) << args;
@@ -66,6 +67,88 @@ TEST(Cli, UnwritableJsonPathFailsCleanly) {
   const CliRun r = run_cli("bench executive --period-ms 1 --ticks 5 --priority 0 --json /nonexistent-dir/x.json");
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.output.find("/nonexistent-dir/x.json"), std::string::npos) << r.output;
+}
+
+std::string read_file(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+TEST(CliEpisode, RunsAScenarioAndWritesMetricsAndPicture) {
+  const auto dir = fresh_test_dir();
+  const auto json_path = dir / "m.json", png_path = dir / "m.png";
+  const CliRun r = run_cli("episode --scenario empty_corridor --seed 3 --json " + json_path.string() + " --render " +
+                           png_path.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const nlohmann::json j = nlohmann::json::parse(read_file(json_path));
+  for (const char* key : {"NE", "collisions", "collisions_human", "collisions_wall", "success", "success_h", "steps",
+                          "time_s", "path_length_m", "SPL", "min_human_dist_m", "intimate_frac", "personal_frac",
+                          "wait_time_s", "episode", "agent", "seed"}) {
+    EXPECT_TRUE(j.contains(key)) << key;
+  }
+  EXPECT_EQ(j["episode"], "builtin:empty_corridor");
+  EXPECT_TRUE(j["success"].get<bool>());
+  EXPECT_TRUE(j["min_human_dist_m"].is_null());  // nobody in the empty corridor
+  EXPECT_EQ(read_file(png_path).substr(1, 3), "PNG");
+  std::filesystem::remove_all(dir);
+}
+
+TEST(CliEpisode, SameSeedSameJsonBytes) {
+  const auto dir = fresh_test_dir();
+  ASSERT_EQ(run_cli("episode --scenario dense_lobby --seed 5 --json " + (dir / "a.json").string()).exit_code, 0);
+  ASSERT_EQ(run_cli("episode --scenario dense_lobby --seed 5 --json " + (dir / "b.json").string()).exit_code, 0);
+  ASSERT_EQ(run_cli("episode --scenario dense_lobby --seed 6 --json " + (dir / "c.json").string()).exit_code, 0);
+  EXPECT_EQ(read_file(dir / "a.json"), read_file(dir / "b.json"));
+  EXPECT_NE(read_file(dir / "a.json"), read_file(dir / "c.json"));
+  std::filesystem::remove_all(dir);
+}
+
+TEST(CliEpisode, ListsScenarios) {
+  const CliRun r = run_cli("episode --list-scenarios");
+  EXPECT_EQ(r.exit_code, 0);
+  for (const char* name : {"corridor_oncoming", "doorway", "dense_lobby", "empty_corridor"}) {
+    EXPECT_NE(r.output.find(name), std::string::npos) << name;
+  }
+}
+
+TEST(CliEpisode, BadInputIsAOneLineErrorWithExitTwoAndWritesNothing) {
+  const auto dir = fresh_test_dir();
+  const std::string out = " --json " + (dir / "x.json").string() + " --render " + (dir / "x.png").string();
+  const auto bad_file = dir / "bad.json";
+  std::ofstream(bad_file) << "[{\"scan\": ";
+  struct Case {
+    std::string args, expect;
+  };
+  const Case cases[] = {
+      {"episode --scenario nope", "unknown scenario 'nope'"},
+      {"episode", "exactly one of"},
+      {"episode --scenario doorway --episodes r2r:x.json", "exactly one of"},
+      {"episode --episodes ha-r2r-de:HA_val_seen.json", "needs --index"},
+      {"episode --episodes ha-r2r-de:HA_val_seen.json --index 0 --data /nonexistent", "/nonexistent"},
+      {"episode --episodes ha-r2r-de:" + bad_file.string() + " --index 0", bad_file.string()},
+      {"episode --episodes nonsense:file --index 0", "expected builtin"},
+      {"episode --scenario doorway --agent teleporter", "teleporter"},
+      {"episode --scenario doorway --video /nonexistent-dir/m.mp4", "/nonexistent-dir"},
+  };
+  for (const Case& c : cases) {
+    const CliRun r = run_cli(c.args + out);
+    EXPECT_EQ(r.exit_code, 2) << c.args << "\n" << r.output;
+    EXPECT_NE(r.output.find(c.expect), std::string::npos) << c.args << "\n" << r.output;
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir / "x.json"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "x.png"));
+  std::filesystem::remove_all(dir);
+}
+
+TEST(CliBench, SimBenchReportsRenderAndSpeed) {
+  const auto dir = fresh_test_dir();
+  const CliRun r = run_cli("bench sim --renders 20 --sim-seconds 5 --json " + (dir / "s.json").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const nlohmann::json j = nlohmann::json::parse(read_file(dir / "s.json"));
+  EXPECT_GT(j["panorama_render_us"]["p50"].get<double>(), 0.0);
+  EXPECT_GT(j["sim_s_per_wall_s"].get<double>(), 1.0);
+  EXPECT_EQ(j["loaded"].get<int>(), 8);
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

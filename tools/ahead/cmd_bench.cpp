@@ -1,14 +1,20 @@
 // `ahead bench ...`: measurement tools. bench executive: cyclictest-style latency of the
 // periodic executive on the real clock.
+#include <algorithm>
 #include <cstdio>
+#include <vector>
 #include <memory>
 #include <string>
 
 #include <nlohmann/json.hpp>
 
 #include "firmware_like/executive_bench.hpp"
+#include "planning/route_follower.hpp"
+#include "rt/clock.hpp"
 #include "rt/time.hpp"
+#include "sim_hal/sim_world.hpp"
 #include "tools/ahead/commands.hpp"
+#include "tools/ahead/episode_source.hpp"
 #include "tools/ahead/output.hpp"
 
 namespace ahead::cli {
@@ -116,6 +122,128 @@ int run_bench_executive(const ExecutiveOptions& o) {
   return kExitOk;
 }
 
+struct SimBenchOptions {
+  std::string episodes = "builtin";
+  std::string data_dir = default_data_dir();
+  int index = -1;
+  int renders = 500;
+  double sim_seconds = 60.0;
+  std::string json_path;
+};
+
+// The world whose episode has the most people (the heaviest case), plus data statistics.
+int run_bench_sim(const SimBenchOptions& o) {
+  EpisodeSet set;
+  std::string error;
+  if (!load_episode_set(o.episodes, o.data_dir, o.index, set, error)) {
+    std::fprintf(stderr, "ahead bench sim: %s\n", error.c_str());
+    return kExitBadInput;
+  }
+  if (set.episodes.empty()) {
+    std::fprintf(stderr, "ahead bench sim: no episode to run (%d excluded)\n", set.excluded);
+    return kExitBadInput;
+  }
+  sim::SimConfig config;
+  // Statistics of the episode worlds: free area and people (annotated + background).
+  std::vector<double> areas, people;
+  size_t heaviest = 0;
+  {
+    sim::SimWorld probe;
+    for (size_t i = 0; i < set.episodes.size(); ++i) {
+      probe.configure(config, set.episodes[i], 1);
+      areas.push_back(set.episodes[i].map->free_area_m2());
+      people.push_back(static_cast<double>(probe.people().size()));
+      if (people.back() > people[heaviest]) heaviest = i;
+    }
+  }
+  auto mean = [](const std::vector<double>& v) {
+    double s = 0;
+    for (double x : v) s += x;
+    return v.empty() ? 0.0 : s / static_cast<double>(v.size());
+  };
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v.empty() ? 0.0 : v[v.size() / 2];
+  };
+  const sim::Episode& episode = set.episodes[heaviest];
+
+  // 1. Panorama renders while the world moves.
+  sim::SimWorld world;
+  world.configure(config, episode, 1);
+  hal::PanoramaFrame frame;
+  frame.allocate(config.camera);
+  rt::LatencyHistogram render_time, step_time;
+  for (int i = 0; i < o.renders; ++i) {
+    world.step();
+    world.step();  // one camera period
+    const int64_t t0 = rt::monotonic_now_ns();
+    world.read_panorama(frame);
+    render_time.record(rt::monotonic_now_ns() - t0);
+  }
+
+  // 2. Simulated seconds with the route follower driving: world steps + camera at its rate.
+  world.configure(config, episode, 2);
+  planning::RouteFollower follower;
+  follower.reset(world.mission());
+  const int64_t steps = static_cast<int64_t>(o.sim_seconds * 1e9 / static_cast<double>(config.period_ns));
+  const int64_t wall0 = rt::monotonic_now_ns();
+  double simulated_s = 0.0;
+  for (int64_t i = 0; i < steps; ++i) {
+    if (world.done()) {  // restart to keep the people count constant
+      simulated_s += world.time_s();
+      world.configure(config, episode, 3 + static_cast<uint64_t>(i));
+      follower.reset(world.mission());
+    }
+    const int64_t t0 = rt::monotonic_now_ns();
+    world.step();
+    step_time.record(rt::monotonic_now_ns() - t0);
+    world.read_panorama(frame);
+    hal::OdometrySample odometry;
+    world.read_odometry(odometry);
+    world.send_velocity(follower.step(odometry));
+  }
+  simulated_s += world.time_s();
+  const double wall_s = rt::ns_to_s(rt::monotonic_now_ns() - wall0);
+  const double speed = simulated_s / wall_s;
+
+  std::printf("AHead simulator bench: %s, episode %s (%zu people, %.0f m^2 free), camera %d x %dx%d at %.0f Hz\n",
+              o.episodes.c_str(), episode.id.c_str(), world.people().size(), episode.map->free_area_m2(),
+              config.camera.views, config.camera.width_px, config.camera.height_px,
+              1e9 / static_cast<double>(config.camera_period_ns));
+  std::printf("  episodes: %d records, %zu loaded, %d excluded; free area mean %.0f m^2 (median %.0f); "
+              "people per episode mean %.1f (median %.0f)\n",
+              set.records, set.episodes.size(), set.excluded, mean(areas), median(areas), mean(people), median(people));
+  std::printf("\n  %-22s %9s %9s %9s %9s   (us)\n", "", "p50", "p99", "p99.9", "max");
+  auto row = [](const char* name, const rt::LatencyHistogram& h) {
+    std::printf("  %-22s %9.1f %9.1f %9.1f %9.1f\n", name, rt::ns_to_us(h.percentile_ns(0.5)),
+                rt::ns_to_us(h.percentile_ns(0.99)), rt::ns_to_us(h.percentile_ns(0.999)), rt::ns_to_us(h.max_ns()));
+  };
+  row("panorama render", render_time);
+  row("world step (no render)", step_time);
+  std::printf("\n  %.1f simulated s in %.3f s wall: %.0fx real time on one core\n", simulated_s, wall_s, speed);
+
+  if (!o.json_path.empty()) {
+    const nlohmann::json j = {
+        {"episodes", o.episodes},
+        {"episode", episode.id},
+        {"people", world.people().size()},
+        {"records", set.records},
+        {"loaded", set.episodes.size()},
+        {"excluded", set.excluded},
+        {"free_area_m2_mean", mean(areas)},
+        {"people_per_episode_mean", mean(people)},
+        {"panorama_render_us", percentiles_us(render_time)},
+        {"world_step_us", percentiles_us(step_time)},
+        {"sim_s_per_wall_s", speed},
+    };
+    if (!write_json_file(o.json_path, j, error)) {
+      std::fprintf(stderr, "ahead bench sim: %s\n", error.c_str());
+      return kExitFailure;
+    }
+  }
+  return kExitOk;
+}
+
 }  // namespace
 
 void add_bench_commands(CLI::App& app, int& exit_code) {
@@ -136,6 +264,18 @@ void add_bench_commands(CLI::App& app, int& exit_code) {
   exec->add_flag("--no-mlock", options->no_mlock, "Do not lock memory");
   exec->add_option("--json", options->json_path, "Also write the results as JSON to this file");
   exec->callback([options, &exit_code] { exit_code = run_bench_executive(*options); });
+
+  auto sim_options = std::make_shared<SimBenchOptions>();
+  CLI::App* simb = bench->add_subcommand("sim", "Panorama render time, world step time and simulated seconds per wall second");
+  simb->add_option("--episodes", sim_options->episodes, "builtin | ha-r2r-de:FILE | r2r:FILE")->capture_default_str();
+  simb->add_option("--data", sim_options->data_dir, "Data folder")->capture_default_str();
+  simb->add_option("--index", sim_options->index, "Only this record (default: all; the most populated is benched)");
+  simb->add_option("--renders", sim_options->renders, "Panoramas to time")->capture_default_str()->check(CLI::PositiveNumber);
+  simb->add_option("--sim-seconds", sim_options->sim_seconds, "Simulated seconds to time")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  simb->add_option("--json", sim_options->json_path, "Also write the results as JSON");
+  simb->callback([sim_options, &exit_code] { exit_code = run_bench_sim(*sim_options); });
 }
 
 }  // namespace ahead::cli

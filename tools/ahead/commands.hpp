@@ -7,5 +7,6 @@
 namespace ahead::cli {
 
 void add_bench_commands(CLI::App& app, int& exit_code);
+void add_episode_command(CLI::App& app, int& exit_code);
 
 }  // namespace ahead::cli

@@ -1,0 +1,247 @@
+#include "sim_hal/people.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace ahead::sim {
+namespace {
+// An unseen robot is felt only when touching (gap below this).
+constexpr double kFeltContactM = 0.01;
+}  // namespace
+
+void Crowd::configure(const CrowdParams& params, const WorldMap& map, const WalkGraph* graph,
+                      std::vector<Region> regions, const std::vector<PersonSpec>& specs, uint64_t seed) {
+  params_ = params;
+  map_ = &map;
+  graph_ = graph;
+  regions_ = std::move(regions);
+  specs_ = specs;
+  agents_.assign(specs.size(), Agent{});
+  states_.assign(specs.size(), PersonState{});
+  forces_.assign(specs.size(), Vec2::Zero());
+  for (size_t i = 0; i < specs.size(); ++i) {
+    const PersonSpec& spec = specs_[i];
+    Agent& a = agents_[i];
+    a.rng.reseed(rt::derive_seed(seed, 1000 + i));
+    double speed = spec.preferred_speed_mps;
+    if (speed < 0) {
+      speed = std::clamp(a.rng.normal(params.speed_mean_mps, params.speed_std_mps), params.speed_min_mps,
+                         params.speed_max_mps);
+    }
+    a.preferred_speed_mps = std::min(speed * spec.speed_factor, params.speed_max_mps);
+    a.anchor_m = spec.start_m;
+    a.sway_phase = a.rng.uniform(0.0, 2.0 * M_PI);
+    PersonState& s = states_[i];
+    s.position_m = spec.start_m;
+    s.radius_m = params.radius_m;
+    s.height_m = params.height_m;
+    s.id = static_cast<uint16_t>(i);
+    s.behavior = spec.behavior;
+    if (spec.behavior == PersonBehavior::kWalker) {
+      if (spec.region < 0 && graph_ != nullptr && graph_->size() > 0) {
+        size_t nearest = 0;
+        for (size_t n = 1; n < graph_->size(); ++n) {
+          if ((graph_->nodes[n] - spec.start_m).squaredNorm() < (graph_->nodes[nearest] - spec.start_m).squaredNorm()) {
+            nearest = n;
+          }
+        }
+        a.node = static_cast<uint16_t>(nearest);
+      }
+      pick_walker_goal(i);
+    }
+  }
+}
+
+Vec2 Crowd::random_free_point(const Region& region, rt::Rng& rng) const noexcept {
+  for (int attempt = 0; attempt < 64; ++attempt) {
+    const Vec2 p(rng.uniform(region.min_m.x(), region.max_m.x()), rng.uniform(region.min_m.y(), region.max_m.y()));
+    if (map_->clearance_m(p) > params_.radius_m + 0.05) return p;
+  }
+  return 0.5 * (region.min_m + region.max_m);
+}
+
+void Crowd::pick_walker_goal(size_t i) noexcept {
+  const PersonSpec& spec = specs_[i];
+  Agent& a = agents_[i];
+  a.best_goal_distance_m = 1e9;
+  if (spec.region >= 0 && static_cast<size_t>(spec.region) < regions_.size()) {
+    a.goal_m = random_free_point(regions_[static_cast<size_t>(spec.region)], a.rng);
+    return;
+  }
+  if (graph_ == nullptr || graph_->size() < 2) {
+    a.goal_m = states_[i].position_m;
+    return;
+  }
+  for (int attempt = 0; attempt < 16; ++attempt) {
+    const auto goal = static_cast<uint16_t>(a.rng.below(graph_->size()));
+    if (goal != a.node && graph_->hop(a.node, goal) != WalkGraph::kNoHop) {
+      a.goal_node = goal;
+      break;
+    }
+  }
+  const uint16_t next = graph_->hop(a.node, a.goal_node);
+  a.goal_m = graph_->nodes[next == WalkGraph::kNoHop ? a.node : next];
+}
+
+// The point person i walks toward now; walking=false for people who only hold a place.
+Vec2 Crowd::current_target(size_t i, double time_s, bool& walking) noexcept {
+  const PersonSpec& spec = specs_[i];
+  Agent& a = agents_[i];
+  walking = true;
+  switch (spec.behavior) {
+    case PersonBehavior::kStanding:
+      walking = false;
+      return a.anchor_m + params_.idle_sway_m * Vec2(std::sin(0.6 * time_s + a.sway_phase),
+                                                     std::cos(0.4 * time_s + a.sway_phase));
+    case PersonBehavior::kPatrol:
+      if (spec.waypoints.empty()) {
+        walking = false;
+        return a.anchor_m;
+      }
+      return spec.waypoints[a.waypoint];
+    case PersonBehavior::kScripted:
+      if (time_s < spec.start_time_s || a.finished || spec.waypoints.empty()) {
+        walking = false;
+        return a.finished && !spec.waypoints.empty() ? spec.waypoints.back() : spec.start_m;
+      }
+      return spec.waypoints[a.waypoint];
+    case PersonBehavior::kWalker:
+      return a.goal_m;
+  }
+  return states_[i].position_m;
+}
+
+void Crowd::advance_target(size_t i, double time_s) noexcept {
+  const PersonSpec& spec = specs_[i];
+  Agent& a = agents_[i];
+  a.best_goal_distance_m = 1e9;
+  a.last_progress_time_s = time_s;
+  switch (spec.behavior) {
+    case PersonBehavior::kStanding:
+      break;
+    case PersonBehavior::kPatrol: {
+      const size_t n = spec.waypoints.size();
+      if (n < 2) break;
+      if ((a.direction > 0 && a.waypoint + 1 == n) || (a.direction < 0 && a.waypoint == 0)) a.direction = -a.direction;
+      a.waypoint = static_cast<size_t>(static_cast<long>(a.waypoint) + a.direction);
+      break;
+    }
+    case PersonBehavior::kScripted:
+      if (a.waypoint + 1 < spec.waypoints.size()) {
+        ++a.waypoint;
+      } else if (spec.loop) {
+        a.waypoint = 0;
+      } else {
+        a.finished = true;
+      }
+      break;
+    case PersonBehavior::kWalker:
+      if (spec.region < 0 && graph_ != nullptr && graph_->size() > 1) {
+        const uint16_t next = graph_->hop(a.node, a.goal_node);
+        if (next != WalkGraph::kNoHop) a.node = next;
+        if (a.node == a.goal_node) {
+          pick_walker_goal(i);
+        } else {
+          const uint16_t after = graph_->hop(a.node, a.goal_node);
+          a.goal_m = graph_->nodes[after == WalkGraph::kNoHop ? a.node : after];
+        }
+      } else {
+        pick_walker_goal(i);
+      }
+      break;
+  }
+}
+
+void Crowd::step(double dt_s, double time_s, const Vec2& robot_position_m, double robot_radius_m) noexcept {
+  const CrowdParams& p = params_;
+  const size_t n = states_.size();
+  // Forces from the current state of everyone (synchronous update: order-independent).
+  for (size_t i = 0; i < n; ++i) {
+    PersonState& s = states_[i];
+    Agent& a = agents_[i];
+    bool walking = true;
+    const Vec2 target = current_target(i, time_s, walking);
+    const Vec2 to_target = target - s.position_m;
+    const double distance = to_target.norm();
+    if (walking && distance < p.waypoint_reached_m) {
+      advance_target(i, time_s);
+    } else if (walking) {
+      if (distance < a.best_goal_distance_m - 0.2) {
+        a.best_goal_distance_m = distance;
+        a.last_progress_time_s = time_s;
+      } else if (specs_[i].behavior == PersonBehavior::kWalker && time_s - a.last_progress_time_s > p.stuck_timeout_s) {
+        pick_walker_goal(i);  // jammed: go somewhere else
+        a.last_progress_time_s = time_s;
+      }
+    }
+    const double cruise = walking ? a.preferred_speed_mps : 0.3;
+    const double speed = std::min(cruise, distance / p.relaxation_s);
+    const Vec2 heading = distance > 1e-6 ? Vec2(to_target / distance) : Vec2::Zero();
+    Vec2 force = (speed * heading - s.velocity_mps) / p.relaxation_s;
+
+    const Vec2 facing = s.velocity_mps.norm() > 0.1 ? Vec2(s.velocity_mps.normalized()) : heading;
+    auto repel = [&](const Vec2& other, double other_radius, double strength, double range) {
+      const Vec2 d = s.position_m - other;
+      const double dist = d.norm();
+      if (dist > 3.0 || dist < 1e-9) return;
+      const Vec2 normal = d / dist;
+      const double cos_phi = -normal.dot(facing);
+      const double weight = p.anisotropy + (1.0 - p.anisotropy) * 0.5 * (1.0 + cos_phi);
+      force += strength * std::exp((s.radius_m + other_radius - dist) / range) * weight * normal;
+    };
+    for (size_t j = 0; j < n; ++j) {
+      if (j != i) repel(states_[j].position_m, states_[j].radius_m, p.person_strength_mps2, p.person_range_m);
+    }
+    // An unseen robot is felt on contact: people then step around it, to their right
+    // (the sidestep breaks the symmetry of a head-on meeting).
+    const Vec2 from_robot = s.position_m - robot_position_m;
+    const double robot_gap = from_robot.norm() - s.radius_m - robot_radius_m;
+    if (p.see_robot || robot_gap < kFeltContactM) repel(robot_position_m, robot_radius_m, p.person_strength_mps2, p.person_range_m);
+    if (robot_gap < kFeltContactM && heading.dot(from_robot) < 0.0) {
+      force += p.person_strength_mps2 * Vec2(heading.y(), -heading.x());
+    }
+    const double clearance = map_->clearance_m(s.position_m);
+    if (clearance < 1.0) {
+      force += p.wall_strength_mps2 * std::exp((s.radius_m - clearance) / p.wall_range_m) *
+               map_->clearance_gradient(s.position_m);
+    }
+    forces_[i] = force;
+  }
+
+  for (size_t i = 0; i < n; ++i) {
+    PersonState& s = states_[i];
+    const double max_speed = std::max(1.3 * agents_[i].preferred_speed_mps, 0.3);
+    Vec2 v = s.velocity_mps + forces_[i] * dt_s;
+    if (v.norm() > max_speed) v *= max_speed / v.norm();
+    Vec2 next = s.position_m + v * dt_s;
+    // Walls are hard: slide along them, or stay.
+    if (map_->clearance_m(next) < s.radius_m) {
+      const Vec2 g = map_->clearance_gradient(next);
+      Vec2 delta = next - s.position_m;
+      delta -= std::min(0.0, delta.dot(g)) * g;
+      next = s.position_m + delta;
+      if (map_->clearance_m(next) < std::min(s.radius_m, map_->clearance_m(s.position_m))) next = s.position_m;
+    }
+    // The robot is hard too: nobody walks through it, seen or not. A person who bumps
+    // into it slides around it (where the walls leave room), like along a wall.
+    const double contact = s.radius_m + robot_radius_m;
+    const double robot_distance_next = (next - robot_position_m).norm();
+    s.blocked_by_robot =
+        robot_distance_next < contact && robot_distance_next < (s.position_m - robot_position_m).norm();
+    if (s.blocked_by_robot) {
+      const Vec2 away = s.position_m - robot_position_m;
+      const Vec2 normal = away.norm() > 1e-9 ? Vec2(away.normalized()) : Vec2(1.0, 0.0);
+      Vec2 delta = next - s.position_m;
+      delta -= std::min(0.0, delta.dot(normal)) * normal;
+      next = s.position_m + delta;
+      if ((next - robot_position_m).norm() < std::min(contact, away.norm()) ||
+          map_->clearance_m(next) < std::min(s.radius_m, map_->clearance_m(s.position_m))) {
+        next = s.position_m;
+      }
+    }
+    s.velocity_mps = (next - s.position_m) / dt_s;
+    s.position_m = next;
+  }
+}
+
+}  // namespace ahead::sim

@@ -1,0 +1,125 @@
+// Crowd: the simulated people. Social-force motion (Helbing & Molnar 1995, with the
+// anisotropic person term of Helbing et al. 2000) toward behaviour-specific targets,
+// hard non-penetration of walls and of the robot, deterministic from a seed. Whether
+// people see and avoid the robot is a switch (default: they do not, CrowdNav's
+// "invisible robot"); even then they cannot walk through it.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "rt/random.hpp"
+#include "sim_hal/world_map.hpp"
+
+namespace ahead::sim {
+
+enum class PersonBehavior : uint8_t {
+  kStanding,  // stays at its anchor with a small idle sway
+  kPatrol,    // walks back and forth through its waypoints (pacing, vacuuming, ...)
+  kWalker,    // walks to random goals (graph nodes, or points of its region), forever
+  kScripted,  // waits until start_time_s, then walks its waypoints once (or in a loop)
+};
+
+struct Region {
+  Vec2 min_m = Vec2::Zero();
+  Vec2 max_m = Vec2::Zero();
+};
+
+// Navigation graph for walkers: node positions and an all-pairs next-hop table.
+struct WalkGraph {
+  std::vector<Vec2> nodes;
+  std::vector<uint16_t> next_hop;  // next_hop[from * n + to]; kNoHop if unreachable
+  static constexpr uint16_t kNoHop = 0xffff;
+  size_t size() const { return nodes.size(); }
+  uint16_t hop(size_t from, size_t to) const { return next_hop[from * nodes.size() + to]; }
+};
+
+struct PersonSpec {
+  PersonBehavior behavior = PersonBehavior::kStanding;
+  Vec2 start_m = Vec2::Zero();
+  double heading_rad = 0.0;
+  double preferred_speed_mps = -1.0;  // < 0: drawn from the crowd's distribution
+  double speed_factor = 1.0;          // multiplies the drawn speed (running, pacing)
+  std::vector<Vec2> waypoints;        // patrol / scripted targets
+  double start_time_s = 0.0;          // scripted: stands until then
+  bool loop = false;                  // scripted: repeat the waypoints
+  int region = -1;                    // walker: goals from this region; -1: graph nodes
+  std::string label;                  // e.g. "bedroom:A person folding laundry on the bed."
+  bool annotated = false;             // placed from the HA-VLN annotations
+};
+
+// Trivially copyable snapshot of one person (truth for metrics, rendering, benches).
+struct PersonState {
+  Vec2 position_m = Vec2::Zero();
+  Vec2 velocity_mps = Vec2::Zero();
+  double radius_m = 0.25;
+  double height_m = 1.7;
+  uint16_t id = 0;
+  PersonBehavior behavior = PersonBehavior::kStanding;
+  bool blocked_by_robot = false;  // its last step was stopped by the robot
+};
+
+struct CrowdParams {
+  double radius_m = 0.25;
+  double height_m = 1.7;
+  double speed_mean_mps = 1.2;  // preferred speed ~ N(mean, std) clipped to [min, max]
+  double speed_std_mps = 0.2;
+  double speed_min_mps = 0.5;
+  double speed_max_mps = 1.8;
+  bool see_robot = false;       // people avoid the robot (social force) when true
+  double relaxation_s = 0.5;    // tau: time to reach the desired velocity
+  double person_strength_mps2 = 2.1;
+  double person_range_m = 0.3;
+  double anisotropy = 0.35;     // lambda: weight of interactions behind a person
+  double wall_strength_mps2 = 6.0;
+  double wall_range_m = 0.1;
+  double idle_sway_m = 0.08;    // amplitude of a standing person's idle motion
+  double waypoint_reached_m = 0.3;
+  double stuck_timeout_s = 6.0;  // a walker with no progress this long picks a new goal
+};
+
+class Crowd {
+ public:
+  // Set-up (allocates). graph may be null when no spec uses graph goals.
+  void configure(const CrowdParams& params, const WorldMap& map, const WalkGraph* graph,
+                 std::vector<Region> regions, const std::vector<PersonSpec>& specs, uint64_t seed);
+  // Advances everyone by dt_s (allocation-free).
+  void step(double dt_s, double time_s, const Vec2& robot_position_m, double robot_radius_m) noexcept;
+
+  std::span<const PersonState> people() const { return states_; }
+  const PersonSpec& spec(size_t i) const { return specs_[i]; }
+  const CrowdParams& params() const { return params_; }
+
+ private:
+  struct Agent {
+    double preferred_speed_mps = 1.2;
+    size_t waypoint = 0;       // index into the spec's waypoints / the current walker path
+    int direction = 1;         // patrol direction through the waypoints
+    uint16_t node = 0;         // walker: node just left or reached
+    uint16_t goal_node = 0;    // walker: goal node
+    Vec2 goal_m = Vec2::Zero();
+    Vec2 anchor_m = Vec2::Zero();
+    double sway_phase = 0.0;
+    double last_progress_time_s = 0.0;
+    double best_goal_distance_m = 1e9;
+    bool finished = false;     // scripted, not looping, last waypoint reached
+    rt::Rng rng;
+  };
+  Vec2 current_target(size_t i, double time_s, bool& walking) noexcept;
+  void advance_target(size_t i, double time_s) noexcept;
+  void pick_walker_goal(size_t i) noexcept;
+  Vec2 random_free_point(const Region& region, rt::Rng& rng) const noexcept;
+
+  CrowdParams params_;
+  const WorldMap* map_ = nullptr;
+  const WalkGraph* graph_ = nullptr;
+  std::vector<Region> regions_;
+  std::vector<PersonSpec> specs_;
+  std::vector<Agent> agents_;
+  std::vector<PersonState> states_;
+  std::vector<Vec2> forces_;  // scratch, sized at configure
+};
+
+}  // namespace ahead::sim

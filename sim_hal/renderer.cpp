@@ -1,0 +1,109 @@
+#include "sim_hal/renderer.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace ahead::sim {
+
+cv::Vec3b person_color(uint16_t id) {
+  // Saturated warm colours, distinct from the grey walls and the brown floor.
+  static const cv::Vec3b palette[] = {{40, 40, 220}, {40, 160, 240}, {200, 40, 200}, {40, 200, 60},
+                                      {220, 120, 40}, {120, 40, 220}, {40, 220, 200}, {160, 60, 120}};
+  return palette[id % (sizeof(palette) / sizeof(palette[0]))];
+}
+
+void PanoramaRenderer::configure(const hal::CameraSpec& camera, const DepthNoise& noise) {
+  camera_ = camera;
+  noise_ = noise;
+  const int w = camera.width_px, h = camera.height_px;
+  const double f = camera.focal_px();
+  column_offset_rad_.resize(static_cast<size_t>(w));
+  column_depth_scale_.resize(static_cast<size_t>(w));
+  pixel_tan_elevation_.resize(static_cast<size_t>(w * h));
+  for (int c = 0; c < w; ++c) {
+    // Image x grows to the right, which is clockwise (negative yaw) in REP-103.
+    const double x = (c + 0.5 - camera.center_x_px()) / f;
+    column_offset_rad_[static_cast<size_t>(c)] = -std::atan(x);
+    column_depth_scale_[static_cast<size_t>(c)] = 1.0 / std::sqrt(1.0 + x * x);
+    for (int r = 0; r < h; ++r) {
+      const double y_up = (camera.center_y_px() - (r + 0.5)) / f;
+      pixel_tan_elevation_[static_cast<size_t>(c * h + r)] = y_up / std::sqrt(1.0 + x * x);
+    }
+  }
+}
+
+void PanoramaRenderer::render(const WorldMap& map, std::span<const PersonState> people, const hal::Pose2D& pose,
+                              hal::PanoramaFrame& frame, rt::Rng& rng) noexcept {
+  const hal::CameraSpec& cam = camera_;
+  const int w = cam.width_px, h = cam.height_px;
+  const double eye_m = cam.camera_height_m;
+  const double ceiling_m = map.ceiling_height_m();
+  const double max_range = cam.max_depth_m * 1.5;  // horizontal range that can still be in depth range
+  const Vec2 origin(pose.x_m, pose.y_m);
+  const bool noisy = noise_.stddev_per_m > 0.0 || noise_.dropout_prob > 0.0;
+
+  for (int v = 0; v < cam.views; ++v) {
+    cv::Mat& depth = frame.depth_m[static_cast<size_t>(v)];
+    cv::Mat& rgb = frame.rgb[static_cast<size_t>(v)];
+    const double view_yaw = pose.yaw_rad + cam.view_yaw_rad(v);
+    for (int c = 0; c < w; ++c) {
+      const double azimuth = view_yaw + column_offset_rad_[static_cast<size_t>(c)];
+      const Vec2 dir(std::cos(azimuth), std::sin(azimuth));
+      const RayHit wall = map.raycast(origin, dir, max_range);
+      const double wall_s = wall.hit ? wall.distance_m : std::numeric_limits<double>::infinity();
+      // Nearest person cylinder along this column (the only one any row can see: the
+      // camera is below head height, so rays above a person's head rise past the others).
+      double person_s = std::numeric_limits<double>::infinity();
+      int person = -1;
+      for (const PersonState& p : people) {
+        const Vec2 oc = origin - p.position_m;
+        const double b = oc.dot(dir);
+        const double disc = b * b - (oc.squaredNorm() - p.radius_m * p.radius_m);
+        if (disc < 0) continue;
+        const double s = -b - std::sqrt(disc);
+        if (s > 0 && s < person_s && s < wall_s) {
+          person_s = s;
+          person = static_cast<int>(&p - people.data());
+        }
+      }
+      const double depth_scale = column_depth_scale_[static_cast<size_t>(c)];
+      const uint8_t wall_shade = static_cast<uint8_t>(wall.x_face ? 150 : 190);
+      for (int r = 0; r < h; ++r) {
+        const double tan_el = pixel_tan_elevation_[static_cast<size_t>(c * h + r)];
+        double s;  // horizontal range to the surface hit
+        cv::Vec3b color;
+        const double z_at_wall = eye_m + wall_s * tan_el;
+        if (person >= 0 && eye_m + person_s * tan_el >= 0.0 &&
+            eye_m + person_s * tan_el <= people[static_cast<size_t>(person)].height_m) {
+          s = person_s;
+          color = person_color(people[static_cast<size_t>(person)].id);
+        } else if (wall.hit && z_at_wall >= 0.0 && z_at_wall <= ceiling_m) {
+          s = wall_s;
+          const uint8_t shade = static_cast<uint8_t>(std::max(60.0, wall_shade - 8.0 * wall_s));
+          color = cv::Vec3b(shade, shade, shade);
+        } else if (tan_el < 0.0) {
+          s = eye_m / -tan_el;
+          color = kFloorColor;
+        } else if (tan_el > 0.0) {
+          s = (ceiling_m - eye_m) / tan_el;
+          color = kCeilingColor;
+        } else {
+          s = std::numeric_limits<double>::infinity();
+          color = cv::Vec3b(0, 0, 0);
+        }
+        double z = s * depth_scale;
+        if (noisy) {
+          if (noise_.dropout_prob > 0.0 && rng.uniform() < noise_.dropout_prob) z = 0.0;
+          if (noise_.stddev_per_m > 0.0 && z > 0.0) z += rng.normal() * noise_.stddev_per_m * z;
+        }
+        if (!(z >= cam.min_depth_m && z <= cam.max_depth_m)) z = 0.0;
+        depth.at<float>(r, c) = static_cast<float>(z);
+        rgb.at<cv::Vec3b>(r, c) = color;
+      }
+    }
+  }
+  frame.pose = pose;
+}
+
+}  // namespace ahead::sim

@@ -1,0 +1,191 @@
+#include "sim_hal/sim_world.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace ahead::sim {
+
+void SimWorld::add_background_crowd(std::vector<PersonSpec>& specs, rt::Rng& rng) const {
+  const WorldMap& map = *episode_.map;
+  int count = episode_.crowd_count;
+  if (count < 0) count = static_cast<int>(std::lround(episode_.crowd_density_per_m2 * map.free_area_m2()));
+  const Vec2 robot(episode_.start.x_m, episode_.start.y_m);
+  const double clearance_needed = config_.crowd.radius_m + 0.05;
+  auto far_enough = [&](const Vec2& p) {
+    if ((p - robot).norm() < 2.0 || map.clearance_m(p) < clearance_needed) return false;
+    for (const PersonSpec& s : specs) {
+      if ((s.start_m - p).norm() < 2.0 * config_.crowd.radius_m + 0.2) return false;
+    }
+    return true;
+  };
+  for (int i = 0; i < count; ++i) {
+    PersonSpec spec;
+    spec.behavior = PersonBehavior::kWalker;
+    spec.region = episode_.crowd_region;
+    spec.label = "background walker";
+    bool placed = false;
+    for (int attempt = 0; attempt < 200 && !placed; ++attempt) {
+      Vec2 p;
+      if (episode_.crowd_region >= 0) {
+        const Region& r = episode_.regions[static_cast<size_t>(episode_.crowd_region)];
+        p = Vec2(rng.uniform(r.min_m.x(), r.max_m.x()), rng.uniform(r.min_m.y(), r.max_m.y()));
+      } else if (episode_.graph && episode_.graph->size() > 0) {
+        // Near a random viewpoint, so walkers start on the navigable graph.
+        const Vec2 node = episode_.graph->nodes[rng.below(episode_.graph->size())];
+        p = node + Vec2(rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5));
+      } else {
+        const Vec2 lo = map.origin_m();
+        const Vec2 hi = lo + Vec2(map.width_cells(), map.height_cells()) * map.resolution_m();
+        p = Vec2(rng.uniform(lo.x(), hi.x()), rng.uniform(lo.y(), hi.y()));
+      }
+      if (far_enough(p)) {
+        spec.start_m = p;
+        spec.heading_rad = rng.uniform(-M_PI, M_PI);
+        placed = true;
+      }
+    }
+    if (placed) specs.push_back(spec);
+  }
+}
+
+rt::Status SimWorld::configure(const SimConfig& config, const Episode& episode, uint64_t seed) {
+  if (!episode.map) return {rt::StatusCode::kInvalidArgument, "episode has no world map"};
+  if (config.period_ns <= 0 || config.camera_period_ns <= 0) {
+    return {rt::StatusCode::kInvalidArgument, "sim periods must be positive"};
+  }
+  if (config.camera.views < 1 || config.camera.views > hal::CameraSpec::kMaxViews || config.camera.width_px < 2 ||
+      config.camera.height_px < 2) {
+    return {rt::StatusCode::kInvalidArgument, "camera: 1..12 views of at least 2x2 pixels"};
+  }
+  config_ = config;
+  episode_ = episode;
+  time_ns_ = 0;
+  last_frame_ns_ = -1;
+  frame_sequence_ = 0;
+  done_ = stopped_ = finished_metrics_ = false;
+
+  rt::Rng setup_rng(rt::derive_seed(seed, 1));
+  std::vector<PersonSpec> specs = episode_.people;
+  add_background_crowd(specs, setup_rng);
+  crowd_.configure(config.crowd, *episode_.map, episode_.graph.get(), episode_.regions, specs, rt::derive_seed(seed, 2));
+  plant_.configure(config.base, episode.start);
+  renderer_.configure(config.camera, config.depth_noise);
+  noise_rng_.reseed(rt::derive_seed(seed, 3));
+  metrics_.begin(config.metrics, episode.start, episode.goal_m, episode.shortest_path_m, config.base.radius_m);
+
+  mission_ = hal::Mission{};
+  mission_.instruction.assign(episode.instruction);
+  mission_.route_hint_enabled = config.route_hint;
+  if (config.route_hint) {
+    for (const Vec2& w : episode.route) mission_.route.push_back({w.x(), w.y()});
+  }
+
+  const size_t max_steps = static_cast<size_t>(config.episode_limit_s * 1e9 / static_cast<double>(config.period_ns)) + 8;
+  trace_ = EpisodeTrace{};
+  trace_.robot.reserve(max_steps);
+  trace_.collisions.reserve(max_steps);
+  trace_.people.assign(specs.size(), {});
+  for (auto& trail : trace_.people) trail.reserve(static_cast<size_t>(config.episode_limit_s / config.trail_sample_s) + 8);
+  trace_.robot.push_back(plant_.pose());
+  next_trail_sample_s_ = 0.0;
+  return rt::Status::ok();
+}
+
+void SimWorld::advance(double dt_s, const DiscreteAction* discrete) noexcept {
+  constexpr double kForwardM = 0.25, kTurnRad = 15.0 * M_PI / 180.0;
+  const double start_s = time_s();
+  const hal::Pose2D before = plant_.pose();
+  crowd_.step(dt_s, start_s, Vec2(before.x_m, before.y_m), config_.base.radius_m);
+  MotionOutcome motion;
+  if (discrete == nullptr) {
+    motion = plant_.step(dt_s, *episode_.map, crowd_.people());
+  } else if (*discrete == DiscreteAction::kForward) {
+    motion = plant_.move_straight(kForwardM, *episode_.map, crowd_.people());
+  } else {
+    plant_.rotate(*discrete == DiscreteAction::kTurnLeft ? kTurnRad : -kTurnRad);
+  }
+  time_ns_ += static_cast<int64_t>(std::llround(dt_s * 1e9));
+  const hal::Pose2D pose = plant_.pose();
+  const double linear = discrete ? motion.actual_m / dt_s : plant_.linear_mps();
+  const double angular = discrete ? hal::wrap_angle(pose.yaw_rad - before.yaw_rad) / dt_s : plant_.angular_radps();
+  metrics_.record_step(start_s, dt_s, pose, motion, linear, angular, crowd_.people());
+
+  if (trace_.robot.size() < trace_.robot.capacity()) trace_.robot.push_back(pose);
+  if ((motion.blocked_by_wall || motion.blocked_by_person) && trace_.collisions.size() < trace_.collisions.capacity()) {
+    trace_.collisions.push_back({Vec2(pose.x_m, pose.y_m), motion.blocked_by_person});
+  }
+  if (start_s >= next_trail_sample_s_) {
+    const auto people = crowd_.people();
+    for (size_t i = 0; i < people.size(); ++i) {
+      auto& trail = trace_.people[i];
+      if (trail.size() < trail.capacity()) trail.push_back(people[i].position_m);
+    }
+    next_trail_sample_s_ += config_.trail_sample_s;
+  }
+  if (time_s() >= config_.episode_limit_s - 1e-9) done_ = true;
+}
+
+void SimWorld::step() noexcept {
+  if (done_) return;
+  advance(static_cast<double>(config_.period_ns) * 1e-9, nullptr);
+}
+
+void SimWorld::apply_discrete_action(DiscreteAction action) noexcept {
+  if (done_) return;
+  if (action == DiscreteAction::kStop) {
+    plant_.set_command(0.0, 0.0);
+    stopped_ = done_ = true;
+    return;
+  }
+  advance(0.25, &action);  // one HA-VLN step takes 0.25 s
+}
+
+EpisodeMetrics SimWorld::metrics() {
+  if (!done_) {
+    MetricsAccumulator copy = metrics_;
+    return copy.finish(false, false, plant_.pose());
+  }
+  if (!finished_metrics_) {
+    final_metrics_ = metrics_.finish(stopped_, !stopped_, plant_.pose());
+    finished_metrics_ = true;
+  }
+  return final_metrics_;
+}
+
+rt::Status SimWorld::read_panorama(hal::PanoramaFrame& frame) noexcept {
+  const int64_t due = time_ns_ / config_.camera_period_ns * config_.camera_period_ns;
+  if (due <= last_frame_ns_) return {rt::StatusCode::kUnavailable, "no new panorama"};
+  if (frame.spec.views != config_.camera.views || frame.depth_m[0].cols != config_.camera.width_px ||
+      frame.depth_m[0].rows != config_.camera.height_px) {
+    return {rt::StatusCode::kInvalidArgument, "frame not allocated for this camera"};
+  }
+  renderer_.render(*episode_.map, crowd_.people(), plant_.pose(), frame, noise_rng_);
+  last_frame_ns_ = due;
+  frame.stamp_ns = time_ns_;
+  frame.sequence = ++frame_sequence_;
+  return rt::Status::ok();
+}
+
+rt::Status SimWorld::send_velocity(const hal::VelocityCommand& command) noexcept {
+  if (!std::isfinite(command.linear_mps) || !std::isfinite(command.angular_radps)) {
+    plant_.set_command(0.0, 0.0);
+    return {rt::StatusCode::kInvalidArgument, "non-finite velocity command (base stopped)"};
+  }
+  if (command.stop_episode) {
+    plant_.set_command(0.0, 0.0);
+    if (!done_) stopped_ = done_ = true;
+    return rt::Status::ok();
+  }
+  plant_.set_command(command.linear_mps, command.angular_radps);
+  return rt::Status::ok();
+}
+
+rt::Status SimWorld::read_odometry(hal::OdometrySample& out) noexcept {
+  out.stamp_ns = time_ns_;
+  out.pose = plant_.pose();
+  out.linear_mps = plant_.linear_mps();
+  out.angular_radps = plant_.angular_radps();
+  return rt::Status::ok();
+}
+
+}  // namespace ahead::sim

@@ -1,0 +1,106 @@
+// SimWorld: the simulated HAL. One object holds the world of an episode (map, people,
+// base plant, camera) and implements the hal interfaces the controller uses (Sensors,
+// Base, MissionSource). It advances in lockstep: step() moves time by one period, so a
+// run is bit-identical for a given seed whatever the host does. Ground truth (people,
+// metrics, trace) is available to tools and tests, never through the hal interfaces.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "hal/base.hpp"
+#include "hal/mission.hpp"
+#include "hal/sensors.hpp"
+#include "rt/random.hpp"
+#include "rt/status.hpp"
+#include "sim_hal/base_plant.hpp"
+#include "sim_hal/episode.hpp"
+#include "sim_hal/metrics.hpp"
+#include "sim_hal/people.hpp"
+#include "sim_hal/renderer.hpp"
+
+namespace ahead::sim {
+
+struct SimConfig {
+  int64_t period_ns = 50'000'000;         // lockstep step = control period (20 Hz)
+  int64_t camera_period_ns = 100'000'000; // a new panorama every 100 ms (10 Hz)
+  double episode_limit_s = 125.0;         // 500 HA-VLN steps of 0.25 s
+  hal::CameraSpec camera;
+  DepthNoise depth_noise;
+  hal::BaseLimits base;
+  CrowdParams crowd;
+  MetricsParams metrics;
+  bool route_hint = true;                 // agents get the route through the Mission
+  double trail_sample_s = 0.5;            // people trails in the trace
+};
+
+// What happened, for pictures and debugging (reserved at configure, filled per step).
+struct EpisodeTrace {
+  struct Collision {
+    Vec2 position_m;
+    bool human = false;
+  };
+  std::vector<hal::Pose2D> robot;             // one per step
+  std::vector<std::vector<Vec2>> people;      // per person, sampled every trail_sample_s
+  std::vector<Collision> collisions;          // one per blocked step
+};
+
+class SimWorld final : public hal::Sensors, public hal::Base, public hal::MissionSource {
+ public:
+  // Set-up: builds people (annotated + background crowd), places the robot, renders
+  // nothing yet. Allocates; everything after is allocation-free.
+  rt::Status configure(const SimConfig& config, const Episode& episode, uint64_t seed);
+  // Advances one period with the last velocity command (no-op once done()).
+  void step() noexcept;
+  // HA-VLN discrete action helper: forward 0.25 m or turn 15 deg, taking 0.25 s of
+  // simulated time (people move meanwhile); STOP ends the episode.
+  enum class DiscreteAction : uint8_t { kStop, kForward, kTurnLeft, kTurnRight };
+  void apply_discrete_action(DiscreteAction action) noexcept;
+
+  bool done() const noexcept { return done_; }
+  int64_t time_ns() const noexcept { return time_ns_; }
+  double time_s() const noexcept { return static_cast<double>(time_ns_) * 1e-9; }
+  EpisodeMetrics metrics();  // final metrics once done(); running figures before
+  const Episode& episode() const { return episode_; }
+  const WorldMap& map() const { return *episode_.map; }
+  std::span<const PersonState> people() const { return crowd_.people(); }
+  const Crowd& crowd() const { return crowd_; }
+  hal::Pose2D robot_pose() const { return plant_.pose(); }
+  const EpisodeTrace& trace() const { return trace_; }
+  const SimConfig& config() const { return config_; }
+
+  // hal::Sensors
+  const hal::CameraSpec& camera_spec() const noexcept override { return config_.camera; }
+  rt::Status read_panorama(hal::PanoramaFrame& frame) noexcept override;
+  // hal::Base
+  const hal::BaseLimits& limits() const noexcept override { return config_.base; }
+  rt::Status send_velocity(const hal::VelocityCommand& command) noexcept override;
+  rt::Status read_odometry(hal::OdometrySample& out) noexcept override;
+  // hal::MissionSource
+  const hal::Mission& mission() const noexcept override { return mission_; }
+
+ private:
+  void advance(double dt_s, const DiscreteAction* discrete) noexcept;
+  void add_background_crowd(std::vector<PersonSpec>& specs, rt::Rng& rng) const;
+
+  SimConfig config_;
+  Episode episode_;
+  Crowd crowd_;
+  BasePlant plant_;
+  PanoramaRenderer renderer_;
+  MetricsAccumulator metrics_;
+  hal::Mission mission_;
+  EpisodeTrace trace_;
+  rt::Rng noise_rng_;
+  int64_t time_ns_ = 0;
+  int64_t last_frame_ns_ = -1;
+  uint64_t frame_sequence_ = 0;
+  bool done_ = false;
+  bool stopped_ = false;
+  bool finished_metrics_ = false;
+  EpisodeMetrics final_metrics_;
+  double next_trail_sample_s_ = 0.0;
+};
+
+}  // namespace ahead::sim

@@ -1,0 +1,170 @@
+// SimWorld as a HAL: determinism, collision counting end to end, discrete actions,
+// the route hint, frames.
+#include <gtest/gtest.h>
+
+#include <cstring>
+
+#include "firmware_like/sim_episode.hpp"
+#include "sim_hal/scenarios.hpp"
+#include "sim_hal/sim_world.hpp"
+#include "tests/sim/sim_test_worlds.hpp"
+
+namespace ahead::sim {
+namespace {
+
+Episode scenario(const std::string& name) {
+  Episode e;
+  std::string error;
+  EXPECT_TRUE(make_builtin_scenario(name, e, error)) << error;
+  return e;
+}
+
+bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof(double)) == 0; }
+
+struct RunRecord {
+  std::vector<hal::Pose2D> robot;
+  std::vector<Vec2> people_final;
+  EpisodeMetrics metrics;
+};
+
+RunRecord run_episode(const Episode& e, uint64_t seed) {
+  firmware::SimEpisode run;
+  firmware::EpisodeOptions options;
+  options.seed = seed;
+  EXPECT_TRUE(run.setup(e, options));
+  RunRecord r;
+  r.metrics = run.run().metrics;
+  r.robot = run.world().trace().robot;
+  for (const PersonState& p : run.world().people()) r.people_final.push_back(p.position_m);
+  return r;
+}
+
+TEST(SimWorld, SameSeedGivesBitIdenticalTrajectoryAndMetrics) {
+  const Episode e = scenario("dense_lobby");
+  const RunRecord a = run_episode(e, 42), b = run_episode(e, 42), c = run_episode(e, 43);
+  ASSERT_EQ(a.robot.size(), b.robot.size());
+  for (size_t i = 0; i < a.robot.size(); ++i) {
+    ASSERT_TRUE(same_bits(a.robot[i].x_m, b.robot[i].x_m) && same_bits(a.robot[i].y_m, b.robot[i].y_m) &&
+                same_bits(a.robot[i].yaw_rad, b.robot[i].yaw_rad))
+        << "step " << i;
+  }
+  ASSERT_EQ(a.people_final.size(), b.people_final.size());
+  for (size_t i = 0; i < a.people_final.size(); ++i) {
+    EXPECT_TRUE(same_bits(a.people_final[i].x(), b.people_final[i].x()) &&
+                same_bits(a.people_final[i].y(), b.people_final[i].y()));
+  }
+  EXPECT_TRUE(same_bits(a.metrics.NE_m, b.metrics.NE_m));
+  EXPECT_EQ(a.metrics.collisions, b.metrics.collisions);
+  EXPECT_TRUE(same_bits(a.metrics.min_human_dist_m, b.metrics.min_human_dist_m));
+  // Another seed is another crowd.
+  bool differs = a.people_final.size() != c.people_final.size();
+  for (size_t i = 0; !differs && i < a.people_final.size(); ++i) differs = a.people_final[i] != c.people_final[i];
+  EXPECT_TRUE(differs);
+}
+
+TEST(SimWorld, DrivingIntoAWallForOneSecondCountsFourCollisions) {
+  const Episode e = testing::room_episode(4, 4, {3.85, 2.0, 0.0}, Vec2(1, 2));
+  SimWorld world;
+  ASSERT_TRUE(world.configure({}, e, 1));
+  for (int i = 0; i < 20; ++i) {  // 1 s at 20 Hz, always pushing into the wall x = 4
+    world.send_velocity({.linear_mps = 0.3});
+    world.step();
+  }
+  world.send_velocity({.stop_episode = true});
+  const EpisodeMetrics m = world.metrics();
+  EXPECT_TRUE(m.stopped);
+  // The first 0.1 m of travel is free (clearance 0.15 m at the start), then every
+  // 0.25 s window is blocked.
+  EXPECT_GE(m.collisions_wall, 3);
+  EXPECT_LE(m.collisions_wall, 4);
+  EXPECT_EQ(m.collisions_human, 0);
+  EXPECT_EQ(m.collisions, m.collisions_wall);
+}
+
+TEST(SimWorld, DiscreteActionsFollowHaVlnAndTakeAQuarterSecond) {
+  const Episode e = testing::room_episode(6, 6, {1.0, 3.0, 0.0}, Vec2(2.0, 3.0));
+  SimWorld world;
+  ASSERT_TRUE(world.configure({}, e, 1));
+  world.apply_discrete_action(SimWorld::DiscreteAction::kForward);
+  world.apply_discrete_action(SimWorld::DiscreteAction::kForward);
+  world.apply_discrete_action(SimWorld::DiscreteAction::kTurnLeft);
+  EXPECT_NEAR(world.robot_pose().x_m, 1.5, 1e-9);
+  EXPECT_NEAR(world.robot_pose().yaw_rad, 15.0 * M_PI / 180.0, 1e-12);
+  EXPECT_NEAR(world.time_s(), 0.75, 1e-9);
+  world.apply_discrete_action(SimWorld::DiscreteAction::kStop);
+  const EpisodeMetrics m = world.metrics();
+  EXPECT_TRUE(m.stopped);
+  EXPECT_TRUE(m.success);
+  EXPECT_NEAR(m.NE_m, 0.5, 1e-9);
+  EXPECT_NEAR(m.steps, 3.0, 1e-9);
+}
+
+TEST(SimWorld, RouteHintOnlyThroughTheMissionAndCanBeTurnedOff) {
+  const Episode e = scenario("corridor_oncoming");
+  SimWorld world;
+  ASSERT_TRUE(world.configure({}, e, 1));
+  EXPECT_EQ(world.mission().route.size(), e.route.size());
+  EXPECT_EQ(world.mission().instruction.view(), e.instruction);
+  SimConfig no_hint;
+  no_hint.route_hint = false;
+  ASSERT_TRUE(world.configure(no_hint, e, 1));
+  EXPECT_TRUE(world.mission().route.empty());
+  EXPECT_FALSE(world.mission().route_hint_enabled);
+}
+
+TEST(SimWorld, PanoramaFramesAtTheCameraRateWithOdometryPose) {
+  const Episode e = scenario("standing_group");
+  SimWorld world;
+  ASSERT_TRUE(world.configure({}, e, 1));
+  hal::PanoramaFrame frame;
+  frame.allocate(world.camera_spec());
+  EXPECT_TRUE(world.read_panorama(frame));
+  EXPECT_EQ(world.read_panorama(frame).code(), rt::StatusCode::kUnavailable);  // same instant
+  world.step();
+  EXPECT_EQ(world.read_panorama(frame).code(), rt::StatusCode::kUnavailable);  // 50 ms < 100 ms
+  world.step();
+  EXPECT_TRUE(world.read_panorama(frame));
+  EXPECT_EQ(frame.sequence, 2u);
+  EXPECT_EQ(frame.stamp_ns, 100'000'000);
+  hal::PanoramaFrame wrong;
+  hal::CameraSpec small;
+  small.width_px = 8;
+  small.height_px = 8;
+  wrong.allocate(small);
+  world.step();
+  world.step();
+  EXPECT_EQ(world.read_panorama(wrong).code(), rt::StatusCode::kInvalidArgument);
+}
+
+TEST(SimWorld, RejectsNonFiniteCommandsAndStopsTheBase) {
+  const Episode e = testing::room_episode(6, 6, {1.0, 3.0, 0.0}, Vec2(2.0, 3.0));
+  SimWorld world;
+  ASSERT_TRUE(world.configure({}, e, 1));
+  world.send_velocity({.linear_mps = 0.4});
+  for (int i = 0; i < 10; ++i) world.step();
+  EXPECT_FALSE(world.send_velocity({.linear_mps = std::nan("")}));
+  for (int i = 0; i < 20; ++i) world.step();
+  hal::OdometrySample odom;
+  world.read_odometry(odom);
+  EXPECT_EQ(odom.linear_mps, 0.0);
+}
+
+TEST(SimWorld, EpisodeEndsAtTheTimeLimit) {
+  const Episode e = testing::room_episode(6, 6, {1.0, 3.0, 0.0}, Vec2(5.0, 3.0));
+  SimConfig config;
+  config.episode_limit_s = 2.0;
+  SimWorld world;
+  ASSERT_TRUE(world.configure(config, e, 1));
+  int steps = 0;
+  while (!world.done() && steps < 1000) {
+    world.step();
+    ++steps;
+  }
+  EXPECT_EQ(steps, 40);
+  const EpisodeMetrics m = world.metrics();
+  EXPECT_TRUE(m.timed_out);
+  EXPECT_FALSE(m.success);
+}
+
+}  // namespace
+}  // namespace ahead::sim

@@ -1,0 +1,136 @@
+// `ahead episode`: run one episode on the simulator and report its HA-VLN metrics.
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include "firmware_like/sim_episode.hpp"
+#include "sim_hal/scenarios.hpp"
+#include "sim_hal/topdown.hpp"
+#include "tools/ahead/commands.hpp"
+#include "tools/ahead/episode_source.hpp"
+#include "tools/ahead/output.hpp"
+#include "tools/ahead/report.hpp"
+
+namespace ahead::cli {
+namespace {
+
+struct EpisodeCliOptions {
+  std::string scenario;
+  std::string episodes;
+  int index = -1;
+  std::string data_dir = default_data_dir();
+  std::string agent = "route-follower";
+  uint64_t seed = 1;
+  std::string render_png;
+  std::string video_mp4;
+  std::string json_path;
+  bool list = false;
+  bool no_route_hint = false;
+  bool people_see_robot = false;
+};
+
+int fail_input(const std::string& message) {
+  std::fprintf(stderr, "ahead episode: %s\n", message.c_str());
+  return kExitBadInput;
+}
+
+int run_episode_command(const EpisodeCliOptions& o) {
+  if (o.list) {
+    for (const auto& s : sim::builtin_scenarios()) std::printf("%-18s %s\n", s.name.c_str(), s.summary.c_str());
+    return kExitOk;
+  }
+  if (o.scenario.empty() == o.episodes.empty()) return fail_input("give exactly one of --scenario NAME or --episodes SPEC");
+  if (!o.episodes.empty() && o.index < 0) return fail_input("--episodes needs --index I (the record in the file)");
+  for (const std::string& path : {o.render_png, o.video_mp4, o.json_path}) {
+    if (path.empty()) continue;
+    const auto parent = std::filesystem::absolute(path).parent_path();
+    if (!std::filesystem::is_directory(parent)) return fail_input("output folder " + parent.string() + " does not exist");
+  }
+
+  sim::Episode episode;
+  std::string error;
+  if (!o.scenario.empty()) {
+    if (!sim::make_builtin_scenario(o.scenario, episode, error)) return fail_input(error);
+  } else {
+    EpisodeSet set;
+    if (!load_episode_set(o.episodes, o.data_dir, o.index, set, error)) return fail_input(error);
+    if (set.episodes.empty()) {
+      return fail_input(set.file + ": " + (set.exclusion_reasons.empty() ? "no such episode" : set.exclusion_reasons[0]) +
+                        " (excluded)");
+    }
+    episode = std::move(set.episodes.front());
+  }
+
+  firmware::EpisodeOptions options;
+  options.agent = o.agent;
+  options.seed = o.seed;
+  options.sim.route_hint = !o.no_route_hint;
+  options.sim.crowd.see_robot = o.people_see_robot;
+  firmware::SimEpisode run;
+  if (rt::Status s = run.setup(episode, options); !s) return fail_input(std::string("set-up failed: ") + s.message());
+  const firmware::EpisodeOutcome outcome = run.run();
+  const sim::EpisodeMetrics& m = outcome.metrics;
+
+  std::printf("episode %s (%s), agent %s, seed %llu, %zu people\n", episode.id.c_str(), episode.scan.c_str(),
+              o.agent.c_str(), static_cast<unsigned long long>(o.seed), run.world().people().size());
+  std::printf("  %s after %.1f s (%.0f steps): NE %.2f m, collisions %d (human %d, wall %d), success %s (human-only %s)\n",
+              m.stopped ? "STOP" : "time limit", m.time_s, m.steps, m.NE_m, m.collisions, m.collisions_human,
+              m.collisions_wall, m.success ? "yes" : "no", m.success_h ? "yes" : "no");
+  std::printf("  path %.1f m (shortest %.1f m), SPL %.2f, min distance to a person %.2f m, intimate %.1f %%, "
+              "personal %.1f %%, waiting %.1f s\n",
+              m.path_length_m, m.shortest_path_m, m.SPL, std::isfinite(m.min_human_dist_m) ? m.min_human_dist_m : -1.0,
+              100 * m.intimate_frac, 100 * m.personal_frac, m.wait_time_s);
+  std::printf("  %llu ticks in %.3f s wall (%.0fx real time)\n", static_cast<unsigned long long>(outcome.ticks),
+              outcome.wall_s, outcome.wall_s > 0 ? m.time_s / outcome.wall_s : 0.0);
+
+  if (!o.render_png.empty()) {
+    const std::string tmp = o.render_png + ".tmp.png";
+    if (!sim::write_episode_png(tmp, run.world(), episode.id + "  agent " + o.agent, error)) {
+      std::fprintf(stderr, "ahead episode: %s\n", error.c_str());
+      return kExitFailure;
+    }
+    std::filesystem::rename(tmp, o.render_png);
+  }
+  if (!o.video_mp4.empty() && !sim::write_episode_mp4(o.video_mp4, run.world(), 10.0, error)) {
+    std::fprintf(stderr, "ahead episode: %s\n", error.c_str());
+    return kExitFailure;
+  }
+  if (!o.json_path.empty()) {
+    nlohmann::json j = metrics_json(m);
+    j["episode"] = episode.id;
+    j["scan"] = episode.scan;
+    j["agent"] = o.agent;
+    j["seed"] = o.seed;
+    j["people"] = run.world().people().size();
+    j["ticks"] = outcome.ticks;
+    j["deadline_misses"] = outcome.deadline_misses;
+    if (!write_json_file(o.json_path, j, error)) {
+      std::fprintf(stderr, "ahead episode: %s\n", error.c_str());
+      return kExitFailure;
+    }
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+void add_episode_command(CLI::App& app, int& exit_code) {
+  auto o = std::make_shared<EpisodeCliOptions>();
+  CLI::App* cmd = app.add_subcommand("episode", "Run one episode on the simulator and report its HA-VLN metrics");
+  cmd->add_option("--scenario", o->scenario, "Built-in scenario (see --list-scenarios)");
+  cmd->add_option("--episodes", o->episodes, "Episode file: ha-r2r-de:FILE or r2r:FILE (with --index)");
+  cmd->add_option("--index", o->index, "Record index in the episode file");
+  cmd->add_option("--data", o->data_dir, "Data folder (Matterport3DSimulator/, HA-VLN/)")->capture_default_str();
+  cmd->add_option("--agent", o->agent, "Agent")->capture_default_str()->check(CLI::IsMember(firmware::episode_agent_names()));
+  cmd->add_option("--seed", o->seed, "Seed (people, noise)")->capture_default_str();
+  cmd->add_option("--render", o->render_png, "Write a top-down picture (PNG)");
+  cmd->add_option("--video", o->video_mp4, "Write a top-down replay (MP4)");
+  cmd->add_option("--json", o->json_path, "Write the metrics as JSON");
+  cmd->add_flag("--list-scenarios", o->list, "List the built-in scenarios and exit");
+  cmd->add_flag("--no-route-hint", o->no_route_hint, "Do not give agents the route");
+  cmd->add_flag("--people-see-robot", o->people_see_robot, "People avoid the robot (default: they do not)");
+  cmd->callback([o, &exit_code] { exit_code = run_episode_command(*o); });
+}
+
+}  // namespace ahead::cli

@@ -1,0 +1,78 @@
+#include "tools/ahead/episode_source.hpp"
+
+#include <cstdlib>
+#include <filesystem>
+
+#include "ahead/version.hpp"
+#include "sim_hal/scenarios.hpp"
+
+namespace ahead::cli {
+
+std::string default_data_dir() {
+  const char* env = std::getenv("AHEAD_DATA");
+  return env && *env ? env : kDefaultDataDir;
+}
+
+bool load_episode_set(const std::string& spec, const std::string& data_dir, int only_index, EpisodeSet& out,
+                      std::string& error, const sim::Mp3dWorldParams& world) {
+  out = EpisodeSet{};
+  out.spec = spec;
+  if (spec == "builtin") {
+    const auto& scenarios = sim::builtin_scenarios();
+    out.records = static_cast<int>(scenarios.size());
+    for (size_t i = 0; i < scenarios.size(); ++i) {
+      if (only_index >= 0 && static_cast<int>(i) != only_index) continue;
+      sim::Episode e;
+      if (!sim::make_builtin_scenario(scenarios[i].name, e, error)) return false;
+      out.episodes.push_back(std::move(e));
+    }
+    if (only_index >= out.records) {
+      error = "builtin: index " + std::to_string(only_index) + " out of range (0.." + std::to_string(out.records - 1) + ")";
+      return false;
+    }
+    return true;
+  }
+  const size_t colon = spec.find(':');
+  const std::string kind = spec.substr(0, colon);
+  if (colon == std::string::npos || (kind != "ha-r2r-de" && kind != "r2r") || colon + 1 == spec.size()) {
+    error = "--episodes '" + spec + "': expected builtin, ha-r2r-de:FILE or r2r:FILE";
+    return false;
+  }
+  if (!std::filesystem::is_directory(data_dir)) {
+    error = "data folder " + data_dir + " does not exist (pass --data DIR or set AHEAD_DATA)";
+    return false;
+  }
+  const auto format = kind == "r2r" ? sim::EpisodeFormat::kR2r : sim::EpisodeFormat::kHaR2rDe;
+  out.file = sim::resolve_episode_file(data_dir, format, spec.substr(colon + 1));
+  std::vector<sim::EpisodeRecord> records;
+  if (!sim::read_episode_file(out.file, records, error)) return false;
+  out.records = static_cast<int>(records.size());
+  if (only_index >= out.records) {
+    error = out.file + ": index " + std::to_string(only_index) + " out of range (file has " +
+            std::to_string(out.records) + " episodes)";
+    return false;
+  }
+  sim::Mp3dDataset dataset(data_dir, world);
+  if (!dataset.load_annotations(error)) return false;
+  for (const sim::EpisodeRecord& record : records) {
+    if (only_index >= 0 && record.index != only_index) continue;
+    sim::Episode e;
+    std::string message;
+    switch (dataset.build_episode(record, out.file, e, message)) {
+      case sim::BuildOutcome::kOk:
+        out.episodes.push_back(std::move(e));
+        break;
+      case sim::BuildOutcome::kExcluded:
+        ++out.excluded;
+        out.exclusion_reasons.push_back("episode " + std::to_string(record.index) + " (path_id " +
+                                        std::to_string(record.path_id) + "): " + message);
+        break;
+      case sim::BuildOutcome::kError:
+        error = message;
+        return false;
+    }
+  }
+  return true;
+}
+
+}  // namespace ahead::cli

@@ -1,0 +1,30 @@
+// Where episodes come from on the command line: `builtin` (the scenario suite),
+// `ha-r2r-de:FILE` or `r2r:FILE` (resolved under DATA/HA-VLN/... when not a path).
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "sim_hal/episode.hpp"
+#include "sim_hal/mp3d.hpp"
+
+namespace ahead::cli {
+
+std::string default_data_dir();  // $AHEAD_DATA or the compiled-in shared folder
+
+struct EpisodeSet {
+  std::string spec;                   // as given
+  std::string file;                   // resolved episode file ("" for builtin)
+  std::vector<sim::Episode> episodes; // loaded and built, in file order
+  int excluded = 0;                   // records left out (multi-floor, ...)
+  std::vector<std::string> exclusion_reasons;  // one per excluded record
+  int records = 0;                    // records in the file (or scenarios)
+};
+
+// Loads every episode of the spec, or only `only_index` (file record index) if >= 0.
+// false with a one-line error (naming the file) on bad input.
+bool load_episode_set(const std::string& spec, const std::string& data_dir, int only_index, EpisodeSet& out,
+                      std::string& error, const sim::Mp3dWorldParams& world = {});
+
+}  // namespace ahead::cli
