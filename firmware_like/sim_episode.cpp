@@ -1,11 +1,12 @@
 #include "firmware_like/sim_episode.hpp"
 
 #include <algorithm>
+#include <utility>
 
+#include "firmware_like/task_table.hpp"
 #include "hal/sensors.hpp"
 #include "planning/route_follower.hpp"
 #include "rt/clock.hpp"
-#include "rt/executive.hpp"
 
 namespace ahead::firmware {
 
@@ -26,25 +27,59 @@ class SimStepStage final : public rt::Stage {
   sim::SimWorld& world_;
 };
 
-// Reads the sensors, runs the route follower, commands the base.
-class RouteFollowerStage final : public rt::Stage {
+// Reads the HAL: odometry every tick, the newest panorama when the camera has one
+// (double-buffered so perception always sees a complete frame).
+class SenseStage final : public rt::Stage {
  public:
-  RouteFollowerStage(sim::SimWorld& world, planning::RouteFollower& agent) : world_(world), agent_(agent) {
-    frame_.allocate(world.camera_spec());
+  SenseStage(hal::Sensors& sensors, hal::Base& base) : sensors_(sensors), base_(base) {
+    frames_[0].allocate(sensors.camera_spec());
+    frames_[1].allocate(sensors.camera_spec());
   }
   void run(const rt::TickInfo&) noexcept override {
-    hal::OdometrySample odometry;
-    world_.read_odometry(odometry);
-    world_.read_panorama(frame_);  // rendered as the robot's camera would; unused by this agent
-    command_ = agent_.step(odometry);
+    base_.read_odometry(odometry_);
+    if (sensors_.read_panorama(frames_[1 - newest_])) newest_ = 1 - newest_;
   }
-  void commit() noexcept override { world_.send_velocity(command_); }
-  void on_overrun(rt::OverrunPolicy) noexcept override { world_.send_velocity(hal::VelocityCommand{}); }
+  const hal::OdometrySample& odometry() const { return odometry_; }
+  const hal::PanoramaFrame& newest() const { return frames_[newest_]; }
 
  private:
-  sim::SimWorld& world_;
+  hal::Sensors& sensors_;
+  hal::Base& base_;
+  hal::PanoramaFrame frames_[2];
+  int newest_ = 0;
+  hal::OdometrySample odometry_;
+};
+
+// Feeds perception the newest frame it has not processed yet (runs just before it).
+class PerceptionInputStage final : public rt::Stage {
+ public:
+  PerceptionInputStage(const SenseStage& sense, perception::Perception& p) : sense_(sense), p_(p) {}
+  void run(const rt::TickInfo& tick) noexcept override {
+    const hal::PanoramaFrame& frame = sense_.newest();
+    const bool fresh = frame.sequence > last_sequence_;
+    last_sequence_ = std::max(last_sequence_, frame.sequence);
+    p_.set_inputs(fresh ? &frame : nullptr, sense_.odometry(), tick.release_ns);
+  }
+
+ private:
+  const SenseStage& sense_;
+  perception::Perception& p_;
+  uint64_t last_sequence_ = 0;
+};
+
+// The route follower: route hint in, velocity command out.
+class RouteFollowerStage final : public rt::Stage {
+ public:
+  RouteFollowerStage(const SenseStage& sense, hal::Base& base, planning::RouteFollower& agent)
+      : sense_(sense), base_(base), agent_(agent) {}
+  void run(const rt::TickInfo&) noexcept override { command_ = agent_.step(sense_.odometry()); }
+  void commit() noexcept override { base_.send_velocity(command_); }
+  void on_overrun(rt::OverrunPolicy) noexcept override { base_.send_velocity(hal::VelocityCommand{}); }
+
+ private:
+  const SenseStage& sense_;
+  hal::Base& base_;
   planning::RouteFollower& agent_;
-  hal::PanoramaFrame frame_;
   hal::VelocityCommand command_;
 };
 
@@ -55,15 +90,25 @@ struct SimEpisode::Impl {
   rt::MonotonicClock stage_timer;
   rt::Executive executive{clock};
   sim::SimWorld world;
+  std::unique_ptr<perception::Perception> perception;
   planning::RouteFollower route_follower;
   std::unique_ptr<SimStepStage> sim_stage;
+  std::unique_ptr<SenseStage> sense_stage;
+  std::unique_ptr<PerceptionInputStage> perception_input_stage;
   std::unique_ptr<RouteFollowerStage> agent_stage;
+  EpisodeOptions options;
+  int64_t wall_start_ns = 0;
+  rt::RtSetupReport rt_report;
 };
 
 SimEpisode::SimEpisode() : impl_(std::make_unique<Impl>()) {}
-SimEpisode::~SimEpisode() = default;
+SimEpisode::~SimEpisode() {
+  if (impl_->perception) impl_->perception->stop();
+}
 
 const sim::SimWorld& SimEpisode::world() const { return impl_->world; }
+const perception::Perception* SimEpisode::perception() const { return impl_->perception.get(); }
+const rt::Executive& SimEpisode::executive() const { return impl_->executive; }
 
 rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& options) {
   const auto& names = episode_agent_names();
@@ -71,31 +116,67 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
     return {rt::StatusCode::kInvalidArgument, "unknown agent"};
   }
   Impl& m = *impl_;
+  m.options = options;
   if (rt::Status s = m.world.configure(options.sim, episode, options.seed); !s) return s;
-  m.route_follower.reset(m.world.mission());
-  m.sim_stage = std::make_unique<SimStepStage>(m.world);
-  m.agent_stage = std::make_unique<RouteFollowerStage>(m.world, m.route_follower);
   if (rt::Status s = m.executive.configure({.period_ns = options.sim.period_ns, .stage_timer = &m.stage_timer}); !s) {
     return s;
   }
-  m.executive.add_stage({.name = "sim"}, *m.sim_stage);
-  m.executive.add_stage({.name = "agent", .budget_ns = options.sim.period_ns}, *m.agent_stage);
+  m.sim_stage = std::make_unique<SimStepStage>(m.world);
+  m.sense_stage = std::make_unique<SenseStage>(m.world, m.world);
+  m.executive.add_stage(task_spec(Task::kSim), *m.sim_stage);
+  m.executive.add_stage(task_spec(Task::kSense), *m.sense_stage);
+
+  if (options.perception) {
+    m.perception = std::make_unique<perception::Perception>();
+    m.perception->configure(options.perception_params, m.world.camera_spec(), m.world.limits());
+    m.perception->start(options.worker_timing);
+    m.perception_input_stage = std::make_unique<PerceptionInputStage>(*m.sense_stage, *m.perception);
+    rt::StageSpec input = task_spec(Task::kScan);
+    input.name = "perception_input";
+    input.budget_ns = 0;
+    input.grouped = false;
+    m.executive.add_stage(input, *m.perception_input_stage);
+    m.executive.add_stage(task_spec(Task::kScan), m.perception->scan_stage());
+    m.executive.add_stage(task_spec(Task::kWaypoints), m.perception->waypoint_stage());
+    m.executive.add_stage(task_spec(Task::kTracking), m.perception->tracking_stage());
+    m.executive.add_stage(task_spec(Task::kForecast), m.perception->forecast_stage());
+    m.executive.add_stage(task_spec(Task::kMapping), m.perception->mapping_stage());
+  }
+
+  m.route_follower.reset(m.world.mission());
+  m.agent_stage = std::make_unique<RouteFollowerStage>(*m.sense_stage, m.world, m.route_follower);
+  m.executive.add_stage(task_spec(Task::kAgent), *m.agent_stage);
   return rt::Status::ok();
 }
 
-EpisodeOutcome SimEpisode::run() {
+void SimEpisode::start() {
+  impl_->wall_start_ns = rt::monotonic_now_ns();
+  impl_->executive.activate(impl_->options.rt_setup, &impl_->rt_report);
+}
+
+bool SimEpisode::step() { return !impl_->world.done() && impl_->executive.step(); }
+
+EpisodeOutcome SimEpisode::finish() {
   Impl& m = *impl_;
   EpisodeOutcome out;
-  const int64_t wall_start = rt::monotonic_now_ns();
-  m.executive.activate();
-  while (!m.world.done() && m.executive.step()) {
-  }
   m.executive.deactivate();
-  out.wall_s = rt::ns_to_s(rt::monotonic_now_ns() - wall_start);
+  out.wall_s = rt::ns_to_s(rt::monotonic_now_ns() - m.wall_start_ns);
   out.ticks = m.executive.ticks_run();
   out.deadline_misses = m.executive.total_misses();
   out.metrics = m.world.metrics();
+  out.rt_setup = m.rt_report;
+  if (m.perception) {
+    out.map_saved = m.perception->stop(m.options.save_map_path);
+    out.perception = m.perception->counters();
+  }
   return out;
+}
+
+EpisodeOutcome SimEpisode::run() {
+  start();
+  while (step()) {
+  }
+  return finish();
 }
 
 }  // namespace ahead::firmware

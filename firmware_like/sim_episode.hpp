@@ -1,13 +1,18 @@
 // Composition root for one simulated episode: wires the simulated HAL (SimWorld) to the
-// periodic executive on a simulated clock (lockstep) and an agent. The loop per tick:
-// sim step -> read odometry (and the panorama when one is due) -> agent -> base command.
+// periodic executive on a simulated clock (lockstep), perception and an agent. Per tick:
+// sim step -> sense (odometry, newest panorama) -> perception (at the camera rate:
+// scan, waypoints and paths, tracking, forecast, mapping hand-off) -> agent -> base.
 #pragma once
 
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "perception/pipeline.hpp"
+#include "rt/executive.hpp"
+#include "rt/rt_setup.hpp"
 #include "rt/status.hpp"
+#include "rt/worker_channel.hpp"
 #include "sim_hal/episode.hpp"
 #include "sim_hal/sim_world.hpp"
 
@@ -20,6 +25,13 @@ struct EpisodeOptions {
   std::string agent = "route-follower";
   uint64_t seed = 1;
   sim::SimConfig sim;
+  bool perception = false;        // run perception even if the agent does not need it
+  perception::PerceptionParams perception_params;
+  std::string save_map_path;      // write the octree here at the end (.bt)
+  // Lockstep (default) makes the mapping thread's results deterministic; real-time
+  // timing lets the loop run ahead of it (benches that measure the loop's own time).
+  rt::TimingMode worker_timing = rt::TimingMode::kLockstep;
+  const rt::RtSetupRequest* rt_setup = nullptr;  // RT setup of the loop thread at start()
 };
 
 struct EpisodeOutcome {
@@ -27,17 +39,28 @@ struct EpisodeOutcome {
   uint64_t ticks = 0;
   uint64_t deadline_misses = 0;
   double wall_s = 0.0;  // host time the episode took
+  perception::PerceptionCounters perception;
+  bool map_saved = true;
+  rt::RtSetupReport rt_setup;  // what start() achieved (when a setup was requested)
 };
 
 class SimEpisode {
  public:
   SimEpisode();
   ~SimEpisode();
-  // Set-up (allocates): the world, the agent, the executive and its stages.
+  // Set-up (allocates): the world, perception and its mapping thread, the agent, the
+  // executive and its stages.
   rt::Status setup(const sim::Episode& episode, const EpisodeOptions& options);
-  // Runs the loop until the episode ends (STOP or the time limit).
+  // Runs the loop until the episode ends (STOP or the time limit): start(), step()
+  // until it returns false, finish().
   EpisodeOutcome run();
+  void start();
+  bool step();  // one tick; false once the episode is over
+  EpisodeOutcome finish();
+
   const sim::SimWorld& world() const;
+  const perception::Perception* perception() const;  // null when not running
+  const rt::Executive& executive() const;
 
  private:
   struct Impl;

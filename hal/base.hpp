@@ -6,15 +6,6 @@
 
 namespace ahead::hal {
 
-struct BaseLimits {
-  double radius_m = 0.1;                 // footprint disc (HA-VLN agent radius)
-  double max_linear_mps = 0.5;
-  double max_reverse_mps = 0.1;
-  double max_angular_radps = 1.2;
-  double max_linear_accel_mps2 = 1.0;
-  double max_angular_accel_radps2 = 4.0;
-};
-
 class Base {
  public:
   virtual ~Base() = default;

@@ -28,6 +28,16 @@ struct OdometrySample {
   double angular_radps = 0.0;  // measured yaw rate
 };
 
+// What the base can do (the planners and the simulated plant both respect it).
+struct BaseLimits {
+  double radius_m = 0.1;                 // footprint disc (HA-VLN agent radius)
+  double max_linear_mps = 0.5;
+  double max_reverse_mps = 0.1;
+  double max_angular_radps = 1.2;
+  double max_linear_accel_mps2 = 1.0;
+  double max_angular_accel_radps2 = 4.0;
+};
+
 // Wraps an angle to (-pi, pi].
 inline double wrap_angle(double a_rad) {
   a_rad = std::remainder(a_rad, 2.0 * std::numbers::pi);

@@ -53,6 +53,8 @@ bool Executive::step() noexcept {
 
   const Clock& timer = config_.stage_timer ? *config_.stage_timer : clock_;
   const bool separate_timer = &timer != &clock_;
+  int64_t tick_compute_ns = 0, group_compute_ns = 0;
+  bool group_ran = false;
   for (size_t i = 0; i < stage_count_; ++i) {
     Entry& entry = stages_[i];
     if (tick_ % entry.spec.divisor != entry.spec.phase) continue;
@@ -63,6 +65,11 @@ bool Executive::step() noexcept {
     const int64_t timer_end = separate_timer ? timer.now_ns() : sched_end;
 
     StageStats& stats = entry.stats;
+    tick_compute_ns += timer_end - timer_start;
+    if (entry.spec.grouped) {
+      group_compute_ns += timer_end - timer_start;
+      group_ran = true;
+    }
     ++stats.runs;
     stats.time_ns.add(static_cast<double>(timer_end - timer_start));
     stats.time_hist.record(timer_end - timer_start);
@@ -73,6 +80,8 @@ bool Executive::step() noexcept {
       entry.stage->commit();
     }
   }
+  tick_compute_.record(tick_compute_ns);
+  if (group_ran) group_compute_.record(group_compute_ns);
   ++tick_;
   ++ticks_run_;
   return true;
@@ -98,6 +107,8 @@ Status Executive::deactivate() noexcept {
 void Executive::reset_stats() noexcept {
   for (size_t i = 0; i < stage_count_; ++i) stages_[i].stats = StageStats{};
   wakeup_latency_.reset();
+  tick_compute_.reset();
+  group_compute_.reset();
   ticks_run_ = 0;
   cycle_slips_ = 0;
 }

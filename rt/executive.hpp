@@ -52,6 +52,7 @@ struct StageSpec {
   uint32_t divisor = 1;        // rate group: every divisor-th tick ...
   uint32_t phase = 0;          // ... on ticks where tick % divisor == phase
   OverrunPolicy overrun = OverrunPolicy::kDropResult;
+  bool grouped = false;        // counted in group_compute() (e.g. the perception stages)
 };
 
 struct StageStats {
@@ -93,6 +94,10 @@ class Executive {
   uint64_t ticks_run() const noexcept { return ticks_run_; }
   uint64_t cycle_slips() const noexcept { return cycle_slips_; }  // releases skipped
   const LatencyHistogram& wakeup_latency() const noexcept { return wakeup_latency_; }
+  // Sum of the stage times of each tick (on the measuring clock), of all stages and of
+  // the grouped ones (ticks where a grouped stage ran).
+  const LatencyHistogram& tick_compute() const noexcept { return tick_compute_; }
+  const LatencyHistogram& group_compute() const noexcept { return group_compute_; }
   size_t stage_count() const noexcept { return stage_count_; }
   const StageSpec& stage_spec(size_t i) const noexcept { return stages_[i].spec; }
   const StageStats& stage_stats(size_t i) const noexcept { return stages_[i].stats; }
@@ -116,6 +121,8 @@ class Executive {
   uint64_t ticks_run_ = 0;
   uint64_t cycle_slips_ = 0;
   LatencyHistogram wakeup_latency_;
+  LatencyHistogram tick_compute_;
+  LatencyHistogram group_compute_;
   RtSetupReport rt_report_;
 };
 

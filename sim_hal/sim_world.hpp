@@ -58,6 +58,9 @@ class SimWorld final : public hal::Sensors, public hal::Base, public hal::Missio
   enum class DiscreteAction : uint8_t { kStop, kForward, kTurnLeft, kTurnRight };
   void apply_discrete_action(DiscreteAction action) noexcept;
 
+  // Benches only: moves the robot (stopped) to a pose without simulating the way there.
+  void teleport_robot(const hal::Pose2D& pose) noexcept { plant_.configure(config_.base, pose); }
+
   bool done() const noexcept { return done_; }
   int64_t time_ns() const noexcept { return time_ns_; }
   double time_s() const noexcept { return static_cast<double>(time_ns_) * 1e-9; }

@@ -12,6 +12,7 @@ target_link_libraries(ahead_cli_support PUBLIC nlohmann_json::nlohmann_json ahea
 add_executable(ahead
   ahead/main.cpp
   ahead/cmd_bench.cpp
+  ahead/cmd_bench_perception.cpp
   ahead/cmd_episode.cpp)
 target_include_directories(ahead PRIVATE ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(ahead PRIVATE ahead_firmware ahead_cli_support ahead_warnings)

@@ -4,12 +4,14 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <chrono>
 #include <thread>
 #include <vector>
 
 #include "rt/spsc_ring.hpp"
 #include "rt/triple_buffer.hpp"
 #include "rt/versioned_slot.hpp"
+#include "rt/worker_channel.hpp"
 
 namespace ahead::rt {
 namespace {
@@ -128,6 +130,92 @@ TEST(HandoffStress, VersionedSlotsNeverTornUnderConcurrentWriters) {
   for (size_t s = 0; s < kSlots; ++s) total_versions += pool.version(s);
   EXPECT_EQ(total_versions, 3 * (kItems / 4));  // every write landed exactly once
   RecordProperty("busy_reads", static_cast<int>(busy));
+}
+
+}  // namespace
+}  // namespace ahead::rt
+
+namespace ahead::rt {
+namespace {
+
+struct Job {
+  uint64_t value;
+};
+
+// An echo worker: result = request + 1, on its own thread.
+void echo_worker(WorkerChannel<Job, Job>& channel, const std::atomic<bool>& stop) {
+  while (const Job* job = channel.wait_for_request(stop)) {
+    channel.result_buffer().value = job->value + 1;
+    channel.publish();
+  }
+}
+
+TEST(HandoffStress, WorkerChannelLockstepSeesEveryResultExactlyAtItsTime) {
+  WorkerChannel<Job, Job> channel;
+  channel.configure(TimingMode::kLockstep, 30);
+  std::atomic<bool> stop{false};
+  std::thread worker([&] { echo_worker(channel, stop); });
+  uint64_t results = 0, wrong = 0, early = 0;
+  Job out{};
+  for (int64_t now = 0; now < 200'000; now += 10) {
+    if (!channel.busy()) {
+      channel.request_buffer().value = static_cast<uint64_t>(now);
+      channel.submit(now);
+    }
+    if (channel.poll(now, out)) {
+      ++results;
+      if (out.value != static_cast<uint64_t>(channel.submitted_ns()) + 1) ++wrong;
+      if (now != channel.submitted_ns() + 30) ++early;
+    }
+  }
+  stop.store(true);
+  channel.wake();
+  worker.join();
+  EXPECT_EQ(wrong, 0u);
+  EXPECT_EQ(early, 0u);  // lockstep: visible at submit + 30, never before, never after
+  EXPECT_EQ(results, 200'000u / 40);
+}
+
+TEST(HandoffStress, WorkerChannelRealTimeNeverBlocksTheLoop) {
+  WorkerChannel<Job, Job> channel;
+  channel.configure(TimingMode::kRealTime, 0, 20'000);
+  std::atomic<bool> stop{false};
+  std::thread worker([&] { echo_worker(channel, stop); });
+  uint64_t results = 0, wrong = 0, submitted = 0;
+  Job out{};
+  const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(300);
+  uint64_t next = 1;
+  while (std::chrono::steady_clock::now() < end) {
+    if (!channel.busy()) {
+      channel.request_buffer().value = next++;
+      if (channel.submit(0)) ++submitted;
+    }
+    if (channel.poll(0, out)) {
+      ++results;
+      if (out.value != next) ++wrong;  // the answer to the last request
+    }
+  }
+  stop.store(true);
+  channel.wake();
+  worker.join();
+  EXPECT_EQ(wrong, 0u);
+  EXPECT_GT(results, 10u);
+  EXPECT_GE(submitted, results);
+}
+
+TEST(HandoffStress, WorkerChannelStopsPromptlyWhateverTheWorkerIsDoing) {
+  for (int round = 0; round < 200; ++round) {
+    WorkerChannel<Job, Job> channel;
+    channel.configure(round % 2 ? TimingMode::kLockstep : TimingMode::kRealTime, 0, 10'000);
+    std::atomic<bool> stop{false};
+    std::thread worker([&] { echo_worker(channel, stop); });
+    if (round % 3 == 0) {
+      channel.submit(0);
+    }
+    stop.store(true);
+    channel.wake();
+    worker.join();  // hangs (and the test times out) if a wake-up can be lost
+  }
 }
 
 }  // namespace

@@ -276,6 +276,8 @@ void add_bench_commands(CLI::App& app, int& exit_code) {
       ->check(CLI::PositiveNumber);
   simb->add_option("--json", sim_options->json_path, "Also write the results as JSON");
   simb->callback([sim_options, &exit_code] { exit_code = run_bench_sim(*sim_options); });
+
+  add_perception_bench_commands(*bench, exit_code);
 }
 
 }  // namespace ahead::cli

@@ -28,6 +28,8 @@ struct EpisodeCliOptions {
   bool list = false;
   bool no_route_hint = false;
   bool people_see_robot = false;
+  bool perception = false;
+  std::string save_map;
 };
 
 int fail_input(const std::string& message) {
@@ -42,7 +44,7 @@ int run_episode_command(const EpisodeCliOptions& o) {
   }
   if (o.scenario.empty() == o.episodes.empty()) return fail_input("give exactly one of --scenario NAME or --episodes SPEC");
   if (!o.episodes.empty() && o.index < 0) return fail_input("--episodes needs --index I (the record in the file)");
-  for (const std::string& path : {o.render_png, o.video_mp4, o.json_path}) {
+  for (const std::string& path : {o.render_png, o.video_mp4, o.json_path, o.save_map}) {
     if (path.empty()) continue;
     const auto parent = std::filesystem::absolute(path).parent_path();
     if (!std::filesystem::is_directory(parent)) return fail_input("output folder " + parent.string() + " does not exist");
@@ -67,6 +69,8 @@ int run_episode_command(const EpisodeCliOptions& o) {
   options.seed = o.seed;
   options.sim.route_hint = !o.no_route_hint;
   options.sim.crowd.see_robot = o.people_see_robot;
+  options.perception = o.perception || !o.save_map.empty();
+  options.save_map_path = o.save_map;
   firmware::SimEpisode run;
   if (rt::Status s = run.setup(episode, options); !s) return fail_input(std::string("set-up failed: ") + s.message());
   const firmware::EpisodeOutcome outcome = run.run();
@@ -83,6 +87,17 @@ int run_episode_command(const EpisodeCliOptions& o) {
               100 * m.intimate_frac, 100 * m.personal_frac, m.wait_time_s);
   std::printf("  %llu ticks in %.3f s wall (%.0fx real time)\n", static_cast<unsigned long long>(outcome.ticks),
               outcome.wall_s, outcome.wall_s > 0 ? m.time_s / outcome.wall_s : 0.0);
+  if (const perception::Perception* p = run.perception()) {
+    const perception::PerceptionCounters& c = outcome.perception;
+    std::printf("  perception: %llu frames (%llu missing, %llu stale, %llu empty), %llu map updates, %zu tracks at the end\n",
+                static_cast<unsigned long long>(c.frames), static_cast<unsigned long long>(c.missing_frames),
+                static_cast<unsigned long long>(c.stale_frames), static_cast<unsigned long long>(c.empty_frames),
+                static_cast<unsigned long long>(c.map_updates), p->tracks().tracks.size());
+  }
+  if (!outcome.map_saved) {
+    std::fprintf(stderr, "ahead episode: cannot write the map to %s\n", o.save_map.c_str());
+    return kExitFailure;
+  }
 
   if (!o.render_png.empty()) {
     const std::string tmp = o.render_png + ".tmp.png";
@@ -130,6 +145,8 @@ void add_episode_command(CLI::App& app, int& exit_code) {
   cmd->add_flag("--list-scenarios", o->list, "List the built-in scenarios and exit");
   cmd->add_flag("--no-route-hint", o->no_route_hint, "Do not give agents the route");
   cmd->add_flag("--people-see-robot", o->people_see_robot, "People avoid the robot (default: they do not)");
+  cmd->add_flag("--perception", o->perception, "Run perception even if the agent does not need it");
+  cmd->add_option("--save-map", o->save_map, "Write the static map (OctoMap binary .bt) at the end; implies --perception");
   cmd->callback([o, &exit_code] { exit_code = run_episode_command(*o); });
 }
 

@@ -1,7 +1,10 @@
 #include "tools/ahead/episode_source.hpp"
 
 #include <cstdlib>
+#include <algorithm>
 #include <filesystem>
+
+#include "rt/random.hpp"
 
 #include "ahead/version.hpp"
 #include "sim_hal/scenarios.hpp"
@@ -11,6 +14,10 @@ namespace ahead::cli {
 std::string default_data_dir() {
   const char* env = std::getenv("AHEAD_DATA");
   return env && *env ? env : kDefaultDataDir;
+}
+
+bool data_available(const std::string& data_dir) {
+  return std::filesystem::is_directory(data_dir + "/Matterport3DSimulator/connectivity");
 }
 
 bool load_episode_set(const std::string& spec, const std::string& data_dir, int only_index, EpisodeSet& out,
@@ -73,6 +80,20 @@ bool load_episode_set(const std::string& spec, const std::string& data_dir, int 
     }
   }
   return true;
+}
+
+void sample_episodes(EpisodeSet& set, int n, uint64_t seed) {
+  if (n <= 0 || static_cast<size_t>(n) >= set.episodes.size()) return;
+  std::vector<size_t> order(set.episodes.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  rt::Rng rng(rt::derive_seed(seed, 77));
+  for (size_t i = order.size() - 1; i > 0; --i) std::swap(order[i], order[rng.below(i + 1)]);
+  order.resize(static_cast<size_t>(n));
+  std::sort(order.begin(), order.end());
+  std::vector<sim::Episode> kept;
+  kept.reserve(order.size());
+  for (size_t i : order) kept.push_back(std::move(set.episodes[i]));
+  set.episodes = std::move(kept);
 }
 
 }  // namespace ahead::cli

@@ -12,6 +12,7 @@
 namespace ahead::cli {
 
 std::string default_data_dir();  // $AHEAD_DATA or the compiled-in shared folder
+bool data_available(const std::string& data_dir);  // the folder has the connectivity graphs
 
 struct EpisodeSet {
   std::string spec;                   // as given
@@ -26,5 +27,9 @@ struct EpisodeSet {
 // false with a one-line error (naming the file) on bad input.
 bool load_episode_set(const std::string& spec, const std::string& data_dir, int only_index, EpisodeSet& out,
                       std::string& error, const sim::Mp3dWorldParams& world = {});
+
+// Keeps n episodes drawn with the seed (a seeded shuffle, then file order restored);
+// all of them when n <= 0 or n >= the number loaded.
+void sample_episodes(EpisodeSet& set, int n, uint64_t seed);
 
 }  // namespace ahead::cli

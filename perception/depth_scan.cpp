@@ -1,0 +1,139 @@
+#include "perception/depth_scan.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+namespace ahead::perception {
+namespace {
+constexpr double kBinRad = 2.0 * M_PI / kHeatAngleBins;
+}
+
+void DepthScan::configure(const hal::CameraSpec& camera, const DepthScanParams& params) {
+  camera_ = camera;
+  params_ = params;
+  const int w = camera.width_px, h = camera.height_px;
+  const double f = camera.focal_px();
+  column_offset_rad_.resize(static_cast<size_t>(w));
+  column_range_scale_.resize(static_cast<size_t>(w));
+  pixel_tan_elevation_.resize(static_cast<size_t>(w * h));
+  for (int c = 0; c < w; ++c) {
+    const double x = (c + 0.5 - camera.center_x_px()) / f;
+    column_offset_rad_[static_cast<size_t>(c)] = static_cast<float>(-std::atan(x));
+    column_range_scale_[static_cast<size_t>(c)] = static_cast<float>(std::sqrt(1.0 + x * x));
+    for (int r = 0; r < h; ++r) {
+      const double y_up = (camera.center_y_px() - (r + 0.5)) / f;
+      pixel_tan_elevation_[static_cast<size_t>(c * h + r)] = static_cast<float>(y_up / std::sqrt(1.0 + x * x));
+    }
+  }
+  hits_.resize(static_cast<size_t>(camera.views * w * h));
+  map_points_.clear();
+  map_points_.reserve(params.max_map_points);
+}
+
+DepthScanStats DepthScan::process(const hal::PanoramaFrame& frame) noexcept {
+  DepthScanStats stats;
+  pose_ = frame.pose;
+  bev_origin_ = GridWindow<kBevCells>::centred_on(pose_.x_m, pose_.y_m);
+  band_count_.fill(0);
+  candidate_count_.fill(0);
+  candidate_sum_x_.fill(0.0);
+  candidate_sum_y_.fill(0.0);
+  const int w = camera_.width_px, h = camera_.height_px;
+  const double eye = camera_.camera_height_m;
+  const auto n = static_cast<int32_t>(kBevCells);
+  size_t hit_count = 0;
+
+  for (int v = 0; v < camera_.views; ++v) {
+    const cv::Mat& depth = frame.depth_m[static_cast<size_t>(v)];
+    const double view_yaw = camera_.view_yaw_rad(v);
+    for (int c = 0; c < w; ++c) {
+      const double azimuth = view_yaw + column_offset_rad_[static_cast<size_t>(c)];
+      const double world_yaw = pose_.yaw_rad + azimuth;
+      const double cos_a = std::cos(world_yaw), sin_a = std::sin(world_yaw);
+      long bin = std::lround(azimuth / kBinRad) % static_cast<long>(kHeatAngleBins);
+      if (bin < 0) bin += static_cast<long>(kHeatAngleBins);
+      const float scale = column_range_scale_[static_cast<size_t>(c)];
+
+      // The current vertical surface (run of rows at one range), bottom to top.
+      bool in_run = false;
+      double run_range = 0.0, run_top = 0.0;
+      size_t run_first_hit = hit_count;
+      auto end_run = [&](bool reaches_image_top) {
+        if (!in_run) return;
+        const bool structure = reaches_image_top || run_top > params_.structure_height_m;
+        for (size_t i = run_first_hit; i < hit_count; ++i) hits_[i].structure = structure;
+        in_run = false;
+      };
+      for (int r = h - 1; r >= 0; --r) {
+        ++stats.pixels;
+        const float z = depth.at<float>(r, c);
+        if (!(z >= camera_.min_depth_m && z <= camera_.max_depth_m)) {  // also rejects NaN
+          ++stats.invalid;
+          end_run(false);
+          continue;
+        }
+        ++stats.valid;
+        const double s = z * scale;
+        const double height = eye + s * pixel_tan_elevation_[static_cast<size_t>(c * h + r)];
+        if (height < params_.obstacle_min_height_m || s > params_.max_range_m) {  // floor, or too far
+          end_run(false);
+          continue;
+        }
+        const double tolerance = params_.run_tolerance_m + params_.run_tolerance_per_m * s;
+        if (!in_run || std::abs(s - run_range) > tolerance) {
+          end_run(false);
+          in_run = true;
+          run_first_hit = hit_count;
+          run_top = height;
+        }
+        run_range = s;
+        run_top = std::max(run_top, height);
+        if (height <= params_.obstacle_max_height_m) {
+          const double x = pose_.x_m + s * cos_a, y = pose_.y_m + s * sin_a;
+          const int32_t col = lattice_index(x) - bev_origin_.ix, row = lattice_index(y) - bev_origin_.iy;
+          const bool inside = col >= 0 && row >= 0 && col < n && row < n;
+          hits_[hit_count++] = {inside ? row * n + col : -1, static_cast<uint16_t>(bin), true, static_cast<float>(s),
+                                static_cast<float>(x), static_cast<float>(y), static_cast<float>(height)};
+        }
+      }
+      end_run(true);  // a surface still going at the top row has an unknown (tall) top
+    }
+  }
+  stats.empty = stats.valid == 0;
+
+  structure_range_m_.fill(static_cast<float>(params_.max_range_m));
+  size_t structure_hits = 0;
+  for (size_t i = 0; i < hit_count; ++i) {
+    const PixelHit& hit = hits_[i];
+    if (hit.cell >= 0) {
+      ++band_count_[static_cast<size_t>(hit.cell)];
+      if (!hit.structure) {
+        ++candidate_count_[static_cast<size_t>(hit.cell)];
+        candidate_sum_x_[static_cast<size_t>(hit.cell)] += hit.x_m;
+        candidate_sum_y_[static_cast<size_t>(hit.cell)] += hit.y_m;
+      }
+    }
+    if (!hit.structure) continue;
+    structure_range_m_[hit.bin] = std::min(structure_range_m_[hit.bin], hit.range_m);
+    if (hit.cell >= 0) ++structure_hits;
+  }
+  for (size_t i = 0; i < class_.size(); ++i) {
+    const uint16_t candidates = candidate_count_[i], structure = static_cast<uint16_t>(band_count_[i] - candidates);
+    class_[i] = candidates >= params_.min_points_per_cell && candidates > structure ? kCandidate
+                : structure > 0                                                    ? kStructure
+                                                                                   : kFree;
+  }
+  // A deterministic, even subsample of the structure returns for the map.
+  map_points_.clear();
+  const size_t stride = std::max<size_t>(1, (structure_hits + params_.max_map_points - 1) / params_.max_map_points);
+  size_t k = 0;
+  for (size_t i = 0; i < hit_count && map_points_.size() < params_.max_map_points; ++i) {
+    const PixelHit& hit = hits_[i];
+    if (hit.cell < 0 || !hit.structure) continue;
+    if (k++ % stride == 0) map_points_.push_back({hit.x_m, hit.y_m, hit.z_m});
+  }
+  return stats;
+}
+
+}  // namespace ahead::perception

@@ -1,0 +1,56 @@
+// MappingWorker: the non-RT mapping thread. The loop hands it a scan's structure points
+// about every 0.5 s (submit) and picks up the new static grid when it is ready (poll),
+// both wait-free in real-time mode; in lockstep mode the grid becomes visible a modelled
+// latency after the scan. The loop never touches the octree.
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <string>
+#include <thread>
+
+#include "perception/depth_scan.hpp"
+#include "perception/grid.hpp"
+#include "perception/static_map.hpp"
+#include "rt/worker_channel.hpp"
+
+namespace ahead::perception {
+
+struct MappingRequest {
+  int64_t stamp_ns = 0;
+  hal::Pose2D pose;
+  uint32_t count = 0;
+  std::array<MapPoint, kMaxMapPoints> points{};
+};
+
+class MappingWorker {
+ public:
+  ~MappingWorker() { stop(); }
+  // Set-up (allocates): a fresh map and the thread.
+  void start(const MappingParams& params, rt::TimingMode mode);
+  // Joins the thread; writes the octree to save_path (.bt) first if given. False when
+  // the file could not be written.
+  bool stop(const std::string& save_path = "");
+
+  // Loop side: hands over the scan's structure points if the worker is free and a
+  // mapping period has passed; true when submitted.
+  bool maybe_submit(const DepthScan& scan, int64_t now_ns) noexcept;
+  // A new grid, if one is visible at now_ns.
+  bool poll(int64_t now_ns, StaticGrid& out) noexcept { return channel_.poll(now_ns, out); }
+  uint64_t jobs() const { return channel_.submitted(); }
+  uint64_t refused() const { return channel_.refused(); }
+
+ private:
+  void run();
+
+  MappingParams params_;
+  StaticMapper mapper_;
+  rt::WorkerChannel<MappingRequest, StaticGrid> channel_;
+  std::thread thread_;
+  std::atomic<bool> stop_{false};
+  int64_t last_submit_ns_ = INT64_MIN / 2;
+  uint64_t version_ = 0;
+  bool running_ = false;
+};
+
+}  // namespace ahead::perception

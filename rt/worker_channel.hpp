@@ -1,0 +1,118 @@
+// WorkerChannel: one request in flight from the loop to a non-RT worker thread, and its
+// result back. The loop side is wait-free in real-time mode: submit() refuses (and
+// counts) while the worker is busy, poll() takes a finished result if there is one.
+//
+// Lockstep mode (simulated clock) models the worker's latency instead of measuring it:
+// a result becomes visible exactly at submit time + modelled latency, and if the worker
+// has not finished by then in wall time the loop waits for it (the simulated clock
+// stands still meanwhile), so a run is bit-identical whatever the host's load.
+//
+// Ownership passes through one atomic state word: the request belongs to the worker
+// from kRequested to kDone, the result to the loop from kDone until the next submit.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <thread>
+#include <type_traits>
+
+namespace ahead::rt {
+
+enum class TimingMode : uint8_t { kRealTime, kLockstep };
+
+template <typename Request, typename Result>
+class WorkerChannel {
+  static_assert(std::is_trivially_copyable_v<Request> && std::is_trivially_copyable_v<Result>);
+  enum State : uint32_t { kIdle, kRequested, kWorking, kDone };
+  static_assert(std::atomic<uint32_t>::is_always_lock_free);
+
+ public:
+  void configure(TimingMode mode, int64_t modelled_latency_ns, int64_t worker_poll_ns = 1'000'000) {
+    mode_ = mode;
+    latency_ns_ = modelled_latency_ns;
+    poll_ns_ = worker_poll_ns;
+  }
+
+  // Loop side ---------------------------------------------------------------------
+  // The request buffer to fill before submit() (only while !busy()).
+  Request& request_buffer() noexcept { return request_; }
+  bool busy() const noexcept { return state_.load(std::memory_order_acquire) != kIdle; }
+  // Hands request_buffer() to the worker; false (counted) while a request is in flight.
+  bool submit(int64_t now_ns) noexcept {
+    if (state_.load(std::memory_order_acquire) != kIdle) {
+      ++refused_;
+      return false;
+    }
+    submitted_ns_ = now_ns;
+    state_.store(kRequested, std::memory_order_release);
+    ++submitted_;
+    if (mode_ == TimingMode::kLockstep) wake();  // lockstep is not real time: a futex wake is fine
+    return true;
+  }
+  // The result visible at now_ns, if a new one is: true and out filled.
+  bool poll(int64_t now_ns, Result& out) noexcept {
+    uint32_t s = state_.load(std::memory_order_acquire);
+    if (s == kIdle) return false;
+    if (mode_ == TimingMode::kLockstep) {
+      if (now_ns < submitted_ns_ + latency_ns_) return false;
+      while (s != kDone) {  // the worker is late in wall time: the simulation waits
+        state_.wait(s, std::memory_order_acquire);
+        s = state_.load(std::memory_order_acquire);
+      }
+    } else if (s != kDone) {
+      return false;
+    }
+    out = result_;
+    state_.store(kIdle, std::memory_order_release);
+    return true;
+  }
+  int64_t submitted_ns() const noexcept { return submitted_ns_; }
+  uint64_t submitted() const noexcept { return submitted_; }
+  uint64_t refused() const noexcept { return refused_; }
+
+  // Worker side -------------------------------------------------------------------
+  // Waits for a request (polling in real-time mode, so the loop never makes a wake-up
+  // syscall); null when stop is set.
+  const Request* wait_for_request(const std::atomic<bool>& stop) noexcept {
+    for (;;) {
+      // Read the wake-up count first: a submit() or wake() after this read changes it,
+      // so the wait below cannot miss them.
+      const uint32_t seen = wakeups_.load(std::memory_order_acquire);
+      if (stop.load(std::memory_order_acquire)) return nullptr;
+      if (state_.load(std::memory_order_acquire) == kRequested) {
+        state_.store(kWorking, std::memory_order_release);
+        return &request_;
+      }
+      if (mode_ == TimingMode::kLockstep) {
+        wakeups_.wait(seen, std::memory_order_acquire);
+      } else {
+        std::this_thread::sleep_for(std::chrono::nanoseconds(poll_ns_));
+      }
+    }
+  }
+  Result& result_buffer() noexcept { return result_; }
+  void publish() noexcept {
+    state_.store(kDone, std::memory_order_release);
+    state_.notify_all();
+  }
+  // Wakes a worker blocked in wait_for_request (after setting its stop flag).
+  void wake() noexcept {
+    wakeups_.fetch_add(1, std::memory_order_acq_rel);
+    wakeups_.notify_all();
+  }
+
+ private:
+  std::atomic<uint32_t> state_{kIdle};
+  std::atomic<uint32_t> wakeups_{0};
+  TimingMode mode_ = TimingMode::kRealTime;
+  int64_t latency_ns_ = 0;
+  int64_t poll_ns_ = 1'000'000;
+  int64_t submitted_ns_ = 0;
+  uint64_t submitted_ = 0;
+  uint64_t refused_ = 0;
+  Request request_{};
+  Result result_{};
+};
+
+}  // namespace ahead::rt

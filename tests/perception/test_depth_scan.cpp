@@ -1,0 +1,84 @@
+// DepthScan: structure ranges against the room's geometry, person-like cells where the
+// people are, bad pixels counted.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "perception/depth_scan.hpp"
+#include "tests/perception/perception_test_scenes.hpp"
+
+namespace ahead::perception {
+namespace {
+
+constexpr double kBinRad = 2 * M_PI / kHeatAngleBins;
+
+TEST(DepthScan, StructureRangePerBinMatchesTheRoom) {
+  const auto map = sim::testing::room(8.0, 6.0);
+  const hal::Pose2D pose{3.0, 2.0, 0.3};
+  const hal::PanoramaFrame frame = testing::render(*map, {}, pose);
+  DepthScan scan;
+  scan.configure(frame.spec, {});
+  const DepthScanStats stats = scan.process(frame);
+  EXPECT_FALSE(stats.empty);
+  EXPECT_EQ(stats.pixels, 12u * 64 * 64);
+  for (size_t b = 0; b < kHeatAngleBins; ++b) {
+    const double a = pose.yaw_rad + b * kBinRad;
+    const sim::RayHit hit = map->raycast(sim::Vec2(pose.x_m, pose.y_m), sim::Vec2(std::cos(a), std::sin(a)), 20);
+    // A bin spans +-1.5 deg: the nearest return in it can be a little closer.
+    EXPECT_LE(scan.structure_range_m()[b], hit.distance_m + 0.02) << "bin " << b;
+    EXPECT_GE(scan.structure_range_m()[b], hit.distance_m * 0.9 - 0.05) << "bin " << b;
+  }
+}
+
+TEST(DepthScan, PeopleAreCandidatesAndWallsAreStructure) {
+  const auto map = sim::testing::room(8.0, 6.0);
+  const hal::Pose2D pose{2.0, 3.0, 0.0};
+  const hal::PanoramaFrame frame = testing::render(*map, {testing::person_at(4.5, 3.0), testing::person_at(2.0, 1.0, 1)}, pose);
+  DepthScan scan;
+  scan.configure(frame.spec, {});
+  scan.process(frame);
+  const GridIndex o = scan.bev_origin();
+  auto class_at = [&](double x, double y) {
+    return scan.cell_class(static_cast<size_t>(lattice_index(x) - o.ix), static_cast<size_t>(lattice_index(y) - o.iy));
+  };
+  // The near surface of each person is person-like.
+  EXPECT_EQ(class_at(4.5 - 0.22, 3.0), DepthScan::kCandidate);
+  EXPECT_EQ(class_at(2.0, 1.0 + 0.22), DepthScan::kCandidate);
+  // Walls are structure; open floor is free.
+  EXPECT_EQ(class_at(5.0, 5.98), DepthScan::kStructure);  // the wall y = 6
+  EXPECT_EQ(class_at(1.0, 0.05), DepthScan::kStructure);  // the wall y = 0
+  EXPECT_EQ(class_at(3.3, 4.0), DepthScan::kFree);
+  // People are not structure: the free range toward the first one is the wall behind.
+  EXPECT_GT(scan.structure_range_m()[0], 5.5);
+  // Map points are structure returns, in the obstacle band, none on a person.
+  ASSERT_FALSE(scan.map_points().empty());
+  for (const MapPoint& p : scan.map_points()) {
+    EXPECT_GE(p.z_m, 0.1f);
+    EXPECT_LE(p.z_m, 1.8f);
+    EXPECT_GT(std::hypot(p.x_m - 4.5, p.y_m - 3.0), 0.4);
+  }
+}
+
+TEST(DepthScan, NanAndMissingPixelsAreCountedAndSkipped) {
+  const auto map = sim::testing::room(8.0, 6.0);
+  hal::PanoramaFrame frame = testing::render(*map, {}, {4.0, 3.0, 0.0});
+  DepthScan scan;
+  scan.configure(frame.spec, {});
+  for (int r = 0; r < 64; r += 2) {
+    for (int c = 0; c < 64; ++c) frame.depth_m[0].at<float>(r, c) = (c % 2) ? std::nanf("") : 0.0f;
+  }
+  frame.depth_m[1].at<float>(5, 5) = -3.0f;
+  frame.depth_m[1].at<float>(6, 5) = std::numeric_limits<float>::infinity();
+  const DepthScanStats stats = scan.process(frame);
+  EXPECT_EQ(stats.invalid, 32u * 64 + 2);
+  EXPECT_FALSE(stats.empty);
+  EXPECT_NEAR(scan.structure_range_m()[0], 4.0, 0.05);  // the other rows still see the wall
+  for (auto& d : frame.depth_m) d.setTo(std::nanf(""));
+  const DepthScanStats empty = scan.process(frame);
+  EXPECT_TRUE(empty.empty);
+  EXPECT_EQ(empty.invalid, empty.pixels);
+  EXPECT_TRUE(scan.map_points().empty());
+}
+
+}  // namespace
+}  // namespace ahead::perception

@@ -1,0 +1,184 @@
+// Perception in the closed loop over simulated episodes: tracks against the true
+// people, no allocation on the loop thread, bad frames handled and counted,
+// determinism with the mapping thread.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+
+#include "firmware_like/sim_episode.hpp"
+#include "perception/pipeline.hpp"
+#include "sim_hal/scenarios.hpp"
+#include "tests/perception/perception_test_scenes.hpp"
+#include "tests/support/alloc_counter.hpp"
+
+namespace ahead::perception {
+namespace {
+
+sim::Episode scenario(const std::string& name) {
+  sim::Episode e;
+  std::string error;
+  EXPECT_TRUE(sim::make_builtin_scenario(name, e, error)) << error;
+  return e;
+}
+
+firmware::EpisodeOptions with_perception(uint64_t seed = 1) {
+  firmware::EpisodeOptions o;
+  o.seed = seed;
+  o.perception = true;
+  return o;
+}
+
+// People the robot can see: within 4 m with a clear line of sight past the walls.
+bool visible(const sim::WorldMap& map, const hal::Pose2D& robot, const sim::Vec2& p) {
+  const sim::Vec2 origin(robot.x_m, robot.y_m), d = p - origin;
+  if (d.norm() > 4.0 || d.norm() < 0.4) return false;
+  return map.raycast(origin, d.normalized(), d.norm()).hit == false;
+}
+
+TEST(PerceptionLoop, TracksFollowThePeopleInSimulatedEpisodes) {
+  for (const char* name : {"circle_crossing", "crossing_flow", "doorway", "standing_group"}) {
+    firmware::SimEpisode run;
+    ASSERT_TRUE(run.setup(scenario(name), with_perception()));
+    run.start();
+    uint64_t tracks = 0, true_tracks = 0, visible_people = 0, found_people = 0;
+    for (int tick = 0; run.step(); ++tick) {
+      if (tick % 10 != 3 || tick < 20) continue;
+      const auto& world = run.world();
+      const TrackSet& ts = run.perception()->tracks();
+      for (const Track& t : ts.tracks) {
+        ++tracks;
+        for (const sim::PersonState& p : world.people()) {
+          if (std::hypot(p.position_m.x() - t.position.x_m, p.position_m.y() - t.position.y_m) < 0.5) {
+            ++true_tracks;
+            break;
+          }
+        }
+      }
+      for (const sim::PersonState& p : world.people()) {
+        if (!visible(world.map(), world.robot_pose(), p.position_m)) continue;
+        ++visible_people;
+        for (const Track& t : ts.tracks) {
+          if (std::hypot(p.position_m.x() - t.position.x_m, p.position_m.y() - t.position.y_m) < 0.5) {
+            ++found_people;
+            break;
+          }
+        }
+      }
+    }
+    run.finish();
+    ASSERT_GT(tracks, 0u) << name;
+    const double precision = static_cast<double>(true_tracks) / tracks;
+    const double recall = static_cast<double>(found_people) / visible_people;
+    EXPECT_GT(precision, 0.85) << name;
+    EXPECT_GT(recall, 0.7) << name;
+    RecordProperty(std::string(name) + "_precision", std::to_string(precision));
+    RecordProperty(std::string(name) + "_recall", std::to_string(recall));
+  }
+}
+
+TEST(PerceptionLoop, PathsAndForecastAreProducedEveryCameraFrame) {
+  firmware::SimEpisode run;
+  ASSERT_TRUE(run.setup(scenario("corridor_oncoming"), with_perception()));
+  const firmware::EpisodeOutcome out = run.run();
+  const PerceptionCounters& c = out.perception;
+  EXPECT_GT(c.frames, 1000u);  // 10 Hz over the 125 s the route follower stays stuck
+  EXPECT_EQ(c.stale_frames, 0u);
+  EXPECT_EQ(c.empty_frames, 0u);
+  EXPECT_LE(c.missing_frames, 1u);
+  EXPECT_GT(c.map_updates, 100u);  // about 2 Hz
+  EXPECT_FALSE(run.perception()->paths().paths.empty());
+}
+
+TEST(PerceptionLoop, LoopThreadAllocatesNothingAfterStart) {
+  if (!test::allocation_counting_supported()) GTEST_SKIP() << "allocation counting needs the plain allocator";
+  firmware::SimEpisode run;
+  ASSERT_TRUE(run.setup(scenario("dense_lobby"), with_perception()));
+  run.start();
+  for (int i = 0; i < 20; ++i) run.step();  // warm-up
+  test::start_counting_heap_ops();
+  int ticks = 0;
+  while (run.step()) ++ticks;
+  const test::HeapOps ops = test::stop_counting_heap_ops();
+  run.finish();
+  EXPECT_GT(ticks, 300);
+  EXPECT_EQ(ops.allocations, 0u);
+  EXPECT_EQ(ops.frees, 0u);
+  EXPECT_GT(run.perception()->counters().map_updates, 10u);  // the mapping thread did work meanwhile
+}
+
+TEST(PerceptionLoop, SameSeedSameTracksWithTheMappingThread) {
+  auto run_once = [](uint64_t seed) {
+    firmware::SimEpisode run;
+    EXPECT_TRUE(run.setup(scenario("crossing_flow"), with_perception(seed)));
+    run.run();
+    return std::make_pair(run.perception()->tracks(), run.world().robot_pose());
+  };
+  const auto a = run_once(7), b = run_once(7);
+  ASSERT_EQ(a.first.tracks.size(), b.first.tracks.size());
+  for (size_t i = 0; i < a.first.tracks.size(); ++i) {
+    EXPECT_EQ(std::memcmp(&a.first.tracks[i], &b.first.tracks[i], sizeof(Track)), 0) << i;
+  }
+  EXPECT_EQ(std::memcmp(&a.second, &b.second, sizeof(hal::Pose2D)), 0);
+}
+
+// Bad frames fed straight to the pipeline.
+class PerceptionInput : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    map_ = sim::testing::room(8, 6);
+    frame_ = testing::render(*map_, {testing::person_at(5.0, 3.0)}, {2.0, 3.0, 0.0}, 1'000'000'000);
+    p_.configure({}, frame_.spec, {});
+    p_.start(rt::TimingMode::kLockstep);
+  }
+  void TearDown() override { p_.stop(); }
+  void tick(const hal::PanoramaFrame* frame, int64_t now_ns) {
+    hal::OdometrySample odom;
+    odom.pose = frame_.pose;
+    p_.set_inputs(frame, odom, now_ns);
+    const rt::TickInfo info{};
+    for (rt::Stage* s : {&p_.scan_stage(), &p_.waypoint_stage(), &p_.tracking_stage(), &p_.forecast_stage(),
+                         &p_.mapping_stage()}) {
+      s->run(info);
+      s->commit();
+    }
+  }
+  std::shared_ptr<sim::WorldMap> map_;
+  hal::PanoramaFrame frame_;
+  Perception p_;
+};
+
+TEST_F(PerceptionInput, GoodFrameThenMissingStaleAndEmptyOnesKeepThePreviousPaths) {
+  tick(&frame_, 1'000'000'000);
+  ASSERT_TRUE(p_.fresh_this_tick());
+  const size_t paths = p_.paths().paths.size();
+  ASSERT_GT(paths, 0u);
+  const int64_t stamp = p_.paths().stamp_ns;
+
+  tick(nullptr, 1'100'000'000);
+  EXPECT_EQ(p_.counters().missing_frames, 1u);
+  tick(&frame_, 1'150'000'000);  // 150 ms old: older than 2 periods
+  EXPECT_EQ(p_.counters().stale_frames, 1u);
+  hal::PanoramaFrame empty = frame_;
+  for (auto& d : empty.depth_m) d = cv::Mat(64, 64, CV_32FC1, cv::Scalar(std::nanf("")));
+  empty.stamp_ns = 1'200'000'000;
+  tick(&empty, 1'200'000'000);
+  EXPECT_EQ(p_.counters().empty_frames, 1u);
+  EXPECT_EQ(p_.counters().invalid_pixels, 12u * 64 * 64);
+  EXPECT_FALSE(p_.fresh_this_tick());
+  EXPECT_EQ(p_.paths().paths.size(), paths);  // kept, and their stamp says how old
+  EXPECT_EQ(p_.paths().stamp_ns, stamp);
+  EXPECT_EQ(p_.counters().frames, 1u);
+}
+
+TEST_F(PerceptionInput, PartlyBrokenFrameStillWorks) {
+  hal::PanoramaFrame broken = frame_;
+  for (int v = 0; v < 12; v += 3) broken.depth_m[static_cast<size_t>(v)] = cv::Mat(64, 64, CV_32FC1, cv::Scalar(0.0f));
+  tick(&broken, 1'000'000'000);
+  EXPECT_TRUE(p_.fresh_this_tick());
+  EXPECT_EQ(p_.counters().invalid_pixels, 4u * 64 * 64);
+  EXPECT_GT(p_.paths().paths.size(), 0u);
+}
+
+}  // namespace
+}  // namespace ahead::perception
