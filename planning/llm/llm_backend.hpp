@@ -1,0 +1,93 @@
+// LLM backends: one blocking interface the planner workers (Brain, Cerebellum) call from
+// their own non-RT threads. Backends: openai (an OpenAI-compatible chat-completions
+// client on libcurl), replay (answers recorded earlier, exact prompt match), and the
+// recording wrapper that writes any backend's exchanges to JSONL. The deterministic
+// offline planner does not go through this interface (planning/offline_planner.hpp).
+//
+// Not real-time code: std::string and allocation are fine here; the loop never calls it.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace ahead::planning {
+
+struct ChatMessage {
+  std::string role;  // "system", "user" or "assistant"
+  std::string content;
+};
+
+struct LlmRequest {
+  std::string planner_role;          // "brain" or "cerebellum": selects the model, tags records
+  std::vector<ChatMessage> messages;
+  std::string schema_name;           // name of the structured-output schema (may be empty)
+  std::string json_schema;           // JSON Schema text the answer must follow (may be empty)
+  double temperature = 0.0;
+  int max_tokens = 400;
+};
+
+enum class LlmError {
+  kNone,
+  kTimeout,      // connect or total timeout (after retries)
+  kRateLimited,  // 429 after all retries
+  kHttpError,    // other non-2xx status after retries (5xx are retried, 4xx not)
+  kTransport,    // connection refused, DNS, TLS ...
+  kMalformed,    // the HTTP body is not the expected chat-completion JSON
+  kRefusal,      // the model refused (message.refusal)
+  kTruncated,    // finish_reason "length": the answer was cut off
+  kReplayMismatch,  // replay: the prompt differs from the recording
+  kConfig,       // missing API key, bad URL, unknown model role ...
+};
+
+const char* llm_error_name(LlmError error);
+
+struct LlmResponse {
+  bool ok = false;
+  std::string content;       // message.content (the model's answer text) when ok
+  LlmError error = LlmError::kNone;
+  std::string detail;        // one line, never contains the API key
+  int http_status = 0;       // last HTTP status seen (0: none)
+  int attempts = 0;          // HTTP attempts made
+  double latency_s = 0.0;    // wall time of complete()
+};
+
+class LlmBackend {
+ public:
+  virtual ~LlmBackend() = default;
+  // Blocking; safe to call from several threads at once.
+  virtual LlmResponse complete(const LlmRequest& request) = 0;
+  virtual std::string name() const = 0;
+};
+
+// Where the JSON schema goes in the request body; servers differ.
+enum class SchemaPlacement {
+  kResponseFormat,  // OpenAI: "response_format": {"type": "json_schema", "json_schema": {"name", "schema", "strict"}}
+  kTopLevel,        // llama.cpp server: "json_schema": {...} at the top level
+  kGuidedJson,      // vLLM: "guided_json": {...}
+  kJsonObject,      // Ollama / older servers: "response_format": {"type": "json_object"}, schema in the prompt only
+  kNone,            // do not send the schema
+};
+
+struct OpenAiConfig {
+  std::string base_url = "https://api.openai.com/v1";  // ".../chat/completions" is appended
+  std::string brain_model = "gpt-4o-2024-05-13";        // the paper's Brain
+  std::string cerebellum_model = "gpt-3.5-turbo";       // the paper's Cerebellum
+  std::string api_key_env = "OPENAI_API_KEY";           // read at construction; may be unset for local servers
+  SchemaPlacement schema_placement = SchemaPlacement::kResponseFormat;
+  long connect_timeout_ms = 3000;
+  long total_timeout_ms = 20000;   // per attempt
+  int max_retries = 3;             // extra attempts after the first (429, 5xx, timeouts, transport)
+  long backoff_initial_ms = 500;   // doubled per retry, capped; Retry-After wins when present
+  long backoff_max_ms = 8000;
+};
+
+// Factories (the implementations live in planning/llm/*.cpp).
+std::unique_ptr<LlmBackend> make_openai_backend(const OpenAiConfig& config);
+// Replays a JSONL recording; false with a one-line error when the file cannot be read.
+std::unique_ptr<LlmBackend> make_replay_backend(const std::string& jsonl_path, std::string& error);
+// Wraps a backend and appends every exchange to a JSONL file (replayable).
+std::unique_ptr<LlmBackend> make_recording_backend(std::unique_ptr<LlmBackend> inner, const std::string& jsonl_path,
+                                                   std::string& error);
+
+}  // namespace ahead::planning
