@@ -5,6 +5,7 @@
 
 #include "firmware_like/task_table.hpp"
 #include "hal/sensors.hpp"
+#include "planning/pra_stage.hpp"
 #include "planning/route_follower.hpp"
 #include "rt/clock.hpp"
 
@@ -95,6 +96,7 @@ struct SimEpisode::Impl {
   std::unique_ptr<SimStepStage> sim_stage;
   std::unique_ptr<SenseStage> sense_stage;
   std::unique_ptr<PerceptionInputStage> perception_input_stage;
+  std::unique_ptr<planning::PraStage> pra_stage;
   std::unique_ptr<RouteFollowerStage> agent_stage;
   EpisodeOptions options;
   int64_t wall_start_ns = 0;
@@ -108,6 +110,7 @@ SimEpisode::~SimEpisode() {
 
 const sim::SimWorld& SimEpisode::world() const { return impl_->world; }
 const perception::Perception* SimEpisode::perception() const { return impl_->perception.get(); }
+const planning::RiskSet* SimEpisode::risk() const { return impl_->pra_stage ? &impl_->pra_stage->risk() : nullptr; }
 const rt::Executive& SimEpisode::executive() const { return impl_->executive; }
 
 rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& options) {
@@ -141,6 +144,8 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
     m.executive.add_stage(task_spec(Task::kTracking), m.perception->tracking_stage());
     m.executive.add_stage(task_spec(Task::kForecast), m.perception->forecast_stage());
     m.executive.add_stage(task_spec(Task::kMapping), m.perception->mapping_stage());
+    m.pra_stage = std::make_unique<planning::PraStage>(*m.perception, std::make_unique<planning::AnalyticPra>());
+    m.executive.add_stage(task_spec(Task::kPra), *m.pra_stage);
   }
 
   m.route_follower.reset(m.world.mission());

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "perception/pipeline.hpp"
+#include "planning/risk_schema.hpp"
 #include "rt/executive.hpp"
 #include "rt/rt_setup.hpp"
 #include "rt/status.hpp"
@@ -60,6 +61,7 @@ class SimEpisode {
 
   const sim::SimWorld& world() const;
   const perception::Perception* perception() const;  // null when not running
+  const planning::RiskSet* risk() const;             // null when the PRA is not running
   const rt::Executive& executive() const;
 
  private:

@@ -8,7 +8,7 @@
 
 namespace ahead::firmware {
 
-enum class Task : uint8_t { kSim, kSense, kScan, kWaypoints, kTracking, kForecast, kMapping, kAgent, kCount };
+enum class Task : uint8_t { kSim, kSense, kScan, kWaypoints, kTracking, kForecast, kMapping, kPra, kAgent, kCount };
 
 // Perception runs at the camera rate: every kPerceptionDivisor-th 50 ms tick (10 Hz).
 inline constexpr uint32_t kPerceptionDivisor = 2;
@@ -35,6 +35,8 @@ inline rt::StageSpec task_spec(Task task) {
     case Task::kMapping:
       return {.name = "mapping", .budget_ns = 300 * us, .divisor = kPerceptionDivisor, .phase = kPerceptionPhase,
               .grouped = true};
+    case Task::kPra:
+      return {.name = "pra", .budget_ns = 1'000 * us, .divisor = kPerceptionDivisor, .phase = kPerceptionPhase};
     case Task::kAgent: return {.name = "agent", .budget_ns = 2'000 * us};
     case Task::kCount: break;
   }

@@ -5,14 +5,16 @@
 
 namespace ahead::perception {
 
-// Adds one person blob: p(c) = exp(-d^2 / 2 s^2) * min(1, r^2 / s^2), s^2 = sigma2 + r^2 / 2:
-// a disc of radius r when certain (p = 1 in the middle, 0.37 at the rim), spreading and
-// fading as the position gets uncertain. Combined with what is there by probabilistic OR.
+// Adds one person blob: p(c) = exp(-d^2 / 2 s^2) * min(1, r^2 / 2 s^2), s^2 = sigma2 + r^2 / 2:
+// like a disc of radius r when certain (p = 1 in the middle, 0.37 at the rim), spreading
+// and fading as the position gets uncertain, its mass (integral) always the disc's
+// area pi r^2, so summing p over a region gives the expected share of the person in it.
+// Combined with what is there by probabilistic OR.
 void SogmForecaster::stamp(std::array<float, Sogm::kCellCount>& layer, const GridIndex& origin, double x, double y,
                            double radius, double sigma2) noexcept {
   constexpr auto n = static_cast<int32_t>(Sogm::kN);
   const double s2 = sigma2 + 0.5 * radius * radius;
-  const double peak = std::min(1.0, radius * radius / s2);
+  const double peak = std::min(1.0, radius * radius / (2 * s2));
   const double half = std::min(params_.cutoff_sigmas * std::sqrt(s2), params_.max_window_m);
   const int32_t c0 = std::max(0, lattice_index(x - half) - origin.ix);
   const int32_t c1 = std::min(n - 1, lattice_index(x + half) - origin.ix);

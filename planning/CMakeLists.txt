@@ -1,5 +1,8 @@
 # ahead_planning: PRA, risk schema, Brain, Cerebellum, script pool, selector, backends,
 # and the reference agents.
 add_library(ahead_planning
+  pra.cpp
+  pra_stage.cpp
+  risk_compiler.cpp
   route_follower.cpp)
-target_link_libraries(ahead_planning PUBLIC ahead_rt ahead_hal PRIVATE ahead_warnings)
+target_link_libraries(ahead_planning PUBLIC ahead_rt ahead_hal ahead_perception PRIVATE ahead_warnings)

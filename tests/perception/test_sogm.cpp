@@ -51,7 +51,7 @@ TEST(Sogm, MovingPersonIsForecastAlongItsVelocityWithGrowingSpread) {
     peak(*sogm, sogm->movable[k], &movable_max);
     EXPECT_EQ(movable_max, 0.0f);
   }
-  EXPECT_GT(sogm->people_at_lattice(1, lattice_index(2.0), lattice_index(0.5)), 0.3f);
+  EXPECT_GT(sogm->people_at_lattice(1, lattice_index(2.0), lattice_index(0.5)), 0.2f);
   EXPECT_EQ(sogm->people_at_lattice(1, lattice_index(-3.0), lattice_index(0.5)), 0.0f);
 }
 
@@ -65,7 +65,7 @@ TEST(Sogm, StandingPersonGoesToTheMovableChannelAndStays) {
     const Point2 p = peak(*sogm, sogm->movable[k], &value);
     EXPECT_NEAR(p.x_m, -2.0, kSogmCellM);
     EXPECT_NEAR(p.y_m, 1.0, kSogmCellM);
-    EXPECT_GT(value, 0.6f);
+    EXPECT_GT(value, 0.3f);  // a standing person drifts only a little
   }
 }
 
@@ -87,6 +87,26 @@ TEST(Sogm, StaticChannelCopiesTheMapOnTheSameLattice) {
   for (size_t k = 0; k < kSogmSteps; ++k) {
     for (float v : sogm->dynamic[k]) ASSERT_LE(v, 1.0f);
     for (float v : sogm->movable[k]) ASSERT_LE(v, 1.0f);
+  }
+}
+
+}  // namespace
+}  // namespace ahead::perception
+
+namespace ahead::perception {
+namespace {
+
+// The blob's mass is a person's footprint (pi r^2) however uncertain the forecast.
+TEST(Sogm, PersonMassIsConservedAsTheForecastSpreads) {
+  TrackSet tracks;
+  tracks.tracks.push_back(track(0.3, -0.2, 0.4, 0.0, true));
+  auto sogm = std::make_unique<Sogm>();
+  SogmForecaster().forecast(tracks, nullptr, nullptr, {0, 0, 0}, 0, *sogm);
+  const double disc = M_PI * 0.25 * 0.25;
+  for (size_t k = 0; k < kSogmSteps; ++k) {
+    double mass = 0;
+    for (float v : sogm->dynamic[k]) mass += v * kSogmCellM * kSogmCellM;
+    EXPECT_NEAR(mass, disc, 0.12 * disc) << "step " << k;  // within the blob window's cut-off
   }
 }
 

@@ -13,21 +13,13 @@
 #include "rt/clock.hpp"
 #include "rt/time.hpp"
 #include "sim_hal/sim_world.hpp"
+#include "tools/ahead/bench_common.hpp"
 #include "tools/ahead/commands.hpp"
 #include "tools/ahead/episode_source.hpp"
 #include "tools/ahead/output.hpp"
 
 namespace ahead::cli {
 namespace {
-
-nlohmann::json percentiles_us(const rt::LatencyHistogram& h) {
-  return {{"p50", rt::ns_to_us(h.percentile_ns(0.50))},
-          {"p99", rt::ns_to_us(h.percentile_ns(0.99))},
-          {"p999", rt::ns_to_us(h.percentile_ns(0.999))},
-          {"max", rt::ns_to_us(h.max_ns())},
-          {"mean", h.mean_ns() / rt::kNsPerUs},
-          {"count", h.count()}};
-}
 
 nlohmann::json rt_step_json(const rt::RtSetupStep& step) {
   return {{"requested", step.requested}, {"took_effect", step.took_effect}, {"detail", step.detail.c_str()}};
@@ -100,8 +92,8 @@ int run_bench_executive(const ExecutiveOptions& o) {
         {"misses", r.misses},
         {"cycle_slips", r.cycle_slips},
         {"wall_s", r.wall_s},
-        {"wakeup_latency_us", percentiles_us(r.wakeup_latency)},
-        {"stage_time_us", percentiles_us(r.stage_time)},
+        {"wakeup_latency_us", latency_json(r.wakeup_latency)},
+        {"stage_time_us", latency_json(r.stage_time)},
         {"rt_setup",
          {{"memory_lock", rt_step_json(r.rt_setup.memory_lock)},
           {"stack_prefault", rt_step_json(r.rt_setup.stack_prefault)},
@@ -213,13 +205,9 @@ int run_bench_sim(const SimBenchOptions& o) {
   std::printf("  episodes: %d records, %zu loaded, %d excluded; free area mean %.0f m^2 (median %.0f); "
               "people per episode mean %.1f (median %.0f)\n",
               set.records, set.episodes.size(), set.excluded, mean(areas), median(areas), mean(people), median(people));
-  std::printf("\n  %-22s %9s %9s %9s %9s   (us)\n", "", "p50", "p99", "p99.9", "max");
-  auto row = [](const char* name, const rt::LatencyHistogram& h) {
-    std::printf("  %-22s %9.1f %9.1f %9.1f %9.1f\n", name, rt::ns_to_us(h.percentile_ns(0.5)),
-                rt::ns_to_us(h.percentile_ns(0.99)), rt::ns_to_us(h.percentile_ns(0.999)), rt::ns_to_us(h.max_ns()));
-  };
-  row("panorama render", render_time);
-  row("world step (no render)", step_time);
+  std::printf("\n  %-22s %9s %9s %9s %9s %9s   (us)\n", "", "p50", "p99", "p99.9", "max", "count");
+  print_latency_row("panorama render", render_time);
+  print_latency_row("world step (no render)", step_time);
   std::printf("\n  %.1f simulated s in %.3f s wall: %.0fx real time on one core\n", simulated_s, wall_s, speed);
 
   if (!o.json_path.empty()) {
@@ -232,8 +220,8 @@ int run_bench_sim(const SimBenchOptions& o) {
         {"excluded", set.excluded},
         {"free_area_m2_mean", mean(areas)},
         {"people_per_episode_mean", mean(people)},
-        {"panorama_render_us", percentiles_us(render_time)},
-        {"world_step_us", percentiles_us(step_time)},
+        {"panorama_render_us", latency_json(render_time)},
+        {"world_step_us", latency_json(step_time)},
         {"sim_s_per_wall_s", speed},
     };
     if (!write_json_file(o.json_path, j, error)) {
@@ -278,6 +266,7 @@ void add_bench_commands(CLI::App& app, int& exit_code) {
   simb->callback([sim_options, &exit_code] { exit_code = run_bench_sim(*sim_options); });
 
   add_perception_bench_commands(*bench, exit_code);
+  add_planning_bench_commands(*bench, exit_code);
 }
 
 }  // namespace ahead::cli

@@ -19,73 +19,17 @@
 #include "rt/latency_histogram.hpp"
 #include "sim_hal/sim_world.hpp"
 #include "tools/ahead/commands.hpp"
-#include "tools/ahead/episode_source.hpp"
+#include "tools/ahead/bench_common.hpp"
 #include "tools/ahead/output.hpp"
 
 namespace ahead::cli {
 namespace {
 
-struct CommonOptions {
-  std::string episodes;  // empty: ha-r2r-de:HA_val_seen.json when the data folder exists, else builtin
-  std::string data_dir = default_data_dir();
-  int sample = 0;
-  uint64_t seed = 1;
-  std::string json_path;
-};
-
-void add_common(CLI::App* cmd, CommonOptions& o, int default_sample) {
-  o.sample = default_sample;
-  cmd->add_option("--episodes", o.episodes,
-                  "builtin | ha-r2r-de:FILE | r2r:FILE (default: HA_val_seen.json if the data folder exists, else builtin)");
-  cmd->add_option("--data", o.data_dir, "Data folder")->capture_default_str();
-  cmd->add_option("--sample", o.sample, "Episodes drawn with the seed (0: all)")->capture_default_str();
-  cmd->add_option("--seed", o.seed, "Seed")->capture_default_str();
-  cmd->add_option("--json", o.json_path, "Also write the results as JSON");
-}
-
-bool load(const CommonOptions& o, const char* command, EpisodeSet& set) {
-  std::string spec = o.episodes;
-  if (spec.empty()) spec = data_available(o.data_dir) ? "ha-r2r-de:HA_val_seen.json" : "builtin";
-  std::string error;
-  if (!load_episode_set(spec, o.data_dir, -1, set, error)) {
-    std::fprintf(stderr, "ahead bench %s: %s\n", command, error.c_str());
-    return false;
-  }
-  sample_episodes(set, o.sample, o.seed);
-  if (set.episodes.empty()) {
-    std::fprintf(stderr, "ahead bench %s: no episodes (%d excluded)\n", command, set.excluded);
-    return false;
-  }
-  return true;
-}
-
-nlohmann::json percentiles_json(const rt::LatencyHistogram& h) {
-  return {{"p50", rt::ns_to_us(h.percentile_ns(0.5))},   {"p99", rt::ns_to_us(h.percentile_ns(0.99))},
-          {"p999", rt::ns_to_us(h.percentile_ns(0.999))}, {"max", rt::ns_to_us(h.max_ns())},
-          {"count", h.count()}};
-}
-
-void print_row(const std::string& name, const rt::LatencyHistogram& h) {
-  std::printf("  %-22s %9.1f %9.1f %9.1f %9.1f %9llu\n", name.c_str(), rt::ns_to_us(h.percentile_ns(0.5)),
-              rt::ns_to_us(h.percentile_ns(0.99)), rt::ns_to_us(h.percentile_ns(0.999)), rt::ns_to_us(h.max_ns()),
-              static_cast<unsigned long long>(h.count()));
-}
-
-int finish_json(const CommonOptions& o, const char* command, const nlohmann::json& j) {
-  if (o.json_path.empty()) return kExitOk;
-  std::string error;
-  if (!write_json_file(o.json_path, j, error)) {
-    std::fprintf(stderr, "ahead bench %s: %s\n", command, error.c_str());
-    return kExitFailure;
-  }
-  return kExitOk;
-}
-
 // --- bench perception -------------------------------------------------------------
 
-int run_bench_perception(const CommonOptions& o) {
+int run_bench_perception(const BenchEpisodeOptions& o) {
   EpisodeSet set;
-  if (!load(o, "perception", set)) return kExitBadInput;
+  if (!load_bench_episodes(o, "perception", set)) return kExitBadInput;
   const std::vector<std::string> stages = {"sense", "scan", "waypoints", "tracking", "forecast", "mapping"};
   std::vector<rt::LatencyHistogram> hist(stages.size());
   rt::LatencyHistogram group;
@@ -117,9 +61,7 @@ int run_bench_perception(const CommonOptions& o) {
     misses += out.deadline_misses;
     sim_s += out.metrics.time_s;
     wall_s += out.wall_s;
-    if (set.episodes.size() >= 10 && (e + 1) % (set.episodes.size() / 10) == 0) {
-      std::fprintf(stderr, "  %zu / %zu episodes\n", e + 1, set.episodes.size());
-    }
+    report_progress(e + 1, set.episodes.size());
   }
   std::printf("AHead perception bench: %s, %zu episodes, %llu frames, one core (simulated clock, monotonic stage timer)\n",
               set.spec.c_str(), set.episodes.size(), static_cast<unsigned long long>(frames));
@@ -127,17 +69,17 @@ int run_bench_perception(const CommonOptions& o) {
               rt_report.fifo_scheduling.took_effect ? "yes" : "no", rt_report.memory_lock.took_effect ? "yes" : "no",
               rt_request.cpu, rt_report.cpu_affinity.took_effect ? "yes" : "no");
   std::printf("\n  %-22s %9s %9s %9s %9s %9s   (us)\n", "stage", "p50", "p99", "p99.9", "max", "runs");
-  for (size_t i = 0; i < stages.size(); ++i) print_row(stages[i], hist[i]);
-  print_row("perception per tick", group);
+  for (size_t i = 0; i < stages.size(); ++i) print_latency_row(stages[i], hist[i]);
+  print_latency_row("perception per tick", group);
   std::printf("\n  budget: perception + forecast <= 6000 us per tick; worst case measured %.0f us (%s)\n",
               rt::ns_to_us(group.max_ns()), group.max_ns() <= 6'000'000 ? "within" : "OVER");
   std::printf("  %.0f simulated s in %.1f s wall (%.0fx real time, sim + perception + route follower)\n", sim_s, wall_s,
               wall_s > 0 ? sim_s / wall_s : 0.0);
   nlohmann::json j = {{"episodes", set.episodes.size()}, {"frames", frames}, {"invalid_pixels", invalid},
                       {"deadline_misses", misses},     {"sim_s_per_wall_s", wall_s > 0 ? sim_s / wall_s : 0.0},
-                      {"perception_per_tick_us", percentiles_json(group)}};
-  for (size_t i = 0; i < stages.size(); ++i) j["stages_us"][stages[i]] = percentiles_json(hist[i]);
-  return finish_json(o, "perception", j);
+                      {"perception_per_tick_us", latency_json(group)}};
+  for (size_t i = 0; i < stages.size(); ++i) j["stages_us"][stages[i]] = latency_json(hist[i]);
+  return write_bench_json(o.json_path, "perception", j);
 }
 
 // --- bench forecast ------------------------------------------------------------------
@@ -304,15 +246,13 @@ void evaluate_episode(const sim::Episode& episode, uint64_t seed, ForecastTotals
   }
 }
 
-int run_bench_forecast(const CommonOptions& o) {
+int run_bench_forecast(const BenchEpisodeOptions& o) {
   EpisodeSet set;
-  if (!load(o, "forecast", set)) return kExitBadInput;
+  if (!load_bench_episodes(o, "forecast", set)) return kExitBadInput;
   ForecastTotals totals;
   for (size_t e = 0; e < set.episodes.size(); ++e) {
     evaluate_episode(set.episodes[e], o.seed + e, totals);
-    if (set.episodes.size() >= 10 && (e + 1) % (set.episodes.size() / 10) == 0) {
-      std::fprintf(stderr, "  %zu / %zu episodes\n", e + 1, set.episodes.size());
-    }
+    report_progress(e + 1, set.episodes.size());
   }
   std::printf("AHead forecast bench: %s, %zu episodes; SOGM people channels vs the simulator's true future\n",
               set.spec.c_str(), set.episodes.size());
@@ -337,7 +277,7 @@ int run_bench_forecast(const CommonOptions& o) {
   std::printf("  same people, constant velocity from the true position and velocity: ADE %.2f m, FDE %.2f m at 4.0 s\n",
               oracle_ade, oracle_fde);
   std::printf("  (reference, constant velocity on ETH/UCY: ADE 0.39 m, FDE 0.83 m at 4.8 s)\n");
-  return finish_json(o, "forecast",
+  return write_bench_json(o.json_path, "forecast",
                      {{"episodes", set.episodes.size()}, {"iou_per_step", iou}, {"ap_1s", ap1}, {"ap_2s", ap2}, {"ap_visible_1s", vap1}, {"ap_visible_2s", vap2},
                       {"ade_m", ade}, {"fde_4s_m", fde}, {"fde_4_8s_m", fde48}, {"trajectories", totals.trajectories},
                       {"oracle_cv_ade_m", oracle_ade}, {"oracle_cv_fde_4s_m", oracle_fde}});
@@ -345,9 +285,9 @@ int run_bench_forecast(const CommonOptions& o) {
 
 // --- bench waypoints -----------------------------------------------------------------
 
-int run_bench_waypoints(const CommonOptions& o) {
+int run_bench_waypoints(const BenchEpisodeOptions& o) {
   EpisodeSet set;
-  if (!load(o, "waypoints", set)) return kExitBadInput;
+  if (!load_bench_episodes(o, "waypoints", set)) return kExitBadInput;
   sim::SimConfig config;
   perception::DepthScan scan;
   scan.configure(config.camera, {});
@@ -401,7 +341,7 @@ int run_bench_waypoints(const CommonOptions& o) {
   std::printf("  candidate recall, point (a candidate within 1 m of the point min(d, 3 m) toward it): %.3f\n", point_recall);
   std::printf("  candidates per decision: %.2f (K <= %zu)\n",
               decisions ? static_cast<double>(candidates) / static_cast<double>(decisions) : 0.0, kMaxPaths);
-  return finish_json(o, "waypoints",
+  return write_bench_json(o.json_path, "waypoints",
                      {{"episodes", set.episodes.size()}, {"decisions", decisions}, {"candidate_recall", recall}, {"candidate_recall_point", point_recall},
                       {"candidates_per_decision", decisions ? static_cast<double>(candidates) / static_cast<double>(decisions) : 0.0}});
 }
@@ -409,19 +349,19 @@ int run_bench_waypoints(const CommonOptions& o) {
 }  // namespace
 
 void add_perception_bench_commands(CLI::App& bench, int& exit_code) {
-  auto p = std::make_shared<CommonOptions>();
+  auto p = std::make_shared<BenchEpisodeOptions>();
   CLI::App* perception = bench.add_subcommand("perception", "Per-stage latency of perception in the loop (p50/p99/p99.9/max)");
-  add_common(perception, *p, 20);
+  add_bench_episode_options(perception, *p, 20);
   perception->callback([p, &exit_code] { exit_code = run_bench_perception(*p); });
 
-  auto f = std::make_shared<CommonOptions>();
+  auto f = std::make_shared<BenchEpisodeOptions>();
   CLI::App* forecast = bench.add_subcommand("forecast", "SOGM IoU/AP and track ADE/FDE against the simulator's true future");
-  add_common(forecast, *f, 40);
+  add_bench_episode_options(forecast, *f, 40);
   forecast->callback([f, &exit_code] { exit_code = run_bench_forecast(*f); });
 
-  auto w = std::make_shared<CommonOptions>();
+  auto w = std::make_shared<BenchEpisodeOptions>();
   CLI::App* waypoints = bench.add_subcommand("waypoints", "Candidate recall of the waypoint predictor along the routes");
-  add_common(waypoints, *w, 0);
+  add_bench_episode_options(waypoints, *w, 0);
   waypoints->callback([w, &exit_code] { exit_code = run_bench_waypoints(*w); });
 }
 

@@ -1,0 +1,58 @@
+// Path-Risk Association (PRA): SOGM + candidate paths -> per-path raw heads
+// (planning/risk_schema.hpp). One interface for the analytic PRA here and the learned
+// one of the paper; the deterministic compiler (risk_compiler.hpp) turns the heads
+// into S_k and R_k. RT-safe: noexcept, no allocation, fixed capacity.
+#pragma once
+
+#include "perception/sogm.hpp"
+#include "perception/types.hpp"
+#include "planning/risk_schema.hpp"
+
+namespace ahead::planning {
+
+class PathRiskAssociator {
+ public:
+  virtual ~PathRiskAssociator() = default;
+  // heads[k] for paths.paths[k]; returns the number of paths filled.
+  virtual size_t associate(const perception::Sogm& sogm, const perception::PathSet& paths,
+                           std::array<PraHeads, kMaxPaths>& heads) noexcept = 0;
+};
+
+// Analytic PRA: occupancy integrated inside a "virtual cylinder" around each keypoint at
+// each forecast step (U), aligned with when the robot is expected there (U_aligned, u):
+// a person who will have passed by then, or will come only after, is no risk.
+// People: the SOGM's people mass inside the cylinder over a person's mass (pi r^2),
+// i.e. the expected share of a person there (capped at 1). Static structure: the peak
+// occupancy inside a smaller cylinder (agent radius + margin).
+struct AnalyticPraParams {
+  double agent_radius_m = 0.1;
+  double person_radius_m = 0.25;
+  double margin_m = 0.15;             // cylinder radius = agent + person + margin (people)
+  double static_margin_m = 0.05;      // cylinder radius = agent + margin (static structure)
+  double arrival_sigma_s = 0.4;       // timing uncertainty of the arrival ...
+  double arrival_sigma_per_s = 0.15;  // ... growing with the arrival time
+  // Level bands of the peak aligned risk: none < low_at <= low < medium_at <= medium < high_at <= high.
+  double low_at = 0.15;
+  double medium_at = 0.35;
+  double high_at = 0.6;
+  double source_at = 0.3;             // a source flag is set at this peak aligned occupancy
+};
+
+class AnalyticPra final : public PathRiskAssociator {
+ public:
+  explicit AnalyticPra(const AnalyticPraParams& params = {}) : params_(params) {}
+  size_t associate(const perception::Sogm& sogm, const perception::PathSet& paths,
+                   std::array<PraHeads, kMaxPaths>& heads) noexcept override;
+  const AnalyticPraParams& params() const { return params_; }
+  double people_cylinder_m() const { return params_.agent_radius_m + params_.person_radius_m + params_.margin_m; }
+  double static_cylinder_m() const { return params_.agent_radius_m + params_.static_margin_m; }
+
+ private:
+  AnalyticPraParams params_;
+};
+
+// Level logits of a peak risk r: z_c = -(r - centre_c)^2 / (2 w^2) with centres in the
+// middle of each band, so argmax softmax(z) is the band r falls in (shared with tests).
+std::array<float, kRiskLevels> level_logits(double peak_risk, const AnalyticPraParams& params) noexcept;
+
+}  // namespace ahead::planning

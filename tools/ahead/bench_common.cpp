@@ -1,0 +1,62 @@
+#include "tools/ahead/bench_common.hpp"
+
+#include <cstdio>
+
+#include "rt/time.hpp"
+#include "tools/ahead/output.hpp"
+
+namespace ahead::cli {
+
+void add_bench_episode_options(CLI::App* cmd, BenchEpisodeOptions& o, int default_sample) {
+  o.sample = default_sample;
+  cmd->add_option("--episodes", o.episodes,
+                  "builtin | ha-r2r-de:FILE | r2r:FILE (default: HA_val_seen.json if the data folder exists, else builtin)");
+  cmd->add_option("--data", o.data_dir, "Data folder")->capture_default_str();
+  cmd->add_option("--sample", o.sample, "Episodes drawn with the seed (0: all)")->capture_default_str();
+  cmd->add_option("--seed", o.seed, "Seed")->capture_default_str();
+  cmd->add_option("--json", o.json_path, "Also write the results as JSON");
+}
+
+bool load_bench_episodes(const BenchEpisodeOptions& o, const char* command, EpisodeSet& set) {
+  std::string spec = o.episodes;
+  if (spec.empty()) spec = data_available(o.data_dir) ? "ha-r2r-de:HA_val_seen.json" : "builtin";
+  std::string error;
+  if (!load_episode_set(spec, o.data_dir, -1, set, error)) {
+    std::fprintf(stderr, "ahead bench %s: %s\n", command, error.c_str());
+    return false;
+  }
+  sample_episodes(set, o.sample, o.seed);
+  if (set.episodes.empty()) {
+    std::fprintf(stderr, "ahead bench %s: no episodes (%d excluded)\n", command, set.excluded);
+    return false;
+  }
+  return true;
+}
+
+void report_progress(size_t done, size_t total) {
+  if (total >= 10 && done % (total / 10) == 0) std::fprintf(stderr, "  %zu / %zu episodes\n", done, total);
+}
+
+nlohmann::json latency_json(const rt::LatencyHistogram& h) {
+  return {{"p50", rt::ns_to_us(h.percentile_ns(0.50))},  {"p99", rt::ns_to_us(h.percentile_ns(0.99))},
+          {"p999", rt::ns_to_us(h.percentile_ns(0.999))}, {"max", rt::ns_to_us(h.max_ns())},
+          {"mean", h.mean_ns() / rt::kNsPerUs},           {"count", h.count()}};
+}
+
+void print_latency_row(const std::string& name, const rt::LatencyHistogram& h) {
+  std::printf("  %-22s %9.1f %9.1f %9.1f %9.1f %9llu\n", name.c_str(), rt::ns_to_us(h.percentile_ns(0.5)),
+              rt::ns_to_us(h.percentile_ns(0.99)), rt::ns_to_us(h.percentile_ns(0.999)), rt::ns_to_us(h.max_ns()),
+              static_cast<unsigned long long>(h.count()));
+}
+
+int write_bench_json(const std::string& path, const char* command, const nlohmann::json& j) {
+  if (path.empty()) return kExitOk;
+  std::string error;
+  if (!write_json_file(path, j, error)) {
+    std::fprintf(stderr, "ahead bench %s: %s\n", command, error.c_str());
+    return kExitFailure;
+  }
+  return kExitOk;
+}
+
+}  // namespace ahead::cli
