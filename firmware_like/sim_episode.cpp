@@ -12,8 +12,24 @@
 namespace ahead::firmware {
 
 const std::vector<std::string>& episode_agent_names() {
-  static const std::vector<std::string> names = {"route-follower"};
+  static const std::vector<std::string> names = {"route-follower",  "ahead",
+                                                 "ahead-no-pra",    "ahead-serial",
+                                                 "ahead-no-cerebellum", "ahead-no-pra-no-cerebellum"};
   return names;
+}
+
+bool agent_spec(const std::string& name, AgentSpec& out) {
+  out = AgentSpec{};
+  out.name = name;
+  if (name == "route-follower") return true;
+  if (name.rfind("ahead", 0) != 0) return false;
+  out.perception = out.hierarchical = true;
+  if (name == "ahead") return true;
+  if (name == "ahead-no-pra") return out.pra = false, true;
+  if (name == "ahead-serial") return out.serial = true, true;
+  if (name == "ahead-no-cerebellum") return out.cerebellum = false, true;
+  if (name == "ahead-no-pra-no-cerebellum") return out.pra = out.cerebellum = false, true;
+  return false;
 }
 
 namespace {
@@ -84,6 +100,29 @@ class RouteFollowerStage final : public rt::Stage {
   hal::VelocityCommand command_;
 };
 
+// The AHead family: the hierarchical controller (publish contexts, select, execute).
+class HierarchicalStage final : public rt::Stage {
+ public:
+  HierarchicalStage(const SenseStage& sense, hal::Base& base, const perception::Perception& perception,
+                    const planning::PraStage& pra, planning::HierarchicalController& controller, double dt_s)
+      : sense_(sense), base_(base), perception_(perception), pra_(pra), controller_(controller), dt_s_(dt_s) {}
+  void run(const rt::TickInfo&) noexcept override {
+    const hal::OdometrySample& odometry = sense_.odometry();
+    command_ = controller_.step(odometry.stamp_ns, dt_s_, odometry, perception_, &pra_.risk());
+  }
+  void commit() noexcept override { base_.send_velocity(command_); }
+  void on_overrun(rt::OverrunPolicy) noexcept override { base_.send_velocity(hal::VelocityCommand{}); }
+
+ private:
+  const SenseStage& sense_;
+  hal::Base& base_;
+  const perception::Perception& perception_;
+  const planning::PraStage& pra_;
+  planning::HierarchicalController& controller_;
+  double dt_s_;
+  hal::VelocityCommand command_;
+};
+
 }  // namespace
 
 struct SimEpisode::Impl {
@@ -97,7 +136,9 @@ struct SimEpisode::Impl {
   std::unique_ptr<SenseStage> sense_stage;
   std::unique_ptr<PerceptionInputStage> perception_input_stage;
   std::unique_ptr<planning::PraStage> pra_stage;
-  std::unique_ptr<RouteFollowerStage> agent_stage;
+  std::unique_ptr<rt::Stage> agent_stage;
+  planning::PlannerWorkers workers;
+  std::unique_ptr<planning::HierarchicalController> controller;
   EpisodeOptions options;
   int64_t wall_start_ns = 0;
   rt::RtSetupReport rt_report;
@@ -105,6 +146,7 @@ struct SimEpisode::Impl {
 
 SimEpisode::SimEpisode() : impl_(std::make_unique<Impl>()) {}
 SimEpisode::~SimEpisode() {
+  impl_->workers.stop();
   if (impl_->perception) impl_->perception->stop();
 }
 
@@ -114,10 +156,8 @@ const planning::RiskSet* SimEpisode::risk() const { return impl_->pra_stage ? &i
 const rt::Executive& SimEpisode::executive() const { return impl_->executive; }
 
 rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& options) {
-  const auto& names = episode_agent_names();
-  if (std::find(names.begin(), names.end(), options.agent) == names.end()) {
-    return {rt::StatusCode::kInvalidArgument, "unknown agent"};
-  }
+  AgentSpec agent;
+  if (!agent_spec(options.agent, agent)) return {rt::StatusCode::kInvalidArgument, "unknown agent"};
   Impl& m = *impl_;
   m.options = options;
   if (rt::Status s = m.world.configure(options.sim, episode, options.seed); !s) return s;
@@ -129,7 +169,7 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
   m.executive.add_stage(task_spec(Task::kSim), *m.sim_stage);
   m.executive.add_stage(task_spec(Task::kSense), *m.sense_stage);
 
-  if (options.perception) {
+  if (options.perception || agent.perception) {
     m.perception = std::make_unique<perception::Perception>();
     m.perception->configure(options.perception_params, m.world.camera_spec(), m.world.limits());
     m.perception->start(options.worker_timing);
@@ -148,8 +188,26 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
     m.executive.add_stage(task_spec(Task::kPra), *m.pra_stage);
   }
 
-  m.route_follower.reset(m.world.mission());
-  m.agent_stage = std::make_unique<RouteFollowerStage>(*m.sense_stage, m.world, m.route_follower);
+  if (agent.hierarchical) {
+    planning::PlannerTiming timing = options.planner_timing;
+    timing.mode = options.worker_timing;
+    timing.serial = agent.serial;
+    std::vector<std::unique_ptr<planning::CerebellumPolicy>> cerebellum;
+    for (size_t k = 0; k < (agent.serial ? 1 : kMaxPaths); ++k) {
+      cerebellum.push_back(std::make_unique<planning::OfflineCerebellumPolicy>());
+    }
+    m.workers.start(timing, m.world.mission(), std::make_unique<planning::OfflineBrainPolicy>(), std::move(cerebellum));
+    planning::ControllerParams controller = options.controller;
+    controller.use_cerebellum = agent.cerebellum;
+    controller.risk_available = agent.pra;
+    m.controller = std::make_unique<planning::HierarchicalController>(m.workers, controller, m.world.limits());
+    m.controller->reset(m.world.mission());
+    m.agent_stage = std::make_unique<HierarchicalStage>(*m.sense_stage, m.world, *m.perception, *m.pra_stage,
+                                                        *m.controller, static_cast<double>(options.sim.period_ns) * 1e-9);
+  } else {
+    m.route_follower.reset(m.world.mission());
+    m.agent_stage = std::make_unique<RouteFollowerStage>(*m.sense_stage, m.world, m.route_follower);
+  }
   m.executive.add_stage(task_spec(Task::kAgent), *m.agent_stage);
   return rt::Status::ok();
 }
@@ -170,6 +228,8 @@ EpisodeOutcome SimEpisode::finish() {
   out.deadline_misses = m.executive.total_misses();
   out.metrics = m.world.metrics();
   out.rt_setup = m.rt_report;
+  m.workers.stop();
+  if (m.controller) out.planner = m.controller->stats();
   if (m.perception) {
     out.map_saved = m.perception->stop(m.options.save_map_path);
     out.perception = m.perception->counters();

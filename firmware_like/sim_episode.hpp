@@ -9,6 +9,8 @@
 #include <vector>
 
 #include "perception/pipeline.hpp"
+#include "planning/hierarchical_controller.hpp"
+#include "planning/planner_workers.hpp"
 #include "planning/risk_schema.hpp"
 #include "rt/executive.hpp"
 #include "rt/rt_setup.hpp"
@@ -22,6 +24,18 @@ namespace ahead::firmware {
 // The agents `ahead episode --agent` accepts (later issues add the human-aware ones).
 const std::vector<std::string>& episode_agent_names();
 
+// What an agent name means: which parts of the pipeline run and how.
+struct AgentSpec {
+  std::string name;
+  bool perception = false;
+  bool hierarchical = false;   // Brain + Cerebellum + selector (the AHead family)
+  bool pra = true;             // S_k / R_k reach the planners
+  bool cerebellum = true;      // scripts; else the Brain's path runs on the path follower
+  bool serial = false;         // Cerebellum scripts one after another
+};
+// false when the name is not an agent.
+bool agent_spec(const std::string& name, AgentSpec& out);
+
 struct EpisodeOptions {
   std::string agent = "route-follower";
   uint64_t seed = 1;
@@ -33,6 +47,8 @@ struct EpisodeOptions {
   // timing lets the loop run ahead of it (benches that measure the loop's own time).
   rt::TimingMode worker_timing = rt::TimingMode::kLockstep;
   const rt::RtSetupRequest* rt_setup = nullptr;  // RT setup of the loop thread at start()
+  planning::PlannerTiming planner_timing;        // modelled latencies (mode follows worker_timing)
+  planning::ControllerParams controller;
 };
 
 struct EpisodeOutcome {
@@ -41,6 +57,7 @@ struct EpisodeOutcome {
   uint64_t deadline_misses = 0;
   double wall_s = 0.0;  // host time the episode took
   perception::PerceptionCounters perception;
+  planning::ControllerStats planner;  // the hierarchical agents
   bool map_saved = true;
   rt::RtSetupReport rt_setup;  // what start() achieved (when a setup was requested)
 };

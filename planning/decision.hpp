@@ -1,0 +1,73 @@
+// What crosses between the loop and the planner threads: the decision context (the
+// loop -> Brain and Cerebellum workers), the Brain's decision word and the Cerebellum
+// scripts (workers -> the loop's selector). All fixed size, tagged with the context id.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+
+#include "hal/types.hpp"
+#include "perception/types.hpp"
+#include "planning/action_script.hpp"
+#include "planning/risk_schema.hpp"
+#include "rt/versioned_slot.hpp"
+
+namespace ahead::planning {
+
+enum class DecisionReason : uint8_t { kStart, kWaypointReached, kRiskRising, kMaxAge, kScriptDone, kNoPlan };
+const char* decision_reason_name(DecisionReason reason);
+
+// One candidate as the planners see it: the path (keypoints, D_k) and its risk (S_k, R_k).
+struct PathOption {
+  perception::CandidatePath path;
+  TacticalSummary summary;
+  rt::FixedVector<RiskEvent, kMaxEventsPerPath> events;
+};
+
+struct DecisionContext {
+  uint64_t id = 0;  // increases with every context the loop publishes; 0 = none
+  int64_t stamp_ns = 0;
+  DecisionReason reason = DecisionReason::kStart;
+  hal::Pose2D pose;
+  double speed_mps = 0.0;
+  bool risk_available = true;  // false in the "without PRA" ablation: S_k, R_k withheld
+  rt::FixedVector<PathOption, kMaxPaths> options;
+};
+
+// The Brain's answer as one atomic word: context id (48 bits) | choice (8) | kind (8).
+struct BrainDecision {
+  enum class Kind : uint8_t { kNone = 0, kPath = 1, kStop = 2 };
+  uint64_t context_id = 0;
+  uint8_t choice = 0;  // path index for kPath
+  Kind kind = Kind::kNone;
+
+  uint64_t pack() const noexcept {
+    return (context_id << 16) | (static_cast<uint64_t>(choice) << 8) | static_cast<uint64_t>(kind);
+  }
+  static BrainDecision unpack(uint64_t word) noexcept {
+    return {word >> 16, static_cast<uint8_t>((word >> 8) & 0xff), static_cast<Kind>(word & 0xff)};
+  }
+};
+
+class BrainDecisionWord {
+ public:
+  void publish(const BrainDecision& d) noexcept { word_.store(d.pack(), std::memory_order_release); }
+  BrainDecision read() const noexcept { return BrainDecision::unpack(word_.load(std::memory_order_acquire)); }
+  void clear() noexcept { word_.store(0, std::memory_order_release); }
+
+ private:
+  std::atomic<uint64_t> word_{0};
+  static_assert(std::atomic<uint64_t>::is_always_lock_free);
+};
+
+// A Cerebellum's script for path `path_index` of context `context_id`.
+struct ScriptRecord {
+  uint64_t context_id = 0;
+  uint8_t path_index = 0;
+  Script script;
+  perception::CandidatePath path;  // what the script was written for (world frame)
+};
+
+using ScriptPool = rt::SlotPool<ScriptRecord, kMaxPaths>;
+
+}  // namespace ahead::planning

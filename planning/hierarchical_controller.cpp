@@ -1,0 +1,273 @@
+#include "planning/hierarchical_controller.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace ahead::planning {
+
+HierarchicalController::HierarchicalController(PlannerWorkers& workers, const ControllerParams& params,
+                                               const hal::BaseLimits& limits)
+    : workers_(workers),
+      params_(params),
+      limits_(limits),
+      executor_(params.executor, limits),
+      follower_(params.follower, limits),
+      reflex_(params.reflex) {}
+
+void HierarchicalController::reset(const hal::Mission& mission) noexcept {
+  mission_ = mission;
+  executor_.clear();
+  follower_.clear();
+  stats_ = ControllerStats{};
+  contexts_ = {};
+  latest_slot_ = 0;
+  next_context_id_ = 1;
+  last_context_ns_ = 0;
+  pending_reason_ = DecisionReason::kStart;
+  decision_pending_ = true;
+  subgoal_index_ = 0;
+  visible_brain_ = 0;
+  visible_cerebellum_ = {};
+  used_decision_ = plan_context_ = 0;
+  plan_start_ns_ = 0;
+  plan_level_ = RiskLevel::kNone;
+  has_plan_direction_ = false;
+  in_fallback_ = false;
+  fallback_since_ns_ = 0;
+  last_risk_stamp_ = 0;
+}
+
+const DecisionContext* HierarchicalController::context_by_id(uint64_t id) const noexcept {
+  for (const DecisionContext& c : contexts_) {
+    if (c.id == id) return &c;
+  }
+  return nullptr;
+}
+
+void HierarchicalController::poll_workers(int64_t now_ns) noexcept {
+  PlannerAck ack;
+  if (workers_.brain_channel().poll(now_ns, ack)) {
+    visible_brain_ = std::max(visible_brain_, ack.context_id);
+    if (ack.status == PlannerStatus::kOk) {
+      ++stats_.brain_answers;
+    } else if (ack.status != PlannerStatus::kNoOption) {
+      ++stats_.brain_errors;
+      decision_pending_ = true;  // ask again rather than wait for the next trigger
+      pending_reason_ = DecisionReason::kNoPlan;
+    }
+  }
+  for (size_t k = 0; k < kMaxPaths; ++k) {
+    if (!workers_.cerebellum_channel(k).poll(now_ns, ack)) continue;
+    visible_cerebellum_[k] = std::max(visible_cerebellum_[k], ack.context_id);
+    if (ack.status == PlannerStatus::kBackendError || ack.status == PlannerStatus::kInvalidAnswer) ++stats_.cerebellum_errors;
+  }
+}
+
+bool HierarchicalController::decision_due(int64_t now_ns, const hal::OdometrySample& odometry,
+                                          const perception::Perception& perception, const RiskSet* risk) noexcept {
+  const hal::Pose2D& pose = odometry.pose;
+  if (!decision_pending_ && now_ns - last_context_ns_ >= params_.max_decision_age_ns) {
+    decision_pending_ = true;
+    pending_reason_ = DecisionReason::kMaxAge;
+  }
+  const auto& route = mission_.route;
+  if (subgoal_index_ < route.size() &&
+      std::hypot(route[subgoal_index_].x_m - pose.x_m, route[subgoal_index_].y_m - pose.y_m) < params_.subgoal_trigger_m) {
+    ++subgoal_index_;
+    decision_pending_ = true;
+    pending_reason_ = DecisionReason::kWaypointReached;
+  }
+  // Risk rising on the path being executed: the new risk set's path toward the same
+  // waypoint (the nearest, within 1 m) has a higher level than at the decision.
+  const perception::PathSet& paths = perception.paths();
+  if (executing() && params_.risk_available && risk != nullptr && risk->stamp_ns > last_risk_stamp_ &&
+      risk->frame_sequence == paths.frame_sequence && risk->paths.size() == paths.paths.size()) {
+    last_risk_stamp_ = risk->stamp_ns;
+    double best = 1.0;
+    size_t same = paths.paths.size();
+    for (size_t k = 0; k < paths.paths.size(); ++k) {
+      const double d = std::hypot(paths.paths[k].waypoint.x_m - plan_waypoint_.x_m, paths.paths[k].waypoint.y_m - plan_waypoint_.y_m);
+      if (d < best) {
+        best = d;
+        same = k;
+      }
+    }
+    if (same < paths.paths.size()) {
+      const RiskLevel level = risk->paths[same].summary.level;
+      if (level > plan_level_ && level >= RiskLevel::kMedium) {
+        decision_pending_ = true;
+        pending_reason_ = DecisionReason::kRiskRising;
+      }
+      plan_level_ = std::max(plan_level_, level);
+    }
+  }
+  return decision_pending_;
+}
+
+void HierarchicalController::publish_context(int64_t now_ns, const hal::OdometrySample& odometry,
+                                             const perception::Perception& perception, const RiskSet* risk) noexcept {
+  const perception::PathSet& paths = perception.paths();
+  const size_t slot = (latest_slot_ + 1) % kContextHistory;
+  DecisionContext& ctx = contexts_[slot];
+  ctx.id = next_context_id_++;
+  ctx.stamp_ns = now_ns;
+  ctx.reason = pending_reason_;
+  ctx.pose = odometry.pose;
+  ctx.speed_mps = odometry.linear_mps;
+  const bool risk_matches = risk != nullptr && risk->frame_sequence == paths.frame_sequence &&
+                            risk->paths.size() == paths.paths.size();
+  ctx.risk_available = params_.risk_available && risk_matches;
+  ctx.options.clear();
+  for (size_t k = 0; k < paths.paths.size(); ++k) {
+    PathOption option;
+    option.path = paths.paths[k];
+    if (ctx.risk_available) {
+      option.summary = risk->paths[k].summary;
+      option.events = risk->paths[k].events;
+    }
+    ctx.options.push_back(option);
+  }
+  latest_slot_ = slot;
+  last_context_ns_ = now_ns;
+  decision_pending_ = false;
+  ++stats_.contexts;
+
+  workers_.brain_channel().request_buffer() = ctx;
+  workers_.brain_channel().submit(now_ns);
+  if (!params_.use_cerebellum) return;
+  for (size_t k = 0; k < kMaxPaths; ++k) {
+    if (workers_.cerebellum_channel(k).busy()) return;  // still on an older context: skip this one
+  }
+  for (size_t k = 0; k < kMaxPaths; ++k) {
+    CerebellumRequest& r = workers_.cerebellum_channel(k).request_buffer();
+    r.context_id = ctx.id;
+    r.stamp_ns = ctx.stamp_ns;
+    r.pose = ctx.pose;
+    r.speed_mps = ctx.speed_mps;
+    r.risk_available = ctx.risk_available;
+    r.has_option = k < ctx.options.size();
+    r.option_index = static_cast<uint8_t>(k);
+    if (r.has_option) r.option = ctx.options[k];
+    workers_.cerebellum_channel(k).submit(now_ns);
+  }
+  ++stats_.cerebellum_rounds;
+}
+
+bool HierarchicalController::try_select(int64_t now_ns, const hal::OdometrySample& odometry, bool& stop_episode) noexcept {
+  const BrainDecision d = workers_.decision().read();
+  if (d.kind == BrainDecision::Kind::kNone || d.context_id <= used_decision_ || d.context_id > visible_brain_) return false;
+  if (d.kind == BrainDecision::Kind::kStop) {
+    used_decision_ = d.context_id;
+    stop_episode = true;
+    return true;
+  }
+  const DecisionContext* ctx = context_by_id(d.context_id);
+  if (ctx == nullptr || d.choice >= ctx->options.size()) {  // evicted (far too late) or invalid
+    used_decision_ = d.context_id;
+    return false;
+  }
+  const PathOption& option = ctx->options[d.choice];
+  if (params_.use_cerebellum) {
+    ScriptRecord record;
+    if (workers_.scripts().try_read(d.choice, record) != rt::SlotRead::kOk) return false;  // busy or empty: next tick
+    if (record.context_id != d.context_id || record.context_id > visible_cerebellum_[d.choice]) {
+      // Not there (yet): give the decision up if the slot moved on or its Cerebellum
+      // finished this context without a script; else wait for it.
+      if (record.context_id > d.context_id || visible_cerebellum_[d.choice] >= d.context_id) used_decision_ = d.context_id;
+      return false;
+    }
+    if (executing()) ++stats_.plan_revisions;
+    follower_.clear();
+    executor_.start(record.script, odometry);
+  } else {
+    if (executing()) ++stats_.plan_revisions;
+    executor_.clear();
+    follower_.start(option.path);
+  }
+  used_decision_ = plan_context_ = d.context_id;
+  plan_start_ns_ = now_ns;
+  plan_level_ = option.summary.level;
+  plan_waypoint_ = option.path.waypoint;
+  const double bearing = std::atan2(option.path.waypoint.y_m - ctx->pose.y_m, option.path.waypoint.x_m - ctx->pose.x_m);
+  if (has_plan_direction_ && std::abs(hal::wrap_angle(bearing - plan_bearing_rad_)) > params_.switch_angle_rad) {
+    ++stats_.brain_switches;
+  }
+  has_plan_direction_ = true;
+  plan_bearing_rad_ = bearing;
+  stats_.decision_latency.record(now_ns - ctx->stamp_ns);
+  ++stats_.plans_selected;
+  return true;
+}
+
+hal::VelocityCommand HierarchicalController::step(int64_t now_ns, double dt_s, const hal::OdometrySample& odometry,
+                                                  const perception::Perception& perception, const RiskSet* risk) noexcept {
+  poll_workers(now_ns);
+  const bool interval_ok = stats_.contexts == 0 || now_ns - last_context_ns_ >= params_.min_decision_interval_ns;
+  if (decision_due(now_ns, odometry, perception, risk) && interval_ok && !perception.paths().paths.empty() &&
+      !workers_.brain_channel().busy()) {
+    publish_context(now_ns, odometry, perception, risk);
+  }
+  hal::VelocityCommand cmd;
+  cmd.stamp_ns = odometry.stamp_ns;
+  bool stop_episode = false;
+  try_select(now_ns, odometry, stop_episode);
+  if (stop_episode) {
+    executor_.clear();
+    follower_.clear();
+    cmd.stop_episode = true;
+    return cmd;
+  }
+  if (executing() && now_ns - plan_start_ns_ > params_.max_plan_age_ns) {  // too old to trust
+    executor_.clear();
+    follower_.clear();
+    decision_pending_ = true;
+    pending_reason_ = DecisionReason::kMaxAge;
+  }
+
+  if (executor_.active()) {
+    const bool hold = reflex_.should_stop(perception.sogm(), odometry.pose, executor_.intended(odometry));
+    stats_.reflex_stops += hold;
+    const MotionExecutor::Output out = executor_.step(odometry, dt_s, hold);
+    if (out.stop_episode) {
+      cmd.stop_episode = true;
+      return cmd;
+    }
+    cmd = out.command;
+    if (out.done) {
+      stats_.plans_blocked += out.blocked;
+      decision_pending_ = true;
+      pending_reason_ = DecisionReason::kScriptDone;
+    }
+  } else if (follower_.active()) {
+    bool done = false, blocked = false;
+    cmd = follower_.step(odometry, dt_s, done, blocked);
+    if (reflex_.should_stop(perception.sogm(), odometry.pose, cmd)) {
+      ++stats_.reflex_stops;
+      cmd.linear_mps = cmd.angular_radps = 0.0;
+    }
+    if (done) {
+      stats_.plans_blocked += blocked;
+      decision_pending_ = true;
+      pending_reason_ = DecisionReason::kScriptDone;
+    }
+  }
+
+  if (executing() || stats_.plans_selected == 0) {  // (before the first plan: the start-up wait)
+    in_fallback_ = false;
+    return cmd;
+  }
+  // Safe fallback: WAIT in place; after fallback_stop_after_ns it counts as a STOP.
+  cmd.linear_mps = cmd.angular_radps = 0.0;
+  if (!in_fallback_) {
+    in_fallback_ = true;
+    fallback_since_ns_ = now_ns;
+    ++stats_.fallbacks;
+  } else if (now_ns - fallback_since_ns_ >= params_.fallback_stop_after_ns &&
+             now_ns - fallback_since_ns_ - static_cast<int64_t>(dt_s * 1e9) < params_.fallback_stop_after_ns) {
+    ++stats_.fallback_stops;
+  }
+  ++stats_.fallback_ticks;
+  return cmd;
+}
+
+}  // namespace ahead::planning

@@ -1,0 +1,113 @@
+// The hierarchical controller in the loop (RT side of the planner): publishes decision
+// contexts to the Brain and Cerebellum workers when a decision is due, picks up what
+// they answered (never waiting in real-time mode), selects the script of the Brain's
+// choice for the freshest context that has both, keeps the current one while it is
+// valid, falls back to WAIT (and, much later, STOP) otherwise, applies the safety reflex
+// and runs the motion executor. Everything is counted.
+//
+// Decisions are due at the start, when the plan is done or blocked, when the robot
+// reaches a route sub-goal, when the risk level of the path being executed rises, and at
+// least every max_decision_age_ns. Ablations: without the Cerebellum, the Brain's path
+// runs on the plain path follower; without PRA, contexts carry no S_k / R_k.
+#pragma once
+
+#include <cstdint>
+
+#include "hal/mission.hpp"
+#include "perception/pipeline.hpp"
+#include "planning/decision.hpp"
+#include "planning/motion_executor.hpp"
+#include "planning/path_follower.hpp"
+#include "planning/planner_workers.hpp"
+#include "planning/risk_schema.hpp"
+#include "planning/safety_reflex.hpp"
+#include "rt/latency_histogram.hpp"
+
+namespace ahead::planning {
+
+struct ControllerParams {
+  int64_t max_decision_age_ns = 3'000'000'000;
+  int64_t min_decision_interval_ns = 500'000'000;
+  double subgoal_trigger_m = 1.0;
+  int64_t max_plan_age_ns = 12'000'000'000;     // an older plan is no longer valid
+  int64_t fallback_stop_after_ns = 10'000'000'000;  // WAIT this long in fallback, then STOP
+  double switch_angle_rad = M_PI / 4;           // a new choice this different is a Brain switch
+  bool use_cerebellum = true;
+  bool risk_available = true;
+  ExecutorParams executor;
+  ReflexParams reflex;
+  PathFollowerParams follower;
+};
+
+struct ControllerStats {
+  uint64_t contexts = 0;
+  uint64_t cerebellum_rounds = 0;     // contexts the Cerebellum workers got
+  uint64_t brain_answers = 0;
+  uint64_t brain_errors = 0;          // backend errors and invalid answers
+  uint64_t cerebellum_errors = 0;
+  uint64_t plans_selected = 0;
+  uint64_t plan_revisions = 0;        // a running plan replaced by a newer one
+  uint64_t plans_blocked = 0;         // abandoned by the executor (the way stayed blocked)
+  uint64_t fallbacks = 0;             // entries into the safe fallback
+  uint64_t fallback_ticks = 0;
+  uint64_t fallback_stops = 0;        // fallbacks that lasted into STOP
+  uint64_t reflex_stops = 0;          // ticks the safety reflex held the robot
+  uint64_t brain_switches = 0;
+  rt::LatencyHistogram decision_latency;  // context published -> its plan selected
+};
+
+class HierarchicalController {
+ public:
+  HierarchicalController(PlannerWorkers& workers, const ControllerParams& params, const hal::BaseLimits& limits);
+  void reset(const hal::Mission& mission) noexcept;  // a new episode (set-up time)
+  // One tick: everything above. risk may be null (no PRA running).
+  hal::VelocityCommand step(int64_t now_ns, double dt_s, const hal::OdometrySample& odometry,
+                            const perception::Perception& perception, const RiskSet* risk) noexcept;
+
+  const ControllerStats& stats() const { return stats_; }
+  bool executing() const { return executor_.active() || follower_.active(); }
+  const DecisionContext& last_context() const { return contexts_[latest_slot_]; }
+
+ private:
+  bool decision_due(int64_t now_ns, const hal::OdometrySample& odometry, const perception::Perception& perception,
+                    const RiskSet* risk) noexcept;
+  void publish_context(int64_t now_ns, const hal::OdometrySample& odometry, const perception::Perception& perception,
+                       const RiskSet* risk) noexcept;
+  void poll_workers(int64_t now_ns) noexcept;
+  bool try_select(int64_t now_ns, const hal::OdometrySample& odometry, bool& stop_episode) noexcept;
+  const DecisionContext* context_by_id(uint64_t id) const noexcept;
+
+  PlannerWorkers& workers_;
+  ControllerParams params_;
+  hal::BaseLimits limits_;
+  hal::Mission mission_;
+  MotionExecutor executor_;
+  PathFollower follower_;
+  SafetyReflex reflex_;
+  ControllerStats stats_;
+
+  // The last few contexts published (the selector needs the one the Brain answered).
+  static constexpr size_t kContextHistory = 4;
+  std::array<DecisionContext, kContextHistory> contexts_{};
+  size_t latest_slot_ = 0;
+  uint64_t next_context_id_ = 1;
+  int64_t last_context_ns_ = 0;
+  DecisionReason pending_reason_ = DecisionReason::kStart;
+  bool decision_pending_ = true;
+  size_t subgoal_index_ = 0;
+
+  uint64_t visible_brain_ = 0;                    // newest context whose Brain answer is visible
+  std::array<uint64_t, kMaxPaths> visible_cerebellum_{};
+  uint64_t used_decision_ = 0;                    // newest Brain decision turned into a plan
+  uint64_t plan_context_ = 0;
+  int64_t plan_start_ns_ = 0;
+  RiskLevel plan_level_ = RiskLevel::kNone;
+  perception::Point2 plan_waypoint_;
+  bool has_plan_direction_ = false;
+  double plan_bearing_rad_ = 0.0;
+  bool in_fallback_ = false;
+  int64_t fallback_since_ns_ = 0;
+  int64_t last_risk_stamp_ = 0;
+};
+
+}  // namespace ahead::planning

@@ -1,0 +1,61 @@
+// Motion executor: runs an action script primitive by primitive, turning the current one
+// into velocity setpoints within the base's limits, from odometry. FORWARD holds the
+// heading it started with; TURN rotates by the angle; WAIT stands still; STOP asks the
+// episode to end. A primitive that takes far longer than it should (the way is blocked)
+// is abandoned and the script reported blocked. Pure, RT-safe.
+#pragma once
+
+#include <cstdint>
+
+#include "hal/types.hpp"
+#include "planning/action_script.hpp"
+
+namespace ahead::planning {
+
+struct ExecutorParams {
+  double cruise_mps = 0.5;
+  double turn_radps = 1.0;
+  double heading_gain = 2.0;     // yaw rate per rad of heading error while driving
+  double turn_tolerance_rad = 0.035;
+  double timeout_factor = 3.0;   // a primitive may take this many times its nominal time
+  double min_timeout_s = 2.0;
+};
+
+class MotionExecutor {
+ public:
+  struct Output {
+    hal::VelocityCommand command;
+    bool done = false;          // the script finished (or was abandoned)
+    bool blocked = false;       // abandoned: a primitive timed out
+    bool stop_episode = false;  // the script's STOP was reached
+  };
+
+  explicit MotionExecutor(const ExecutorParams& params = {}, const hal::BaseLimits& limits = {})
+      : params_(params), limits_(limits) {}
+  void start(const Script& script, const hal::OdometrySample& odometry) noexcept;
+  void clear() noexcept { active_ = false; }
+  // One tick. hold: a safety stop this tick (zero velocity; the primitive's clock pauses).
+  Output step(const hal::OdometrySample& odometry, double dt_s, bool hold) noexcept;
+  // The setpoint the current primitive wants now (no state change): for the reflex.
+  hal::VelocityCommand intended(const hal::OdometrySample& odometry) const noexcept;
+
+  bool active() const { return active_; }
+  const Script& script() const { return script_; }
+  size_t primitive_index() const { return index_; }
+  const Primitive* current() const { return active_ && index_ < script_.size() ? &script_[index_] : nullptr; }
+
+ private:
+  void begin_primitive(const hal::OdometrySample& odometry) noexcept;
+  hal::VelocityCommand setpoint(const Primitive& p, const hal::Pose2D& pose) const noexcept;
+  double nominal_s(const Primitive& p) const noexcept;
+
+  ExecutorParams params_;
+  hal::BaseLimits limits_;
+  Script script_;
+  size_t index_ = 0;
+  bool active_ = false;
+  hal::Pose2D start_pose_;
+  double elapsed_s_ = 0.0;  // in the current primitive, excluding held ticks
+};
+
+}  // namespace ahead::planning

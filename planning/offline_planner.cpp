@@ -1,0 +1,170 @@
+#include "planning/offline_planner.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace ahead::planning {
+
+const char* decision_reason_name(DecisionReason reason) {
+  switch (reason) {
+    case DecisionReason::kStart: return "start";
+    case DecisionReason::kWaypointReached: return "waypoint reached";
+    case DecisionReason::kRiskRising: return "risk rising on the selected path";
+    case DecisionReason::kMaxAge: return "decision too old";
+    case DecisionReason::kScriptDone: return "script done";
+    case DecisionReason::kNoPlan: return "no executable plan";
+  }
+  return "?";
+}
+
+double OfflineBrain::route_distance_m(const hal::Mission& mission, size_t route_index, double x, double y) noexcept {
+  const auto& route = mission.route;
+  if (route.empty()) return 0.0;
+  // Best over the remaining sub-goals of (straight distance to it + route after it).
+  double tail = 0.0, best = 1e18;
+  for (size_t i = route.size(); i-- > std::min(route_index, route.size() - 1);) {
+    if (i + 1 < route.size()) tail += std::hypot(route[i + 1].x_m - route[i].x_m, route[i + 1].y_m - route[i].y_m);
+    best = std::min(best, std::hypot(route[i].x_m - x, route[i].y_m - y) + tail);
+  }
+  return best;
+}
+
+BrainDecision OfflineBrain::decide(const DecisionContext& ctx, const hal::Mission& mission,
+                                   BrainMemory& memory) const noexcept {
+  BrainDecision d;
+  d.context_id = ctx.id;
+  const auto& route = mission.route;
+  const double x = ctx.pose.x_m, y = ctx.pose.y_m;
+  while (memory.route_index + 1 < route.size() &&
+         std::hypot(route[memory.route_index].x_m - x, route[memory.route_index].y_m - y) < params_.subgoal_reached_m) {
+    ++memory.route_index;
+  }
+  const double remaining = route_distance_m(mission, memory.route_index, x, y);
+  if (!route.empty() && memory.route_index + 1 == route.size() &&
+      std::hypot(route.back().x_m - x, route.back().y_m - y) < params_.stop_distance_m) {
+    d.kind = BrainDecision::Kind::kStop;
+    return d;
+  }
+  if (ctx.options.empty()) return d;  // kNone: nothing to choose
+  double best_score = -1e18;
+  for (size_t k = 0; k < ctx.options.size(); ++k) {
+    const perception::CandidatePath& path = ctx.options[k].path;
+    const auto& end = path.keypoints.back().position;
+    double score = remaining - route_distance_m(mission, memory.route_index, end.x_m, end.y_m);
+    if (ctx.risk_available) score -= params_.risk_penalty_m[static_cast<size_t>(ctx.options[k].summary.level)];
+    const double bearing = std::atan2(path.waypoint.y_m - y, path.waypoint.x_m - x);
+    if (memory.has_previous && std::abs(hal::wrap_angle(bearing - memory.previous_bearing_rad)) < params_.hysteresis_angle_rad) {
+      score += params_.hysteresis_bonus_m;
+    }
+    if (score > best_score) {
+      best_score = score;
+      d.choice = static_cast<uint8_t>(k);
+    }
+  }
+  d.kind = BrainDecision::Kind::kPath;
+  const auto& wp = ctx.options[d.choice].path.waypoint;
+  memory.has_previous = true;
+  memory.previous_bearing_rad = std::atan2(wp.y_m - y, wp.x_m - x);
+  return d;
+}
+
+namespace {
+
+// A script under construction with its timeline: arc length travelled and time.
+struct Timeline {
+  Script script;
+  double s_m = 0.0;
+  double t_s = 0.0;
+  bool full() const { return script.full(); }
+  void add(Action a, float value, double dt) {
+    if (script.push_back({a, value})) t_s += dt;
+  }
+};
+
+}  // namespace
+
+Script OfflineCerebellum::write(const DecisionContext& ctx, size_t option) const noexcept {
+  const PathOption& opt = ctx.options[option];
+  const perception::CandidatePath& path = opt.path;
+  const OfflineCerebellumParams& p = params_;
+  // Risk zones of people events: the robot must not be in [enter, leave] of the path
+  // during [from, until] (seconds from the context).
+  struct Zone {
+    double enter_m, leave_m, from_s, until_s;
+    bool lasts;  // the event reaches past the forecast horizon
+  };
+  rt::FixedVector<Zone, kMaxEventsPerPath> zones;
+  if (ctx.risk_available) {
+    for (const RiskEvent& e : opt.events) {
+      if (e.source == ObstacleSource::kStatic) continue;
+      zones.push_back({std::max(0.0, e.s_start_m - p.zone_padding_m), e.s_end_m + p.zone_padding_m,
+                       e.t_start_s - p.event_margin_s, e.t_end_s + p.event_margin_s, e.t_end + 1u == kSogmSteps});
+    }
+  }
+  Timeline tl;
+  double x = ctx.pose.x_m, y = ctx.pose.y_m, heading = ctx.pose.yaw_rad;
+  // Before covering arc length up to `target_s` forward, respect the zones: wait at a
+  // zone's entry if we would be inside it during its window. False: stop here (a zone
+  // that waiting cannot clear).
+  auto wait_for_zones = [&](double target_s) -> bool {
+    for (const Zone& z : zones) {
+      if (target_s <= z.enter_m || tl.s_m >= z.leave_m) continue;  // not entering it in this step
+      const double arrive = tl.t_s + std::max(0.0, z.enter_m - tl.s_m) / p.cruise_mps;
+      const double leave = arrive + (z.leave_m - std::max(tl.s_m, z.enter_m)) / p.cruise_mps;
+      if (leave < z.from_s || arrive > z.until_s) continue;  // no overlap in time
+      if (z.lasts) {
+        tl.add(Action::kWait, ActionSpace::kWaitMaxS, ActionSpace::kWaitMaxS);  // slower approach, re-plan
+        return false;
+      }
+      double wait = z.until_s - arrive;
+      while (wait > 1e-3 && !tl.full()) {
+        const double w = std::clamp(std::ceil(wait / 0.25) * 0.25, double{ActionSpace::kWaitMinS}, double{ActionSpace::kWaitMaxS});
+        tl.add(Action::kWait, static_cast<float>(w), w);
+        wait -= w;
+      }
+    }
+    return true;
+  };
+  for (size_t l = 0; l < kKeypoints && !tl.full(); ++l) {
+    const auto& kp = path.keypoints[l].position;
+    const double dx = kp.x_m - x, dy = kp.y_m - y;
+    const double distance = std::hypot(dx, dy);
+    if (distance < 0.125) continue;  // closer than half a forward step: next keypoint
+    const double turn_deg = hal::wrap_angle(std::atan2(dy, dx) - heading) * 180.0 / M_PI;
+    if (std::abs(turn_deg) >= p.min_turn_deg) {
+      const double steps = std::clamp(std::round(std::abs(turn_deg) / ActionSpace::kTurnStepDeg), 1.0, 12.0);
+      const double deg = steps * ActionSpace::kTurnStepDeg;
+      tl.add(turn_deg > 0 ? Action::kTurnLeft : Action::kTurnRight, static_cast<float>(deg),
+             deg * M_PI / 180.0 / p.turn_radps);
+      heading = hal::wrap_angle(heading + (turn_deg > 0 ? 1 : -1) * deg * M_PI / 180.0);
+    }
+    // Forward in 0.25 m steps toward the keypoint, at most 1 m per primitive.
+    double remaining = std::round(distance / 0.25) * 0.25;
+    while (remaining > 1e-6 && !tl.full()) {
+      double step = std::min(remaining, double{ActionSpace::kForwardMaxM});
+      // Stop at the next zone's entry (in whole 0.25 m steps) so a wait happens there.
+      for (const Zone& z : zones) {
+        const double to_entry = std::floor((z.enter_m - tl.s_m) / 0.25 + 1e-9) * 0.25;
+        if (to_entry >= 0.25 && to_entry < step) step = to_entry;
+      }
+      if (!wait_for_zones(tl.s_m + step)) return tl.script;
+      if (tl.full()) break;
+      // Merge with a preceding FORWARD when the sum stays in range.
+      Script& s = tl.script;
+      if (!s.empty() && s.back().action == Action::kForward && s.back().value + step <= ActionSpace::kForwardMaxM + 1e-6) {
+        s.back().value += static_cast<float>(step);
+        tl.t_s += step / p.cruise_mps;
+      } else {
+        tl.add(Action::kForward, static_cast<float>(step), step / p.cruise_mps);
+      }
+      tl.s_m += step;
+      x += step * std::cos(heading);
+      y += step * std::sin(heading);
+      remaining -= step;
+    }
+  }
+  if (tl.script.empty()) tl.add(Action::kWait, 1.0f, 1.0);
+  return tl.script;
+}
+
+}  // namespace ahead::planning

@@ -1,0 +1,65 @@
+// The offline planner backend: deterministic, no network, the default.
+//
+// Brain: for each option, route progress along the route hint (how much closer the
+// path's end is to the goal, measured along the route) minus a risk penalty from S_k,
+// plus a hysteresis bonus for keeping the previous direction (no flip-flopping). STOP
+// once the robot is within stop_distance_m of the route's last sub-goal.
+//
+// Cerebellum: turn/forward primitives along the path's keypoints (turns in 15 deg steps,
+// forwards in 0.25 m steps), then, for each risk event of a person (R_k), a WAIT before
+// the robot would enter the event's segment during its window, long enough to enter
+// after it. Where waiting is not enough (the event lasts past the forecast horizon), a
+// slower approach: up to the segment, then WAIT and leave the rest to the next decision.
+#pragma once
+
+#include "hal/mission.hpp"
+#include "planning/decision.hpp"
+
+namespace ahead::planning {
+
+struct OfflineBrainParams {
+  double risk_penalty_m[kRiskLevels] = {0.0, 0.4, 1.5, 4.0};  // per level of S_k
+  double hysteresis_bonus_m = 0.4;
+  double hysteresis_angle_rad = 0.6;  // "the same direction" as the previous choice
+  double stop_distance_m = 1.0;       // STOP this close to the goal (success: within 3 m)
+  double subgoal_reached_m = 1.0;
+};
+
+// The Brain's memory between decisions (kept by its worker).
+struct BrainMemory {
+  size_t route_index = 0;             // the next sub-goal not yet reached
+  bool has_previous = false;
+  double previous_bearing_rad = 0.0;  // world-frame direction of the previous choice
+};
+
+class OfflineBrain {
+ public:
+  explicit OfflineBrain(const OfflineBrainParams& params = {}) : params_(params) {}
+  BrainDecision decide(const DecisionContext& context, const hal::Mission& mission, BrainMemory& memory) const noexcept;
+  // Distance to the goal along the route from p, given the next sub-goal index.
+  static double route_distance_m(const hal::Mission& mission, size_t route_index, double x_m, double y_m) noexcept;
+  const OfflineBrainParams& params() const { return params_; }
+
+ private:
+  OfflineBrainParams params_;
+};
+
+struct OfflineCerebellumParams {
+  double cruise_mps = 0.5;           // the executor's forward speed
+  double turn_radps = 1.0;           // the executor's turn rate
+  double event_margin_s = 0.5;       // enter an event's segment this long after it ends
+  double zone_padding_m = 0.5;       // the segment extends this far before and after (the PRA cylinder)
+  double min_turn_deg = 7.5;         // smaller heading changes are not turned
+};
+
+class OfflineCerebellum {
+ public:
+  explicit OfflineCerebellum(const OfflineCerebellumParams& params = {}) : params_(params) {}
+  Script write(const DecisionContext& context, size_t option) const noexcept;
+  const OfflineCerebellumParams& params() const { return params_; }
+
+ private:
+  OfflineCerebellumParams params_;
+};
+
+}  // namespace ahead::planning

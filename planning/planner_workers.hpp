@@ -1,0 +1,130 @@
+// The planner threads: one Brain worker and the Cerebellum workers (one per candidate
+// path in parallel mode, one for all paths in turn in serial mode, the paper's
+// ablation). The loop hands each a request through a WorkerChannel (wait-free on the
+// loop side); the Brain publishes its decision as one atomic word and each Cerebellum
+// writes its script into its slot of the script pool, both tagged with the context id.
+// The channel's acknowledgement tells the loop when the answer is visible: in lockstep
+// mode exactly a modelled latency per role after the request (deterministic), in
+// real-time mode when the thread is really done.
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "hal/mission.hpp"
+#include "planning/decision.hpp"
+#include "planning/offline_planner.hpp"
+#include "rt/worker_channel.hpp"
+
+namespace ahead::planning {
+
+enum class PlannerStatus : uint8_t {
+  kOk,
+  kNoOption,        // nothing to plan for (empty option slot)
+  kBackendError,    // the backend failed (timeout, HTTP, refusal, cut-off ...)
+  kInvalidAnswer,   // the answer did not parse or is outside the allowed answers
+};
+const char* planner_status_name(PlannerStatus status);
+
+struct PlannerAck {
+  uint64_t context_id = 0;
+  PlannerStatus status = PlannerStatus::kOk;
+  float latency_s = 0.0f;  // wall time the policy took
+};
+
+// What a Cerebellum worker gets: the context of one option.
+struct CerebellumRequest {
+  uint64_t context_id = 0;
+  int64_t stamp_ns = 0;
+  hal::Pose2D pose;
+  double speed_mps = 0.0;
+  bool risk_available = true;
+  bool has_option = false;
+  uint8_t option_index = 0;
+  PathOption option;
+};
+
+// The policies the workers run (offline, or an LLM backend); called on worker threads.
+class BrainPolicy {
+ public:
+  virtual ~BrainPolicy() = default;
+  virtual void reset(const hal::Mission& mission) = 0;  // a new episode
+  // The decision for the context (context_id set); status kOk or why not.
+  virtual PlannerStatus decide(const DecisionContext& context, BrainDecision& out) = 0;
+};
+
+class CerebellumPolicy {
+ public:
+  virtual ~CerebellumPolicy() = default;
+  // A validated script for request.option; status kOk or why not.
+  virtual PlannerStatus write(const CerebellumRequest& request, Script& out) = 0;
+};
+
+// Offline (deterministic) policies.
+class OfflineBrainPolicy final : public BrainPolicy {
+ public:
+  explicit OfflineBrainPolicy(const OfflineBrainParams& params = {}) : brain_(params) {}
+  void reset(const hal::Mission& mission) override;
+  PlannerStatus decide(const DecisionContext& context, BrainDecision& out) override;
+
+ private:
+  OfflineBrain brain_;
+  hal::Mission mission_;
+  BrainMemory memory_;
+};
+
+class OfflineCerebellumPolicy final : public CerebellumPolicy {
+ public:
+  explicit OfflineCerebellumPolicy(const OfflineCerebellumParams& params = {}) : cerebellum_(params) {}
+  PlannerStatus write(const CerebellumRequest& request, Script& out) override;
+
+ private:
+  OfflineCerebellum cerebellum_;
+};
+
+struct PlannerTiming {
+  rt::TimingMode mode = rt::TimingMode::kLockstep;
+  int64_t brain_latency_ns = 1'500'000'000;       // modelled (lockstep); the paper's gpt-4o
+  int64_t cerebellum_latency_ns = 800'000'000;    // modelled (lockstep); gpt-3.5-turbo
+  bool serial = false;                            // one Cerebellum for all paths, in turn
+};
+
+class PlannerWorkers {
+ public:
+  using BrainChannel = rt::WorkerChannel<DecisionContext, PlannerAck>;
+  using CerebellumChannel = rt::WorkerChannel<CerebellumRequest, PlannerAck>;
+
+  ~PlannerWorkers() { stop(); }
+  // Set-up (allocates, starts the threads). cerebellum_policies: one per worker thread
+  // (kMaxPaths in parallel mode, 1 in serial mode) since a policy may keep state.
+  void start(const PlannerTiming& timing, const hal::Mission& mission, std::unique_ptr<BrainPolicy> brain,
+             std::vector<std::unique_ptr<CerebellumPolicy>> cerebellum_policies);
+  void stop();
+
+  // Loop side.
+  BrainChannel& brain_channel() { return brain_channel_; }
+  CerebellumChannel& cerebellum_channel(size_t k) { return cerebellum_channels_[k]; }
+  const BrainDecisionWord& decision() const { return decision_; }
+  const ScriptPool& scripts() const { return scripts_; }
+  const PlannerTiming& timing() const { return timing_; }
+
+ private:
+  void run_brain();
+  void run_cerebellum(size_t first, size_t count);
+
+  PlannerTiming timing_;
+  std::unique_ptr<BrainPolicy> brain_;
+  std::vector<std::unique_ptr<CerebellumPolicy>> cerebellum_;
+  BrainChannel brain_channel_;
+  std::array<CerebellumChannel, kMaxPaths> cerebellum_channels_;
+  BrainDecisionWord decision_;
+  ScriptPool scripts_;
+  std::vector<std::thread> threads_;
+  std::atomic<bool> stop_{false};
+};
+
+}  // namespace ahead::planning
