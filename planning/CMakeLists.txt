@@ -3,3 +3,4 @@
 add_library(ahead_planning
   route_follower.cpp)
 target_link_libraries(ahead_planning PUBLIC ahead_rt ahead_hal PRIVATE ahead_warnings)
+add_subdirectory(llm)

@@ -1,0 +1,9 @@
+# ahead_llm: the LLM backends behind planning/llm/llm_backend.hpp: the OpenAI-compatible
+# client (libcurl, one I/O thread).
+find_package(CURL REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+add_library(ahead_llm STATIC
+  llm_backend.cpp
+  openai_backend.cpp)
+target_link_libraries(ahead_llm
+  PRIVATE CURL::libcurl nlohmann_json::nlohmann_json Threads::Threads ahead_warnings)
