@@ -1,9 +1,10 @@
 # ahead_llm: the LLM backends behind planning/llm/llm_backend.hpp: the OpenAI-compatible
-# client (libcurl, one I/O thread).
+# client (libcurl, one I/O thread), the JSONL recording wrapper and the replay backend.
 find_package(CURL REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 add_library(ahead_llm STATIC
   llm_backend.cpp
-  openai_backend.cpp)
+  openai_backend.cpp
+  replay_backend.cpp)
 target_link_libraries(ahead_llm
   PRIVATE CURL::libcurl nlohmann_json::nlohmann_json Threads::Threads ahead_warnings)
