@@ -1,0 +1,7 @@
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+find_package(nlohmann_json 3 REQUIRED)
+ahead_add_test(llm_backend_tests
+  SOURCES fake_chat_server.cpp test_openai_backend.cpp test_replay_backend.cpp
+  LIBS ahead_llm PkgConfig::HTTPLIB nlohmann_json::nlohmann_json Threads::Threads
+  LABELS integration)
