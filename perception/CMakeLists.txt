@@ -6,6 +6,7 @@ find_package(octomap REQUIRED)
 add_library(ahead_perception
   depth_scan.cpp
   detector.cpp
+  local_grid.cpp
   local_path.cpp
   mapping_worker.cpp
   pipeline.cpp

@@ -27,6 +27,14 @@ void DepthScan::configure(const hal::CameraSpec& camera, const DepthScanParams& 
     }
   }
   hits_.resize(static_cast<size_t>(camera.views * w * h));
+  column_azimuth_rad_.resize(static_cast<size_t>(camera.views * w));
+  column_free_m_.resize(static_cast<size_t>(camera.views * w));
+  for (int v = 0; v < camera.views; ++v) {
+    for (int c = 0; c < w; ++c) {
+      column_azimuth_rad_[static_cast<size_t>(v * w + c)] =
+          static_cast<float>(camera.view_yaw_rad(v) + column_offset_rad_[static_cast<size_t>(c)]);
+    }
+  }
   map_points_.clear();
   map_points_.reserve(params.max_map_points);
 }
@@ -54,6 +62,8 @@ DepthScanStats DepthScan::process(const hal::PanoramaFrame& frame) noexcept {
       long bin = std::lround(azimuth / kBinRad) % static_cast<long>(kHeatAngleBins);
       if (bin < 0) bin += static_cast<long>(kHeatAngleBins);
       const float scale = column_range_scale_[static_cast<size_t>(c)];
+      const auto column = static_cast<uint16_t>(v * w + c);
+      bool column_valid = false;
 
       // The current vertical surface (run of rows at one range), bottom to top.
       bool in_run = false;
@@ -74,6 +84,7 @@ DepthScanStats DepthScan::process(const hal::PanoramaFrame& frame) noexcept {
           continue;
         }
         ++stats.valid;
+        column_valid = true;
         const double s = z * scale;
         const double height = eye + s * pixel_tan_elevation_[static_cast<size_t>(c * h + r)];
         if (height < params_.obstacle_min_height_m || s > params_.max_range_m) {  // floor, or too far
@@ -93,11 +104,13 @@ DepthScanStats DepthScan::process(const hal::PanoramaFrame& frame) noexcept {
           const double x = pose_.x_m + s * cos_a, y = pose_.y_m + s * sin_a;
           const int32_t col = lattice_index(x) - bev_origin_.ix, row = lattice_index(y) - bev_origin_.iy;
           const bool inside = col >= 0 && row >= 0 && col < n && row < n;
-          hits_[hit_count++] = {inside ? row * n + col : -1, static_cast<uint16_t>(bin), true, static_cast<float>(s),
-                                static_cast<float>(x), static_cast<float>(y), static_cast<float>(height)};
+          hits_[hit_count++] = {inside ? row * n + col : -1, static_cast<uint16_t>(bin), column, true,
+                                static_cast<float>(s), static_cast<float>(x), static_cast<float>(y),
+                                static_cast<float>(height)};
         }
       }
       end_run(true);  // a surface still going at the top row has an unknown (tall) top
+      column_free_m_[column] = column_valid ? static_cast<float>(params_.max_range_m) : 0.0f;
     }
   }
   stats.empty = stats.valid == 0;
@@ -116,13 +129,13 @@ DepthScanStats DepthScan::process(const hal::PanoramaFrame& frame) noexcept {
     }
     if (!hit.structure) continue;
     structure_range_m_[hit.bin] = std::min(structure_range_m_[hit.bin], hit.range_m);
+    column_free_m_[hit.column] = std::min(column_free_m_[hit.column], hit.range_m);
     if (hit.cell >= 0) ++structure_hits;
   }
-  for (size_t i = 0; i < class_.size(); ++i) {
-    const uint16_t candidates = candidate_count_[i], structure = static_cast<uint16_t>(band_count_[i] - candidates);
-    class_[i] = candidates >= params_.min_points_per_cell && candidates > structure ? kCandidate
-                : structure > 0                                                    ? kStructure
-                                                                                   : kFree;
+  for (size_t i = 0; i < flags_.size(); ++i) {
+    const uint16_t candidates = candidate_count_[i];
+    flags_[i] = static_cast<uint8_t>((band_count_[i] > candidates ? kStructure : 0) |
+                                     (candidates >= params_.min_points_per_cell ? kCandidate : 0));
   }
   // A deterministic, even subsample of the structure returns for the map.
   map_points_.clear();

@@ -51,7 +51,8 @@ struct MapPoint {
 class DepthScan {
  public:
   static constexpr size_t kBevCells = kSogmCells;
-  enum CellClass : uint8_t { kFree = 0, kStructure = 1, kCandidate = 2 };
+  // A cell can hold both: a person standing against a wall.
+  enum CellFlags : uint8_t { kStructure = 1, kCandidate = 2 };
 
   void configure(const hal::CameraSpec& camera, const DepthScanParams& params);  // allocates
   DepthScanStats process(const hal::PanoramaFrame& frame) noexcept;
@@ -60,9 +61,19 @@ class DepthScan {
   // Horizontal range to the nearest structure return per azimuth bin (bin b centred on
   // b * 3 deg counter-clockwise from the robot heading); max_range_m when none.
   const std::array<float, kHeatAngleBins>& structure_range_m() const { return structure_range_m_; }
-  // BEV window around the robot (lattice cells): class and obstacle-band return counts.
+  // The same per image column (views x width columns, each one horizontal direction):
+  // its azimuth relative to the robot heading, and the free range along it: to the
+  // nearest structure return, max_range_m when there is none, 0 when the column had no
+  // valid pixel (unknown).
+  size_t column_count() const { return column_azimuth_rad_.size(); }
+  float column_azimuth_rad(size_t column) const { return column_azimuth_rad_[column]; }
+  float column_free_range_m(size_t column) const { return column_free_m_[column]; }
+  // BEV window around the robot (lattice cells): structure and person-like flags (a cell
+  // is person-like with min_points_per_cell person-like returns, whatever else is in it)
+  // and obstacle-band return counts.
   GridIndex bev_origin() const { return bev_origin_; }
-  uint8_t cell_class(size_t col, size_t row) const { return class_[row * kBevCells + col]; }
+  bool structure_cell(size_t col, size_t row) const { return (flags_[row * kBevCells + col] & kStructure) != 0; }
+  bool candidate_cell(size_t col, size_t row) const { return (flags_[row * kBevCells + col] & kCandidate) != 0; }
   uint16_t band_count(size_t col, size_t row) const { return band_count_[row * kBevCells + col]; }
   // Person-like returns of a cell: their number and the sum of their world positions.
   uint16_t candidate_count(size_t col, size_t row) const { return candidate_count_[row * kBevCells + col]; }
@@ -75,8 +86,9 @@ class DepthScan {
 
  private:
   struct PixelHit {
-    int32_t cell;  // BEV cell, -1 outside the window
-    uint16_t bin;  // azimuth bin
+    int32_t cell;     // BEV cell, -1 outside the window
+    uint16_t bin;     // azimuth bin
+    uint16_t column;  // image column (views x width)
     bool structure;
     float range_m;
     float x_m, y_m, z_m;  // world position
@@ -92,8 +104,10 @@ class DepthScan {
   std::array<uint16_t, kBevCells * kBevCells> candidate_count_{};
   std::array<double, kBevCells * kBevCells> candidate_sum_x_{};
   std::array<double, kBevCells * kBevCells> candidate_sum_y_{};
-  std::array<uint8_t, kBevCells * kBevCells> class_{};
+  std::array<uint8_t, kBevCells * kBevCells> flags_{};
   std::array<float, kHeatAngleBins> structure_range_m_{};
+  std::vector<float> column_azimuth_rad_;
+  std::vector<float> column_free_m_;
   std::vector<MapPoint> map_points_;
   GridIndex bev_origin_;
   hal::Pose2D pose_;

@@ -11,7 +11,7 @@ size_t PeopleDetector::detect(const DepthScan& scan, const StaticGrid* static_ma
   const bool have_map = static_map != nullptr && static_map->version > 0;
   for (size_t row = 0; row < kN; ++row) {
     for (size_t col = 0; col < kN; ++col) {
-      bool seed = scan.cell_class(col, row) == DepthScan::kCandidate;
+      bool seed = scan.candidate_cell(col, row);
       if (seed && have_map) {
         const float occ = static_map->occupancy.at_lattice(origin.ix + static_cast<int32_t>(col),
                                                            origin.iy + static_cast<int32_t>(row));

@@ -16,47 +16,43 @@ double LocalPlanner::travel_time_s(double s_m, double v0_mps) const noexcept {
 
 void LocalPlanner::plan(const hal::Pose2D& pose, double speed_mps, const Waypoint& waypoint,
                         CandidatePath& out) const noexcept {
-  const double c = std::cos(pose.yaw_rad), s = std::sin(pose.yaw_rad);
-  auto to_world = [&](double x, double y) { return Point2{pose.x_m + c * x - s * y, pose.y_m + s * x + c * y}; };
-  const double d = waypoint.distance_m, b = waypoint.bearing_rad;
-  const double wx = d * std::cos(b), wy = d * std::sin(b);  // robot frame
-  out.waypoint = to_world(wx, wy);
-  out.bearing_rad = b;
-  out.distance_m = d;
+  out.waypoint = waypoint.path.empty() ? Point2{pose.x_m, pose.y_m} : waypoint.path.back();
+  out.bearing_rad = waypoint.bearing_rad;
+  out.distance_m = waypoint.distance_m;
   out.heat = waypoint.heat;
   out.free_range_m = waypoint.free_range_m;
   out.direction = waypoint.direction;
-
-  const bool turn_first = std::abs(b) > params_.turn_in_place_rad;
-  const double turn_s = turn_first ? std::abs(b) / std::max(limits_.max_angular_radps, 1e-3) : 0.0;
-  const double v0 = turn_first ? 0.0 : speed_mps;
-  // Dense samples of the curve (robot frame) with their arc length.
-  constexpr int kSamples = 64;
-  double xs[kSamples + 1], ys[kSamples + 1], arc[kSamples + 1];
-  const double hx = params_.heading_handle * d;  // control point on the heading
-  for (int i = 0; i <= kSamples; ++i) {
-    const double t = static_cast<double>(i) / kSamples;
-    if (turn_first) {
-      xs[i] = t * wx;
-      ys[i] = t * wy;
-    } else {
-      xs[i] = 2 * (1 - t) * t * hx + t * t * wx;
-      ys[i] = t * t * wy;
-    }
-    arc[i] = i == 0 ? 0.0 : arc[i - 1] + std::hypot(xs[i] - xs[i - 1], ys[i] - ys[i - 1]);
+  const Polyline& poly = waypoint.path;
+  const size_t n = poly.size();
+  // Arc length and the time spent turning before each vertex's segment.
+  std::array<double, kMaxPathVertices> arc{}, turn_before{};
+  double heading = pose.yaw_rad, turning = 0.0;
+  for (size_t i = 1; i < n; ++i) {
+    const double dx = poly[i].x_m - poly[i - 1].x_m, dy = poly[i].y_m - poly[i - 1].y_m;
+    arc[i] = arc[i - 1] + std::hypot(dx, dy);
+    const double dir = std::atan2(dy, dx);
+    turning += std::abs(hal::wrap_angle(dir - heading)) / std::max(params_.planned_turn_radps, 1e-3);
+    turn_before[i] = turning;
+    heading = dir;
   }
-  out.length_m = arc[kSamples];
-  // Keypoints l = 1..L at arc length l / L of the path.
-  int seg = 1;
+  out.length_m = n > 1 ? arc[n - 1] : 0.0;
+  // A turn at the start means starting from rest.
+  const double v0 = n > 1 && turn_before[1] > 0.3 ? 0.0 : speed_mps;
+  size_t seg = 1;
   for (size_t l = 0; l < kKeypoints; ++l) {
     const double target = out.length_m * static_cast<double>(l + 1) / static_cast<double>(kKeypoints);
-    while (seg < kSamples && arc[seg] < target) ++seg;
-    const double span = arc[seg] - arc[seg - 1];
-    const double f = span > 1e-12 ? (target - arc[seg - 1]) / span : 0.0;
+    while (seg + 1 < n && arc[seg] < target) ++seg;
     Keypoint& k = out.keypoints[l];
-    k.position = to_world(xs[seg - 1] + f * (xs[seg] - xs[seg - 1]), ys[seg - 1] + f * (ys[seg] - ys[seg - 1]));
+    if (n < 2) {
+      k = {{pose.x_m, pose.y_m}, 0.0, 0.0};
+      continue;
+    }
+    const double span = arc[seg] - arc[seg - 1];
+    const double f = span > 1e-12 ? std::clamp((target - arc[seg - 1]) / span, 0.0, 1.0) : 0.0;
+    k.position = {poly[seg - 1].x_m + f * (poly[seg].x_m - poly[seg - 1].x_m),
+                  poly[seg - 1].y_m + f * (poly[seg].y_m - poly[seg - 1].y_m)};
     k.s_m = target;
-    k.arrival_s = turn_s + travel_time_s(target, v0);
+    k.arrival_s = turn_before[seg] + travel_time_s(target, v0);
   }
 }
 

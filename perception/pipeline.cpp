@@ -38,7 +38,7 @@ class Perception::WaypointStage final : public rt::Stage {
   explicit WaypointStage(Perception& p) : p_(p) {}
   void run(const rt::TickInfo&) noexcept override {
     if (!p_.scan_valid_) return;  // keep the previous paths (their stamp tells their age)
-    p_.predictor_.predict(p_.scan_.structure_range_m(), p_.waypoints_);
+    p_.predictor_.predict(p_.scan_, p_.waypoints_);
     build_path_set(p_.planner_, p_.frame_->pose, p_.odometry_.linear_mps, p_.frame_->stamp_ns, p_.frame_->sequence,
                    p_.waypoints_, candidate_);
   }

@@ -84,7 +84,7 @@ class Perception {
 
   PerceptionParams params_;
   DepthScan scan_;
-  WaypointPredictor predictor_;
+  WaypointPredictor predictor_;  // holds its free-space grid: ~160 KiB, so Perception lives on the heap
   LocalPlanner planner_;
   PeopleDetector detector_;
   PeopleTracker tracker_;

@@ -52,7 +52,7 @@ void SogmForecaster::forecast(const TrackSet& tracks, const StaticGrid* static_m
       if (scan_aligned) {
         const int32_t sc = ix - scan->bev_origin().ix, sr = iy - scan->bev_origin().iy;
         if (!have_map && sc >= 0 && sr >= 0 && sc < static_cast<int32_t>(Sogm::kN) && sr < static_cast<int32_t>(Sogm::kN) &&
-            scan->cell_class(static_cast<size_t>(sc), static_cast<size_t>(sr)) == DepthScan::kStructure) {
+            scan->structure_cell(static_cast<size_t>(sc), static_cast<size_t>(sr))) {
           occupancy = params_.structure_occupancy;
         }
       }

@@ -9,7 +9,7 @@ namespace ahead::perception {
 namespace {
 constexpr double kBinRad = 2.0 * M_PI / kHeatAngleBins;
 constexpr double kDistanceStepM = (kHeatMaxDistanceM - kHeatMinDistanceM) / (kHeatDistanceBins - 1);
-constexpr int kOpennessWindowBins = 4;  // +-12 deg
+constexpr int kViewWindowBins = 1;  // +-3 deg
 }  // namespace
 
 double WaypointPredictor::bin_angle_rad(size_t bin) { return hal::wrap_angle(static_cast<double>(bin) * kBinRad); }
@@ -29,51 +29,49 @@ void WaypointPredictor::describe(double bearing_rad, double distance_m, double b
   out.appendf("%s, %.1f m, %s", kSectors[sector], distance_m, what);
 }
 
-size_t WaypointPredictor::predict(const std::array<float, kHeatAngleBins>& structure_range_m,
-                                  rt::FixedVector<Waypoint, kMaxPaths>& out) noexcept {
+size_t WaypointPredictor::predict(const DepthScan& scan, rt::FixedVector<Waypoint, kMaxPaths>& out) noexcept {
   out.clear();
-  const double rc = params_.clearance_m;
-  // Free distance along each bin: where the corridor of half-width rc first meets a
-  // structure return (one return per bin, at its nearest range).
-  static const auto kDelta = [] {  // cos and |sin| of the angle between two bins, by offset
-    std::array<std::pair<double, double>, kHeatAngleBins> t{};
-    for (size_t k = 0; k < kHeatAngleBins; ++k) t[k] = {std::cos(bin_angle_rad(k)), std::abs(std::sin(bin_angle_rad(k)))};
-    return t;
-  }();
-  for (size_t i = 0; i < kHeatAngleBins; ++i) {
-    double free = structure_range_m[i];
-    for (size_t b = 0; b < kHeatAngleBins; ++b) {
-      const auto& [cos_d, sin_d] = kDelta[(b + kHeatAngleBins - i) % kHeatAngleBins];
-      const double r = structure_range_m[b];
-      const double along = r * cos_d, across = r * sin_d;
-      if (along <= 0.0 || across >= rc) continue;
-      free = std::min(free, along - std::sqrt(rc * rc - across * across));
-    }
-    free_distance_m_[i] = static_cast<float>(std::max(0.0, free));
-  }
+  grid_.build(scan, params_.clearance_m);
+  const hal::Pose2D& pose = scan.pose();
+  const auto& range = scan.structure_range_m();
   // Heat.
   for (size_t i = 0; i < kHeatAngleBins; ++i) {
-    const double free = free_distance_m_[i];
-    const double reachable = std::min(free - rc, kHeatMaxDistanceM);
-    const double target = std::min(reachable, params_.preferred_distance_m);
-    // Openness averaged over the neighbouring bins, so the middle of an opening wins
-    // over its edges.
-    double around = 0.0;
-    for (int k = -kOpennessWindowBins; k <= kOpennessWindowBins; ++k) {
-      around += std::min<double>(free_distance_m_[(i + kHeatAngleBins + static_cast<size_t>(k + static_cast<int>(kHeatAngleBins))) %
-                                                  kHeatAngleBins],
-                                 params_.openness_range_m);
+    const double a = pose.yaw_rad + bin_angle_rad(i);
+    const double c = std::cos(a), s = std::sin(a);
+    // Free view along the bearing: the longest of this bin and its neighbours, so the
+    // narrow view down a corridor counts in full.
+    double view = 0.0;
+    for (int k = -kViewWindowBins; k <= kViewWindowBins; ++k) {
+      view = std::max<double>(view, range[(i + kHeatAngleBins + static_cast<size_t>(k + static_cast<int>(kHeatAngleBins))) %
+                                          kHeatAngleBins]);
     }
-    around /= 2 * kOpennessWindowBins + 1;
-    const double openness = 0.5 + 0.5 * around / params_.openness_range_m;
+    view = std::min(view, params_.openness_range_m);
     const double ahead = 1.0 - params_.forward_bias * std::abs(bin_angle_rad(i)) / M_PI;
+    // Navigable cells of this bearing, and the farthest one: the heat peaks there (up to
+    // the preferred distance), so an opening seen only up to its entrance still counts.
+    std::array<bool, kHeatDistanceBins> navigable{};
+    double reach = 0.0;
     for (size_t j = 0; j < kHeatDistanceBins; ++j) {
       const double d = distance_bin_m(j);
-      const double z = (d - target) / params_.distance_sigma_m;
-      heat_[i][j] = d <= reachable && d >= params_.min_distance_m
-                        ? static_cast<float>(std::exp(-0.5 * z * z) * openness * ahead)
-                        : 0.0f;
+      Point2& p = point_[i][j];
+      navigable[j] = d >= params_.min_distance_m &&
+                     grid_.snap_to_reachable(pose.x_m + d * c, pose.y_m + d * s, params_.snap_radius_m, p) &&
+                     grid_.geodesic_m(p.x_m, p.y_m) <= params_.detour_factor * d + params_.detour_slack_m;
+      if (navigable[j]) reach = d;
+    }
+    const double target = std::min(reach, params_.preferred_distance_m);
+    for (size_t j = 0; j < kHeatDistanceBins; ++j) {
       suppressed_[i][j] = false;
+      heat_[i][j] = 0.0f;
+      if (!navigable[j]) continue;
+      const double d = distance_bin_m(j);
+      const double x = point_[i][j].x_m, y = point_[i][j].y_m;
+      const double z = (d - target) / params_.distance_sigma_m;
+      // A long free view along the bearing marks a way on (a corridor, a door, the rest of
+      // the room); clearance counts a little.
+      const double openness = 0.4 + 0.1 * std::min(1.0, grid_.clearance_at_m(x, y) / params_.open_clearance_m) +
+                              0.5 * view / params_.openness_range_m;
+      heat_[i][j] = static_cast<float>(std::exp(-0.5 * z * z) * openness * ahead);
     }
   }
   // Greedy non-maximum suppression.
@@ -99,15 +97,21 @@ size_t WaypointPredictor::predict(const std::array<float, kHeatAngleBins>& struc
       }
     }
     Waypoint w;
-    w.bearing_rad = bin_angle_rad(best_i);
-    w.distance_m = distance_bin_m(best_j);
+    const Point2& p = point_[best_i][best_j];
+    w.bearing_rad = hal::wrap_angle(std::atan2(p.y_m - pose.y_m, p.x_m - pose.x_m) - pose.yaw_rad);
+    w.distance_m = std::hypot(p.x_m - pose.x_m, p.y_m - pose.y_m);
     w.heat = best;
-    w.free_range_m = structure_range_m[best_i];
-    // Width of the opening: contiguous bins around best_i free at least to the waypoint.
+    w.free_range_m = range[best_i];
+    grid_.path_to(p.x_m, p.y_m, w.path);
+    if (w.path.size() < 2) continue;
+    // Width of the opening: contiguous bins around best_i whose waypoint at this distance is navigable.
     size_t width_bins = 1;
-    for (size_t k = 1; k < kHeatAngleBins / 2 && free_distance_m_[(best_i + k) % kHeatAngleBins] >= w.distance_m; ++k) ++width_bins;
-    for (size_t k = 1; k < kHeatAngleBins / 2 && free_distance_m_[(best_i + kHeatAngleBins - k) % kHeatAngleBins] >= w.distance_m; ++k) {
-      ++width_bins;
+    for (int side : {1, -1}) {
+      for (size_t k = 1; k < kHeatAngleBins / 2; ++k) {
+        const size_t b = (best_i + kHeatAngleBins + static_cast<size_t>(side * static_cast<int>(k))) % kHeatAngleBins;
+        if (heat_[b][best_j] <= 0.0f) break;
+        ++width_bins;
+      }
     }
     describe(w.bearing_rad, w.distance_m, w.free_range_m - w.distance_m, static_cast<double>(width_bins) * 3.0, w.direction);
     out.push_back(w);

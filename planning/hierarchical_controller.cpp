@@ -97,6 +97,13 @@ bool HierarchicalController::decision_due(int64_t now_ns, const hal::OdometrySam
       if (level > plan_level_ && level >= RiskLevel::kMedium) {
         decision_pending_ = true;
         pending_reason_ = DecisionReason::kRiskRising;
+        // A new high-risk event on the plan: it is no longer valid (safe fallback until
+        // the planners answer the new context).
+        if (level == RiskLevel::kHigh) {
+          executor_.clear();
+          follower_.clear();
+          ++stats_.plans_invalidated;
+        }
       }
       plan_level_ = std::max(plan_level_, level);
     }
@@ -178,7 +185,7 @@ bool HierarchicalController::try_select(int64_t now_ns, const hal::OdometrySampl
     }
     if (executing()) ++stats_.plan_revisions;
     follower_.clear();
-    executor_.start(record.script, odometry);
+    executor_.start(record.script, ctx->pose, odometry);
   } else {
     if (executing()) ++stats_.plan_revisions;
     executor_.clear();
@@ -225,7 +232,7 @@ hal::VelocityCommand HierarchicalController::step(int64_t now_ns, double dt_s, c
   }
 
   if (executor_.active()) {
-    const bool hold = reflex_.should_stop(perception.sogm(), odometry.pose, executor_.intended(odometry));
+    const bool hold = reflex_.should_stop(perception.sogm(), perception.tracks(), odometry.pose, executor_.intended(odometry));
     stats_.reflex_stops += hold;
     const MotionExecutor::Output out = executor_.step(odometry, dt_s, hold);
     if (out.stop_episode) {
@@ -241,7 +248,7 @@ hal::VelocityCommand HierarchicalController::step(int64_t now_ns, double dt_s, c
   } else if (follower_.active()) {
     bool done = false, blocked = false;
     cmd = follower_.step(odometry, dt_s, done, blocked);
-    if (reflex_.should_stop(perception.sogm(), odometry.pose, cmd)) {
+    if (reflex_.should_stop(perception.sogm(), perception.tracks(), odometry.pose, cmd)) {
       ++stats_.reflex_stops;
       cmd.linear_mps = cmd.angular_radps = 0.0;
     }

@@ -48,6 +48,7 @@ struct ControllerStats {
   uint64_t plans_selected = 0;
   uint64_t plan_revisions = 0;        // a running plan replaced by a newer one
   uint64_t plans_blocked = 0;         // abandoned by the executor (the way stayed blocked)
+  uint64_t plans_invalidated = 0;     // dropped for a new high-risk event on them
   uint64_t fallbacks = 0;             // entries into the safe fallback
   uint64_t fallback_ticks = 0;
   uint64_t fallback_stops = 0;        // fallbacks that lasted into STOP

@@ -4,18 +4,29 @@
 #include <cmath>
 
 namespace ahead::planning {
+namespace {
+constexpr double kTurnFirstRad = 0.5;  // a FORWARD target this far off the heading: turn in place first
+}  // namespace
 
-void MotionExecutor::start(const Script& script, const hal::OdometrySample& odometry) noexcept {
+void MotionExecutor::start(const Script& script, const hal::Pose2D& origin, const hal::OdometrySample& odometry) noexcept {
   script_ = script;
   index_ = 0;
   active_ = !script.empty();
+  hal::Pose2D pose = origin;
+  for (size_t i = 0; i < script.size(); ++i) {
+    const Primitive& p = script[i];
+    if (p.action == Action::kForward) {
+      pose.x_m += p.value * std::cos(pose.yaw_rad);
+      pose.y_m += p.value * std::sin(pose.yaw_rad);
+    } else if (p.action == Action::kTurnLeft || p.action == Action::kTurnRight) {
+      pose.yaw_rad = hal::wrap_angle(pose.yaw_rad + (p.action == Action::kTurnLeft ? 1 : -1) * p.value * M_PI / 180.0);
+    }
+    targets_[i] = pose;
+  }
   if (active_) begin_primitive(odometry);
 }
 
-void MotionExecutor::begin_primitive(const hal::OdometrySample& odometry) noexcept {
-  start_pose_ = odometry.pose;
-  elapsed_s_ = 0.0;
-}
+void MotionExecutor::begin_primitive(const hal::OdometrySample&) noexcept { elapsed_s_ = 0.0; }
 
 double MotionExecutor::nominal_s(const Primitive& p) const noexcept {
   switch (p.action) {
@@ -42,17 +53,16 @@ MotionExecutor::Output MotionExecutor::step(const hal::OdometrySample& odometry,
     const hal::Pose2D& pose = odometry.pose;
     switch (p.action) {
       case Action::kForward: {
-        const double along = (pose.x_m - start_pose_.x_m) * std::cos(start_pose_.yaw_rad) +
-                             (pose.y_m - start_pose_.y_m) * std::sin(start_pose_.yaw_rad);
-        complete = along >= p.value - 0.02;
+        // Reached, or passed: the target lies behind the robot along the leg's heading.
+        const hal::Pose2D& t = targets_[index_];
+        const double ahead = (t.x_m - pose.x_m) * std::cos(t.yaw_rad) + (t.y_m - pose.y_m) * std::sin(t.yaw_rad);
+        complete = ahead <= 0.02 || std::hypot(t.x_m - pose.x_m, t.y_m - pose.y_m) <= 0.03;
         break;
       }
       case Action::kTurnLeft:
-      case Action::kTurnRight: {
-        const double target = start_pose_.yaw_rad + (p.action == Action::kTurnLeft ? 1 : -1) * p.value * M_PI / 180.0;
-        complete = std::abs(hal::wrap_angle(target - pose.yaw_rad)) < params_.turn_tolerance_rad;
+      case Action::kTurnRight:
+        complete = std::abs(hal::wrap_angle(targets_[index_].yaw_rad - pose.yaw_rad)) < params_.turn_tolerance_rad;
         break;
-      }
       case Action::kWait: complete = elapsed_s_ >= p.value; break;
       case Action::kStop:
         out.stop_episode = true;
@@ -93,27 +103,31 @@ hal::VelocityCommand MotionExecutor::intended(const hal::OdometrySample& odometr
 
 hal::VelocityCommand MotionExecutor::setpoint(const Primitive& p, const hal::Pose2D& pose) const noexcept {
   hal::VelocityCommand cmd;
+  const hal::Pose2D& t = targets_[index_];
+  auto turn_to = [&](double heading) {
+    const double error = hal::wrap_angle(heading - pose.yaw_rad);
+    const double w_stop = std::sqrt(2.0 * limits_.max_angular_accel_radps2 * std::abs(error));
+    const double w = std::min({params_.turn_radps, w_stop, limits_.max_angular_radps});
+    cmd.angular_radps = error > 0 ? w : -w;
+    return error;
+  };
   switch (p.action) {
     case Action::kForward: {
-      const double along = (pose.x_m - start_pose_.x_m) * std::cos(start_pose_.yaw_rad) +
-                           (pose.y_m - start_pose_.y_m) * std::sin(start_pose_.yaw_rad);
-      const double remaining = p.value - along;
-      // Slow down for the end of the step: v^2 = 2 a d.
-      const double v_stop = std::sqrt(2.0 * limits_.max_linear_accel_mps2 * std::max(0.0, remaining));
-      cmd.linear_mps = std::min({params_.cruise_mps, v_stop + 0.05, limits_.max_linear_mps});
-      cmd.angular_radps = std::clamp(params_.heading_gain * hal::wrap_angle(start_pose_.yaw_rad - pose.yaw_rad),
+      const double dx = t.x_m - pose.x_m, dy = t.y_m - pose.y_m, distance = std::hypot(dx, dy);
+      const double error = hal::wrap_angle(std::atan2(dy, dx) - pose.yaw_rad);
+      if (std::abs(error) > kTurnFirstRad && distance > 0.1) {  // face the target first
+        turn_to(std::atan2(dy, dx));
+        break;
+      }
+      // Slow down for the end of the leg: v^2 = 2 a d.
+      const double v_stop = std::sqrt(2.0 * limits_.max_linear_accel_mps2 * distance);
+      cmd.linear_mps = std::min({params_.cruise_mps, v_stop + 0.05, limits_.max_linear_mps}) * std::cos(error);
+      cmd.angular_radps = std::clamp(params_.heading_gain * (distance > 0.1 ? error : hal::wrap_angle(t.yaw_rad - pose.yaw_rad)),
                                      -limits_.max_angular_radps, limits_.max_angular_radps);
       break;
     }
     case Action::kTurnLeft:
-    case Action::kTurnRight: {
-      const double target = start_pose_.yaw_rad + (p.action == Action::kTurnLeft ? 1 : -1) * p.value * M_PI / 180.0;
-      const double error = hal::wrap_angle(target - pose.yaw_rad);
-      const double w_stop = std::sqrt(2.0 * limits_.max_angular_accel_radps2 * std::abs(error));
-      const double w = std::min({params_.turn_radps, w_stop, limits_.max_angular_radps});
-      cmd.angular_radps = error > 0 ? w : -w;
-      break;
-    }
+    case Action::kTurnRight: turn_to(t.yaw_rad); break;
     case Action::kWait:
     case Action::kStop: break;
   }

@@ -1,10 +1,14 @@
 // Motion executor: runs an action script primitive by primitive, turning the current one
-// into velocity setpoints within the base's limits, from odometry. FORWARD holds the
-// heading it started with; TURN rotates by the angle; WAIT stands still; STOP asks the
-// episode to end. A primitive that takes far longer than it should (the way is blocked)
-// is abandoned and the script reported blocked. Pure, RT-safe.
+// into velocity setpoints within the base's limits, from odometry. A script is written
+// for the pose of its decision context (the origin), but starts later, wherever the
+// robot is by then (the planners take seconds); so the primitives are turned into world
+// targets by dead reckoning from the origin, and the executor drives to those: TURN to
+// the heading, FORWARD to the point (turning toward it first when needed), WAIT stands
+// still, STOP asks the episode to end. A primitive that takes far longer than it should
+// (the way is blocked) is abandoned and the script reported blocked. Pure, RT-safe.
 #pragma once
 
+#include <array>
 #include <cstdint>
 
 #include "hal/types.hpp"
@@ -32,7 +36,8 @@ class MotionExecutor {
 
   explicit MotionExecutor(const ExecutorParams& params = {}, const hal::BaseLimits& limits = {})
       : params_(params), limits_(limits) {}
-  void start(const Script& script, const hal::OdometrySample& odometry) noexcept;
+  // origin: the pose the script was written for.
+  void start(const Script& script, const hal::Pose2D& origin, const hal::OdometrySample& odometry) noexcept;
   void clear() noexcept { active_ = false; }
   // One tick. hold: a safety stop this tick (zero velocity; the primitive's clock pauses).
   Output step(const hal::OdometrySample& odometry, double dt_s, bool hold) noexcept;
@@ -52,9 +57,9 @@ class MotionExecutor {
   ExecutorParams params_;
   hal::BaseLimits limits_;
   Script script_;
+  std::array<hal::Pose2D, kMaxScriptPrimitives> targets_{};  // world pose after each primitive
   size_t index_ = 0;
   bool active_ = false;
-  hal::Pose2D start_pose_;
   double elapsed_s_ = 0.0;  // in the current primitive, excluding held ticks
 };
 

@@ -125,11 +125,35 @@ Script OfflineCerebellum::write(const DecisionContext& ctx, size_t option) const
     }
     return true;
   };
-  for (size_t l = 0; l < kKeypoints && !tl.full(); ++l) {
-    const auto& kp = path.keypoints[l].position;
+  // Straight legs: from where the robot is, the farthest keypoint whose predecessors all
+  // lie within leg_tolerance_m of the straight line to it; turn toward it (15 deg steps),
+  // then forward in 0.25 m steps (the quantisation error is corrected by the next leg).
+  for (size_t l = 0; l < kKeypoints && !tl.full();) {
+    // The leg is driven along the heading rounded to 15 deg: every keypoint it passes
+    // (and its end) must stay within leg_tolerance_m of that quantised line.
+    auto quantised_heading = [&](const perception::Point2& end) {
+      const double turn = hal::wrap_angle(std::atan2(end.y_m - y, end.x_m - x) - heading) * 180.0 / M_PI;
+      if (std::abs(turn) < p.min_turn_deg) return heading;
+      const double steps = std::clamp(std::round(std::abs(turn) / ActionSpace::kTurnStepDeg), 1.0, 12.0);
+      return hal::wrap_angle(heading + (turn > 0 ? 1 : -1) * steps * ActionSpace::kTurnStepDeg * M_PI / 180.0);
+    };
+    size_t far = l;
+    for (size_t m = l + 1; m < kKeypoints; ++m) {
+      const double h = quantised_heading(path.keypoints[m].position);
+      const double ux = std::cos(h), uy = std::sin(h);
+      bool straight = true;
+      for (size_t i = l; i <= m && straight; ++i) {
+        const auto& q = path.keypoints[i].position;
+        straight = std::abs((q.x_m - x) * uy - (q.y_m - y) * ux) <= p.leg_tolerance_m;
+      }
+      if (!straight) break;
+      far = m;
+    }
+    const auto& kp = path.keypoints[far].position;
+    l = far + 1;
     const double dx = kp.x_m - x, dy = kp.y_m - y;
     const double distance = std::hypot(dx, dy);
-    if (distance < 0.125) continue;  // closer than half a forward step: next keypoint
+    if (distance < 0.125) continue;  // closer than half a forward step
     const double turn_deg = hal::wrap_angle(std::atan2(dy, dx) - heading) * 180.0 / M_PI;
     if (std::abs(turn_deg) >= p.min_turn_deg) {
       const double steps = std::clamp(std::round(std::abs(turn_deg) / ActionSpace::kTurnStepDeg), 1.0, 12.0);

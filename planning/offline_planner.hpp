@@ -5,8 +5,8 @@
 // plus a hysteresis bonus for keeping the previous direction (no flip-flopping). STOP
 // once the robot is within stop_distance_m of the route's last sub-goal.
 //
-// Cerebellum: turn/forward primitives along the path's keypoints (turns in 15 deg steps,
-// forwards in 0.25 m steps), then, for each risk event of a person (R_k), a WAIT before
+// Cerebellum: turn/forward primitives along the path's keypoints in straight legs (turns
+// in 15 deg steps, forwards in 0.25 m steps), then, for each risk event of a person (R_k), a WAIT before
 // the robot would enter the event's segment during its window, long enough to enter
 // after it. Where waiting is not enough (the event lasts past the forecast horizon), a
 // slower approach: up to the segment, then WAIT and leave the rest to the next decision.
@@ -50,6 +50,7 @@ struct OfflineCerebellumParams {
   double event_margin_s = 0.5;       // enter an event's segment this long after it ends
   double zone_padding_m = 0.5;       // the segment extends this far before and after (the PRA cylinder)
   double min_turn_deg = 7.5;         // smaller heading changes are not turned
+  double leg_tolerance_m = 0.12;     // keypoints this close to a straight leg are passed on it
 };
 
 class OfflineCerebellum {

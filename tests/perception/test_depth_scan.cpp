@@ -38,16 +38,17 @@ TEST(DepthScan, PeopleAreCandidatesAndWallsAreStructure) {
   scan.configure(frame.spec, {});
   scan.process(frame);
   const GridIndex o = scan.bev_origin();
-  auto class_at = [&](double x, double y) {
-    return scan.cell_class(static_cast<size_t>(lattice_index(x) - o.ix), static_cast<size_t>(lattice_index(y) - o.iy));
-  };
-  // The near surface of each person is person-like.
-  EXPECT_EQ(class_at(4.5 - 0.22, 3.0), DepthScan::kCandidate);
-  EXPECT_EQ(class_at(2.0, 1.0 + 0.22), DepthScan::kCandidate);
-  // Walls are structure; open floor is free.
-  EXPECT_EQ(class_at(5.0, 5.98), DepthScan::kStructure);  // the wall y = 6
-  EXPECT_EQ(class_at(1.0, 0.05), DepthScan::kStructure);  // the wall y = 0
-  EXPECT_EQ(class_at(3.3, 4.0), DepthScan::kFree);
+  auto col = [&](double x) { return static_cast<size_t>(lattice_index(x) - o.ix); };
+  auto row = [&](double y) { return static_cast<size_t>(lattice_index(y) - o.iy); };
+  // The near surface of each person is person-like, not structure.
+  EXPECT_TRUE(scan.candidate_cell(col(4.5 - 0.22), row(3.0)));
+  EXPECT_FALSE(scan.structure_cell(col(4.5 - 0.22), row(3.0)));
+  EXPECT_TRUE(scan.candidate_cell(col(2.0), row(1.0 + 0.22)));
+  // Walls are structure; open floor is neither.
+  EXPECT_TRUE(scan.structure_cell(col(5.0), row(5.98)));  // the wall y = 6
+  EXPECT_FALSE(scan.candidate_cell(col(5.0), row(5.98)));
+  EXPECT_TRUE(scan.structure_cell(col(1.0), row(0.05)));  // the wall y = 0
+  EXPECT_FALSE(scan.structure_cell(col(3.3), row(4.0)) || scan.candidate_cell(col(3.3), row(4.0)));
   // People are not structure: the free range toward the first one is the wall behind.
   EXPECT_GT(scan.structure_range_m()[0], 5.5);
   // Map points are structure returns, in the obstacle band, none on a person.
@@ -57,6 +58,22 @@ TEST(DepthScan, PeopleAreCandidatesAndWallsAreStructure) {
     EXPECT_LE(p.z_m, 1.8f);
     EXPECT_GT(std::hypot(p.x_m - 4.5, p.y_m - 3.0), 0.4);
   }
+}
+
+TEST(DepthScan, PersonAgainstAWallIsStillPersonLike) {
+  const auto map = sim::testing::room(8.0, 6.0);
+  const hal::Pose2D pose{2.0, 3.0, 0.0};
+  // 5 cm from the wall x = 8: the cells of the person and the wall overlap.
+  const hal::PanoramaFrame frame = testing::render(*map, {testing::person_at(8.0 - 0.3, 3.0)}, pose);
+  DepthScan scan;
+  scan.configure(frame.spec, {});
+  scan.process(frame);
+  const GridIndex o = scan.bev_origin();
+  bool person = false;
+  for (double dy = -0.2; dy <= 0.2; dy += 0.12) {
+    person |= scan.candidate_cell(static_cast<size_t>(lattice_index(7.5) - o.ix), static_cast<size_t>(lattice_index(3.0 + dy) - o.iy));
+  }
+  EXPECT_TRUE(person);
 }
 
 TEST(DepthScan, NanAndMissingPixelsAreCountedAndSkipped) {

@@ -1,5 +1,5 @@
-// Local paths: 8 keypoints at equal arc length ending at the waypoint, arrival times
-// from the acceleration-limited speed profile, turn in place for large bearings.
+// Local paths: 8 keypoints at equal arc length along the waypoint's polyline, ending at
+// the waypoint, arrival times from the turns and the acceleration-limited speed.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -12,21 +12,20 @@ namespace {
 hal::BaseLimits limits() {
   hal::BaseLimits l;
   l.max_linear_accel_mps2 = 1.0;
-  l.max_angular_radps = 1.0;
   return l;
 }
 
-Waypoint waypoint(double bearing_deg, double distance) {
+Waypoint along(std::initializer_list<Point2> points) {
   Waypoint w;
-  w.bearing_rad = bearing_deg * M_PI / 180;
-  w.distance_m = distance;
+  for (const Point2& p : points) w.path.push_back(p);
+  w.distance_m = std::hypot(w.path.back().x_m - w.path[0].x_m, w.path.back().y_m - w.path[0].y_m);
   return w;
 }
 
-TEST(LocalPath, StraightAheadPathIsEvenlySampled) {
-  const LocalPlanner planner({.planned_speed_mps = 0.5}, limits());
+TEST(LocalPath, StraightPathIsEvenlySampledWithTheSpeedProfile) {
+  const LocalPlanner planner({.planned_speed_mps = 0.5, .planned_turn_radps = 1.0}, limits());
   CandidatePath path;
-  planner.plan({1.0, 2.0, 0.0}, 0.0, waypoint(0, 2.0), path);
+  planner.plan({1.0, 2.0, 0.0}, 0.0, along({{1.0, 2.0}, {3.0, 2.0}}), path);
   EXPECT_NEAR(path.length_m, 2.0, 1e-9);
   for (size_t l = 0; l < kKeypoints; ++l) {
     EXPECT_NEAR(path.keypoints[l].position.x_m, 1.0 + 0.25 * (l + 1), 1e-9);
@@ -37,40 +36,35 @@ TEST(LocalPath, StraightAheadPathIsEvenlySampled) {
   EXPECT_NEAR(path.keypoints.back().arrival_s, 0.5 + 1.875 / 0.5, 1e-9);
   EXPECT_NEAR(planner.travel_time_s(0.125, 0.0), 0.5, 1e-9);
   EXPECT_NEAR(planner.travel_time_s(1.0, 0.5), 2.0, 1e-9);  // already at speed
+  EXPECT_NEAR(path.waypoint.x_m, 3.0, 1e-12);
 }
 
-TEST(LocalPath, CurvedPathLeavesAlongTheHeadingAndEndsAtTheWaypoint) {
-  const LocalPlanner planner({}, limits());
+TEST(LocalPath, BentPathTurnsAtItsVertexAndEndsAtTheWaypoint) {
+  const LocalPlanner planner({.planned_speed_mps = 0.5, .planned_turn_radps = 1.0}, limits());
   CandidatePath path;
-  const hal::Pose2D pose{0.0, 0.0, M_PI / 2};
-  planner.plan(pose, 0.3, waypoint(40, 2.0), path);
-  const Keypoint& last = path.keypoints.back();
-  const double a = M_PI / 2 + 40 * M_PI / 180;
-  EXPECT_NEAR(last.position.x_m, 2.0 * std::cos(a), 1e-9);
-  EXPECT_NEAR(last.position.y_m, 2.0 * std::sin(a), 1e-9);
-  EXPECT_GT(path.length_m, 2.0);  // a curve is longer than the chord
-  // The first keypoint lies close to the heading line (x ~ 0 for a +y heading).
-  EXPECT_LT(std::abs(path.keypoints[0].position.x_m), 0.1);
-  for (size_t l = 1; l < kKeypoints; ++l) {
-    EXPECT_GT(path.keypoints[l].arrival_s, path.keypoints[l - 1].arrival_s);
-    EXPECT_GT(path.keypoints[l].s_m, path.keypoints[l - 1].s_m);
-  }
+  // Heading +x: 1 m east, then 1 m north (a 90 deg turn at the vertex).
+  planner.plan({0, 0, 0}, 0.5, along({{0, 0}, {1, 0}, {1, 1}}), path);
+  EXPECT_NEAR(path.length_m, 2.0, 1e-9);
+  EXPECT_NEAR(path.keypoints[3].position.x_m, 1.0, 1e-9);  // s = 1.0: the vertex
+  EXPECT_NEAR(path.keypoints[3].position.y_m, 0.0, 1e-9);
+  EXPECT_NEAR(path.keypoints[7].position.y_m, 1.0, 1e-9);
+  // Keypoints after the vertex include the 90 deg turn (pi/2 s at 1 rad/s).
+  EXPECT_NEAR(path.keypoints[4].arrival_s - path.keypoints[3].arrival_s, M_PI / 2 + 0.25 / 0.5, 1e-9);
+  for (size_t l = 1; l < kKeypoints; ++l) EXPECT_GT(path.keypoints[l].arrival_s, path.keypoints[l - 1].arrival_s);
 }
 
-TEST(LocalPath, LargeBearingTurnsInPlaceFirst) {
-  const LocalPlanner planner({.planned_speed_mps = 0.5}, limits());
+TEST(LocalPath, TurnAtTheStartMeansStartingFromRest) {
+  const LocalPlanner planner({.planned_speed_mps = 0.5, .planned_turn_radps = 1.0}, limits());
   CandidatePath path;
-  planner.plan({0, 0, 0}, 0.4, waypoint(120, 1.0), path);
-  const double turn_s = 120 * M_PI / 180 / 1.0;
-  EXPECT_NEAR(path.keypoints[0].arrival_s, turn_s + planner.travel_time_s(0.125, 0.0), 1e-9);
-  EXPECT_NEAR(path.length_m, 1.0, 1e-9);  // then straight
+  planner.plan({0, 0, 0}, 0.4, along({{0, 0}, {-1.0, 0.0}}), path);  // straight behind
+  EXPECT_NEAR(path.keypoints[0].arrival_s, M_PI + planner.travel_time_s(0.125, 0.0), 1e-9);
 }
 
 TEST(LocalPath, PathSetHasOnePathPerWaypoint) {
   const LocalPlanner planner({}, limits());
   rt::FixedVector<Waypoint, kMaxPaths> wps;
-  wps.push_back(waypoint(0, 2));
-  wps.push_back(waypoint(90, 1.5));
+  wps.push_back(along({{1, 1}, {3, 1}}));
+  wps.push_back(along({{1, 1}, {1, 2.5}}));
   PathSet set;
   build_path_set(planner, {1, 1, 0}, 0.0, 123, 7, wps, set);
   ASSERT_EQ(set.paths.size(), 2u);

@@ -1,87 +1,104 @@
-// Waypoint predictor on synthetic structure ranges: openings become candidates, NMS
-// keeps them apart, blocked directions give none, D_k reads right.
+// Waypoint predictor on rendered scenes: openings become candidates reachable through
+// free space, NMS keeps them apart, an enclosed robot gets none, D_k reads right.
 #include <gtest/gtest.h>
 
 #include <cmath>
 
 #include "perception/waypoint_predictor.hpp"
+#include "tests/perception/perception_test_scenes.hpp"
 
 namespace ahead::perception {
 namespace {
 
-using Ranges = std::array<float, kHeatAngleBins>;
-
-// Ranges of a robot in the middle of a long corridor of half-width w along +x.
-Ranges corridor(double half_width) {
-  Ranges r{};
-  for (size_t b = 0; b < kHeatAngleBins; ++b) {
-    const double a = WaypointPredictor::bin_angle_rad(b);
-    const double s = std::abs(std::sin(a));
-    r[b] = static_cast<float>(s > 1e-6 ? std::min(8.0, half_width / s) : 8.0);
-  }
-  return r;
-}
-
 double bearing_deg(const Waypoint& w) { return w.bearing_rad * 180 / M_PI; }
 
-TEST(WaypointPredictor, CorridorGivesForwardAndBackwardCandidates) {
+rt::FixedVector<Waypoint, kMaxPaths> predict(const sim::WorldMap& map, const hal::Pose2D& pose,
+                                             WaypointPredictor* keep = nullptr) {
+  const hal::PanoramaFrame frame = testing::render(map, {}, pose);
+  DepthScan scan;
+  scan.configure(frame.spec, {});
+  scan.process(frame);
   WaypointPredictor predictor;
   rt::FixedVector<Waypoint, kMaxPaths> out;
-  ASSERT_GE(predictor.predict(corridor(0.6), out), 2u);
-  EXPECT_NEAR(bearing_deg(out[0]), 0.0, 1e-9);  // strongest first; ahead wins the tie
-  EXPECT_NEAR(std::abs(bearing_deg(out[1])), 180.0, 1e-9);
-  for (size_t i = 2; i < out.size(); ++i) {  // anything else: short, toward the corridor walls
-    EXPECT_LT(out[i].distance_m, 1.5);
-    EXPECT_LT(out[i].heat, out[1].heat);
-  }
-  EXPECT_NEAR(out[0].distance_m, 2.5, 0.13);
-  EXPECT_EQ(out[0].direction.view().substr(0, 8), "forward,");
-  EXPECT_NE(out[0].direction.view().find("2.5 m"), std::string_view::npos);
+  predictor.predict(scan, out);
+  if (keep) *keep = predictor;
+  return out;
 }
 
-TEST(WaypointPredictor, JunctionOpeningsAndNmsSeparation) {
-  // A junction: a room of radius 1.5 m with exits ahead and to the left (+-20 deg).
-  Ranges r{};
-  r.fill(1.5f);
-  for (size_t b = 0; b < kHeatAngleBins; ++b) {
-    const double deg = WaypointPredictor::bin_angle_rad(b) * 180 / M_PI;
-    if (std::abs(deg) < 20 || std::abs(deg - 90) < 20) r[b] = 6.0f;
-  }
-  WaypointPredictor predictor;
-  rt::FixedVector<Waypoint, kMaxPaths> out;
-  predictor.predict(r, out);
-  ASSERT_GE(out.size(), 2u);
-  bool ahead = false, left = false;
+// Every path starts at the robot, ends at its waypoint and keeps clear of the walls.
+void expect_paths_through_free_space(const sim::WorldMap& map, const hal::Pose2D& pose,
+                                     const rt::FixedVector<Waypoint, kMaxPaths>& out) {
   for (const Waypoint& w : out) {
-    ahead |= std::abs(bearing_deg(w)) < 6;
-    left |= std::abs(bearing_deg(w) - 90) < 6;
-    EXPECT_GE(w.distance_m, 1.0);
-  }
-  EXPECT_TRUE(ahead);
-  EXPECT_TRUE(left);
-  for (size_t i = 0; i < out.size(); ++i) {
-    for (size_t j = i + 1; j < out.size(); ++j) {
-      const double gap = std::abs(hal::wrap_angle(out[i].bearing_rad - out[j].bearing_rad)) * 180 / M_PI;
-      const double dist = std::abs(out[i].distance_m - out[j].distance_m);
-      EXPECT_TRUE(gap > 21.0 || dist > 1.25) << gap << " deg, " << dist << " m";
+    ASSERT_GE(w.path.size(), 2u);
+    EXPECT_NEAR(w.path[0].x_m, pose.x_m, 1e-9);
+    const double a = pose.yaw_rad + w.bearing_rad;
+    EXPECT_NEAR(w.path.back().x_m, pose.x_m + w.distance_m * std::cos(a), 1e-9);
+    for (size_t i = 1; i < w.path.size(); ++i) {
+      for (double t = 0; t <= 1.0; t += 0.05) {
+        const double x = w.path[i - 1].x_m + t * (w.path[i].x_m - w.path[i - 1].x_m);
+        const double y = w.path[i - 1].y_m + t * (w.path[i].y_m - w.path[i - 1].y_m);
+        EXPECT_GT(map.clearance_m(sim::Vec2(x, y)), 0.08) << w.direction.c_str();
+      }
     }
   }
 }
 
-TEST(WaypointPredictor, EnclosedRobotHasNoCandidates) {
-  Ranges r{};
-  r.fill(0.4f);  // walls all around at 0.4 m: nothing reachable with 0.25 m clearance
-  WaypointPredictor predictor;
-  rt::FixedVector<Waypoint, kMaxPaths> out;
-  EXPECT_EQ(predictor.predict(r, out), 0u);
+TEST(WaypointPredictor, NarrowCorridorEntranceIsACandidateEvenOffItsAxis) {
+  // Room [0,4] x [-2.5,2.5], a 0.65 m corridor east from x = 4, the robot 0.25 m off the
+  // corridor's axis: no straight line fits, the geodesic does.
+  auto map = std::make_shared<sim::WorldMap>();
+  map->begin(sim::Vec2(-0.5, -3), sim::Vec2(10.5, 3), 0.05);
+  map->add_free_rect(sim::Vec2(0, -2.5), sim::Vec2(4, 2.5));
+  map->add_free_rect(sim::Vec2(4, -0.325), sim::Vec2(10, 0.325));
+  map->finish(0, 2.5);
+  const hal::Pose2D pose{2.8, -0.25, 0.2};
+  const auto out = predict(*map, pose);
+  bool into_corridor = false;
+  for (const Waypoint& w : out) into_corridor |= w.path.back().x_m > 4.3;
+  EXPECT_TRUE(into_corridor);
+  expect_paths_through_free_space(*map, pose, out);
 }
 
-TEST(WaypointPredictor, OpenSpaceFillsAllFiveSlotsAndHeatsStayInRange) {
-  Ranges r{};
-  r.fill(8.0f);
+TEST(WaypointPredictor, JunctionOpeningsAndNmsSeparation) {
+  // A 3 m room with exits east and north.
+  auto map = std::make_shared<sim::WorldMap>();
+  map->begin(sim::Vec2(-8, -8), sim::Vec2(8, 8), 0.05);
+  map->add_free_rect(sim::Vec2(-1.5, -1.5), sim::Vec2(1.5, 1.5));
+  map->add_free_rect(sim::Vec2(1.5, -0.6), sim::Vec2(7.5, 0.6));
+  map->add_free_rect(sim::Vec2(-0.6, 1.5), sim::Vec2(0.6, 7.5));
+  map->finish(0, 2.5);
+  const hal::Pose2D pose{0.0, 0.0, 0.0};
+  const auto out = predict(*map, pose);
+  ASSERT_GE(out.size(), 2u);
+  bool east = false, north = false;
+  for (const Waypoint& w : out) {
+    east |= w.path.back().x_m > 1.8 && std::abs(w.path.back().y_m) < 0.6;
+    north |= w.path.back().y_m > 1.8 && std::abs(w.path.back().x_m) < 0.6;
+  }
+  EXPECT_TRUE(east);
+  EXPECT_TRUE(north);
+  for (size_t i = 0; i < out.size(); ++i) {
+    for (size_t j = i + 1; j < out.size(); ++j) {
+      const double gap = std::abs(hal::wrap_angle(out[i].bearing_rad - out[j].bearing_rad)) * 180 / M_PI;
+      const double dist = std::abs(out[i].distance_m - out[j].distance_m);
+      // NMS works on the bins; a waypoint may then move to the best cell nearby (snap).
+      EXPECT_TRUE(gap > 15.0 || dist > 1.25) << gap << " deg, " << dist << " m";
+    }
+  }
+  expect_paths_through_free_space(*map, pose, out);
+}
+
+TEST(WaypointPredictor, EnclosedRobotHasNoCandidates) {
+  const auto map = sim::testing::room(0.9, 0.9);  // nowhere 1 m away to go
+  EXPECT_EQ(predict(*map, {0.45, 0.45, 0.0}).size(), 0u);
+}
+
+TEST(WaypointPredictor, OpenRoomFillsAllFiveSlotsAheadFirst) {
+  const auto map = sim::testing::room(12, 12);
   WaypointPredictor predictor;
-  rt::FixedVector<Waypoint, kMaxPaths> out;
-  EXPECT_EQ(predictor.predict(r, out), kMaxPaths);
+  const auto out = predict(*map, {6.0, 6.0, 0.0}, &predictor);
+  EXPECT_EQ(out.size(), kMaxPaths);
+  EXPECT_LT(std::abs(bearing_deg(out[0])), 10.0);  // the forward bias breaks the tie
   for (const auto& row : predictor.heat()) {
     for (float h : row) {
       EXPECT_GE(h, 0.0f);

@@ -310,7 +310,7 @@ int run_bench_waypoints(const BenchEpisodeOptions& o) {
       world.read_panorama(frame);
       scan.process(frame);
       rt::FixedVector<perception::Waypoint, kMaxPaths> waypoints;
-      predictor.predict(scan.structure_range_m(), waypoints);
+      predictor.predict(scan, waypoints);
       const sim::Vec2 to_next = next - position;
       const double range = std::min(to_next.norm(), kHeatMaxDistanceM);
       const sim::Vec2 target = position + range * to_next.normalized();

@@ -1,0 +1,203 @@
+#include "perception/local_grid.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace ahead::perception {
+namespace {
+constexpr float kInf = std::numeric_limits<float>::infinity();
+constexpr auto kSide = static_cast<int32_t>(LocalGrid::kN);
+}  // namespace
+
+int32_t LocalGrid::cell_of(double x, double y) const noexcept {
+  const int32_t col = lattice_index(x) - origin_.ix, row = lattice_index(y) - origin_.iy;
+  return col < 0 || row < 0 || col >= kSide || row >= kSide ? -1 : row * kSide + col;
+}
+
+Point2 LocalGrid::center(int32_t cell) const noexcept {
+  return {lattice_center_m(origin_.ix + cell % kSide), lattice_center_m(origin_.iy + cell / kSide)};
+}
+
+void LocalGrid::build(const DepthScan& scan, double clearance_m) noexcept {
+  min_clearance_m_ = clearance_m;
+  origin_ = scan.bev_origin();
+  const hal::Pose2D& pose = scan.pose();
+  robot_ = {pose.x_m, pose.y_m};
+  robot_cell_ = cell_of(pose.x_m, pose.y_m);
+  state_.fill(kUnknown);
+  // Free along every image column up to the structure it sees.
+  const double step = 0.5 * kSogmCellM;
+  for (size_t column = 0; column < scan.column_count(); ++column) {
+    const double range = scan.column_free_range_m(column);
+    const double a = pose.yaw_rad + scan.column_azimuth_rad(column);
+    const double c = std::cos(a), s = std::sin(a);
+    for (double r = 0.0; r < range; r += step) {
+      const int32_t cell = cell_of(pose.x_m + r * c, pose.y_m + r * s);
+      if (cell < 0) break;
+      state_[static_cast<size_t>(cell)] = kFree;
+    }
+  }
+  for (size_t row = 0; row < kN; ++row) {
+    for (size_t col = 0; col < kN; ++col) {
+      if (scan.structure_cell(col, row)) state_[row * kN + col] = kOccupied;
+    }
+  }
+  if (robot_cell_ >= 0) state_[static_cast<size_t>(robot_cell_)] = kFree;
+
+  // Clearance: two-pass chamfer distance (1, sqrt 2) to the structure cells.
+  constexpr float kDiag = 1.41421356f;
+  for (size_t i = 0; i < kCells; ++i) clearance_[i] = state_[i] == kOccupied ? 0.0f : kInf;
+  auto relax = [&](int32_t row, int32_t col, int32_t dr, int32_t dc, float w) {
+    const int32_t r2 = row + dr, c2 = col + dc;
+    if (r2 < 0 || c2 < 0 || r2 >= kSide || c2 >= kSide) return;
+    float& here = clearance_[static_cast<size_t>(row * kSide + col)];
+    here = std::min(here, clearance_[static_cast<size_t>(r2 * kSide + c2)] + w);
+  };
+  for (int32_t row = 0; row < kSide; ++row) {
+    for (int32_t col = 0; col < kSide; ++col) {
+      relax(row, col, -1, -1, kDiag), relax(row, col, -1, 0, 1), relax(row, col, -1, 1, kDiag), relax(row, col, 0, -1, 1);
+    }
+  }
+  for (int32_t row = kSide - 1; row >= 0; --row) {
+    for (int32_t col = kSide - 1; col >= 0; --col) {
+      relax(row, col, 1, 1, kDiag), relax(row, col, 1, 0, 1), relax(row, col, 1, -1, kDiag), relax(row, col, 0, 1, 1);
+    }
+  }
+  for (float& c : clearance_) c = c == kInf ? kInf : (c - 0.5f) * static_cast<float>(kSogmCellM);
+
+  // Geodesic distance from the robot (Dijkstra).
+  geodesic_.fill(kInf);
+  parent_.fill(kNone);
+  heap_pos_.fill(-1);
+  heap_size_ = 0;
+  if (robot_cell_ < 0) return;
+  auto sift_up = [&](size_t i) {
+    while (i > 0) {
+      const size_t p = (i - 1) / 2;
+      if (geodesic_[heap_[p]] <= geodesic_[heap_[i]]) break;
+      std::swap(heap_[p], heap_[i]);
+      heap_pos_[heap_[p]] = static_cast<int32_t>(p);
+      heap_pos_[heap_[i]] = static_cast<int32_t>(i);
+      i = p;
+    }
+  };
+  auto sift_down = [&](size_t i) {
+    for (;;) {
+      size_t best = i;
+      for (size_t child : {2 * i + 1, 2 * i + 2}) {
+        if (child < heap_size_ && geodesic_[heap_[child]] < geodesic_[heap_[best]]) best = child;
+      }
+      if (best == i) return;
+      std::swap(heap_[best], heap_[i]);
+      heap_pos_[heap_[best]] = static_cast<int32_t>(best);
+      heap_pos_[heap_[i]] = static_cast<int32_t>(i);
+      i = best;
+    }
+  };
+  geodesic_[static_cast<size_t>(robot_cell_)] = 0.0f;
+  heap_[0] = static_cast<uint16_t>(robot_cell_);
+  heap_pos_[static_cast<size_t>(robot_cell_)] = 0;
+  heap_size_ = 1;
+  const float cell_m = static_cast<float>(kSogmCellM);
+  while (heap_size_ > 0) {
+    const uint16_t u = heap_[0];
+    heap_pos_[u] = -2;  // settled
+    heap_[0] = heap_[--heap_size_];
+    if (heap_size_ > 0) {
+      heap_pos_[heap_[0]] = 0;
+      sift_down(0);
+    }
+    const int32_t row = u / kSide, col = u % kSide;
+    for (int32_t dr = -1; dr <= 1; ++dr) {
+      for (int32_t dc = -1; dc <= 1; ++dc) {
+        if (dr == 0 && dc == 0) continue;
+        const int32_t r2 = row + dr, c2 = col + dc;
+        if (r2 < 0 || c2 < 0 || r2 >= kSide || c2 >= kSide) continue;
+        const size_t v = static_cast<size_t>(r2 * kSide + c2);
+        if (state_[v] != kFree || clearance_[v] < min_clearance_m_ || heap_pos_[v] == -2) continue;
+        const float d = geodesic_[u] + cell_m * (dr != 0 && dc != 0 ? kDiag : 1.0f);
+        if (d >= geodesic_[v]) continue;
+        geodesic_[v] = d;
+        parent_[v] = u;
+        if (heap_pos_[v] < 0) {
+          heap_[heap_size_] = static_cast<uint16_t>(v);
+          heap_pos_[v] = static_cast<int32_t>(heap_size_++);
+        }
+        sift_up(static_cast<size_t>(heap_pos_[v]));
+      }
+    }
+  }
+}
+
+bool LocalGrid::traversable(double x, double y) const noexcept {
+  const int32_t cell = cell_of(x, y);
+  return cell >= 0 && geodesic_[static_cast<size_t>(cell)] < kInf;
+}
+
+double LocalGrid::geodesic_m(double x, double y) const noexcept {
+  const int32_t cell = cell_of(x, y);
+  return cell < 0 ? kInf : geodesic_[static_cast<size_t>(cell)];
+}
+
+double LocalGrid::clearance_at_m(double x, double y) const noexcept {
+  const int32_t cell = cell_of(x, y);
+  return cell < 0 ? 0.0 : clearance_[static_cast<size_t>(cell)];
+}
+
+bool LocalGrid::snap_to_reachable(double x, double y, double radius_m, Point2& out) const noexcept {
+  const int32_t reach = static_cast<int32_t>(std::ceil(radius_m / kSogmCellM));
+  const int32_t col0 = lattice_index(x) - origin_.ix, row0 = lattice_index(y) - origin_.iy;
+  float best = -1.0f;
+  for (int32_t dr = -reach; dr <= reach; ++dr) {
+    for (int32_t dc = -reach; dc <= reach; ++dc) {
+      const int32_t row = row0 + dr, col = col0 + dc;
+      if (row < 0 || col < 0 || row >= kSide || col >= kSide) continue;
+      const size_t cell = static_cast<size_t>(row * kSide + col);
+      if (geodesic_[cell] == kInf || clearance_[cell] <= best) continue;
+      const Point2 c = center(static_cast<int32_t>(cell));
+      if (std::hypot(c.x_m - x, c.y_m - y) > radius_m) continue;
+      best = clearance_[cell];
+      out = c;
+    }
+  }
+  return best >= 0.0f;
+}
+
+bool LocalGrid::segment_clear(int32_t from, int32_t to) const noexcept {
+  const Point2 a = center(from), b = center(to);
+  const double length = std::hypot(b.x_m - a.x_m, b.y_m - a.y_m);
+  const int steps = std::max(1, static_cast<int>(std::ceil(length / (0.5 * kSogmCellM))));
+  for (int i = 1; i < steps; ++i) {
+    const double t = static_cast<double>(i) / steps;
+    const int32_t cell = cell_of(a.x_m + t * (b.x_m - a.x_m), a.y_m + t * (b.y_m - a.y_m));
+    if (cell < 0 || geodesic_[static_cast<size_t>(cell)] == kInf) return false;
+  }
+  return true;
+}
+
+void LocalGrid::path_to(double x, double y, Polyline& out) const noexcept {
+  out.clear();
+  const int32_t goal = cell_of(x, y);
+  if (goal < 0 || geodesic_[static_cast<size_t>(goal)] == kInf) return;
+  // The cell chain goal -> robot, reversed into a scratch of cell ids.
+  std::array<uint16_t, kCells> chain;
+  size_t n = 0;
+  for (int32_t c = goal; c >= 0 && n < kCells; c = parent_[static_cast<size_t>(c)] == kNone ? -1 : parent_[static_cast<size_t>(c)]) {
+    chain[n++] = static_cast<uint16_t>(c);
+  }
+  std::reverse(chain.begin(), chain.begin() + static_cast<long>(n));
+  // String pulling: from each vertex, jump to the farthest cell still in straight sight.
+  out.push_back(robot_);
+  size_t i = 0;
+  while (i + 1 < n && !out.full()) {
+    size_t j = n - 1;
+    while (j > i + 1 && !segment_clear(chain[i], chain[j])) --j;
+    if (j + 1 < n) out.push_back(center(chain[j]));
+    i = j;
+  }
+  if (out.full()) out.pop_back();
+  out.push_back({x, y});
+}
+
+}  // namespace ahead::perception
