@@ -4,5 +4,5 @@ add_library(ahead_firmware
   executive_bench.cpp
   sim_episode.cpp)
 target_link_libraries(ahead_firmware
-  PUBLIC ahead_rt ahead_hal ahead_sim_hal ahead_perception ahead_planning
+  PUBLIC ahead_rt ahead_hal ahead_sim_hal ahead_perception ahead_planning ahead_llm
   PRIVATE ahead_warnings)

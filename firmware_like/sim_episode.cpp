@@ -5,6 +5,7 @@
 
 #include "firmware_like/task_table.hpp"
 #include "hal/sensors.hpp"
+#include "planning/llm/llm_policies.hpp"
 #include "planning/pra_stage.hpp"
 #include "planning/route_follower.hpp"
 #include "rt/clock.hpp"
@@ -137,6 +138,7 @@ struct SimEpisode::Impl {
   std::unique_ptr<PerceptionInputStage> perception_input_stage;
   std::unique_ptr<planning::PraStage> pra_stage;
   std::unique_ptr<rt::Stage> agent_stage;
+  std::unique_ptr<planning::LlmBackend> backend;  // before the workers: they use it
   planning::PlannerWorkers workers;
   std::unique_ptr<planning::HierarchicalController> controller;
   EpisodeOptions options;
@@ -155,12 +157,18 @@ const perception::Perception* SimEpisode::perception() const { return impl_->per
 const planning::RiskSet* SimEpisode::risk() const { return impl_->pra_stage ? &impl_->pra_stage->risk() : nullptr; }
 const rt::Executive& SimEpisode::executive() const { return impl_->executive; }
 
-rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& options) {
+rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& options, std::string* error) {
   AgentSpec agent;
-  if (!agent_spec(options.agent, agent)) return {rt::StatusCode::kInvalidArgument, "unknown agent"};
+  if (!agent_spec(options.agent, agent)) {
+    if (error) *error = "unknown agent '" + options.agent + "'";
+    return {rt::StatusCode::kInvalidArgument, "unknown agent"};
+  }
   Impl& m = *impl_;
   m.options = options;
-  if (rt::Status s = m.world.configure(options.sim, episode, options.seed); !s) return s;
+  if (rt::Status s = m.world.configure(options.sim, episode, options.seed); !s) {
+    if (error) *error = s.message();
+    return s;
+  }
   if (rt::Status s = m.executive.configure({.period_ns = options.sim.period_ns, .stage_timer = &m.stage_timer}); !s) {
     return s;
   }
@@ -192,11 +200,32 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
     planning::PlannerTiming timing = options.planner_timing;
     timing.mode = options.worker_timing;
     timing.serial = agent.serial;
+    std::unique_ptr<planning::BrainPolicy> brain;
     std::vector<std::unique_ptr<planning::CerebellumPolicy>> cerebellum;
-    for (size_t k = 0; k < (agent.serial ? 1 : kMaxPaths); ++k) {
-      cerebellum.push_back(std::make_unique<planning::OfflineCerebellumPolicy>());
+    const size_t cerebellum_workers = agent.serial ? 1 : kMaxPaths;
+    if (options.backend == "offline") {
+      brain = std::make_unique<planning::OfflineBrainPolicy>();
+      for (size_t k = 0; k < cerebellum_workers; ++k) cerebellum.push_back(std::make_unique<planning::OfflineCerebellumPolicy>());
+    } else {
+      std::string why;
+      if (options.backend == "openai") {
+        m.backend = planning::make_openai_backend(options.openai);
+        if (!options.record_path.empty()) {
+          m.backend = planning::make_recording_backend(std::move(m.backend), options.record_path, why);
+        }
+      } else if (options.backend.rfind("replay:", 0) == 0) {
+        m.backend = planning::make_replay_backend(options.backend.substr(7), why);
+      } else {
+        why = "unknown backend '" + options.backend + "' (offline, openai, replay:FILE)";
+      }
+      if (!m.backend) {
+        if (error) *error = why;
+        return {rt::StatusCode::kInvalidArgument, "planner backend"};
+      }
+      brain = std::make_unique<planning::LlmBrainPolicy>(*m.backend);
+      for (size_t k = 0; k < cerebellum_workers; ++k) cerebellum.push_back(std::make_unique<planning::LlmCerebellumPolicy>(*m.backend));
     }
-    m.workers.start(timing, m.world.mission(), std::make_unique<planning::OfflineBrainPolicy>(), std::move(cerebellum));
+    m.workers.start(timing, m.world.mission(), std::move(brain), std::move(cerebellum));
     planning::ControllerParams controller = options.controller;
     controller.use_cerebellum = agent.cerebellum;
     controller.risk_available = agent.pra;

@@ -10,6 +10,7 @@
 
 #include "perception/pipeline.hpp"
 #include "planning/hierarchical_controller.hpp"
+#include "planning/llm/llm_backend.hpp"
 #include "planning/planner_workers.hpp"
 #include "planning/risk_schema.hpp"
 #include "rt/executive.hpp"
@@ -49,6 +50,10 @@ struct EpisodeOptions {
   const rt::RtSetupRequest* rt_setup = nullptr;  // RT setup of the loop thread at start()
   planning::PlannerTiming planner_timing;        // modelled latencies (mode follows worker_timing)
   planning::ControllerParams controller;
+  // Planner backend: "offline" (deterministic, default), "openai", or "replay:FILE".
+  std::string backend = "offline";
+  planning::OpenAiConfig openai;
+  std::string record_path;  // openai: also record every exchange to this JSONL (replayable)
 };
 
 struct EpisodeOutcome {
@@ -67,8 +72,8 @@ class SimEpisode {
   SimEpisode();
   ~SimEpisode();
   // Set-up (allocates): the world, perception and its mapping thread, the agent, the
-  // executive and its stages.
-  rt::Status setup(const sim::Episode& episode, const EpisodeOptions& options);
+  // executive and its stages. error gets a one-line reason when the set-up fails.
+  rt::Status setup(const sim::Episode& episode, const EpisodeOptions& options, std::string* error = nullptr);
   // Runs the loop until the episode ends (STOP or the time limit): start(), step()
   // until it returns false, finish().
   EpisodeOutcome run();

@@ -21,7 +21,7 @@
 namespace ahead::perception {
 
 struct WaypointParams {
-  double clearance_m = 0.15;        // least clearance of the robot's way (radius + 5 cm)
+  double clearance_m = 0.16;        // least clearance of the robot's way (radius + 6 cm)
   double open_clearance_m = 0.6;    // clearance at which a place counts as fully open
   double openness_range_m = 6.0;    // free view along a bearing at which it counts as open
   double detour_factor = 1.6;

@@ -28,7 +28,7 @@ void HierarchicalController::reset(const hal::Mission& mission) noexcept {
   subgoal_index_ = 0;
   visible_brain_ = 0;
   visible_cerebellum_ = {};
-  used_decision_ = plan_context_ = 0;
+  used_decision_ = plan_context_ = cerebellum_context_ = 0;
   plan_start_ns_ = 0;
   plan_level_ = RiskLevel::kNone;
   has_plan_direction_ = false;
@@ -157,6 +157,7 @@ void HierarchicalController::publish_context(int64_t now_ns, const hal::Odometry
     if (r.has_option) r.option = ctx.options[k];
     workers_.cerebellum_channel(k).submit(now_ns);
   }
+  cerebellum_context_ = ctx.id;
   ++stats_.cerebellum_rounds;
 }
 
@@ -175,6 +176,10 @@ bool HierarchicalController::try_select(int64_t now_ns, const hal::OdometrySampl
   }
   const PathOption& option = ctx->options[d.choice];
   if (params_.use_cerebellum) {
+    if (d.context_id > cerebellum_context_) {  // the Cerebellum was still busy: no scripts will come
+      used_decision_ = d.context_id;
+      return false;
+    }
     ScriptRecord record;
     if (workers_.scripts().try_read(d.choice, record) != rt::SlotRead::kOk) return false;  // busy or empty: next tick
     if (record.context_id != d.context_id || record.context_id > visible_cerebellum_[d.choice]) {
@@ -209,13 +214,10 @@ bool HierarchicalController::try_select(int64_t now_ns, const hal::OdometrySampl
 hal::VelocityCommand HierarchicalController::step(int64_t now_ns, double dt_s, const hal::OdometrySample& odometry,
                                                   const perception::Perception& perception, const RiskSet* risk) noexcept {
   poll_workers(now_ns);
-  const bool interval_ok = stats_.contexts == 0 || now_ns - last_context_ns_ >= params_.min_decision_interval_ns;
-  if (decision_due(now_ns, odometry, perception, risk) && interval_ok && !perception.paths().paths.empty() &&
-      !workers_.brain_channel().busy()) {
-    publish_context(now_ns, odometry, perception, risk);
-  }
   hal::VelocityCommand cmd;
   cmd.stamp_ns = odometry.stamp_ns;
+  // Select before publishing: a new context restarts the Cerebellum workers, whose
+  // writes must not race with reading the scripts of the previous one.
   bool stop_episode = false;
   try_select(now_ns, odometry, stop_episode);
   if (stop_episode) {
@@ -223,6 +225,11 @@ hal::VelocityCommand HierarchicalController::step(int64_t now_ns, double dt_s, c
     follower_.clear();
     cmd.stop_episode = true;
     return cmd;
+  }
+  const bool interval_ok = stats_.contexts == 0 || now_ns - last_context_ns_ >= params_.min_decision_interval_ns;
+  if (decision_due(now_ns, odometry, perception, risk) && interval_ok && !perception.paths().paths.empty() &&
+      !workers_.brain_channel().busy()) {
+    publish_context(now_ns, odometry, perception, risk);
   }
   if (executing() && now_ns - plan_start_ns_ > params_.max_plan_age_ns) {  // too old to trust
     executor_.clear();
@@ -232,7 +239,8 @@ hal::VelocityCommand HierarchicalController::step(int64_t now_ns, double dt_s, c
   }
 
   if (executor_.active()) {
-    const bool hold = reflex_.should_stop(perception.sogm(), perception.tracks(), odometry.pose, executor_.intended(odometry));
+    const bool hold = reflex_.should_stop(perception.sogm(), perception.tracks(), perception.detections(), odometry.pose,
+                                          executor_.intended(odometry));
     stats_.reflex_stops += hold;
     const MotionExecutor::Output out = executor_.step(odometry, dt_s, hold);
     if (out.stop_episode) {
@@ -248,7 +256,7 @@ hal::VelocityCommand HierarchicalController::step(int64_t now_ns, double dt_s, c
   } else if (follower_.active()) {
     bool done = false, blocked = false;
     cmd = follower_.step(odometry, dt_s, done, blocked);
-    if (reflex_.should_stop(perception.sogm(), perception.tracks(), odometry.pose, cmd)) {
+    if (reflex_.should_stop(perception.sogm(), perception.tracks(), perception.detections(), odometry.pose, cmd)) {
       ++stats_.reflex_stops;
       cmd.linear_mps = cmd.angular_radps = 0.0;
     }

@@ -17,16 +17,38 @@ const char* decision_reason_name(DecisionReason reason) {
   return "?";
 }
 
-double OfflineBrain::route_distance_m(const hal::Mission& mission, size_t route_index, double x, double y) noexcept {
+namespace {
+// Distance to the goal along the route from (x, y) through sub-goal i: straight to
+// route[i], then along the route; the best over i >= from (and which i that is).
+double route_distance(const hal::Mission& mission, size_t from, double x, double y, size_t* best_index) {
   const auto& route = mission.route;
   if (route.empty()) return 0.0;
-  // Best over the remaining sub-goals of (straight distance to it + route after it).
   double tail = 0.0, best = 1e18;
-  for (size_t i = route.size(); i-- > std::min(route_index, route.size() - 1);) {
+  for (size_t i = route.size(); i-- > std::min(from, route.size() - 1);) {
     if (i + 1 < route.size()) tail += std::hypot(route[i + 1].x_m - route[i].x_m, route[i + 1].y_m - route[i].y_m);
-    best = std::min(best, std::hypot(route[i].x_m - x, route[i].y_m - y) + tail);
+    const double d = std::hypot(route[i].x_m - x, route[i].y_m - y) + tail;
+    if (d < best) {
+      best = d;
+      if (best_index) *best_index = i;
+    }
   }
   return best;
+}
+}  // namespace
+
+double OfflineBrain::route_distance_m(const hal::Mission& mission, size_t route_index, double x, double y) noexcept {
+  return route_distance(mission, route_index, x, y, nullptr);
+}
+
+void advance_route_index(const hal::Mission& mission, double x_m, double y_m, double reached_m, size_t& index) noexcept {
+  const auto& route = mission.route;
+  if (route.empty()) return;
+  // Move on to the sub-goal the robot is best placed to head for (never backwards) ...
+  size_t best = index;
+  route_distance(mission, index, x_m, y_m, &best);
+  index = std::max(index, best);
+  // ... and past the ones it has reached.
+  while (index + 1 < route.size() && std::hypot(route[index].x_m - x_m, route[index].y_m - y_m) < reached_m) ++index;
 }
 
 BrainDecision OfflineBrain::decide(const DecisionContext& ctx, const hal::Mission& mission,
@@ -35,13 +57,9 @@ BrainDecision OfflineBrain::decide(const DecisionContext& ctx, const hal::Missio
   d.context_id = ctx.id;
   const auto& route = mission.route;
   const double x = ctx.pose.x_m, y = ctx.pose.y_m;
-  while (memory.route_index + 1 < route.size() &&
-         std::hypot(route[memory.route_index].x_m - x, route[memory.route_index].y_m - y) < params_.subgoal_reached_m) {
-    ++memory.route_index;
-  }
+  advance_route_index(mission, x, y, params_.subgoal_reached_m, memory.route_index);
   const double remaining = route_distance_m(mission, memory.route_index, x, y);
-  if (!route.empty() && memory.route_index + 1 == route.size() &&
-      std::hypot(route.back().x_m - x, route.back().y_m - y) < params_.stop_distance_m) {
+  if (!route.empty() && std::hypot(route.back().x_m - x, route.back().y_m - y) < params_.stop_distance_m) {
     d.kind = BrainDecision::Kind::kStop;
     return d;
   }

@@ -32,6 +32,10 @@ struct BrainMemory {
   double previous_bearing_rad = 0.0;  // world-frame direction of the previous choice
 };
 
+// Advances the next-sub-goal index past the sub-goals the robot is within reached_m of
+// (never past the last one).
+void advance_route_index(const hal::Mission& mission, double x_m, double y_m, double reached_m, size_t& index) noexcept;
+
 class OfflineBrain {
  public:
   explicit OfflineBrain(const OfflineBrainParams& params = {}) : params_(params) {}
@@ -50,7 +54,7 @@ struct OfflineCerebellumParams {
   double event_margin_s = 0.5;       // enter an event's segment this long after it ends
   double zone_padding_m = 0.5;       // the segment extends this far before and after (the PRA cylinder)
   double min_turn_deg = 7.5;         // smaller heading changes are not turned
-  double leg_tolerance_m = 0.12;     // keypoints this close to a straight leg are passed on it
+  double leg_tolerance_m = 0.07;     // keypoints this close to a straight leg are passed on it
 };
 
 class OfflineCerebellum {

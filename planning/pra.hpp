@@ -23,12 +23,15 @@ class PathRiskAssociator {
 // a person who will have passed by then, or will come only after, is no risk.
 // People: the SOGM's people mass inside the cylinder over a person's mass (pi r^2),
 // i.e. the expected share of a person there (capped at 1). Static structure: the peak
-// occupancy inside a smaller cylinder (agent radius + margin).
+// occupancy of the cells at the keypoint itself.
 struct AnalyticPraParams {
   double agent_radius_m = 0.1;
   double person_radius_m = 0.25;
   double margin_m = 0.15;             // cylinder radius = agent + person + margin (people)
-  double static_margin_m = 0.05;      // cylinder radius = agent + margin (static structure)
+  // Static structure: a keypoint counts as in it when a structure cell lies within this
+  // (half a lattice cell): the paths already keep their clearance from the same cells,
+  // and a wider cylinder would flag every narrow corridor.
+  double static_radius_m = 0.06;
   double arrival_sigma_s = 0.4;       // timing uncertainty of the arrival ...
   double arrival_sigma_per_s = 0.15;  // ... growing with the arrival time
   // Level bands of the peak aligned risk: none < low_at <= low < medium_at <= medium < high_at <= high.
@@ -45,7 +48,7 @@ class AnalyticPra final : public PathRiskAssociator {
                    std::array<PraHeads, kMaxPaths>& heads) noexcept override;
   const AnalyticPraParams& params() const { return params_; }
   double people_cylinder_m() const { return params_.agent_radius_m + params_.person_radius_m + params_.margin_m; }
-  double static_cylinder_m() const { return params_.agent_radius_m + params_.static_margin_m; }
+  double static_cylinder_m() const { return params_.static_radius_m; }
 
  private:
   AnalyticPraParams params_;

@@ -5,7 +5,8 @@
 
 namespace ahead::planning {
 
-bool SafetyReflex::should_stop(const perception::Sogm& sogm, const perception::TrackSet& tracks, const hal::Pose2D& pose,
+bool SafetyReflex::should_stop(const perception::Sogm& sogm, const perception::TrackSet& tracks,
+                               const perception::DetectionList& detections, const hal::Pose2D& pose,
                                const hal::VelocityCommand& command) const noexcept {
   if (command.linear_mps < params_.min_speed_mps) return false;
   constexpr auto n = static_cast<int32_t>(perception::Sogm::kN);
@@ -22,11 +23,15 @@ bool SafetyReflex::should_stop(const perception::Sogm& sogm, const perception::T
       const double px = track.position.x_m + track.velocity_mps.x_m * ahead_s;
       const double py = track.position.y_m + track.velocity_mps.y_m * ahead_s;
       const double contact = params_.robot_radius_m + track.radius_m + params_.track_margin_m;
-      // Only a person the motion brings closer (moving away from one is always allowed).
-      if (std::hypot(px - x, py - y) < contact &&
-          std::hypot(px - x, py - y) < std::hypot(track.position.x_m - pose.x_m, track.position.y_m - pose.y_m)) {
-        return true;
-      }
+      // Only when the robot's own motion brings it closer to where the person will be
+      // (standing still or backing away from someone is always allowed).
+      const double gap = std::hypot(px - x, py - y);
+      if (gap < contact && gap < std::hypot(px - pose.x_m, py - pose.y_m)) return true;
+    }
+    for (const perception::Detection& d : detections) {
+      const double contact = params_.robot_radius_m + d.radius_m + params_.track_margin_m;
+      const double gap = std::hypot(d.position.x_m - x, d.position.y_m - y);
+      if (gap < contact && gap < std::hypot(d.position.x_m - pose.x_m, d.position.y_m - pose.y_m)) return true;
     }
     float people = 0.0f;
     for (int32_t iy = perception::lattice_index(y - people_r); iy <= perception::lattice_index(y + people_r); ++iy) {

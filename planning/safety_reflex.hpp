@@ -1,8 +1,8 @@
 // Safety reflex: if people will be inside the disc the robot sweeps over the next
 // horizon_s at its commanded velocity, the robot waits this tick instead. "Will be":
-// a tracked person's constant-velocity position at the same instant comes within the
-// contact distance plus a margin, or the forecast's first step (0.5 s) puts a person's
-// worth of occupancy in the disc.
+// a tracked person's constant-velocity position at the same instant, or a person seen in
+// the newest frame, comes within the contact distance plus a margin, or the forecast's
+// first step (0.5 s) puts a person's worth of occupancy in the disc.
 // Deterministic, RT-safe; the loop counts every reflex stop. Static structure is left to
 // the paths (they keep clearance): the static channel's cells are coarser than the
 // margins in a doorway, and a reflex on them would hold the robot at every door.
@@ -10,6 +10,7 @@
 
 #include "hal/types.hpp"
 #include "perception/sogm.hpp"
+#include "perception/detector.hpp"
 #include "perception/types.hpp"
 
 namespace ahead::planning {
@@ -21,14 +22,16 @@ struct ReflexParams {
   double person_radius_m = 0.25;
   double people_threshold = 0.5;   // expected share of a person inside the swept disc
   double track_margin_m = 0.15;    // kept between the robot and a tracked person
-  double min_speed_mps = 0.02;     // slower (turning in place) never sweeps into anyone
+  double min_speed_mps = 0.005;    // slower (turning in place) never sweeps into anyone
 };
 
 class SafetyReflex {
  public:
   explicit SafetyReflex(const ReflexParams& params = {}) : params_(params) {}
-  // True: stop this tick.
-  bool should_stop(const perception::Sogm& sogm, const perception::TrackSet& tracks, const hal::Pose2D& pose,
+  // True: stop this tick. detections: the newest frame's people (where they are, not
+  // where the filters believe they are: close to the robot that is what counts).
+  bool should_stop(const perception::Sogm& sogm, const perception::TrackSet& tracks,
+                   const perception::DetectionList& detections, const hal::Pose2D& pose,
                    const hal::VelocityCommand& command) const noexcept;
 
  private:

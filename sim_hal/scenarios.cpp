@@ -1,5 +1,6 @@
 #include "sim_hal/scenarios.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <map>
@@ -34,15 +35,21 @@ struct Builder {
     e.start = {x, y, yaw};
     return *this;
   }
-  Builder& route(std::vector<Vec2> points) {
-    e.route = std::move(points);
-    e.goal_m = e.route.back();
+  // The route's corners; sub-goals are added between them at most kRouteSpacingM apart,
+  // like the viewpoints of a Matterport3D route (about 2 m).
+  Builder& route(std::vector<Vec2> corners) {
+    constexpr double kRouteSpacingM = 2.0;
+    e.route.clear();
     Vec2 prev(e.start.x_m, e.start.y_m);
     e.shortest_path_m = 0;
-    for (const Vec2& p : e.route) {
-      e.shortest_path_m += (p - prev).norm();
-      prev = p;
+    for (const Vec2& corner : corners) {
+      const double length = (corner - prev).norm();
+      const int pieces = std::max(1, static_cast<int>(std::ceil(length / kRouteSpacingM - 1e-9)));
+      for (int i = 1; i <= pieces; ++i) e.route.push_back(prev + (corner - prev) * (static_cast<double>(i) / pieces));
+      e.shortest_path_m += length;
+      prev = corner;
     }
+    e.goal_m = e.route.back();
     return *this;
   }
   Builder& scripted(std::vector<Vec2> waypoints, double start_time_s, double speed_mps, bool loop = false,

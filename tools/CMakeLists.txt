@@ -5,9 +5,10 @@ find_package(nlohmann_json 3 REQUIRED)
 get_filename_component(AHEAD_DEFAULT_DATA_DIR ${CMAKE_SOURCE_DIR}/../shared/data ABSOLUTE)
 configure_file(ahead/version.hpp.in ${CMAKE_BINARY_DIR}/generated/ahead/version.hpp @ONLY)
 
-add_library(ahead_cli_support STATIC ahead/output.cpp ahead/report.cpp ahead/episode_source.cpp ahead/bench_common.cpp)
+add_library(ahead_cli_support STATIC ahead/output.cpp ahead/report.cpp ahead/episode_source.cpp ahead/bench_common.cpp
+  ahead/planner_options.cpp)
 target_include_directories(ahead_cli_support PRIVATE ${CMAKE_BINARY_DIR}/generated)
-target_link_libraries(ahead_cli_support PUBLIC nlohmann_json::nlohmann_json ahead_sim_hal PRIVATE ahead_warnings)
+target_link_libraries(ahead_cli_support PUBLIC nlohmann_json::nlohmann_json ahead_sim_hal ahead_firmware PRIVATE ahead_warnings)
 
 add_executable(ahead
   ahead/main.cpp

@@ -4,7 +4,9 @@ find_package(CURL REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 add_library(ahead_llm STATIC
   llm_backend.cpp
+  llm_policies.cpp
   openai_backend.cpp
   replay_backend.cpp)
 target_link_libraries(ahead_llm
+  PUBLIC ahead_planning
   PRIVATE CURL::libcurl nlohmann_json::nlohmann_json Threads::Threads ahead_warnings)

@@ -124,7 +124,7 @@ TEST(Pra, StandingPersonOnThePathIsAMovableEventToTheHorizon) {
 TEST(Pra, WallsBesideTheRobotAreStaticRiskOnlyWhenClose) {
   auto sogm = std::make_unique<perception::Sogm>();
   sogm->origin = perception::GridWindow<perception::Sogm::kN>::centred_on(0, 0);
-  // A wall along y = 0.3 (the cylinder for static structure is 0.15 m: no contact).
+  // A wall along y = 0.3: not at the keypoints (structure counts only at the keypoint itself).
   for (size_t col = 0; col < perception::Sogm::kN; ++col) {
     const int32_t iy = perception::lattice_index(0.3) - sogm->origin.iy;
     sogm->static_occupancy[static_cast<size_t>(iy) * perception::Sogm::kN + col] = 1.0f;

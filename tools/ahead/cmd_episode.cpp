@@ -10,6 +10,7 @@
 #include "tools/ahead/commands.hpp"
 #include "tools/ahead/episode_source.hpp"
 #include "tools/ahead/output.hpp"
+#include "tools/ahead/planner_options.hpp"
 #include "tools/ahead/report.hpp"
 
 namespace ahead::cli {
@@ -30,6 +31,7 @@ struct EpisodeCliOptions {
   bool people_see_robot = false;
   bool perception = false;
   std::string save_map;
+  PlannerCliOptions planner;
 };
 
 int fail_input(const std::string& message) {
@@ -65,6 +67,7 @@ int run_episode_command(const EpisodeCliOptions& o) {
   }
 
   firmware::EpisodeOptions options;
+  if (!apply_planner_options(o.planner, options, error)) return fail_input(error);
   options.agent = o.agent;
   options.seed = o.seed;
   options.sim.route_hint = !o.no_route_hint;
@@ -72,7 +75,8 @@ int run_episode_command(const EpisodeCliOptions& o) {
   options.perception = o.perception || !o.save_map.empty();
   options.save_map_path = o.save_map;
   firmware::SimEpisode run;
-  if (rt::Status s = run.setup(episode, options); !s) return fail_input(std::string("set-up failed: ") + s.message());
+  std::string why;
+  if (rt::Status s = run.setup(episode, options, &why); !s) return fail_input("set-up failed: " + (why.empty() ? s.message() : why));
   const firmware::EpisodeOutcome outcome = run.run();
   const sim::EpisodeMetrics& m = outcome.metrics;
 
@@ -93,6 +97,17 @@ int run_episode_command(const EpisodeCliOptions& o) {
                 static_cast<unsigned long long>(c.frames), static_cast<unsigned long long>(c.missing_frames),
                 static_cast<unsigned long long>(c.stale_frames), static_cast<unsigned long long>(c.empty_frames),
                 static_cast<unsigned long long>(c.map_updates), p->tracks().tracks.size());
+  }
+  if (run.world().episode().id.size() && outcome.planner.contexts > 0) {
+    const planning::ControllerStats& p = outcome.planner;
+    std::printf("  planner: %llu contexts, %llu plans (%llu revised, %llu blocked, %llu invalidated), %llu fallbacks, "
+                "%llu reflex stops, %llu Brain switches, %llu Brain / %llu Cerebellum errors, decision latency p50 %.2f s max %.2f s\n",
+                static_cast<unsigned long long>(p.contexts), static_cast<unsigned long long>(p.plans_selected),
+                static_cast<unsigned long long>(p.plan_revisions), static_cast<unsigned long long>(p.plans_blocked),
+                static_cast<unsigned long long>(p.plans_invalidated), static_cast<unsigned long long>(p.fallbacks),
+                static_cast<unsigned long long>(p.reflex_stops), static_cast<unsigned long long>(p.brain_switches),
+                static_cast<unsigned long long>(p.brain_errors), static_cast<unsigned long long>(p.cerebellum_errors),
+                p.decision_latency.percentile_ns(0.5) * 1e-9, p.decision_latency.max_ns() * 1e-9);
   }
   if (!outcome.map_saved) {
     std::fprintf(stderr, "ahead episode: cannot write the map to %s\n", o.save_map.c_str());
@@ -147,6 +162,7 @@ void add_episode_command(CLI::App& app, int& exit_code) {
   cmd->add_flag("--people-see-robot", o->people_see_robot, "People avoid the robot (default: they do not)");
   cmd->add_flag("--perception", o->perception, "Run perception even if the agent does not need it");
   cmd->add_option("--save-map", o->save_map, "Write the static map (OctoMap binary .bt) at the end; implies --perception");
+  add_planner_options(cmd, o->planner);
   cmd->callback([o, &exit_code] { exit_code = run_episode_command(*o); });
 }
 

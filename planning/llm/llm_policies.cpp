@@ -1,0 +1,200 @@
+#include "planning/llm/llm_policies.hpp"
+
+#include <cmath>
+
+#include <nlohmann/json.hpp>
+
+#include "planning/offline_planner.hpp"
+
+namespace ahead::planning {
+namespace {
+
+using nlohmann::json;
+
+// The JSON object in an answer: the whole text, or inside a ``` fence.
+bool answer_json(const std::string& content, json& out, std::string& why) {
+  std::string text = content;
+  const size_t fence = text.find("```");
+  if (fence != std::string::npos) {
+    const size_t start = text.find('\n', fence);
+    const size_t end = text.find("```", fence + 3);
+    if (start != std::string::npos && end != std::string::npos && end > start) text = text.substr(start + 1, end - start - 1);
+  }
+  try {
+    out = json::parse(text);
+  } catch (const json::parse_error&) {
+    why = "answer is not JSON";
+    return false;
+  }
+  if (!out.is_object()) {
+    why = "answer is not a JSON object";
+    return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+std::string brain_answer_schema(size_t options) {
+  json choices = json::array({"stop"});
+  for (size_t k = 1; k <= options; ++k) choices.push_back(std::to_string(k));
+  return json{{"type", "object"},
+              {"properties", {{"choice", {{"type", "string"}, {"enum", choices}}}, {"reason", {{"type", "string"}}}}},
+              {"required", {"choice", "reason"}},
+              {"additionalProperties", false}}
+      .dump();
+}
+
+std::string cerebellum_answer_schema() {
+  json actions = json::array();
+  for (Action a : {Action::kForward, Action::kTurnLeft, Action::kTurnRight, Action::kWait, Action::kStop}) {
+    actions.push_back(action_name(a));
+  }
+  const json primitive = {{"type", "object"},
+                          {"properties", {{"action", {{"type", "string"}, {"enum", actions}}}, {"value", {{"type", "number"}}}}},
+                          {"required", {"action", "value"}},
+                          {"additionalProperties", false}};
+  return json{{"type", "object"},
+              {"properties", {{"script", {{"type", "array"}, {"items", primitive}}}}},
+              {"required", {"script"}},
+              {"additionalProperties", false}}
+      .dump();
+}
+
+bool parse_brain_answer(const std::string& content, size_t options, BrainDecision& out, std::string& why) {
+  json j;
+  if (!answer_json(content, j, why)) return false;
+  if (!j.contains("choice")) {
+    why = "answer has no choice";
+    return false;
+  }
+  const json& c = j["choice"];
+  long index = -1;
+  if (c.is_string() && c.get<std::string>() == "stop") {
+    out.kind = BrainDecision::Kind::kStop;
+    return true;
+  }
+  if (c.is_number_integer()) {
+    index = c.get<long>();
+  } else if (c.is_string()) {
+    try {
+      size_t used = 0;
+      index = std::stol(c.get<std::string>(), &used);
+      if (used != c.get<std::string>().size()) index = -1;
+    } catch (const std::exception&) {
+      index = -1;
+    }
+  }
+  if (index < 1 || static_cast<size_t>(index) > options) {
+    why = "choice " + c.dump() + " is not an option (1.." + std::to_string(options) + " or stop)";
+    return false;
+  }
+  out.kind = BrainDecision::Kind::kPath;
+  out.choice = static_cast<uint8_t>(index - 1);
+  return true;
+}
+
+bool parse_cerebellum_answer(const std::string& content, Script& out, std::string& why) {
+  json j;
+  if (!answer_json(content, j, why)) return false;
+  if (!j.contains("script") || !j["script"].is_array()) {
+    why = "answer has no script array";
+    return false;
+  }
+  out.clear();
+  for (const json& p : j["script"]) {
+    if (!p.is_object() || !p.contains("action") || !p["action"].is_string()) {
+      why = "a primitive without an action";
+      return false;
+    }
+    Primitive primitive;
+    if (!parse_action(p["action"].get<std::string>(), primitive.action)) {
+      why = "action '" + p["action"].get<std::string>() + "' is outside the action space";
+      return false;
+    }
+    if (primitive.action != Action::kStop) {
+      if (!p.contains("value") || !p["value"].is_number()) {
+        why = std::string(action_name(primitive.action)) + " without a numeric value";
+        return false;
+      }
+      primitive.value = p["value"].get<float>();
+    }
+    if (!out.push_back(primitive)) {
+      why = "more than 16 primitives";
+      return false;
+    }
+  }
+  if (const ScriptError e = validate_script(out); e != ScriptError::kNone) {
+    why = script_error_name(e);
+    return false;
+  }
+  return true;
+}
+
+void LlmBrainPolicy::reset(const hal::Mission& mission) {
+  mission_ = mission;
+  route_index_ = 0;
+  history_ = BrainHistory{};
+  last_error_.clear();
+}
+
+void LlmBrainPolicy::remember(const std::string& entry) {
+  history_.entries += (history_.entries.empty() ? "" : "; ") + entry;
+  // Condense: drop the oldest entries until the history fits its token budget.
+  while (history_.entries.size() > history_budget_chars_) {
+    const size_t cut = history_.entries.find("; ");
+    history_.entries = cut == std::string::npos ? history_.entries.substr(history_.entries.size() - history_budget_chars_)
+                                                : history_.entries.substr(cut + 2);
+  }
+}
+
+PlannerStatus LlmBrainPolicy::decide(const DecisionContext& context, BrainDecision& out) {
+  advance_route_index(mission_, context.pose.x_m, context.pose.y_m, OfflineBrainParams{}.subgoal_reached_m, route_index_);
+  LlmRequest request;
+  request.planner_role = "brain";
+  request.messages = {{"user", render_brain_prompt(context, mission_, route_index_, history_)}};
+  request.schema_name = "brain_choice";
+  request.json_schema = brain_answer_schema(context.options.size());
+  const LlmResponse response = backend_.complete(request);
+  if (!response.ok) {
+    last_error_ = std::string(llm_error_name(response.error)) + ": " + response.detail;
+    return PlannerStatus::kBackendError;
+  }
+  std::string why;
+  if (!parse_brain_answer(response.content, context.options.size(), out, why)) {
+    last_error_ = "invalid answer: " + why;
+    return PlannerStatus::kInvalidAnswer;
+  }
+  char where[96];
+  std::snprintf(where, sizeof where, "at (%.1f, %.1f) ", context.pose.x_m, context.pose.y_m);
+  if (out.kind == BrainDecision::Kind::kStop) {
+    remember(std::string(where) + "stopped");
+  } else {
+    const std::string option = describe_option(context, out.choice, mission_, route_index_);
+    history_.previous_plan = option;
+    remember(std::string(where) + "took " + std::string(context.options[out.choice].path.direction.view()));
+  }
+  return PlannerStatus::kOk;
+}
+
+std::string LlmBrainPolicy::last_error() const { return last_error_; }
+
+PlannerStatus LlmCerebellumPolicy::write(const CerebellumRequest& request, Script& out) {
+  DecisionContext context;
+  context.id = request.context_id;
+  context.stamp_ns = request.stamp_ns;
+  context.pose = request.pose;
+  context.risk_available = request.risk_available;
+  context.options.push_back(request.option);
+  LlmRequest llm;
+  llm.planner_role = "cerebellum";
+  llm.messages = {{"user", render_cerebellum_prompt(context, 0)}};
+  llm.schema_name = "action_script";
+  llm.json_schema = cerebellum_answer_schema();
+  const LlmResponse response = backend_.complete(llm);
+  if (!response.ok) return PlannerStatus::kBackendError;
+  std::string why;
+  return parse_cerebellum_answer(response.content, out, why) ? PlannerStatus::kOk : PlannerStatus::kInvalidAnswer;
+}
+
+}  // namespace ahead::planning

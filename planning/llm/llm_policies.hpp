@@ -1,0 +1,51 @@
+// The Brain and Cerebellum policies on an LLM backend (openai or replay): render the
+// prompt (planning/prompt_templates.hpp), ask the backend with a JSON schema for the
+// answer, parse and validate it. Anything outside the allowed answers (an option that
+// does not exist, an action outside the action space, malformed JSON) is rejected: the
+// worker reports it and the loop falls back. Runs on the planner threads.
+#pragma once
+
+#include <atomic>
+#include <string>
+
+#include "planning/llm/llm_backend.hpp"
+#include "planning/planner_workers.hpp"
+#include "planning/prompt_templates.hpp"
+
+namespace ahead::planning {
+
+// Parsers of the models' answers (tolerant of a ```json fence, strict about content).
+bool parse_brain_answer(const std::string& content, size_t options, BrainDecision& out, std::string& why);
+bool parse_cerebellum_answer(const std::string& content, Script& out, std::string& why);
+std::string brain_answer_schema(size_t options);
+std::string cerebellum_answer_schema();
+
+class LlmBrainPolicy final : public BrainPolicy {
+ public:
+  explicit LlmBrainPolicy(LlmBackend& backend, size_t history_budget_tokens = 300)
+      : backend_(backend), history_budget_chars_(4 * history_budget_tokens) {}
+  void reset(const hal::Mission& mission) override;
+  PlannerStatus decide(const DecisionContext& context, BrainDecision& out) override;
+  std::string last_error() const;  // for reports (copied under no lock: call after stop)
+
+ private:
+  void remember(const std::string& entry);
+
+  LlmBackend& backend_;
+  size_t history_budget_chars_;
+  hal::Mission mission_;
+  size_t route_index_ = 0;
+  BrainHistory history_;
+  std::string last_error_;
+};
+
+class LlmCerebellumPolicy final : public CerebellumPolicy {
+ public:
+  explicit LlmCerebellumPolicy(LlmBackend& backend) : backend_(backend) {}
+  PlannerStatus write(const CerebellumRequest& request, Script& out) override;
+
+ private:
+  LlmBackend& backend_;
+};
+
+}  // namespace ahead::planning
