@@ -1,6 +1,7 @@
 #include "firmware_like/sim_episode.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <utility>
 
 #include "firmware_like/task_table.hpp"
@@ -8,14 +9,15 @@
 #include "planning/llm/llm_policies.hpp"
 #include "planning/pra_stage.hpp"
 #include "planning/route_follower.hpp"
+#include "planning/sampling_planner.hpp"
 #include "rt/clock.hpp"
 
 namespace ahead::firmware {
 
 const std::vector<std::string>& episode_agent_names() {
-  static const std::vector<std::string> names = {"route-follower",  "ahead",
-                                                 "ahead-no-pra",    "ahead-serial",
-                                                 "ahead-no-cerebellum", "ahead-no-pra-no-cerebellum"};
+  static const std::vector<std::string> names = {"reactive",     "anticipatory",        "ahead",
+                                                 "ahead-no-pra", "ahead-serial",        "ahead-no-cerebellum",
+                                                 "ahead-no-pra-no-cerebellum", "route-follower"};
   return names;
 }
 
@@ -23,6 +25,11 @@ bool agent_spec(const std::string& name, AgentSpec& out) {
   out = AgentSpec{};
   out.name = name;
   if (name == "route-follower") return true;
+  if (name == "reactive" || name == "anticipatory") {
+    out.perception = out.sampling = true;
+    out.anticipatory = name == "anticipatory";
+    return true;
+  }
   if (name.rfind("ahead", 0) != 0) return false;
   out.perception = out.hierarchical = true;
   if (name == "ahead") return true;
@@ -124,6 +131,72 @@ class HierarchicalStage final : public rt::Stage {
   hal::VelocityCommand command_;
 };
 
+// The baselines: route guidance from the shared candidate paths (the offline Brain's
+// route progress, without risk), velocity sampling toward it.
+class SamplingStage final : public rt::Stage {
+ public:
+  SamplingStage(const SenseStage& sense, hal::Base& base, const hal::Mission& mission,
+                const perception::Perception& perception, const planning::SamplingPlanner& planner)
+      : sense_(sense), base_(base), mission_(mission), perception_(perception), planner_(planner) {}
+  void run(const rt::TickInfo&) noexcept override {
+    const hal::OdometrySample& odometry = sense_.odometry();
+    const hal::Pose2D& pose = odometry.pose;
+    command_ = hal::VelocityCommand{};
+    command_.stamp_ns = odometry.stamp_ns;
+    const auto& route = mission_.route;
+    if (!route.empty() && std::hypot(route.back().x_m - pose.x_m, route.back().y_m - pose.y_m) < kStopDistanceM) {
+      command_.stop_episode = true;
+      return;
+    }
+    const perception::PathSet& paths = perception_.paths();
+    if (perception_.fresh_this_tick() && !paths.paths.empty()) {  // re-choose the guidance path
+      planning::DecisionContext context;
+      context.pose = pose;
+      context.risk_available = false;
+      for (const perception::CandidatePath& path : paths.paths) {
+        planning::PathOption option;
+        option.path = path;
+        context.options.push_back(option);
+      }
+      const planning::BrainDecision d = brain_.decide(context, mission_, memory_);
+      if (d.kind == planning::BrainDecision::Kind::kPath) {
+        guide_path_ = paths.paths[d.choice];
+        has_guide_ = true;
+      }
+    }
+    perception::Point2 guide;
+    if (has_guide_) {
+      // The first keypoint at least lookahead away (or the path's end).
+      guide = guide_path_.keypoints.back().position;
+      for (const perception::Keypoint& k : guide_path_.keypoints) {
+        if (std::hypot(k.position.x_m - pose.x_m, k.position.y_m - pose.y_m) >= kLookaheadM) {
+          guide = k.position;
+          break;
+        }
+      }
+    } else if (!route.empty()) {
+      guide = perception::Point2{route[0].x_m, route[0].y_m};
+    }
+    command_ = planner_.plan(odometry, guide, perception_.free_space(), perception_.detections(), perception_.sogm());
+  }
+  void commit() noexcept override { base_.send_velocity(command_); }
+  void on_overrun(rt::OverrunPolicy) noexcept override { base_.send_velocity(hal::VelocityCommand{}); }
+
+ private:
+  static constexpr double kStopDistanceM = 1.0;  // as the Brain's STOP
+  static constexpr double kLookaheadM = 1.0;
+  const SenseStage& sense_;
+  hal::Base& base_;
+  const hal::Mission& mission_;
+  const perception::Perception& perception_;
+  const planning::SamplingPlanner& planner_;
+  planning::OfflineBrain brain_;
+  planning::BrainMemory memory_;
+  perception::CandidatePath guide_path_;
+  bool has_guide_ = false;
+  hal::VelocityCommand command_;
+};
+
 }  // namespace
 
 struct SimEpisode::Impl {
@@ -141,6 +214,7 @@ struct SimEpisode::Impl {
   std::unique_ptr<planning::LlmBackend> backend;  // before the workers: they use it
   planning::PlannerWorkers workers;
   std::unique_ptr<planning::HierarchicalController> controller;
+  std::unique_ptr<planning::SamplingPlanner> sampling;
   EpisodeOptions options;
   int64_t wall_start_ns = 0;
   rt::RtSetupReport rt_report;
@@ -233,6 +307,11 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
     m.controller->reset(m.world.mission());
     m.agent_stage = std::make_unique<HierarchicalStage>(*m.sense_stage, m.world, *m.perception, *m.pra_stage,
                                                         *m.controller, static_cast<double>(options.sim.period_ns) * 1e-9);
+  } else if (agent.sampling) {
+    m.sampling = std::make_unique<planning::SamplingPlanner>(
+        agent.anticipatory ? planning::PeopleCost::kAnticipatory : planning::PeopleCost::kReactive,
+        planning::SamplingParams{}, m.world.limits());
+    m.agent_stage = std::make_unique<SamplingStage>(*m.sense_stage, m.world, m.world.mission(), *m.perception, *m.sampling);
   } else {
     m.route_follower.reset(m.world.mission());
     m.agent_stage = std::make_unique<RouteFollowerStage>(*m.sense_stage, m.world, m.route_follower);

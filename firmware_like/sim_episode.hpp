@@ -33,6 +33,8 @@ struct AgentSpec {
   bool pra = true;             // S_k / R_k reach the planners
   bool cerebellum = true;      // scripts; else the Brain's path runs on the path follower
   bool serial = false;         // Cerebellum scripts one after another
+  bool sampling = false;       // a baseline: velocity sampling along the route guidance
+  bool anticipatory = false;   // ... with the SOGM as its people cost (else people now)
 };
 // false when the name is not an agent.
 bool agent_spec(const std::string& name, AgentSpec& out);

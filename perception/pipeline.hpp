@@ -71,6 +71,7 @@ class Perception {
   const Sogm& sogm() const { return *sogm_; }
   const StaticGrid& static_map() const { return *static_map_; }
   const DepthScan& scan() const { return scan_; }
+  const LocalGrid& free_space() const { return predictor_.grid(); }  // of the last fresh frame
   const DetectionList& detections() const { return detections_; }
   const PerceptionCounters& counters() const { return counters_; }
   const PerceptionParams& params() const { return params_; }

@@ -12,7 +12,8 @@ add_library(ahead_planning
   pra_stage.cpp
   risk_compiler.cpp
   route_follower.cpp
-  safety_reflex.cpp)
+  safety_reflex.cpp
+  sampling_planner.cpp)
 target_link_libraries(ahead_planning PUBLIC ahead_rt ahead_hal ahead_perception PRIVATE ahead_warnings)
 
 # The prompt templates, compiled in (planning/prompt_text.hpp in the build folder).
