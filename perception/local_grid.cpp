@@ -27,15 +27,16 @@ void LocalGrid::build(const DepthScan& scan, double clearance_m) noexcept {
   robot_cell_ = cell_of(pose.x_m, pose.y_m);
   state_.fill(kUnknown);
   // Free along every image column up to the structure it sees.
-  const double step = 0.5 * kSogmCellM;
+  // Marched in window cell units (half a cell per step) from the robot's position.
+  const double col0 = pose.x_m / kSogmCellM - origin_.ix, row0 = pose.y_m / kSogmCellM - origin_.iy;
   for (size_t column = 0; column < scan.column_count(); ++column) {
-    const double range = scan.column_free_range_m(column);
+    const int steps = static_cast<int>(2.0 * scan.column_free_range_m(column) / kSogmCellM);
     const double a = pose.yaw_rad + scan.column_azimuth_rad(column);
-    const double c = std::cos(a), s = std::sin(a);
-    for (double r = 0.0; r < range; r += step) {
-      const int32_t cell = cell_of(pose.x_m + r * c, pose.y_m + r * s);
-      if (cell < 0) break;
-      state_[static_cast<size_t>(cell)] = kFree;
+    const double dc = 0.5 * std::cos(a), dr = 0.5 * std::sin(a);
+    double col = col0, row = row0;
+    for (int i = 0; i <= steps; ++i, col += dc, row += dr) {
+      if (col < 0.0 || row < 0.0 || col >= kSide || row >= kSide) break;
+      state_[static_cast<size_t>(static_cast<int32_t>(row) * kSide + static_cast<int32_t>(col))] = kFree;
     }
   }
   for (size_t row = 0; row < kN; ++row) {
@@ -66,67 +67,51 @@ void LocalGrid::build(const DepthScan& scan, double clearance_m) noexcept {
   }
   for (float& c : clearance_) c = c == kInf ? kInf : (c - 0.5f) * static_cast<float>(kSogmCellM);
 
-  // Geodesic distance from the robot (Dijkstra).
+  // Geodesic distance from the robot: Dijkstra with a bucket queue of width one cell
+  // (Dial). Every step costs one or sqrt 2 cells, so a cell taken from bucket b can only
+  // improve cells of buckets b + 1 and b + 2: the cells of a bucket are final when it is
+  // reached, three circular buckets suffice and the search is linear in the cells.
   geodesic_.fill(kInf);
   parent_.fill(kNone);
-  heap_pos_.fill(-1);
-  heap_size_ = 0;
+  queued_bucket_.fill(kNotQueued);
+  bucket_size_.fill(0);
   if (robot_cell_ < 0) return;
-  auto sift_up = [&](size_t i) {
-    while (i > 0) {
-      const size_t p = (i - 1) / 2;
-      if (geodesic_[heap_[p]] <= geodesic_[heap_[i]]) break;
-      std::swap(heap_[p], heap_[i]);
-      heap_pos_[heap_[p]] = static_cast<int32_t>(p);
-      heap_pos_[heap_[i]] = static_cast<int32_t>(i);
-      i = p;
-    }
-  };
-  auto sift_down = [&](size_t i) {
-    for (;;) {
-      size_t best = i;
-      for (size_t child : {2 * i + 1, 2 * i + 2}) {
-        if (child < heap_size_ && geodesic_[heap_[child]] < geodesic_[heap_[best]]) best = child;
-      }
-      if (best == i) return;
-      std::swap(heap_[best], heap_[i]);
-      heap_pos_[heap_[best]] = static_cast<int32_t>(best);
-      heap_pos_[heap_[i]] = static_cast<int32_t>(i);
-      i = best;
-    }
+  const float cell_m = static_cast<float>(kSogmCellM);
+  size_t pending = 0;
+  auto enqueue = [&](size_t v) {
+    const auto b = static_cast<int32_t>(geodesic_[v] / cell_m);
+    if (queued_bucket_[v] == b) return;  // already there, with a larger distance now fixed
+    queued_bucket_[v] = b;
+    const auto slot = static_cast<size_t>(b % kBuckets);
+    buckets_[slot][bucket_size_[slot]++] = static_cast<uint16_t>(v);
+    ++pending;
   };
   geodesic_[static_cast<size_t>(robot_cell_)] = 0.0f;
-  heap_[0] = static_cast<uint16_t>(robot_cell_);
-  heap_pos_[static_cast<size_t>(robot_cell_)] = 0;
-  heap_size_ = 1;
-  const float cell_m = static_cast<float>(kSogmCellM);
-  while (heap_size_ > 0) {
-    const uint16_t u = heap_[0];
-    heap_pos_[u] = -2;  // settled
-    heap_[0] = heap_[--heap_size_];
-    if (heap_size_ > 0) {
-      heap_pos_[heap_[0]] = 0;
-      sift_down(0);
-    }
-    const int32_t row = u / kSide, col = u % kSide;
-    for (int32_t dr = -1; dr <= 1; ++dr) {
-      for (int32_t dc = -1; dc <= 1; ++dc) {
-        if (dr == 0 && dc == 0) continue;
-        const int32_t r2 = row + dr, c2 = col + dc;
-        if (r2 < 0 || c2 < 0 || r2 >= kSide || c2 >= kSide) continue;
-        const size_t v = static_cast<size_t>(r2 * kSide + c2);
-        if (state_[v] != kFree || clearance_[v] < min_clearance_m_ || heap_pos_[v] == -2) continue;
-        const float d = geodesic_[u] + cell_m * (dr != 0 && dc != 0 ? kDiag : 1.0f);
-        if (d >= geodesic_[v]) continue;
-        geodesic_[v] = d;
-        parent_[v] = u;
-        if (heap_pos_[v] < 0) {
-          heap_[heap_size_] = static_cast<uint16_t>(v);
-          heap_pos_[v] = static_cast<int32_t>(heap_size_++);
+  enqueue(static_cast<size_t>(robot_cell_));
+  for (int32_t b = 0; pending > 0; ++b) {
+    const auto slot = static_cast<size_t>(b % kBuckets);
+    for (size_t i = 0; i < bucket_size_[slot]; ++i) {  // may grow while scanned (rounding)
+      const uint16_t u = buckets_[slot][i];
+      --pending;
+      if (queued_bucket_[u] != b) continue;  // moved to an earlier bucket and settled there
+      queued_bucket_[u] = kSettled;
+      const int32_t row = u / kSide, col = u % kSide;
+      for (int32_t dr = -1; dr <= 1; ++dr) {
+        for (int32_t dc = -1; dc <= 1; ++dc) {
+          if (dr == 0 && dc == 0) continue;
+          const int32_t r2 = row + dr, c2 = col + dc;
+          if (r2 < 0 || c2 < 0 || r2 >= kSide || c2 >= kSide) continue;
+          const size_t v = static_cast<size_t>(r2 * kSide + c2);
+          if (state_[v] != kFree || clearance_[v] < min_clearance_m_ || queued_bucket_[v] == kSettled) continue;
+          const float d = geodesic_[u] + cell_m * (dr != 0 && dc != 0 ? kDiag : 1.0f);
+          if (d >= geodesic_[v]) continue;
+          geodesic_[v] = d;
+          parent_[v] = u;
+          enqueue(v);
         }
-        sift_up(static_cast<size_t>(heap_pos_[v]));
       }
     }
+    bucket_size_[slot] = 0;
   }
 }
 
@@ -156,7 +141,8 @@ bool LocalGrid::snap_to_reachable(double x, double y, double radius_m, Point2& o
       const size_t cell = static_cast<size_t>(row * kSide + col);
       if (geodesic_[cell] == kInf || clearance_[cell] <= best) continue;
       const Point2 c = center(static_cast<int32_t>(cell));
-      if (std::hypot(c.x_m - x, c.y_m - y) > radius_m) continue;
+      const double dx = c.x_m - x, dy = c.y_m - y;
+      if (dx * dx + dy * dy > radius_m * radius_m) continue;
       best = clearance_[cell];
       out = c;
     }

@@ -3,7 +3,7 @@
 // up to the structure it hits (people are looked past: they move); occupied = structure
 // cells; unknown otherwise. Clearance = distance to the nearest structure cell; the
 // geodesic distance from the robot runs through free cells with enough clearance
-// (Dijkstra on an indexed heap, 8-connected). Fixed memory, no allocation, RT-safe.
+// (Dijkstra on a bucket queue, 8-connected). Fixed memory, no allocation, RT-safe.
 #pragma once
 
 #include <array>
@@ -54,10 +54,11 @@ class LocalGrid {
   std::array<float, kCells> clearance_{};
   std::array<float, kCells> geodesic_{};
   std::array<uint16_t, kCells> parent_{};
-  // Indexed binary heap of cells by geodesic distance.
-  std::array<uint16_t, kCells> heap_{};
-  std::array<int32_t, kCells> heap_pos_{};
-  size_t heap_size_ = 0;
+  // Dial's bucket queue for the geodesic search: a cell is in a bucket at most once.
+  static constexpr int32_t kBuckets = 3, kNotQueued = -1, kSettled = -2;
+  std::array<std::array<uint16_t, kCells>, kBuckets> buckets_{};
+  std::array<size_t, kBuckets> bucket_size_{};
+  std::array<int32_t, kCells> queued_bucket_{};  // bucket number, kNotQueued or kSettled
 };
 
 }  // namespace ahead::perception

@@ -38,7 +38,8 @@ bool SafetyReflex::should_stop(const perception::Sogm& sogm, const perception::T
       for (int32_t ix = perception::lattice_index(x - people_r); ix <= perception::lattice_index(x + people_r); ++ix) {
         const int32_t col = ix - sogm.origin.ix, row = iy - sogm.origin.iy;
         if (col < 0 || row < 0 || col >= n || row >= n) continue;
-        if (std::hypot(perception::lattice_center_m(ix) - x, perception::lattice_center_m(iy) - y) > people_r) continue;
+        const double dx = perception::lattice_center_m(ix) - x, dy = perception::lattice_center_m(iy) - y;
+        if (dx * dx + dy * dy > people_r * people_r) continue;
         const size_t cell = static_cast<size_t>(row * n + col);
         people += sogm.movable[0][cell] + sogm.dynamic[0][cell];
       }
