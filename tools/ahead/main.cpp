@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
   });
   ahead::cli::add_bench_commands(app, exit_code);
   ahead::cli::add_episode_command(app, exit_code);
+  ahead::cli::add_eval_commands(app, exit_code);
 
   try {
     app.parse(argc, argv);

@@ -1,0 +1,370 @@
+// `ahead eval`: AHead against the reactive and anticipatory baselines and the paper's
+// ablations, on the built-in scenarios or HA-R2R-DE / R2R episodes, in lockstep
+// simulation (deterministic: the same seed gives the same results for any --jobs).
+// `ahead eval-merge`: joins the results of shards into one report.
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "firmware_like/sim_episode.hpp"
+#include "rt/clock.hpp"
+#include "rt/random.hpp"
+#include "sim_hal/topdown.hpp"
+#include "tools/ahead/commands.hpp"
+#include "tools/ahead/episode_source.hpp"
+#include "tools/ahead/eval_report.hpp"
+#include "tools/ahead/output.hpp"
+#include "tools/ahead/planner_options.hpp"
+#include "tools/ahead/report.hpp"
+
+namespace ahead::cli {
+namespace {
+
+struct EvalOptions {
+  std::string episodes = "builtin";
+  std::string data_dir = default_data_dir();
+  int sample = 0;
+  uint64_t seed = 1;
+  std::string agents = "all";
+  int jobs = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  std::string shard;  // "I/N"
+  std::string out_dir = "eval-out";
+  bool no_pictures = false;
+  PlannerCliOptions planner;
+};
+
+int fail(const std::string& message) {
+  std::fprintf(stderr, "ahead eval: %s\n", message.c_str());
+  return kExitBadInput;
+}
+
+bool parse_agents(const std::string& list, std::vector<std::string>& out, std::string& error) {
+  out.clear();
+  if (list == "all") {
+    out = eval_agents();
+    return true;
+  }
+  std::stringstream ss(list);
+  std::string name;
+  while (std::getline(ss, name, ',')) {
+    firmware::AgentSpec spec;
+    if (!firmware::agent_spec(name, spec)) {
+      error = "unknown agent '" + name + "' (known: all";
+      for (const std::string& a : firmware::episode_agent_names()) error += ", " + a;
+      error += ")";
+      return false;
+    }
+    if (std::find(out.begin(), out.end(), name) == out.end()) out.push_back(name);
+  }
+  if (out.empty()) {
+    error = "--agents is empty";
+    return false;
+  }
+  return true;
+}
+
+bool parse_shard(const std::string& text, int& index, int& count) {
+  index = 0;
+  count = 1;
+  if (text.empty()) return true;
+  const size_t slash = text.find('/');
+  if (slash == std::string::npos) return false;
+  try {
+    index = std::stoi(text.substr(0, slash));
+    count = std::stoi(text.substr(slash + 1));
+  } catch (const std::exception&) {
+    return false;
+  }
+  return count >= 1 && index >= 0 && index < count;
+}
+
+// Progress on stderr: a bar when it is a terminal, a line per 10 % otherwise.
+class Progress {
+ public:
+  explicit Progress(size_t total) : total_(total), tty_(isatty(STDERR_FILENO)) {}
+  void done_one() {
+    const size_t done = ++done_;
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (tty_) {
+      const int width = 40, filled = static_cast<int>(width * done / std::max<size_t>(total_, 1));
+      std::fprintf(stderr, "\r  [%s%s] %zu/%zu", std::string(static_cast<size_t>(filled), '#').c_str(),
+                   std::string(static_cast<size_t>(width - filled), '.').c_str(), done, total_);
+      if (done == total_) std::fprintf(stderr, "\n");
+    } else if (total_ > 0 && (done * 10 / total_ != (done - 1) * 10 / total_ || done == total_)) {
+      std::fprintf(stderr, "  %zu/%zu episodes (%zu %%)\n", done, total_, done * 100 / total_);
+    }
+  }
+
+ private:
+  size_t total_;
+  bool tty_;
+  std::atomic<size_t> done_{0};
+  std::mutex mutex_;
+};
+
+struct Task {
+  size_t episode;  // index in the sampled list
+  std::string agent;
+};
+
+nlohmann::json run_task(const sim::Episode& episode, size_t episode_index, const std::string& agent,
+                        const firmware::EpisodeOptions& base, double& sim_s, double& wall_s) {
+  firmware::EpisodeOptions options = base;
+  options.agent = agent;
+  options.seed = rt::derive_seed(base.seed, episode_index);  // the same crowd for every agent
+  firmware::SimEpisode run;
+  std::string error;
+  nlohmann::json j;
+  if (!run.setup(episode, options, &error)) {
+    j = {{"agent", agent}, {"episode", episode.id}, {"episode_index", episode_index}, {"error", error}};
+    return j;
+  }
+  const firmware::EpisodeOutcome out = run.run();
+  sim_s = out.metrics.time_s;
+  wall_s = out.wall_s;
+  j = metrics_json(out.metrics);
+  j["agent"] = agent;
+  j["episode"] = episode.id;
+  j["episode_index"] = episode_index;
+  j["scan"] = episode.scan;
+  j["seed"] = options.seed;
+  j["people"] = run.world().people().size();
+  j["ticks"] = out.ticks;
+  j["deadline_misses"] = out.deadline_misses;
+  const planning::ControllerStats& p = out.planner;
+  const double minutes = out.metrics.time_s / 60.0;
+  j["fallbacks"] = p.fallbacks;
+  j["fallback_time_s"] = static_cast<double>(p.fallback_ticks) * static_cast<double>(options.sim.period_ns) * 1e-9;
+  j["reflex_stops"] = p.reflex_stops;
+  j["brain_switches"] = p.brain_switches;
+  j["switches_per_min"] = minutes > 0 ? static_cast<double>(p.brain_switches) / minutes : 0.0;
+  j["contexts"] = p.contexts;
+  j["plans"] = p.plans_selected;
+  j["plan_revisions"] = p.plan_revisions;
+  j["plans_blocked"] = p.plans_blocked;
+  j["plans_invalidated"] = p.plans_invalidated;
+  j["planner_errors"] = p.brain_errors + p.cerebellum_errors;
+  j["decision_latency_p50_s"] = p.decision_latency.count() ? p.decision_latency.percentile_ns(0.5) * 1e-9 : 0.0;
+  j["decision_latency_max_s"] = p.decision_latency.count() ? p.decision_latency.max_ns() * 1e-9 : 0.0;
+  return j;
+}
+
+// The worst episode of an agent: most collisions, then the largest NE.
+const nlohmann::json* worst_of(const std::vector<nlohmann::json>& records, const std::string& agent) {
+  const nlohmann::json* worst = nullptr;
+  for (const nlohmann::json& r : records) {
+    if (r.at("agent") != agent || r.contains("error")) continue;
+    if (!worst || r["collisions"].get<int>() > (*worst)["collisions"].get<int>() ||
+        (r["collisions"] == (*worst)["collisions"] && r["NE"].get<double>() > (*worst)["NE"].get<double>())) {
+      worst = &r;
+    }
+  }
+  return worst;
+}
+
+int run_eval(const EvalOptions& o) {
+  // Everything that can be wrong is checked before any work starts.
+  std::vector<std::string> agents;
+  std::string error;
+  if (!parse_agents(o.agents, agents, error)) return fail(error);
+  int shard_index = 0, shard_count = 1;
+  if (!parse_shard(o.shard, shard_index, shard_count)) return fail("--shard '" + o.shard + "': expected I/N with 0 <= I < N");
+  if (o.jobs < 1) return fail("--jobs must be at least 1");
+  if (o.sample < 0) return fail("--sample must be >= 0");
+  firmware::EpisodeOptions base;
+  if (!apply_planner_options(o.planner, base, error)) return fail(error);
+  base.seed = o.seed;
+  EpisodeSet set;
+  if (!load_episode_set(o.episodes, o.data_dir, -1, set, error)) return fail(error);
+  sample_episodes(set, o.sample, o.seed);
+  if (set.episodes.empty()) return fail("no episodes to run (" + std::to_string(set.excluded) + " excluded)");
+  std::error_code ec;
+  std::filesystem::create_directories(o.out_dir, ec);
+  if (ec || !std::filesystem::is_directory(o.out_dir)) return fail("cannot create output folder " + o.out_dir);
+
+  std::vector<Task> tasks;
+  for (size_t e = 0; e < set.episodes.size(); ++e) {
+    if (static_cast<int>(e % static_cast<size_t>(shard_count)) != shard_index) continue;
+    for (const std::string& a : agents) tasks.push_back({e, a});
+  }
+  std::fprintf(stderr, "ahead eval: %zu episodes (%d loaded of %d records, %d excluded) x %zu agents = %zu runs, %d jobs%s\n",
+               tasks.size() / agents.size(), static_cast<int>(set.episodes.size()), set.records, set.excluded,
+               agents.size(), tasks.size(), o.jobs, o.shard.empty() ? "" : (", shard " + o.shard).c_str());
+
+  std::vector<nlohmann::json> records(tasks.size());
+  std::vector<double> sim_s(tasks.size(), 0.0), wall_s(tasks.size(), 0.0);
+  std::atomic<size_t> next{0};
+  Progress progress(tasks.size());
+  const int64_t wall0 = rt::monotonic_now_ns();
+  std::vector<std::thread> pool;
+  for (int j = 0; j < std::min<int>(o.jobs, static_cast<int>(tasks.size())); ++j) {
+    pool.emplace_back([&] {
+      for (size_t i = next++; i < tasks.size(); i = next++) {
+        records[i] = run_task(set.episodes[tasks[i].episode], tasks[i].episode, tasks[i].agent, base, sim_s[i], wall_s[i]);
+        progress.done_one();
+      }
+    });
+  }
+  for (auto& t : pool) t.join();
+  const double elapsed_s = rt::ns_to_s(rt::monotonic_now_ns() - wall0);
+  for (const nlohmann::json& r : records) {
+    if (r.contains("error")) return fail(r["agent"].get<std::string>() + " on " + r["episode"].get<std::string>() + ": " +
+                                         r["error"].get<std::string>());
+  }
+
+  std::string lines;
+  for (const nlohmann::json& r : records) lines += r.dump() + "\n";
+  if (!write_file_atomically(o.out_dir + "/results.jsonl", lines, error)) return fail(error);
+  const nlohmann::json config = {{"episodes", o.episodes},   {"file", set.file},      {"sample", o.sample},
+                                 {"seed", o.seed},           {"agents", agents},      {"backend", o.planner.backend},
+                                 {"shard", o.shard},         {"loaded", set.episodes.size()},
+                                 {"excluded", set.excluded}, {"records", set.records},
+                                 {"brain_latency_s", o.planner.brain_latency_s},
+                                 {"cerebellum_latency_s", o.planner.cerebellum_latency_s}};
+  if (!write_eval_reports(o.out_dir, records, agents, config, error)) return fail(error);
+  // Throughput depends on the host: its own file, so summary.json stays byte-identical.
+  double total_sim = 0, total_wall = 0;
+  for (size_t i = 0; i < tasks.size(); ++i) {
+    total_sim += sim_s[i];
+    total_wall += wall_s[i];
+  }
+  const nlohmann::json throughput = {{"sim_s_per_wall_s", elapsed_s > 0 ? total_sim / elapsed_s : 0.0},
+                                     {"sim_s_per_core_s", total_wall > 0 ? total_sim / total_wall : 0.0},
+                                     {"episodes_per_min", elapsed_s > 0 ? 60.0 * static_cast<double>(tasks.size()) / elapsed_s : 0.0},
+                                     {"wall_s", elapsed_s},
+                                     {"jobs", o.jobs}};
+  if (!write_json_file(o.out_dir + "/throughput.json", throughput, error)) return fail(error);
+
+  // Pictures of each agent's worst episode (re-run: the runs are deterministic).
+  if (!o.no_pictures) {
+    for (const std::string& agent : agents) {
+      const nlohmann::json* w = worst_of(records, agent);
+      if (!w) continue;
+      const size_t e = (*w)["episode_index"].get<size_t>();
+      firmware::EpisodeOptions options = base;
+      options.agent = agent;
+      options.seed = rt::derive_seed(base.seed, e);
+      firmware::SimEpisode run;
+      if (!run.setup(set.episodes[e], options)) continue;
+      run.run();
+      char title[160];
+      std::snprintf(title, sizeof title, "%s  %s  collisions %d  NE %.1f m", agent.c_str(), set.episodes[e].id.c_str(),
+                    (*w)["collisions"].get<int>(), (*w)["NE"].get<double>());
+      sim::write_episode_png(o.out_dir + "/worst_" + agent + ".png", run.world(), title, error);
+    }
+  }
+  std::ifstream table(o.out_dir + "/table.md");
+  std::printf("%s\n", std::string(std::istreambuf_iterator<char>(table), {}).c_str());
+  std::printf("throughput: %.0f simulated s per wall s (%.0fx real time per core), %.1f episodes/min, %.1f s wall\n",
+              throughput["sim_s_per_wall_s"].get<double>(), throughput["sim_s_per_core_s"].get<double>(),
+              throughput["episodes_per_min"].get<double>(), elapsed_s);
+  std::printf("written: %s/{results.jsonl, summary.json, table.md, metrics.png, throughput.json, worst_*.png}\n",
+              o.out_dir.c_str());
+  return kExitOk;
+}
+
+struct MergeOptions {
+  std::vector<std::string> dirs;
+  std::string out_dir;
+};
+
+int run_merge(const MergeOptions& o) {
+  std::vector<nlohmann::json> records;
+  std::set<std::pair<std::string, std::string>> seen;
+  nlohmann::json config;
+  std::vector<std::string> agents;
+  for (const std::string& dir : o.dirs) {
+    const std::string path = dir + "/results.jsonl";
+    std::ifstream in(path);
+    if (!in) return fail("eval-merge: cannot read " + path);
+    std::string line;
+    int n = 0;
+    while (std::getline(in, line)) {
+      ++n;
+      if (line.empty()) continue;
+      nlohmann::json r;
+      try {
+        r = nlohmann::json::parse(line);
+      } catch (const nlohmann::json::parse_error&) {
+        return fail("eval-merge: " + path + ":" + std::to_string(n) + ": malformed JSON");
+      }
+      if (!r.contains("agent") || !r.contains("episode") || !r.contains("episode_index")) {
+        return fail("eval-merge: " + path + ":" + std::to_string(n) + ": not an eval record");
+      }
+      if (!seen.insert(std::pair<std::string, std::string>(r["agent"].get<std::string>(), r["episode"].get<std::string>())).second) continue;  // shards overlap: keep one
+      if (std::find(agents.begin(), agents.end(), r["agent"].get<std::string>()) == agents.end()) agents.push_back(r["agent"]);
+      records.push_back(std::move(r));
+    }
+    std::ifstream summary(dir + "/summary.json");
+    if (summary && config.is_null()) {
+      try {
+        config = nlohmann::json::parse(summary).at("config");
+      } catch (const std::exception&) {
+      }
+    }
+  }
+  // Canonical order (as one unsharded run writes it) and the table's agent order.
+  const auto& order = eval_agents();
+  auto rank = [&](const std::string& a) {
+    const auto it = std::find(order.begin(), order.end(), a);
+    return it == order.end() ? order.size() : static_cast<size_t>(it - order.begin());
+  };
+  if (!config.is_null() && config.contains("agents")) agents = config["agents"].get<std::vector<std::string>>();
+  std::stable_sort(agents.begin(), agents.end(), [&](const std::string& a, const std::string& b) { return rank(a) < rank(b); });
+  std::sort(records.begin(), records.end(), [&](const nlohmann::json& a, const nlohmann::json& b) {
+    const auto ia = a["episode_index"].get<size_t>(), ib = b["episode_index"].get<size_t>();
+    if (ia != ib) return ia < ib;
+    const auto& agents_ref = agents;
+    return std::find(agents_ref.begin(), agents_ref.end(), a["agent"]) < std::find(agents_ref.begin(), agents_ref.end(), b["agent"]);
+  });
+  std::error_code ec;
+  std::filesystem::create_directories(o.out_dir, ec);
+  std::string lines, error;
+  for (const nlohmann::json& r : records) lines += r.dump() + "\n";
+  if (!write_file_atomically(o.out_dir + "/results.jsonl", lines, error)) return fail(error);
+  if (config.is_null()) config = nlohmann::json::object();
+  config["shard"] = "";
+  if (!write_eval_reports(o.out_dir, records, agents, config, error)) return fail(error);
+  std::ifstream table(o.out_dir + "/table.md");
+  std::printf("%s\n", std::string(std::istreambuf_iterator<char>(table), {}).c_str());
+  std::printf("merged %zu records from %zu folders into %s\n", records.size(), o.dirs.size(), o.out_dir.c_str());
+  return kExitOk;
+}
+
+}  // namespace
+
+void add_eval_commands(CLI::App& app, int& exit_code) {
+  auto o = std::make_shared<EvalOptions>();
+  CLI::App* eval = app.add_subcommand("eval", "AHead vs the reactive and anticipatory baselines and the paper's ablations");
+  eval->add_option("--episodes", o->episodes, "builtin | ha-r2r-de:FILE | r2r:FILE")->capture_default_str();
+  eval->add_option("--data", o->data_dir, "Data folder")->capture_default_str();
+  eval->add_option("--sample", o->sample, "Draw N episodes with the seed (0: all; the paper uses 216)")->capture_default_str();
+  eval->add_option("--seed", o->seed, "Seed (sampling, people, noise)")->capture_default_str();
+  eval->add_option("--agents", o->agents, "Comma-separated agents, or all")->capture_default_str();
+  eval->add_option("--jobs", o->jobs, "Episodes run in parallel")->capture_default_str();
+  eval->add_option("--shard", o->shard, "Run only shard I of N (episode index mod N == I), e.g. 0/4");
+  eval->add_option("--out", o->out_dir, "Output folder")->capture_default_str();
+  eval->add_flag("--no-pictures", o->no_pictures, "Skip the worst-episode pictures");
+  add_planner_options(eval, o->planner);
+  eval->callback([o, &exit_code] { exit_code = run_eval(*o); });
+
+  auto m = std::make_shared<MergeOptions>();
+  CLI::App* merge = app.add_subcommand("eval-merge", "Merge the results of eval shards into one report");
+  merge->add_option("dirs", m->dirs, "Shard output folders")->required()->expected(1, -1);
+  merge->add_option("--out", m->out_dir, "Output folder")->required();
+  merge->callback([m, &exit_code] { exit_code = run_merge(*m); });
+}
+
+}  // namespace ahead::cli

@@ -1,0 +1,157 @@
+#include "tools/ahead/eval_report.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <map>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "tools/ahead/output.hpp"
+
+namespace ahead::cli {
+
+const std::vector<std::string>& eval_agents() {
+  static const std::vector<std::string> agents = {"reactive",     "anticipatory",        "ahead",
+                                                  "ahead-no-pra", "ahead-serial",        "ahead-no-cerebellum",
+                                                  "ahead-no-pra-no-cerebellum"};
+  return agents;
+}
+
+nlohmann::json summarize(const std::vector<nlohmann::json>& records, const std::vector<std::string>& agents) {
+  nlohmann::json out = nlohmann::json::object();
+  for (const std::string& agent : agents) {
+    double n = 0, ne = 0, tcr = 0, cr = 0, sr = 0, tcr_h = 0, cr_h = 0, sr_h = 0, spl = 0, intimate = 0, personal = 0;
+    double min_dist = 0, min_dist_n = 0, switches = 0, minutes = 0, fallbacks = 0, reflex = 0, misses = 0, wait = 0;
+    for (const nlohmann::json& r : records) {
+      if (r.at("agent") != agent) continue;
+      ++n;
+      const int collisions = r.at("collisions").get<int>(), human = r.at("collisions_human").get<int>();
+      ne += r.at("NE").get<double>();
+      tcr += collisions;
+      cr += collisions > 0;
+      sr += r.at("success").get<bool>();
+      tcr_h += human;
+      cr_h += human > 0;
+      sr_h += r.at("success_h").get<bool>();
+      spl += r.at("SPL").get<double>();
+      intimate += r.at("intimate_frac").get<double>();
+      personal += r.at("personal_frac").get<double>();
+      wait += r.at("wait_time_s").get<double>();
+      if (!r.at("min_human_dist_m").is_null()) {
+        min_dist += r.at("min_human_dist_m").get<double>();
+        ++min_dist_n;
+      }
+      switches += r.value("brain_switches", 0);
+      minutes += r.at("time_s").get<double>() / 60.0;
+      fallbacks += r.value("fallbacks", 0);
+      reflex += r.value("reflex_stops", 0);
+      misses += r.value("deadline_misses", 0);
+    }
+    if (n == 0) continue;
+    auto round4 = [](double v) { return std::round(v * 1e4) / 1e4; };
+    out[agent] = {{"episodes", static_cast<int>(n)},
+                  {"NE", round4(ne / n)},
+                  {"TCR", round4(tcr / n)},
+                  {"CR", round4(cr / n)},
+                  {"SR", round4(sr / n)},
+                  {"TCR_h", round4(tcr_h / n)},
+                  {"CR_h", round4(cr_h / n)},
+                  {"SR_h", round4(sr_h / n)},
+                  {"SPL", round4(spl / n)},
+                  {"min_human_dist", min_dist_n > 0 ? nlohmann::json(round4(min_dist / min_dist_n)) : nlohmann::json()},
+                  {"intimate_frac", round4(intimate / n)},
+                  {"personal_frac", round4(personal / n)},
+                  {"wait_time_s", round4(wait / n)},
+                  {"switches_per_min", minutes > 0 ? round4(switches / minutes) : 0.0},
+                  {"fallbacks", round4(fallbacks / n)},
+                  {"reflex_stops", round4(reflex / n)},
+                  {"deadline_misses", static_cast<int64_t>(misses)}};
+  }
+  return out;
+}
+
+std::string render_table(const nlohmann::json& s, const std::vector<std::string>& agents, const std::string& title) {
+  std::string t = "### " + title + "\n\n";
+  t += "| Agent | NE ↓ | TCR ↓ | CR ↓ | SR ↑ | TCR_h ↓ | CR_h ↓ | SR_h ↑ | SPL ↑ | min dist (m) ↑ | intimate ↓ | personal ↓ "
+       "| switches/min | fallbacks | episodes |\n";
+  t += "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  char row[512];
+  for (const std::string& agent : agents) {
+    if (!s.contains(agent)) continue;
+    const nlohmann::json& a = s[agent];
+    const std::string dist = a["min_human_dist"].is_null() ? "-" : std::to_string(a["min_human_dist"].get<double>()).substr(0, 4);
+    std::snprintf(row, sizeof row,
+                  "| %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %s | %.3f | %.3f | %.1f | %.2f | %d |\n",
+                  agent.c_str(), a["NE"].get<double>(), a["TCR"].get<double>(), a["CR"].get<double>(), a["SR"].get<double>(),
+                  a["TCR_h"].get<double>(), a["CR_h"].get<double>(), a["SR_h"].get<double>(), a["SPL"].get<double>(),
+                  dist.c_str(), a["intimate_frac"].get<double>(), a["personal_frac"].get<double>(),
+                  a["switches_per_min"].get<double>(), a["fallbacks"].get<double>(), a["episodes"].get<int>());
+    t += row;
+  }
+  return t;
+}
+
+bool write_metric_plots(const std::string& path, const nlohmann::json& s, const std::vector<std::string>& agents,
+                        std::string& error) {
+  struct Metric {
+    const char* key;
+    const char* label;
+  };
+  const Metric metrics[] = {{"SR", "SR (up)"},     {"CR", "CR (down)"},     {"TCR", "TCR (down)"},
+                            {"NE", "NE m (down)"}, {"SR_h", "SR_h (up)"}, {"SPL", "SPL (up)"}};
+  std::vector<std::string> present;
+  for (const std::string& a : agents) {
+    if (s.contains(a)) present.push_back(a);
+  }
+  const int panel_w = 420, panel_h = 300, cols = 3, rows = 2;
+  cv::Mat image(panel_h * rows, panel_w * cols, CV_8UC3, cv::Scalar(255, 255, 255));
+  const cv::Scalar colors[] = {{180, 120, 60}, {60, 160, 220}, {40, 40, 200}, {90, 90, 200},
+                               {120, 60, 180}, {60, 180, 120}, {140, 140, 140}, {30, 100, 30}};
+  for (int m = 0; m < 6; ++m) {
+    const int x0 = (m % cols) * panel_w, y0 = (m / cols) * panel_h;
+    double top = 1e-9;
+    for (const std::string& a : present) top = std::max(top, s[a][metrics[m].key].get<double>());
+    cv::putText(image, metrics[m].label, {x0 + 10, y0 + 22}, cv::FONT_HERSHEY_SIMPLEX, 0.6, {0, 0, 0}, 1, cv::LINE_AA);
+    const int base = y0 + panel_h - 60, height = panel_h - 100;
+    const int bar_w = present.empty() ? 10 : (panel_w - 40) / static_cast<int>(present.size());
+    for (size_t i = 0; i < present.size(); ++i) {
+      const double v = s[present[i]][metrics[m].key].get<double>();
+      const int h = static_cast<int>(height * v / top);
+      const int bx = x0 + 20 + static_cast<int>(i) * bar_w;
+      cv::rectangle(image, {bx + 4, base - h}, {bx + bar_w - 4, base}, colors[i % 8], cv::FILLED);
+      char value[32];
+      std::snprintf(value, sizeof value, "%.2f", v);
+      cv::putText(image, value, {bx + 4, base - h - 4}, cv::FONT_HERSHEY_SIMPLEX, 0.35, {0, 0, 0}, 1, cv::LINE_AA);
+      cv::Mat label(14, 110, CV_8UC3, cv::Scalar(255, 255, 255));
+      cv::putText(label, present[i], {0, 11}, cv::FONT_HERSHEY_SIMPLEX, 0.33, {0, 0, 0}, 1, cv::LINE_AA);
+      cv::Mat rotated;
+      cv::rotate(label, rotated, cv::ROTATE_90_COUNTERCLOCKWISE);
+      const cv::Rect roi(bx + bar_w / 2 - 7, base + 4, rotated.cols, std::min(rotated.rows, panel_h - (base + 4 - y0)));
+      if (roi.x >= 0 && roi.y + roi.height <= image.rows && roi.x + roi.width <= image.cols) {
+        rotated(cv::Rect(0, 0, roi.width, roi.height)).copyTo(image(roi));
+      }
+    }
+  }
+  const std::string tmp = path + ".tmp.png";
+  if (!cv::imwrite(tmp, image) || std::rename(tmp.c_str(), path.c_str()) != 0) {
+    error = "cannot write " + path;
+    return false;
+  }
+  return true;
+}
+
+bool write_eval_reports(const std::string& dir, const std::vector<nlohmann::json>& records,
+                        const std::vector<std::string>& agents, const nlohmann::json& config, std::string& error) {
+  const nlohmann::json agents_summary = summarize(records, agents);
+  const nlohmann::json summary = {{"config", config}, {"agents", agents_summary}};
+  if (!write_json_file(dir + "/summary.json", summary, error)) return false;
+  std::string title = "AHead eval: " + config.value("episodes", std::string("?"));
+  if (config.contains("sample") && config["sample"].get<int>() > 0) title += ", sample " + std::to_string(config["sample"].get<int>());
+  title += ", seed " + std::to_string(config.value("seed", 0ULL));
+  if (!write_file_atomically(dir + "/table.md", render_table(agents_summary, agents, title), error)) return false;
+  return write_metric_plots(dir + "/metrics.png", agents_summary, agents, error);
+}
+
+}  // namespace ahead::cli

@@ -1,0 +1,28 @@
+// `ahead eval` reports: per-episode records -> summary.json, table.md and the metric
+// plots. Shared by eval and eval-merge (which rebuilds them from merged records).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace ahead::cli {
+
+// The agents of `--agents all`, in table order.
+const std::vector<std::string>& eval_agents();
+
+// summary.json's "agents" object: HA-VLN metrics (NE, TCR, CR, SR), the human-only
+// variants and the social and planner figures, per agent, from the records.
+nlohmann::json summarize(const std::vector<nlohmann::json>& records, const std::vector<std::string>& agents);
+// The paper's Table 1/2 layout, then human-only and social columns.
+std::string render_table(const nlohmann::json& agents_summary, const std::vector<std::string>& agents,
+                         const std::string& title);
+// Bars per metric across agents (PNG); false with error when it cannot be written.
+bool write_metric_plots(const std::string& path, const nlohmann::json& agents_summary,
+                        const std::vector<std::string>& agents, std::string& error);
+// Writes summary.json, table.md and metrics.png into dir.
+bool write_eval_reports(const std::string& dir, const std::vector<nlohmann::json>& records,
+                        const std::vector<std::string>& agents, const nlohmann::json& config, std::string& error);
+
+}  // namespace ahead::cli
