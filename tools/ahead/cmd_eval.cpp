@@ -50,6 +50,11 @@ int fail(const std::string& message) {
   return kExitBadInput;
 }
 
+int fail_merge(const std::string& message) {
+  std::fprintf(stderr, "ahead eval-merge: %s\n", message.c_str());
+  return kExitBadInput;
+}
+
 bool parse_agents(const std::string& list, std::vector<std::string>& out, std::string& error) {
   out.clear();
   if (list == "all") {
@@ -288,7 +293,7 @@ int run_merge(const MergeOptions& o) {
   for (const std::string& dir : o.dirs) {
     const std::string path = dir + "/results.jsonl";
     std::ifstream in(path);
-    if (!in) return fail("eval-merge: cannot read " + path);
+    if (!in) return fail_merge("cannot read " + path);
     std::string line;
     int n = 0;
     while (std::getline(in, line)) {
@@ -298,45 +303,49 @@ int run_merge(const MergeOptions& o) {
       try {
         r = nlohmann::json::parse(line);
       } catch (const nlohmann::json::parse_error&) {
-        return fail("eval-merge: " + path + ":" + std::to_string(n) + ": malformed JSON");
+        return fail_merge("" + path + ":" + std::to_string(n) + ": malformed JSON");
       }
       if (!r.contains("agent") || !r.contains("episode") || !r.contains("episode_index")) {
-        return fail("eval-merge: " + path + ":" + std::to_string(n) + ": not an eval record");
+        return fail_merge("" + path + ":" + std::to_string(n) + ": not an eval record");
       }
       if (!seen.insert(std::pair<std::string, std::string>(r["agent"].get<std::string>(), r["episode"].get<std::string>())).second) continue;  // shards overlap: keep one
-      if (std::find(agents.begin(), agents.end(), r["agent"].get<std::string>()) == agents.end()) agents.push_back(r["agent"]);
       records.push_back(std::move(r));
     }
-    std::ifstream summary(dir + "/summary.json");
-    if (summary && config.is_null()) {
-      try {
-        config = nlohmann::json::parse(summary).at("config");
-      } catch (const std::exception&) {
-      }
+    // Shards of one run share everything but the shard.
+    nlohmann::json shard_config;
+    try {
+      std::ifstream summary(dir + "/summary.json");
+      shard_config = nlohmann::json::parse(summary).at("config");
+    } catch (const std::exception&) {
+      return fail_merge("" + dir + "/summary.json: missing or malformed");
+    }
+    shard_config.erase("shard");
+    if (config.is_null()) {
+      config = shard_config;
+    } else if (shard_config != config) {
+      return fail_merge("" + dir + " is from a different run (config differs: " + shard_config.dump() + " vs " +
+                  config.dump() + ")");
     }
   }
-  // Canonical order (as one unsharded run writes it) and the table's agent order.
-  const auto& order = eval_agents();
-  auto rank = [&](const std::string& a) {
-    const auto it = std::find(order.begin(), order.end(), a);
-    return it == order.end() ? order.size() : static_cast<size_t>(it - order.begin());
-  };
-  if (!config.is_null() && config.contains("agents")) agents = config["agents"].get<std::vector<std::string>>();
-  std::stable_sort(agents.begin(), agents.end(), [&](const std::string& a, const std::string& b) { return rank(a) < rank(b); });
+  // The order one unsharded run writes: by episode, then agents in the order they ran.
+  agents = config.value("agents", agents);
+  const size_t expected = config.value("loaded", size_t{0}) * agents.size();
+  if (records.size() != expected) {
+    return fail_merge("" + std::to_string(records.size()) + " runs, the run has " + std::to_string(expected) +
+                " (a shard missing?)");
+  }
   std::sort(records.begin(), records.end(), [&](const nlohmann::json& a, const nlohmann::json& b) {
     const auto ia = a["episode_index"].get<size_t>(), ib = b["episode_index"].get<size_t>();
     if (ia != ib) return ia < ib;
-    const auto& agents_ref = agents;
-    return std::find(agents_ref.begin(), agents_ref.end(), a["agent"]) < std::find(agents_ref.begin(), agents_ref.end(), b["agent"]);
+    return std::find(agents.begin(), agents.end(), a["agent"]) < std::find(agents.begin(), agents.end(), b["agent"]);
   });
   std::error_code ec;
   std::filesystem::create_directories(o.out_dir, ec);
   std::string lines, error;
   for (const nlohmann::json& r : records) lines += r.dump() + "\n";
-  if (!write_file_atomically(o.out_dir + "/results.jsonl", lines, error)) return fail(error);
-  if (config.is_null()) config = nlohmann::json::object();
+  if (!write_file_atomically(o.out_dir + "/results.jsonl", lines, error)) return fail_merge(error);
   config["shard"] = "";
-  if (!write_eval_reports(o.out_dir, records, agents, config, error)) return fail(error);
+  if (!write_eval_reports(o.out_dir, records, agents, config, error)) return fail_merge(error);
   std::ifstream table(o.out_dir + "/table.md");
   std::printf("%s\n", std::string(std::istreambuf_iterator<char>(table), {}).c_str());
   std::printf("merged %zu records from %zu folders into %s\n", records.size(), o.dirs.size(), o.out_dir.c_str());

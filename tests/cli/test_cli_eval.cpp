@@ -1,0 +1,157 @@
+// `ahead eval` and `ahead eval-merge` as a user runs them: the documented files, the
+// summary agreeing with the per-episode records, byte-identical results for any --jobs
+// and for shards merged back, and bad input refused before any work starts.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "tests/support/cli_runner.hpp"
+
+namespace ahead::test {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string read_file(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::vector<nlohmann::json> read_records(const fs::path& path) {
+  std::vector<nlohmann::json> out;
+  std::ifstream in(path);
+  std::string line;
+  while (std::getline(in, line)) out.push_back(nlohmann::json::parse(line));
+  return out;
+}
+
+// A small run: three built-in scenarios drawn with the seed, two agents.
+const std::string kSmallRun = "eval --episodes builtin --sample 3 --agents reactive,ahead --no-pictures";
+
+TEST(CliEval, WritesResultsSummaryTableAndPlotsThatAgree) {
+  const fs::path dir = fresh_test_dir();
+  const CliRun r = run_cli("eval --episodes builtin --sample 2 --seed 3 --agents anticipatory,ahead-serial --jobs 2 --out " +
+                           dir.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  for (const char* file : {"results.jsonl", "summary.json", "table.md", "metrics.png", "throughput.json",
+                           "worst_anticipatory.png", "worst_ahead-serial.png"}) {
+    EXPECT_TRUE(fs::exists(dir / file)) << file;
+  }
+  const std::vector<nlohmann::json> records = read_records(dir / "results.jsonl");
+  ASSERT_EQ(records.size(), 4u);
+  const nlohmann::json summary = nlohmann::json::parse(read_file(dir / "summary.json"));
+  for (const std::string agent : {"anticipatory", "ahead-serial"}) {
+    const nlohmann::json& s = summary.at("agents").at(agent);
+    for (const char* key : {"episodes", "NE", "TCR", "CR", "SR", "TCR_h", "CR_h", "SR_h", "SPL", "min_human_dist",
+                            "intimate_frac", "personal_frac", "switches_per_min", "fallbacks", "deadline_misses"}) {
+      EXPECT_TRUE(s.contains(key)) << agent << " " << key;
+    }
+    double successes = 0, ne = 0;
+    int n = 0;
+    for (const nlohmann::json& rec : records) {
+      if (rec.at("agent") != agent) continue;
+      ++n;
+      successes += rec.at("success").get<bool>() ? 1.0 : 0.0;
+      ne += rec.at("NE").get<double>();
+    }
+    EXPECT_EQ(s.at("episodes").get<int>(), n);
+    EXPECT_DOUBLE_EQ(s.at("SR").get<double>(), successes / n);
+    EXPECT_NEAR(s.at("NE").get<double>(), ne / n, 1e-4);  // the summary is rounded
+  }
+  const std::string table = read_file(dir / "table.md");
+  EXPECT_NE(table.find("| Agent | NE"), std::string::npos) << table;
+  EXPECT_NE(table.find("| anticipatory |"), std::string::npos) << table;
+  EXPECT_NE(table.find("| ahead-serial |"), std::string::npos) << table;
+  EXPECT_NE(r.output.find("| ahead-serial |"), std::string::npos) << "the table is printed";
+  const nlohmann::json throughput = nlohmann::json::parse(read_file(dir / "throughput.json"));
+  EXPECT_GT(throughput.at("sim_s_per_core_s").get<double>(), 1.0);
+  fs::remove_all(dir);
+}
+
+TEST(CliEval, SameSeedSameBytesForAnyJobsAndForMergedShards) {
+  const fs::path dir = fresh_test_dir();
+  auto run = [&](const std::string& name, const std::string& extra) {
+    const CliRun r = run_cli(kSmallRun + " " + extra + " --out " + (dir / name).string());
+    EXPECT_EQ(r.exit_code, 0) << extra << "\n" << r.output;
+  };
+  run("jobs1", "--seed 7 --jobs 1");
+  run("jobs2", "--seed 7 --jobs 2");
+  run("shard0", "--seed 7 --jobs 2 --shard 0/2");
+  run("shard1", "--seed 7 --jobs 1 --shard 1/2");
+  const CliRun merge = run_cli("eval-merge " + (dir / "shard1").string() + " " + (dir / "shard0").string() + " --out " +
+                               (dir / "merged").string());
+  ASSERT_EQ(merge.exit_code, 0) << merge.output;
+  const std::string results = read_file(dir / "jobs1/results.jsonl"), summary = read_file(dir / "jobs1/summary.json");
+  ASSERT_EQ(read_records(dir / "jobs1/results.jsonl").size(), 6u);
+  EXPECT_EQ(results, read_file(dir / "jobs2/results.jsonl"));
+  EXPECT_EQ(summary, read_file(dir / "jobs2/summary.json"));
+  EXPECT_EQ(results, read_file(dir / "merged/results.jsonl"));
+  EXPECT_EQ(summary, read_file(dir / "merged/summary.json"));
+  EXPECT_NE(results, read_file(dir / "shard0/results.jsonl"));  // a shard is only part of the run
+
+  // Another seed is another run.
+  run("seed8", "--jobs 2 --seed 8");
+  EXPECT_NE(results, read_file(dir / "seed8/results.jsonl"));
+  fs::remove_all(dir);
+}
+
+TEST(CliEval, MergeRefusesMissingShardsAndShardsOfDifferentRuns) {
+  const fs::path dir = fresh_test_dir();
+  ASSERT_EQ(run_cli(kSmallRun + " --shard 0/2 --out " + (dir / "a0").string()).exit_code, 0);
+  ASSERT_EQ(run_cli(kSmallRun + " --seed 9 --shard 1/2 --out " + (dir / "b1").string()).exit_code, 0);
+  CliRun r = run_cli("eval-merge " + (dir / "a0").string() + " --out " + (dir / "m1").string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("shard missing"), std::string::npos) << r.output;
+  r = run_cli("eval-merge " + (dir / "a0").string() + " " + (dir / "b1").string() + " --out " + (dir / "m2").string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("different run"), std::string::npos) << r.output;
+  r = run_cli("eval-merge " + (dir / "nothing").string() + " --out " + (dir / "m3").string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("cannot read"), std::string::npos) << r.output;
+  std::ofstream(dir / "a0/results.jsonl", std::ios::app) << "{\"agent\": \n";
+  r = run_cli("eval-merge " + (dir / "a0").string() + " --out " + (dir / "m4").string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("malformed JSON"), std::string::npos) << r.output;
+  for (const char* m : {"m1", "m2", "m3", "m4"}) EXPECT_FALSE(fs::exists(dir / m / "summary.json")) << m;
+  fs::remove_all(dir);
+}
+
+TEST(CliEval, BadInputIsAClearErrorWithExitTwoBeforeAnyWork) {
+  const fs::path dir = fresh_test_dir();
+  const fs::path out = dir / "out";
+  const fs::path bad_file = dir / "bad.json";
+  std::ofstream(bad_file) << "[{\"scan\": ";
+  struct Case {
+    std::string args, expect;
+  };
+  const Case cases[] = {
+      {"eval --agents reactive,teleporter", "unknown agent 'teleporter'"},
+      {"eval --agents ,", "unknown agent ''"},
+      {"eval --episodes nonsense:file", "expected builtin"},
+      {"eval --episodes ha-r2r-de:HA_val_seen.json --data /nonexistent", "/nonexistent"},
+      {"eval --episodes ha-r2r-de:" + bad_file.string(), bad_file.string()},
+      {"eval --shard 2/2", "--shard"},
+      {"eval --shard x", "--shard"},
+      {"eval --jobs 0", "--jobs"},
+      {"eval --sample -1", "--sample"},
+      {"eval --backend teleport", "teleport"},
+  };
+  for (const Case& c : cases) {
+    const CliRun r = run_cli(c.args + " --out " + out.string());
+    EXPECT_EQ(r.exit_code, 2) << c.args << "\n" << r.output;
+    EXPECT_NE(r.output.find(c.expect), std::string::npos) << c.args << "\n" << r.output;
+    EXPECT_EQ(r.output.find("episodes x"), std::string::npos) << "work started: " << c.args << "\n" << r.output;
+  }
+  EXPECT_FALSE(fs::exists(out));
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace ahead::test
