@@ -50,7 +50,9 @@ DepthScanStats DepthScan::process(const hal::PanoramaFrame& frame) noexcept {
   const int w = camera_.width_px, h = camera_.height_px;
   const double eye = camera_.camera_height_m;
   const auto n = static_cast<int32_t>(kBevCells);
-  size_t hit_count = 0;
+  size_t hit_count = 0, structure_hits = 0;
+  const float max_range = static_cast<float>(params_.max_range_m);
+  structure_range_m_.fill(max_range);
 
   for (int v = 0; v < camera_.views; ++v) {
     const cv::Mat& depth = frame.depth_m[static_cast<size_t>(v)];
@@ -64,6 +66,7 @@ DepthScanStats DepthScan::process(const hal::PanoramaFrame& frame) noexcept {
       const float scale = column_range_scale_[static_cast<size_t>(c)];
       const auto column = static_cast<uint16_t>(v * w + c);
       bool column_valid = false;
+      float column_structure_m = max_range;  // the nearest structure return of the column
 
       // The current vertical surface (run of rows at one range), bottom to top.
       bool in_run = false;
@@ -72,7 +75,13 @@ DepthScanStats DepthScan::process(const hal::PanoramaFrame& frame) noexcept {
       auto end_run = [&](bool reaches_image_top) {
         if (!in_run) return;
         const bool structure = reaches_image_top || run_top > params_.structure_height_m;
-        for (size_t i = run_first_hit; i < hit_count; ++i) hits_[i].structure = structure;
+        for (size_t i = run_first_hit; i < hit_count; ++i) {
+          PixelHit& hit = hits_[i];
+          hit.structure = structure;
+          if (!structure) continue;
+          column_structure_m = std::min(column_structure_m, hit.range_m);
+          if (hit.cell >= 0) ++structure_hits;
+        }
         in_run = false;
       };
       for (int r = h - 1; r >= 0; --r) {
@@ -104,33 +113,28 @@ DepthScanStats DepthScan::process(const hal::PanoramaFrame& frame) noexcept {
           const double x = pose_.x_m + s * cos_a, y = pose_.y_m + s * sin_a;
           const int32_t col = lattice_index(x) - bev_origin_.ix, row = lattice_index(y) - bev_origin_.iy;
           const bool inside = col >= 0 && row >= 0 && col < n && row < n;
-          hits_[hit_count++] = {inside ? row * n + col : -1, static_cast<uint16_t>(bin), column, true,
+          hits_[hit_count++] = {inside ? row * n + col : -1, true,
                                 static_cast<float>(s), static_cast<float>(x), static_cast<float>(y),
                                 static_cast<float>(height)};
         }
       }
       end_run(true);  // a surface still going at the top row has an unknown (tall) top
-      column_free_m_[column] = column_valid ? static_cast<float>(params_.max_range_m) : 0.0f;
+      // Per column, not per hit: a chain of read-modify-writes on one bin is slow.
+      column_free_m_[column] = column_valid ? column_structure_m : 0.0f;
+      structure_range_m_[static_cast<size_t>(bin)] = std::min(structure_range_m_[static_cast<size_t>(bin)], column_structure_m);
     }
   }
   stats.empty = stats.valid == 0;
 
-  structure_range_m_.fill(static_cast<float>(params_.max_range_m));
-  size_t structure_hits = 0;
   for (size_t i = 0; i < hit_count; ++i) {
     const PixelHit& hit = hits_[i];
-    if (hit.cell >= 0) {
-      ++band_count_[static_cast<size_t>(hit.cell)];
-      if (!hit.structure) {
-        ++candidate_count_[static_cast<size_t>(hit.cell)];
-        candidate_sum_x_[static_cast<size_t>(hit.cell)] += hit.x_m;
-        candidate_sum_y_[static_cast<size_t>(hit.cell)] += hit.y_m;
-      }
+    if (hit.cell < 0) continue;
+    ++band_count_[static_cast<size_t>(hit.cell)];
+    if (!hit.structure) {
+      ++candidate_count_[static_cast<size_t>(hit.cell)];
+      candidate_sum_x_[static_cast<size_t>(hit.cell)] += hit.x_m;
+      candidate_sum_y_[static_cast<size_t>(hit.cell)] += hit.y_m;
     }
-    if (!hit.structure) continue;
-    structure_range_m_[hit.bin] = std::min(structure_range_m_[hit.bin], hit.range_m);
-    column_free_m_[hit.column] = std::min(column_free_m_[hit.column], hit.range_m);
-    if (hit.cell >= 0) ++structure_hits;
   }
   for (size_t i = 0; i < flags_.size(); ++i) {
     const uint16_t candidates = candidate_count_[i];
@@ -140,11 +144,14 @@ DepthScanStats DepthScan::process(const hal::PanoramaFrame& frame) noexcept {
   // A deterministic, even subsample of the structure returns for the map.
   map_points_.clear();
   const size_t stride = std::max<size_t>(1, (structure_hits + params_.max_map_points - 1) / params_.max_map_points);
-  size_t k = 0;
+  size_t skip = 0;  // structure returns until the next map point
   for (size_t i = 0; i < hit_count && map_points_.size() < params_.max_map_points; ++i) {
     const PixelHit& hit = hits_[i];
     if (hit.cell < 0 || !hit.structure) continue;
-    if (k++ % stride == 0) map_points_.push_back({hit.x_m, hit.y_m, hit.z_m});
+    if (skip-- == 0) {
+      map_points_.push_back({hit.x_m, hit.y_m, hit.z_m});
+      skip = stride - 1;
+    }
   }
   return stats;
 }

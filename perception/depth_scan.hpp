@@ -86,9 +86,7 @@ class DepthScan {
 
  private:
   struct PixelHit {
-    int32_t cell;     // BEV cell, -1 outside the window
-    uint16_t bin;     // azimuth bin
-    uint16_t column;  // image column (views x width)
+    int32_t cell;  // BEV cell, -1 outside the window
     bool structure;
     float range_m;
     float x_m, y_m, z_m;  // world position

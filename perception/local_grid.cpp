@@ -49,20 +49,33 @@ void LocalGrid::build(const DepthScan& scan, double clearance_m) noexcept {
   // Clearance: two-pass chamfer distance (1, sqrt 2) to the structure cells.
   constexpr float kDiag = 1.41421356f;
   for (size_t i = 0; i < kCells; ++i) clearance_[i] = state_[i] == kOccupied ? 0.0f : kInf;
-  auto relax = [&](int32_t row, int32_t col, int32_t dr, int32_t dc, float w) {
-    const int32_t r2 = row + dr, c2 = col + dc;
-    if (r2 < 0 || c2 < 0 || r2 >= kSide || c2 >= kSide) return;
-    float& here = clearance_[static_cast<size_t>(row * kSide + col)];
-    here = std::min(here, clearance_[static_cast<size_t>(r2 * kSide + c2)] + w);
-  };
-  for (int32_t row = 0; row < kSide; ++row) {
+  float* const dist = clearance_.data();
+  for (int32_t row = 0; row < kSide; ++row) {  // forward: the neighbours above and to the left
     for (int32_t col = 0; col < kSide; ++col) {
-      relax(row, col, -1, -1, kDiag), relax(row, col, -1, 0, 1), relax(row, col, -1, 1, kDiag), relax(row, col, 0, -1, 1);
+      const int32_t i = row * kSide + col;
+      float v = dist[i];
+      if (row > 0) {
+        const float* up = dist + i - kSide;
+        v = std::min(v, up[0] + 1.0f);
+        if (col > 0) v = std::min(v, up[-1] + kDiag);
+        if (col < kSide - 1) v = std::min(v, up[1] + kDiag);
+      }
+      if (col > 0) v = std::min(v, dist[i - 1] + 1.0f);
+      dist[i] = v;
     }
   }
-  for (int32_t row = kSide - 1; row >= 0; --row) {
+  for (int32_t row = kSide - 1; row >= 0; --row) {  // backward: below and to the right
     for (int32_t col = kSide - 1; col >= 0; --col) {
-      relax(row, col, 1, 1, kDiag), relax(row, col, 1, 0, 1), relax(row, col, 1, -1, kDiag), relax(row, col, 0, 1, 1);
+      const int32_t i = row * kSide + col;
+      float v = dist[i];
+      if (row < kSide - 1) {
+        const float* down = dist + i + kSide;
+        v = std::min(v, down[0] + 1.0f);
+        if (col < kSide - 1) v = std::min(v, down[1] + kDiag);
+        if (col > 0) v = std::min(v, down[-1] + kDiag);
+      }
+      if (col < kSide - 1) v = std::min(v, dist[i + 1] + 1.0f);
+      dist[i] = v;
     }
   }
   for (float& c : clearance_) c = c == kInf ? kInf : (c - 0.5f) * static_cast<float>(kSogmCellM);
@@ -133,18 +146,19 @@ double LocalGrid::clearance_at_m(double x, double y) const noexcept {
 bool LocalGrid::snap_to_reachable(double x, double y, double radius_m, Point2& out) const noexcept {
   const int32_t reach = static_cast<int32_t>(std::ceil(radius_m / kSogmCellM));
   const int32_t col0 = lattice_index(x) - origin_.ix, row0 = lattice_index(y) - origin_.iy;
+  const int32_t col_lo = std::max(0, col0 - reach), col_hi = std::min(kSide - 1, col0 + reach);
+  const double radius2 = radius_m * radius_m;
   float best = -1.0f;
-  for (int32_t dr = -reach; dr <= reach; ++dr) {
-    for (int32_t dc = -reach; dc <= reach; ++dc) {
-      const int32_t row = row0 + dr, col = col0 + dc;
-      if (row < 0 || col < 0 || row >= kSide || col >= kSide) continue;
+  for (int32_t row = std::max(0, row0 - reach); row <= std::min(kSide - 1, row0 + reach); ++row) {
+    const double cy = lattice_center_m(origin_.iy + row), dy2 = (cy - y) * (cy - y);
+    if (dy2 > radius2) continue;
+    for (int32_t col = col_lo; col <= col_hi; ++col) {
       const size_t cell = static_cast<size_t>(row * kSide + col);
       if (geodesic_[cell] == kInf || clearance_[cell] <= best) continue;
-      const Point2 c = center(static_cast<int32_t>(cell));
-      const double dx = c.x_m - x, dy = c.y_m - y;
-      if (dx * dx + dy * dy > radius_m * radius_m) continue;
+      const double cx = lattice_center_m(origin_.ix + col);
+      if ((cx - x) * (cx - x) + dy2 > radius2) continue;
       best = clearance_[cell];
-      out = c;
+      out = {cx, cy};
     }
   }
   return best >= 0.0f;

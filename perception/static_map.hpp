@@ -4,6 +4,9 @@
 //
 // Integration: structure returns are marked occupied; free space is carved along every
 // n-th ray from the camera (sparse carving keeps an update to a few milliseconds).
+// Updates are lazy (inner nodes are brought up to date only before saving) and the
+// occupied voxels of the band are indexed with their probability, so extracting the grid
+// visits only those instead of every free leaf of the window.
 #pragma once
 
 #include <memory>
@@ -45,8 +48,11 @@ class StaticMapper {
   const MappingParams& params() const { return params_; }
 
  private:
+  struct OccupiedBand;  // keys of the occupied voxels in the obstacle band
+
   MappingParams params_;
   std::unique_ptr<octomap::OcTree> tree_;
+  std::unique_ptr<OccupiedBand> band_;
 };
 
 }  // namespace ahead::perception

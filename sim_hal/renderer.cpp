@@ -69,19 +69,21 @@ void PanoramaRenderer::render(const WorldMap& map, std::span<const PersonState> 
       }
       const double depth_scale = column_depth_scale_[static_cast<size_t>(c)];
       const uint8_t wall_shade = static_cast<uint8_t>(wall.x_face ? 150 : 190);
+      const uint8_t shade = static_cast<uint8_t>(std::max(60.0, wall_shade - 8.0 * wall_s));
+      const cv::Vec3b wall_color(shade, shade, shade);
+      const cv::Vec3b person_rgb = person >= 0 ? person_color(people[static_cast<size_t>(person)].id) : cv::Vec3b();
+      const double person_height_m = person >= 0 ? people[static_cast<size_t>(person)].height_m : 0.0;
       for (int r = 0; r < h; ++r) {
         const double tan_el = pixel_tan_elevation_[static_cast<size_t>(c * h + r)];
         double s;  // horizontal range to the surface hit
         cv::Vec3b color;
         const double z_at_wall = eye_m + wall_s * tan_el;
-        if (person >= 0 && eye_m + person_s * tan_el >= 0.0 &&
-            eye_m + person_s * tan_el <= people[static_cast<size_t>(person)].height_m) {
+        if (person >= 0 && eye_m + person_s * tan_el >= 0.0 && eye_m + person_s * tan_el <= person_height_m) {
           s = person_s;
-          color = person_color(people[static_cast<size_t>(person)].id);
+          color = person_rgb;
         } else if (wall.hit && z_at_wall >= 0.0 && z_at_wall <= ceiling_m) {
           s = wall_s;
-          const uint8_t shade = static_cast<uint8_t>(std::max(60.0, wall_shade - 8.0 * wall_s));
-          color = cv::Vec3b(shade, shade, shade);
+          color = wall_color;
         } else if (tan_el < 0.0) {
           s = eye_m / -tan_el;
           color = kFloorColor;
