@@ -53,6 +53,8 @@ DepthScanStats DepthScan::process(const hal::PanoramaFrame& frame) noexcept {
   size_t hit_count = 0, structure_hits = 0;
   const float max_range = static_cast<float>(params_.max_range_m);
   structure_range_m_.fill(max_range);
+  near_range_m_.fill(max_range);
+  const float blind_tan = static_cast<float>(-eye / params_.blind_floor_range_m);
 
   for (int v = 0; v < camera_.views; ++v) {
     const cv::Mat& depth = frame.depth_m[static_cast<size_t>(v)];
@@ -67,6 +69,8 @@ DepthScanStats DepthScan::process(const hal::PanoramaFrame& frame) noexcept {
       const auto column = static_cast<uint16_t>(v * w + c);
       bool column_valid = false;
       float column_structure_m = max_range;  // the nearest structure return of the column
+      float column_near_m = max_range;       // ... and of anything in the obstacle band
+      int near_floor_pixels = 0, blind_pixels = 0;
 
       // The current vertical surface (run of rows at one range), bottom to top.
       bool in_run = false;
@@ -87,15 +91,19 @@ DepthScanStats DepthScan::process(const hal::PanoramaFrame& frame) noexcept {
       for (int r = h - 1; r >= 0; --r) {
         ++stats.pixels;
         const float z = depth.at<float>(r, c);
+        const float tan_elevation = pixel_tan_elevation_[static_cast<size_t>(c * h + r)];
+        const bool near_floor = tan_elevation < blind_tan;
+        near_floor_pixels += near_floor;
         if (!(z >= camera_.min_depth_m && z <= camera_.max_depth_m)) {  // also rejects NaN
           ++stats.invalid;
+          blind_pixels += near_floor;
           end_run(false);
           continue;
         }
         ++stats.valid;
         column_valid = true;
         const double s = z * scale;
-        const double height = eye + s * pixel_tan_elevation_[static_cast<size_t>(c * h + r)];
+        const double height = eye + s * tan_elevation;
         if (height < params_.obstacle_min_height_m || s > params_.max_range_m) {  // floor, or too far
           end_run(false);
           continue;
@@ -110,6 +118,7 @@ DepthScanStats DepthScan::process(const hal::PanoramaFrame& frame) noexcept {
         run_range = s;
         run_top = std::max(run_top, height);
         if (height <= params_.obstacle_max_height_m) {
+          column_near_m = std::min(column_near_m, static_cast<float>(s));
           const double x = pose_.x_m + s * cos_a, y = pose_.y_m + s * sin_a;
           const int32_t col = lattice_index(x) - bev_origin_.ix, row = lattice_index(y) - bev_origin_.iy;
           const bool inside = col >= 0 && row >= 0 && col < n && row < n;
@@ -122,6 +131,10 @@ DepthScanStats DepthScan::process(const hal::PanoramaFrame& frame) noexcept {
       // Per column, not per hit: a chain of read-modify-writes on one bin is slow.
       column_free_m_[column] = column_valid ? column_structure_m : 0.0f;
       structure_range_m_[static_cast<size_t>(bin)] = std::min(structure_range_m_[static_cast<size_t>(bin)], column_structure_m);
+      if (near_floor_pixels > 0 && blind_pixels >= params_.blind_fraction * near_floor_pixels) {
+        column_near_m = std::min(column_near_m, static_cast<float>(camera_.min_depth_m));
+      }
+      near_range_m_[static_cast<size_t>(bin)] = std::min(near_range_m_[static_cast<size_t>(bin)], column_near_m);
     }
   }
   stats.empty = stats.valid == 0;

@@ -33,6 +33,8 @@ struct DepthScanParams {
   double run_tolerance_m = 0.05;       // range jump that ends a vertical surface ...
   double run_tolerance_per_m = 0.03;   // ... plus this per metre of range (depth noise)
   double max_range_m = 8.0;            // horizontal range considered
+  double blind_floor_range_m = 3.0;    // rows that see the floor closer than this ...
+  double blind_fraction = 0.25;        // ... and have this share without a return: blind
   int min_points_per_cell = 2;         // fewer returns in a cell are noise
   size_t max_map_points = 2048;        // structure points handed to the mapping thread
 };
@@ -61,6 +63,11 @@ class DepthScan {
   // Horizontal range to the nearest structure return per azimuth bin (bin b centred on
   // b * 3 deg counter-clockwise from the robot heading); max_range_m when none.
   const std::array<float, kHeatAngleBins>& structure_range_m() const { return structure_range_m_; }
+  // Horizontal range to the nearest return of anything in the obstacle band (structure
+  // or person-like) per azimuth bin, for the safety reflex; min_depth_m where the bin is
+  // blind (no return where the near floor must be: something closer than the camera's
+  // minimum depth, e.g. a person touching the robot); max_range_m when none.
+  const std::array<float, kHeatAngleBins>& near_range_m() const { return near_range_m_; }
   // The same per image column (views x width columns, each one horizontal direction):
   // its azimuth relative to the robot heading, and the free range along it: to the
   // nearest structure return, max_range_m when there is none, 0 when the column had no
@@ -104,6 +111,7 @@ class DepthScan {
   std::array<double, kBevCells * kBevCells> candidate_sum_y_{};
   std::array<uint8_t, kBevCells * kBevCells> flags_{};
   std::array<float, kHeatAngleBins> structure_range_m_{};
+  std::array<float, kHeatAngleBins> near_range_m_{};
   std::vector<float> column_azimuth_rad_;
   std::vector<float> column_free_m_;
   std::vector<MapPoint> map_points_;

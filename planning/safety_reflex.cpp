@@ -4,6 +4,14 @@
 #include <cmath>
 
 namespace ahead::planning {
+namespace {
+// Where the commanded motion puts the robot t seconds from now (arc midpoint heading).
+void swept_position(const hal::Pose2D& pose, const hal::VelocityCommand& command, double t, double& x, double& y) {
+  const double yaw = pose.yaw_rad + command.angular_radps * t;
+  x = pose.x_m + command.linear_mps * t * std::cos(0.5 * (pose.yaw_rad + yaw));
+  y = pose.y_m + command.linear_mps * t * std::sin(0.5 * (pose.yaw_rad + yaw));
+}
+}  // namespace
 
 bool SafetyReflex::should_stop(const perception::Sogm& sogm, const perception::TrackSet& tracks,
                                const perception::DetectionList& detections, const hal::Pose2D& pose,
@@ -15,9 +23,8 @@ bool SafetyReflex::should_stop(const perception::Sogm& sogm, const perception::T
                                                    (M_PI * params_.person_radius_m * params_.person_radius_m));
   for (int i = 1; i <= params_.samples; ++i) {
     const double t = params_.horizon_s * i / params_.samples;
-    const double yaw = pose.yaw_rad + command.angular_radps * t;
-    const double x = pose.x_m + command.linear_mps * t * std::cos(0.5 * (pose.yaw_rad + yaw));
-    const double y = pose.y_m + command.linear_mps * t * std::sin(0.5 * (pose.yaw_rad + yaw));
+    double x, y;
+    swept_position(pose, command, t, x, y);
     const double ahead_s = t + static_cast<double>(sogm.stamp_ns - tracks.stamp_ns) * 1e-9;
     for (const perception::Track& track : tracks.tracks) {
       const double px = track.position.x_m + track.velocity_mps.x_m * ahead_s;
@@ -45,6 +52,29 @@ bool SafetyReflex::should_stop(const perception::Sogm& sogm, const perception::T
       }
     }
     if (people * cells_per_person >= params_.people_threshold) return true;
+  }
+  return false;
+}
+
+bool SafetyReflex::near_contact(const perception::DepthScan& scan, const hal::Pose2D& pose,
+                                const hal::VelocityCommand& command) const noexcept {
+  if (command.linear_mps < params_.min_speed_mps) return false;
+  const double reach = params_.robot_radius_m + params_.near_margin_m;
+  // Returns farther than this cannot come within reach (the scan may be a frame old).
+  const double relevant = reach + command.linear_mps * params_.horizon_s + 0.2;
+  const hal::Pose2D& seen_from = scan.pose();
+  const auto& near = scan.near_range_m();
+  for (size_t b = 0; b < near.size(); ++b) {
+    if (near[b] > relevant) continue;
+    const double a = seen_from.yaw_rad + static_cast<double>(b) * 2.0 * M_PI / static_cast<double>(near.size());
+    const double qx = seen_from.x_m + near[b] * std::cos(a), qy = seen_from.y_m + near[b] * std::sin(a);
+    const double now = std::hypot(qx - pose.x_m, qy - pose.y_m);
+    for (int i = 1; i <= params_.samples; ++i) {
+      double x, y;
+      swept_position(pose, command, params_.horizon_s * i / params_.samples, x, y);
+      const double gap = std::hypot(qx - x, qy - y);
+      if (gap < reach && gap < now) return true;
+    }
   }
   return false;
 }

@@ -2,7 +2,8 @@
 // horizon_s at its commanded velocity, the robot waits this tick instead. "Will be":
 // a tracked person's constant-velocity position at the same instant, or a person seen in
 // the newest frame, comes within the contact distance plus a margin, or the forecast's
-// first step (0.5 s) puts a person's worth of occupancy in the disc.
+// first step (0.5 s) puts a person's worth of occupancy in the disc; or (near_contact)
+// the disc touches what the newest scan sees right next to the robot.
 // Deterministic, RT-safe; the loop counts every reflex stop. Static structure is left to
 // the paths (they keep clearance): the static channel's cells are coarser than the
 // margins in a doorway, and a reflex on them would hold the robot at every door.
@@ -10,6 +11,7 @@
 
 #include "hal/types.hpp"
 #include "perception/sogm.hpp"
+#include "perception/depth_scan.hpp"
 #include "perception/detector.hpp"
 #include "perception/types.hpp"
 
@@ -23,6 +25,7 @@ struct ReflexParams {
   double people_threshold = 0.5;   // expected share of a person inside the swept disc
   double track_margin_m = 0.15;    // kept between the robot and a tracked person
   double min_speed_mps = 0.005;    // slower (turning in place) never sweeps into anyone
+  double near_margin_m = 0.04;     // kept between the robot and any return of the newest scan
 };
 
 class SafetyReflex {
@@ -33,6 +36,13 @@ class SafetyReflex {
   bool should_stop(const perception::Sogm& sogm, const perception::TrackSet& tracks,
                    const perception::DetectionList& detections, const hal::Pose2D& pose,
                    const hal::VelocityCommand& command) const noexcept;
+  // True: stop this tick because the swept disc comes within near_margin_m of a return of
+  // the newest scan (structure or person-like) or of a blind bearing. This is the last
+  // guard for what the filters cannot see: a person touching the robot is closer than the
+  // camera's minimum depth, or so close that it fills the image to the top and reads as
+  // structure. Only motion that brings the robot closer to the return counts.
+  bool near_contact(const perception::DepthScan& scan, const hal::Pose2D& pose,
+                    const hal::VelocityCommand& command) const noexcept;
 
  private:
   ReflexParams params_;

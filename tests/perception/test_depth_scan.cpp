@@ -76,6 +76,33 @@ TEST(DepthScan, PersonAgainstAWallIsStillPersonLike) {
   EXPECT_TRUE(person);
 }
 
+TEST(DepthScan, NearRangeSeesAPersonTouchingTheRobot) {
+  const auto map = sim::testing::room(8.0, 6.0);
+  const hal::Pose2D pose{3.0, 3.0, 0.0};
+  auto bin_of = [](double bearing_rad) {
+    return static_cast<size_t>(std::lround(bearing_rad / kBinRad + kHeatAngleBins)) % kHeatAngleBins;
+  };
+  DepthScan scan;
+  {
+    // A person 1.5 m ahead: the near range there is its surface, elsewhere the walls.
+    const hal::PanoramaFrame frame = testing::render(*map, {testing::person_at(4.5, 3.0)}, pose);
+    scan.configure(frame.spec, {});
+    scan.process(frame);
+    EXPECT_NEAR(scan.near_range_m()[bin_of(0.0)], 1.25, 0.05);
+    EXPECT_NEAR(scan.near_range_m()[bin_of(M_PI / 2)], 3.0, 0.1);  // the wall y = 6
+  }
+  // In contact (centres 0.35 m apart at -50 deg: the surface is at the camera's minimum
+  // depth): the person fills the view to the top, so it reads as structure or no return
+  // at all; the near range still puts something right there, and nowhere else.
+  const double bearing = -50.0 * M_PI / 180.0;
+  const hal::PanoramaFrame frame =
+      testing::render(*map, {testing::person_at(3.0 + 0.35 * std::cos(bearing), 3.0 + 0.35 * std::sin(bearing))}, pose);
+  scan.process(frame);
+  EXPECT_LE(scan.near_range_m()[bin_of(bearing)], 0.15);
+  EXPECT_GT(scan.near_range_m()[bin_of(bearing + M_PI)], 2.5);
+  EXPECT_GT(scan.near_range_m()[bin_of(M_PI / 2)], 2.5);
+}
+
 TEST(DepthScan, NanAndMissingPixelsAreCountedAndSkipped) {
   const auto map = sim::testing::room(8.0, 6.0);
   hal::PanoramaFrame frame = testing::render(*map, {}, {4.0, 3.0, 0.0});
