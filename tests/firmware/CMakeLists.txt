@@ -1,0 +1,4 @@
+ahead_add_test(closed_loop_tests
+  SOURCES test_closed_loop.cpp $<TARGET_OBJECTS:ahead_test_support>
+  LIBS ahead_firmware ahead_sim_hal
+  LABELS integration)

@@ -1,0 +1,93 @@
+// Closed loop on the simulated HAL, the whole composition (sim -> perception -> PRA ->
+// planners -> selector -> base): the paper's Figure 1 corridor, determinism of every
+// agent for a seed, and no allocation on the loop thread with the planners running.
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "firmware_like/sim_episode.hpp"
+#include "sim_hal/scenarios.hpp"
+#include "tests/support/alloc_counter.hpp"
+
+namespace ahead::firmware {
+namespace {
+
+sim::Episode scenario(const std::string& name) {
+  sim::Episode e;
+  std::string error;
+  EXPECT_TRUE(sim::make_builtin_scenario(name, e, error)) << error;
+  return e;
+}
+
+EpisodeOutcome run_agent(const std::string& scenario_name, const std::string& agent, uint64_t seed = 1,
+                         std::vector<hal::Pose2D>* trace = nullptr, double limit_s = 125.0) {
+  SimEpisode run;
+  EpisodeOptions options;
+  options.agent = agent;
+  options.seed = seed;
+  options.sim.episode_limit_s = limit_s;
+  std::string error;
+  EXPECT_TRUE(run.setup(scenario(scenario_name), options, &error)) << error;
+  EpisodeOutcome out = run.run();
+  if (trace) *trace = run.world().trace().robot;
+  return out;
+}
+
+// Figure 1: a person comes down a corridor too narrow to pass each other in.
+TEST(ClosedLoop, AheadWaitsAtTheCorridorThenPassesWithoutCollision) {
+  const EpisodeOutcome out = run_agent("corridor_oncoming", "ahead");
+  EXPECT_TRUE(out.metrics.success);
+  EXPECT_EQ(out.metrics.collisions, 0);
+  EXPECT_GT(out.metrics.wait_time_s, 2.0);    // it waited for the person ...
+  EXPECT_LT(out.metrics.time_s, 90.0);        // ... and then went through
+  EXPECT_GT(out.planner.plans_selected, 1u);  // scripts of the Cerebellum ran
+  EXPECT_EQ(out.deadline_misses, 0u);
+}
+
+TEST(ClosedLoop, RouteFollowerWithoutRiskCollidesOrDeadlocks) {
+  const EpisodeOutcome out = run_agent("corridor_oncoming", "route-follower");
+  EXPECT_FALSE(out.metrics.success);
+  EXPECT_TRUE(out.metrics.collisions > 0 || out.metrics.timed_out);
+}
+
+TEST(ClosedLoop, EveryAgentIsBitIdenticalForASeed) {
+  for (const std::string agent : {"ahead", "ahead-serial", "ahead-no-cerebellum", "reactive", "anticipatory"}) {
+    std::vector<hal::Pose2D> a, b, c;
+    // 30 s of the densest scenario: the crowd, the mapping and planner threads all matter.
+    const EpisodeOutcome first = run_agent("dense_lobby", agent, 5, &a, 30.0);
+    const EpisodeOutcome again = run_agent("dense_lobby", agent, 5, &b, 30.0);
+    run_agent("dense_lobby", agent, 6, &c, 30.0);
+    ASSERT_EQ(a.size(), b.size()) << agent;
+    EXPECT_EQ(std::memcmp(a.data(), b.data(), a.size() * sizeof(hal::Pose2D)), 0) << agent;
+    EXPECT_EQ(first.metrics.NE_m, again.metrics.NE_m) << agent;
+    EXPECT_EQ(first.metrics.collisions, again.metrics.collisions) << agent;
+    EXPECT_EQ(first.planner.plans_selected, again.planner.plans_selected) << agent;
+    EXPECT_EQ(first.planner.reflex_stops, again.planner.reflex_stops) << agent;
+    EXPECT_TRUE(a.size() != c.size() || std::memcmp(a.data(), c.data(), a.size() * sizeof(hal::Pose2D)) != 0)
+        << agent << ": another seed, another crowd, another run";
+  }
+}
+
+TEST(ClosedLoop, AheadLoopAllocatesNothingAfterStart) {
+  if (!test::allocation_counting_supported()) GTEST_SKIP() << "allocation counting needs the plain allocator";
+  SimEpisode run;
+  EpisodeOptions options;
+  options.agent = "ahead";
+  ASSERT_TRUE(run.setup(scenario("doorway"), options));
+  run.start();
+  for (int i = 0; i < 20; ++i) run.step();  // warm-up
+  test::start_counting_heap_ops();
+  int ticks = 0;
+  while (run.step()) ++ticks;
+  const test::HeapOps ops = test::stop_counting_heap_ops();
+  const EpisodeOutcome out = run.finish();
+  EXPECT_GT(ticks, 200);
+  EXPECT_EQ(ops.allocations, 0u);
+  EXPECT_EQ(ops.frees, 0u);
+  EXPECT_GT(out.planner.plans_selected, 2u);  // the planner threads worked meanwhile
+}
+
+}  // namespace
+}  // namespace ahead::firmware
