@@ -27,6 +27,7 @@ void HierarchicalController::reset(const hal::Mission& mission) noexcept {
   decision_pending_ = true;
   subgoal_index_ = 0;
   visible_brain_ = 0;
+  decision_ = BrainDecision{};
   visible_cerebellum_ = {};
   used_decision_ = plan_context_ = cerebellum_context_ = 0;
   plan_start_ns_ = 0;
@@ -49,6 +50,9 @@ void HierarchicalController::poll_workers(int64_t now_ns) noexcept {
   if (workers_.brain_channel().poll(now_ns, ack)) {
     visible_brain_ = std::max(visible_brain_, ack.context_id);
     if (ack.status == PlannerStatus::kOk) {
+      // Keep the decision now: the word holds this answer until the Brain gets the next
+      // context, whose answer would overwrite it (in wall time, before it is visible).
+      decision_ = workers_.decision().read();
       ++stats_.brain_answers;
     } else if (ack.status != PlannerStatus::kNoOption) {
       ++stats_.brain_errors;
@@ -162,7 +166,7 @@ void HierarchicalController::publish_context(int64_t now_ns, const hal::Odometry
 }
 
 bool HierarchicalController::try_select(int64_t now_ns, const hal::OdometrySample& odometry, bool& stop_episode) noexcept {
-  const BrainDecision d = workers_.decision().read();
+  const BrainDecision d = decision_;
   if (d.kind == BrainDecision::Kind::kNone || d.context_id <= used_decision_ || d.context_id > visible_brain_) return false;
   if (d.kind == BrainDecision::Kind::kStop) {
     used_decision_ = d.context_id;
@@ -239,8 +243,7 @@ hal::VelocityCommand HierarchicalController::step(int64_t now_ns, double dt_s, c
   }
 
   if (executor_.active()) {
-    const bool hold = reflex_.should_stop(perception.sogm(), perception.tracks(), perception.detections(), odometry.pose,
-                                          executor_.intended(odometry));
+    const bool hold = reflex_hold(perception, odometry.pose, executor_.intended(odometry));
     stats_.reflex_stops += hold;
     const MotionExecutor::Output out = executor_.step(odometry, dt_s, hold);
     if (out.stop_episode) {
@@ -256,7 +259,7 @@ hal::VelocityCommand HierarchicalController::step(int64_t now_ns, double dt_s, c
   } else if (follower_.active()) {
     bool done = false, blocked = false;
     cmd = follower_.step(odometry, dt_s, done, blocked);
-    if (reflex_.should_stop(perception.sogm(), perception.tracks(), perception.detections(), odometry.pose, cmd)) {
+    if (reflex_hold(perception, odometry.pose, cmd)) {
       ++stats_.reflex_stops;
       cmd.linear_mps = cmd.angular_radps = 0.0;
     }

@@ -67,6 +67,7 @@ class HierarchicalController {
 
   const ControllerStats& stats() const { return stats_; }
   bool executing() const { return executor_.active() || follower_.active(); }
+  const MotionExecutor& executor() const { return executor_; }  // the script being run (tests)
   const DecisionContext& last_context() const { return contexts_[latest_slot_]; }
 
  private:
@@ -76,6 +77,11 @@ class HierarchicalController {
                        const RiskSet* risk) noexcept;
   void poll_workers(int64_t now_ns) noexcept;
   bool try_select(int64_t now_ns, const hal::OdometrySample& odometry, bool& stop_episode) noexcept;
+  bool reflex_hold(const perception::Perception& perception, const hal::Pose2D& pose,
+                   const hal::VelocityCommand& command) const noexcept {
+    return reflex_.should_stop(perception.sogm(), perception.tracks(), perception.detections(), pose, command) ||
+           reflex_.near_contact(perception.scan(), pose, command);
+  }
   const DecisionContext* context_by_id(uint64_t id) const noexcept;
 
   PlannerWorkers& workers_;
@@ -98,6 +104,7 @@ class HierarchicalController {
   size_t subgoal_index_ = 0;
 
   uint64_t visible_brain_ = 0;                    // newest context whose Brain answer is visible
+  BrainDecision decision_;                        // that answer (read from the word when it became visible)
   std::array<uint64_t, kMaxPaths> visible_cerebellum_{};
   uint64_t used_decision_ = 0;                    // newest Brain decision turned into a plan
   uint64_t cerebellum_context_ = 0;               // newest context the Cerebellum workers got

@@ -61,7 +61,7 @@ bool SafetyReflex::near_contact(const perception::DepthScan& scan, const hal::Po
   if (command.linear_mps < params_.min_speed_mps) return false;
   const double reach = params_.robot_radius_m + params_.near_margin_m;
   // Returns farther than this cannot come within reach (the scan may be a frame old).
-  const double relevant = reach + command.linear_mps * params_.horizon_s + 0.2;
+  const double relevant = reach + command.linear_mps * params_.near_horizon_s + 0.2;
   const hal::Pose2D& seen_from = scan.pose();
   const auto& near = scan.near_range_m();
   for (size_t b = 0; b < near.size(); ++b) {
@@ -71,7 +71,7 @@ bool SafetyReflex::near_contact(const perception::DepthScan& scan, const hal::Po
     const double now = std::hypot(qx - pose.x_m, qy - pose.y_m);
     for (int i = 1; i <= params_.samples; ++i) {
       double x, y;
-      swept_position(pose, command, params_.horizon_s * i / params_.samples, x, y);
+      swept_position(pose, command, params_.near_horizon_s * i / params_.samples, x, y);
       const double gap = std::hypot(qx - x, qy - y);
       if (gap < reach && gap < now) return true;
     }

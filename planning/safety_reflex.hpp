@@ -25,7 +25,10 @@ struct ReflexParams {
   double people_threshold = 0.5;   // expected share of a person inside the swept disc
   double track_margin_m = 0.15;    // kept between the robot and a tracked person
   double min_speed_mps = 0.005;    // slower (turning in place) never sweeps into anyone
-  double near_margin_m = 0.04;     // kept between the robot and any return of the newest scan
+  // near_contact: a bumper, not a planner — it only stops motion that touches a return
+  // of the newest scan within the next few ticks (walls are the paths' business).
+  double near_margin_m = 0.02;
+  double near_horizon_s = 0.15;
 };
 
 class SafetyReflex {
@@ -36,8 +39,9 @@ class SafetyReflex {
   bool should_stop(const perception::Sogm& sogm, const perception::TrackSet& tracks,
                    const perception::DetectionList& detections, const hal::Pose2D& pose,
                    const hal::VelocityCommand& command) const noexcept;
-  // True: stop this tick because the swept disc comes within near_margin_m of a return of
-  // the newest scan (structure or person-like) or of a blind bearing. This is the last
+  // True: stop this tick because the disc swept over near_horizon_s comes within
+  // near_margin_m of a return of the newest scan (structure or person-like) or of a
+  // blind bearing. This is the last
   // guard for what the filters cannot see: a person touching the robot is closer than the
   // camera's minimum depth, or so close that it fills the image to the top and reads as
   // structure. Only motion that brings the robot closer to the return counts.
