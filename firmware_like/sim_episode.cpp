@@ -42,14 +42,48 @@ bool agent_spec(const std::string& name, AgentSpec& out) {
 
 namespace {
 
-// Lockstep world: advances the simulation by one period at the start of each tick.
+// The executive's clock. Lockstep (default): the simulated clock. Paced: CLOCK_MONOTONIC
+// (absolute clock_nanosleep) on the episode's time line, which reads 0 until the loop
+// first waits for a release and wall time since then, so tick stamps start at 0 as in
+// lockstep (perception compares them with the world's frame stamps) and the first tick
+// is released on time. Loop thread only.
+class EpisodeClock final : public rt::Clock {
+ public:
+  void set_paced(bool paced) noexcept {
+    paced_ = paced;
+    origin_ns_ = -1;
+  }
+  int64_t now_ns() const noexcept override {
+    if (!paced_) return simulated_.now_ns();
+    return origin_ns_ < 0 ? 0 : rt::monotonic_now_ns() - origin_ns_;
+  }
+  int64_t sleep_until_ns(int64_t deadline_ns) noexcept override {
+    if (!paced_) return simulated_.sleep_until_ns(deadline_ns);
+    if (origin_ns_ < 0) origin_ns_ = rt::monotonic_now_ns();  // the episode's time starts now
+    return monotonic_.sleep_until_ns(deadline_ns + origin_ns_) - origin_ns_;
+  }
+  bool is_real_time() const noexcept override { return paced_; }
+
+ private:
+  rt::SimulatedClock simulated_;
+  rt::MonotonicClock monotonic_;
+  bool paced_ = false;
+  int64_t origin_ns_ = -1;  // paced: CLOCK_MONOTONIC at the episode's time 0 (-1: not yet)
+};
+
+// The world: advances the simulation by one period at the start of each tick, and by
+// one more per release skipped since the last tick (paced real time, a late tick), so
+// the world's time stays the schedule's. In lockstep nothing is skipped: one step.
 class SimStepStage final : public rt::Stage {
  public:
   explicit SimStepStage(sim::SimWorld& world) : world_(world) {}
-  void run(const rt::TickInfo&) noexcept override { world_.step(); }
+  void run(const rt::TickInfo& tick) noexcept override {
+    for (; next_tick_ <= tick.tick; ++next_tick_) world_.step();
+  }
 
  private:
   sim::SimWorld& world_;
+  uint64_t next_tick_ = 0;
 };
 
 // Reads the HAL: odometry every tick, the newest panorama when the camera has one
@@ -62,8 +96,13 @@ class SenseStage final : public rt::Stage {
   }
   void run(const rt::TickInfo&) noexcept override {
     base_.read_odometry(odometry_);
+    if (!separate_capture_) capture();
+  }
+  // The panorama read: on the simulated HAL this renders the frame (simulator work).
+  void capture() noexcept {
     if (sensors_.read_panorama(frames_[1 - newest_])) newest_ = 1 - newest_;
   }
+  void set_separate_capture(bool separate) noexcept { separate_capture_ = separate; }
   const hal::OdometrySample& odometry() const { return odometry_; }
   const hal::PanoramaFrame& newest() const { return frames_[newest_]; }
 
@@ -73,6 +112,19 @@ class SenseStage final : public rt::Stage {
   hal::PanoramaFrame frames_[2];
   int newest_ = 0;
   hal::OdometrySample odometry_;
+  bool separate_capture_ = false;
+};
+
+// Paced real time: the simulated camera renders in its own stage without a budget, like
+// the world's step, so the simulator's work is not charged to the sense budget (a real
+// camera delivers into a buffer). Runs just before the sense stage: same data as lockstep.
+class SimCameraStage final : public rt::Stage {
+ public:
+  explicit SimCameraStage(SenseStage& sense) : sense_(sense) { sense.set_separate_capture(true); }
+  void run(const rt::TickInfo&) noexcept override { sense_.capture(); }
+
+ private:
+  SenseStage& sense_;
 };
 
 // Feeds perception the newest frame it has not processed yet (runs just before it).
@@ -200,7 +252,7 @@ class SamplingStage final : public rt::Stage {
 }  // namespace
 
 struct SimEpisode::Impl {
-  rt::SimulatedClock clock;
+  EpisodeClock clock;
   rt::MonotonicClock stage_timer;
   rt::Executive executive{clock};
   sim::SimWorld world;
@@ -208,6 +260,7 @@ struct SimEpisode::Impl {
   planning::RouteFollower route_follower;
   std::unique_ptr<SimStepStage> sim_stage;
   std::unique_ptr<SenseStage> sense_stage;
+  std::unique_ptr<SimCameraStage> camera_stage;  // paced real time only
   std::unique_ptr<PerceptionInputStage> perception_input_stage;
   std::unique_ptr<planning::PraStage> pra_stage;
   std::unique_ptr<rt::Stage> agent_stage;
@@ -229,6 +282,7 @@ SimEpisode::~SimEpisode() {
 const sim::SimWorld& SimEpisode::world() const { return impl_->world; }
 const perception::Perception* SimEpisode::perception() const { return impl_->perception.get(); }
 const planning::RiskSet* SimEpisode::risk() const { return impl_->pra_stage ? &impl_->pra_stage->risk() : nullptr; }
+const planning::HierarchicalController* SimEpisode::controller() const { return impl_->controller.get(); }
 const rt::Executive& SimEpisode::executive() const { return impl_->executive; }
 
 rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& options, std::string* error) {
@@ -239,6 +293,8 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
   }
   Impl& m = *impl_;
   m.options = options;
+  if (options.paced_real_time) m.options.worker_timing = rt::TimingMode::kRealTime;
+  m.clock.set_paced(options.paced_real_time);
   if (rt::Status s = m.world.configure(options.sim, episode, options.seed); !s) {
     if (error) *error = s.message();
     return s;
@@ -249,12 +305,16 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
   m.sim_stage = std::make_unique<SimStepStage>(m.world);
   m.sense_stage = std::make_unique<SenseStage>(m.world, m.world);
   m.executive.add_stage(task_spec(Task::kSim), *m.sim_stage);
+  if (options.paced_real_time) {
+    m.camera_stage = std::make_unique<SimCameraStage>(*m.sense_stage);
+    m.executive.add_stage({.name = "sim_camera"}, *m.camera_stage);
+  }
   m.executive.add_stage(task_spec(Task::kSense), *m.sense_stage);
 
   if (options.perception || agent.perception) {
     m.perception = std::make_unique<perception::Perception>();
     m.perception->configure(options.perception_params, m.world.camera_spec(), m.world.limits());
-    m.perception->start(options.worker_timing);
+    m.perception->start(m.options.worker_timing);
     m.perception_input_stage = std::make_unique<PerceptionInputStage>(*m.sense_stage, *m.perception);
     rt::StageSpec input = task_spec(Task::kScan);
     input.name = "perception_input";
@@ -272,7 +332,7 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
 
   if (agent.hierarchical) {
     planning::PlannerTiming timing = options.planner_timing;
-    timing.mode = options.worker_timing;
+    timing.mode = m.options.worker_timing;
     timing.serial = agent.serial;
     std::unique_ptr<planning::BrainPolicy> brain;
     std::vector<std::unique_ptr<planning::CerebellumPolicy>> cerebellum;
@@ -334,6 +394,7 @@ EpisodeOutcome SimEpisode::finish() {
   out.wall_s = rt::ns_to_s(rt::monotonic_now_ns() - m.wall_start_ns);
   out.ticks = m.executive.ticks_run();
   out.deadline_misses = m.executive.total_misses();
+  out.cycle_slips = m.executive.cycle_slips();
   out.metrics = m.world.metrics();
   out.rt_setup = m.rt_report;
   m.workers.stop();

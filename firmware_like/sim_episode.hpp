@@ -1,5 +1,6 @@
 // Composition root for one simulated episode: wires the simulated HAL (SimWorld) to the
-// periodic executive on a simulated clock (lockstep), perception and an agent. Per tick:
+// periodic executive on a simulated clock (lockstep) or, paced, on the monotonic clock
+// (EpisodeOptions::paced_real_time), perception and an agent. Per tick:
 // sim step -> sense (odometry, newest panorama) -> perception (at the camera rate:
 // scan, waypoints and paths, tracking, forecast, mapping hand-off) -> agent -> base.
 #pragma once
@@ -49,6 +50,12 @@ struct EpisodeOptions {
   // Lockstep (default) makes the mapping thread's results deterministic; real-time
   // timing lets the loop run ahead of it (benches that measure the loop's own time).
   rt::TimingMode worker_timing = rt::TimingMode::kLockstep;
+  // Paced real time: the loop sleeps to absolute deadlines on CLOCK_MONOTONIC instead of
+  // jumping the simulated clock, and the workers (planners, mapping) run with real-time
+  // timing (implies worker_timing = kRealTime), so simulated time == wall time and a real
+  // LLM's latency costs its real time. Not deterministic. Off: lockstep, as fast as the
+  // host allows, bit-identical for a seed.
+  bool paced_real_time = false;
   const rt::RtSetupRequest* rt_setup = nullptr;  // RT setup of the loop thread at start()
   planning::PlannerTiming planner_timing;        // modelled latencies (mode follows worker_timing)
   planning::ControllerParams controller;
@@ -62,6 +69,7 @@ struct EpisodeOutcome {
   sim::EpisodeMetrics metrics;
   uint64_t ticks = 0;
   uint64_t deadline_misses = 0;
+  uint64_t cycle_slips = 0;  // releases skipped by ticks that ran late (paced real time only)
   double wall_s = 0.0;  // host time the episode took
   perception::PerceptionCounters perception;
   planning::ControllerStats planner;  // the hierarchical agents
@@ -86,6 +94,7 @@ class SimEpisode {
   const sim::SimWorld& world() const;
   const perception::Perception* perception() const;  // null when not running
   const planning::RiskSet* risk() const;             // null when the PRA is not running
+  const planning::HierarchicalController* controller() const;  // null unless an AHead agent
   const rt::Executive& executive() const;
 
  private:

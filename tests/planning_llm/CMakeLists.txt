@@ -5,3 +5,8 @@ ahead_add_test(llm_backend_tests
   SOURCES fake_chat_server.cpp test_openai_backend.cpp test_replay_backend.cpp
   LIBS ahead_llm PkgConfig::HTTPLIB nlohmann_json::nlohmann_json Threads::Threads
   LABELS integration)
+# The openai backend in the closed loop (paced real time, the built-in corridor).
+ahead_add_test(llm_loop_tests
+  SOURCES fake_chat_server.cpp test_openai_loop.cpp $<TARGET_OBJECTS:ahead_test_support>
+  LIBS ahead_firmware PkgConfig::HTTPLIB nlohmann_json::nlohmann_json Threads::Threads
+  LABELS integration)

@@ -30,6 +30,7 @@ struct EpisodeCliOptions {
   bool no_route_hint = false;
   bool people_see_robot = false;
   bool perception = false;
+  bool real_time = false;
   std::string save_map;
   PlannerCliOptions planner;
 };
@@ -74,6 +75,7 @@ int run_episode_command(const EpisodeCliOptions& o) {
   options.sim.crowd.see_robot = o.people_see_robot;
   options.perception = o.perception || !o.save_map.empty();
   options.save_map_path = o.save_map;
+  options.paced_real_time = o.real_time;
   firmware::SimEpisode run;
   std::string why;
   if (rt::Status s = run.setup(episode, options, &why); !s) return fail_input("set-up failed: " + (why.empty() ? s.message() : why));
@@ -91,6 +93,11 @@ int run_episode_command(const EpisodeCliOptions& o) {
               100 * m.intimate_frac, 100 * m.personal_frac, m.wait_time_s);
   std::printf("  %llu ticks in %.3f s wall (%.0fx real time)\n", static_cast<unsigned long long>(outcome.ticks),
               outcome.wall_s, outcome.wall_s > 0 ? m.time_s / outcome.wall_s : 0.0);
+  if (o.real_time) {
+    std::printf("  paced in real time: %llu cycle slips, %llu stage deadline misses\n",
+                static_cast<unsigned long long>(outcome.cycle_slips),
+                static_cast<unsigned long long>(outcome.deadline_misses));
+  }
   if (const perception::Perception* p = run.perception()) {
     const perception::PerceptionCounters& c = outcome.perception;
     std::printf("  perception: %llu frames (%llu missing, %llu stale, %llu empty), %llu map updates, %zu tracks at the end\n",
@@ -135,6 +142,10 @@ int run_episode_command(const EpisodeCliOptions& o) {
     j["people"] = run.world().people().size();
     j["ticks"] = outcome.ticks;
     j["deadline_misses"] = outcome.deadline_misses;
+    if (o.real_time) {
+      j["real_time"] = true;
+      j["cycle_slips"] = outcome.cycle_slips;
+    }
     if (!write_json_file(o.json_path, j, error)) {
       std::fprintf(stderr, "ahead episode: %s\n", error.c_str());
       return kExitFailure;
@@ -161,6 +172,9 @@ void add_episode_command(CLI::App& app, int& exit_code) {
   cmd->add_flag("--no-route-hint", o->no_route_hint, "Do not give agents the route");
   cmd->add_flag("--people-see-robot", o->people_see_robot, "People avoid the robot (default: they do not)");
   cmd->add_flag("--perception", o->perception, "Run perception even if the agent does not need it");
+  cmd->add_flag("--real-time", o->real_time,
+                "Pace the loop in real time (monotonic clock, absolute deadlines; planners at their real latencies, "
+                "the modelled ones unused): simulated time == wall time, not deterministic");
   cmd->add_option("--save-map", o->save_map, "Write the static map (OctoMap binary .bt) at the end; implies --perception");
   add_planner_options(cmd, o->planner);
   cmd->callback([o, &exit_code] { exit_code = run_episode_command(*o); });
