@@ -18,37 +18,63 @@ const char* decision_reason_name(DecisionReason reason) {
 }
 
 namespace {
-// Distance to the goal along the route from (x, y) through sub-goal i: straight to
-// route[i], then along the route; the best over i >= from (and which i that is).
-double route_distance(const hal::Mission& mission, size_t from, double x, double y, size_t* best_index) {
-  const auto& route = mission.route;
-  if (route.empty()) return 0.0;
-  double tail = 0.0, best = 1e18;
-  for (size_t i = route.size(); i-- > std::min(from, route.size() - 1);) {
-    if (i + 1 < route.size()) tail += std::hypot(route[i + 1].x_m - route[i].x_m, route[i + 1].y_m - route[i].y_m);
-    const double d = std::hypot(route[i].x_m - x, route[i].y_m - y) + tail;
-    if (d < best) {
-      best = d;
-      if (best_index) *best_index = i;
-    }
-  }
-  return best;
+// Projection of (x, y) on the route's leg route[i] -> route[i + 1]: its parameter t
+// (0 at route[i], 1 at route[i + 1]; not clamped) and the distance to the clamped point.
+struct LegProjection {
+  double t = 0.0, distance_m = 0.0, to_leg_end_m = 0.0;
+};
+LegProjection project_on_leg(const hal::Mission& mission, size_t i, double x, double y) {
+  const hal::Waypoint2D& a = mission.route[i];
+  const hal::Waypoint2D& b = mission.route[i + 1];
+  const double dx = b.x_m - a.x_m, dy = b.y_m - a.y_m, len2 = dx * dx + dy * dy;
+  LegProjection p;
+  p.t = len2 > 0.0 ? ((x - a.x_m) * dx + (y - a.y_m) * dy) / len2 : 0.0;
+  const double t = std::clamp(p.t, 0.0, 1.0);
+  p.distance_m = std::hypot(a.x_m + t * dx - x, a.y_m + t * dy - y);
+  p.to_leg_end_m = (1.0 - t) * std::sqrt(len2);
+  return p;
 }
+
+double route_length_from(const hal::Mission& mission, size_t i) {
+  double tail = 0.0;
+  for (size_t k = i; k + 1 < mission.route.size(); ++k) {
+    tail += std::hypot(mission.route[k + 1].x_m - mission.route[k].x_m, mission.route[k + 1].y_m - mission.route[k].y_m);
+  }
+  return tail;
+}
+
+// Leaving the route costs this much per metre (a shortcut across a corner is only
+// worth it when it clearly saves way: in the worlds' rooms corners are often walls).
+constexpr double kOffRouteWeight = 2.0;
 }  // namespace
 
+// Distance to the goal along the route: via the next sub-goal route[i], or joining the
+// leg after it (at the off-route weight for the way there).
 double OfflineBrain::route_distance_m(const hal::Mission& mission, size_t route_index, double x, double y) noexcept {
-  return route_distance(mission, route_index, x, y, nullptr);
+  const auto& route = mission.route;
+  if (route.empty()) return 0.0;
+  const size_t i = std::min(route_index, route.size() - 1);
+  double best = std::hypot(route[i].x_m - x, route[i].y_m - y) + route_length_from(mission, i);
+  if (i + 1 < route.size()) {
+    const LegProjection p = project_on_leg(mission, i, x, y);
+    best = std::min(best, kOffRouteWeight * p.distance_m + p.to_leg_end_m + route_length_from(mission, i + 1));
+  }
+  return best;
 }
 
 void advance_route_index(const hal::Mission& mission, double x_m, double y_m, double reached_m, size_t& index) noexcept {
   const auto& route = mission.route;
   if (route.empty()) return;
-  // Move on to the sub-goal the robot is best placed to head for (never backwards) ...
-  size_t best = index;
-  route_distance(mission, index, x_m, y_m, &best);
-  index = std::max(index, best);
-  // ... and past the ones it has reached.
-  while (index + 1 < route.size() && std::hypot(route[index].x_m - x_m, route[index].y_m - y_m) < reached_m) ++index;
+  // Past every sub-goal reached (within reached_m; never backwards, never past the last) ...
+  for (size_t i = index; i < route.size(); ++i) {
+    if (std::hypot(route[i].x_m - x_m, route[i].y_m - y_m) < reached_m) index = std::max(index, std::min(i + 1, route.size() - 1));
+  }
+  // ... and past the next one when the robot is already on the leg after it.
+  while (index + 1 < route.size()) {
+    const LegProjection p = project_on_leg(mission, index, x_m, y_m);
+    if (p.t <= 0.0 || p.t > 1.0 || p.distance_m >= reached_m) break;
+    ++index;
+  }
 }
 
 BrainDecision OfflineBrain::decide(const DecisionContext& ctx, const hal::Mission& mission,

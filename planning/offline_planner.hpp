@@ -32,15 +32,17 @@ struct BrainMemory {
   double previous_bearing_rad = 0.0;  // world-frame direction of the previous choice
 };
 
-// Advances the next-sub-goal index past the sub-goals the robot is within reached_m of
-// (never past the last one).
+// Advances the next-sub-goal index past the sub-goals the robot is within reached_m of,
+// and past the next one while the robot is already on the leg after it (within
+// reached_m of that leg); never backwards, never past the last one.
 void advance_route_index(const hal::Mission& mission, double x_m, double y_m, double reached_m, size_t& index) noexcept;
 
 class OfflineBrain {
  public:
   explicit OfflineBrain(const OfflineBrainParams& params = {}) : params_(params) {}
   BrainDecision decide(const DecisionContext& context, const hal::Mission& mission, BrainMemory& memory) const noexcept;
-  // Distance to the goal along the route from p, given the next sub-goal index.
+  // Distance to the goal along the route from p, given the next sub-goal index: via that
+  // sub-goal, or joining the leg after it (the way to the leg counted twice).
   static double route_distance_m(const hal::Mission& mission, size_t route_index, double x_m, double y_m) noexcept;
   const OfflineBrainParams& params() const { return params_; }
 
