@@ -12,7 +12,12 @@ HierarchicalController::HierarchicalController(PlannerWorkers& workers, const Co
       limits_(limits),
       executor_(params.executor, limits),
       follower_(params.follower, limits),
-      reflex_(params.reflex) {}
+      reflex_([&] {
+        ReflexParams reflex = params.reflex;
+        reflex.brake_mps2 = limits.max_linear_accel_mps2;  // how hard this base can stop
+        reflex.robot_radius_m = limits.radius_m;
+        return reflex;
+      }()) {}
 
 void HierarchicalController::reset(const hal::Mission& mission) noexcept {
   mission_ = mission;
@@ -243,9 +248,12 @@ hal::VelocityCommand HierarchicalController::step(int64_t now_ns, double dt_s, c
   }
 
   if (executor_.active()) {
-    const bool hold = reflex_hold(perception, odometry.pose, executor_.intended(odometry));
-    stats_.reflex_stops += hold;
-    const MotionExecutor::Output out = executor_.step(odometry, dt_s, hold);
+    MotionExecutor::Output out = executor_.advance(odometry);
+    if (!out.done) {  // the reflex judges the primitive that runs this tick
+      const bool hold = reflex_hold(perception, odometry.pose, executor_.intended(odometry));
+      stats_.reflex_stops += hold;
+      out = executor_.command(odometry, dt_s, hold);
+    }
     if (out.stop_episode) {
       cmd.stop_episode = true;
       return cmd;

@@ -40,6 +40,11 @@ double MotionExecutor::nominal_s(const Primitive& p) const noexcept {
 }
 
 MotionExecutor::Output MotionExecutor::step(const hal::OdometrySample& odometry, double dt_s, bool hold) noexcept {
+  const Output out = advance(odometry);
+  return out.done ? out : command(odometry, dt_s, hold);
+}
+
+MotionExecutor::Output MotionExecutor::advance(const hal::OdometrySample& odometry) noexcept {
   Output out;
   out.command.stamp_ns = odometry.stamp_ns;
   if (!active_) {
@@ -84,7 +89,16 @@ MotionExecutor::Output MotionExecutor::step(const hal::OdometrySample& odometry,
     }
     begin_primitive(odometry);
   }
+  return out;
+}
 
+MotionExecutor::Output MotionExecutor::command(const hal::OdometrySample& odometry, double dt_s, bool hold) noexcept {
+  Output out;
+  out.command.stamp_ns = odometry.stamp_ns;
+  if (!active_) {
+    out.done = true;
+    return out;
+  }
   const Primitive& p = script_[index_];
   if (!hold || p.action == Action::kWait) elapsed_s_ += dt_s;  // a held primitive's clock pauses
   if (hold) return out;  // zero velocity this tick

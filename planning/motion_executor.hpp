@@ -39,9 +39,16 @@ class MotionExecutor {
   // origin: the pose the script was written for.
   void start(const Script& script, const hal::Pose2D& origin, const hal::OdometrySample& odometry) noexcept;
   void clear() noexcept { active_ = false; }
-  // One tick. hold: a safety stop this tick (zero velocity; the primitive's clock pauses).
+  // One tick = advance() then, unless done, command().
   Output step(const hal::OdometrySample& odometry, double dt_s, bool hold) noexcept;
-  // The setpoint the current primitive wants now (no state change): for the reflex.
+  // The two halves of a tick, so that the reflex judges the primitive that will really
+  // run: advance() finishes the primitives that are complete (the script may end,
+  // STOP, or time out as blocked); command() is the current primitive's setpoint, zero
+  // when hold (a safety stop: the primitive's clock pauses).
+  Output advance(const hal::OdometrySample& odometry) noexcept;
+  Output command(const hal::OdometrySample& odometry, double dt_s, bool hold) noexcept;
+  // The setpoint the current primitive wants now (no state change): after advance(),
+  // what command() will send unless held.
   hal::VelocityCommand intended(const hal::OdometrySample& odometry) const noexcept;
 
   bool active() const { return active_; }

@@ -21,10 +21,19 @@ bool SafetyReflex::should_stop(const perception::Sogm& sogm, const perception::T
   const double people_r = params_.robot_radius_m + params_.person_radius_m;
   const auto cells_per_person = static_cast<float>(kSogmCellM * kSogmCellM /
                                                    (M_PI * params_.person_radius_m * params_.person_radius_m));
-  for (int i = 1; i <= params_.samples; ++i) {
-    const double t = params_.horizon_s * i / params_.samples;
-    double x, y;
-    swept_position(pose, command, t, x, y);
+  // Tracked people, who may be walking into the robot: hold unless the robot can still
+  // stop short of them. If it keeps the command one more reaction_s and then brakes at
+  // brake_mps2, where is it while they keep their velocity, until it stands (plus the
+  // tracks' lag)? A person reaching a robot that stands is no collision.
+  const double v = command.linear_mps, brake_s = v / params_.brake_mps2;
+  const double until_s = params_.reaction_s + brake_s + params_.track_lag_s;
+  for (int i = 1; i <= 2 * params_.samples; ++i) {
+    const double t = until_s * i / (2 * params_.samples);
+    const double braking_s = std::clamp(t - params_.reaction_s, 0.0, brake_s);
+    const double travelled_m = v * std::min(t, params_.reaction_s) + v * braking_s -
+                               0.5 * params_.brake_mps2 * braking_s * braking_s;
+    const double mid_yaw = pose.yaw_rad + 0.5 * command.angular_radps * std::min(t, params_.reaction_s + brake_s);
+    const double x = pose.x_m + travelled_m * std::cos(mid_yaw), y = pose.y_m + travelled_m * std::sin(mid_yaw);
     const double ahead_s = t + static_cast<double>(sogm.stamp_ns - tracks.stamp_ns) * 1e-9;
     for (const perception::Track& track : tracks.tracks) {
       const double px = track.position.x_m + track.velocity_mps.x_m * ahead_s;
@@ -35,6 +44,11 @@ bool SafetyReflex::should_stop(const perception::Sogm& sogm, const perception::T
       const double gap = std::hypot(px - x, py - y);
       if (gap < contact && gap < std::hypot(px - pose.x_m, py - pose.y_m)) return true;
     }
+  }
+  for (int i = 1; i <= params_.samples; ++i) {
+    const double t = params_.horizon_s * i / params_.samples;
+    double x, y;
+    swept_position(pose, command, t, x, y);
     for (const perception::Detection& d : detections) {
       const double contact = params_.robot_radius_m + d.radius_m + params_.track_margin_m;
       const double gap = std::hypot(d.position.x_m - x, d.position.y_m - y);

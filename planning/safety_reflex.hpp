@@ -1,8 +1,9 @@
 // Safety reflex: if people will be inside the disc the robot sweeps over the next
-// horizon_s at its commanded velocity, the robot waits this tick instead. "Will be":
-// a tracked person's constant-velocity position at the same instant, or a person seen in
-// the newest frame, comes within the contact distance plus a margin, or the forecast's
-// first step (0.5 s) puts a person's worth of occupancy in the disc; or (near_contact)
+// horizon_s at its commanded velocity, the robot waits this tick instead. "Will be": a
+// person seen in the newest frame comes within the contact distance plus a margin, or
+// the forecast's first step (0.5 s) puts a person's worth of occupancy in the disc; or
+// a tracked person, at constant velocity, comes that close before the robot could
+// stop (it brakes at the base's deceleration); or (near_contact)
 // the disc touches what the newest scan sees right next to the robot.
 // Deterministic, RT-safe; the loop counts every reflex stop. Static structure is left to
 // the paths (they keep clearance): the static channel's cells are coarser than the
@@ -24,6 +25,9 @@ struct ReflexParams {
   double person_radius_m = 0.25;
   double people_threshold = 0.5;   // expected share of a person inside the swept disc
   double track_margin_m = 0.15;    // kept between the robot and a tracked person
+  double brake_mps2 = 1.0;         // the base's deceleration (BaseLimits::max_linear_accel_mps2)
+  double reaction_s = 0.05;        // the command runs this long before a hold takes effect (a tick)
+  double track_lag_s = 0.15;       // tracked positions are this old (a camera frame + filtering)
   double min_speed_mps = 0.005;    // slower (turning in place) never sweeps into anyone
   // near_contact: a bumper, not a planner — it only stops motion that touches a return
   // of the newest scan within the next few ticks (walls are the paths' business).

@@ -15,7 +15,10 @@
 #include "planning/motion_executor.hpp"
 #include "planning/path_follower.hpp"
 #include "planning/safety_reflex.hpp"
+#include "rt/random.hpp"
+#include "sim_hal/renderer.hpp"
 #include "tests/planning/planning_fixtures.hpp"
+#include "tests/sim/sim_test_worlds.hpp"
 
 namespace ahead::planning {
 namespace {
@@ -267,6 +270,25 @@ TEST(MotionExecutor, IntendedIsTheNextSetpointWithoutSideEffects) {
   EXPECT_GT(executor.intended(base.odometry).linear_mps, 0.0);
 }
 
+// The reflex must judge the primitive that really runs: when a WAIT ends, the next
+// FORWARD's setpoint is what advance() leaves for intended() and command().
+TEST(MotionExecutor, AfterAdvanceIntendedIsThePrimitiveThatRunsThisTick) {
+  MotionExecutor executor;
+  Unicycle base;
+  executor.start(script_of({{Action::kWait, 0.25f}, {Action::kForward, 0.5f}}), base.odometry.pose, base.odometry);
+  for (int i = 0; i < 5; ++i) {  // 0.25 s of waiting
+    ASSERT_FALSE(executor.advance(base.odometry).done);
+    EXPECT_EQ(executor.intended(base.odometry).linear_mps, 0.0);
+    executor.command(base.odometry, kDt, false);
+  }
+  ASSERT_FALSE(executor.advance(base.odometry).done);
+  ASSERT_EQ(executor.current()->action, Action::kForward);
+  const hal::VelocityCommand intended = executor.intended(base.odometry);
+  EXPECT_GT(intended.linear_mps, 0.0);
+  EXPECT_EQ(executor.command(base.odometry, kDt, false).command.linear_mps, intended.linear_mps);
+  EXPECT_EQ(executor.command(base.odometry, kDt, true).command.linear_mps, 0.0);  // held
+}
+
 TEST(MotionExecutor, AnEmptyScriptIsDoneAtOnce) {
   MotionExecutor executor;
   Unicycle base;
@@ -420,6 +442,57 @@ TEST_F(Reflex, APersonSeenNowCloseAheadHoldsButNotBehind) {
   EXPECT_TRUE(stops(drive(0.3)));
   detections_[0].position = {-0.45, 0.0};
   EXPECT_FALSE(stops(drive(0.3)));
+}
+
+// A person walking into the robot's side: the robot can only stand in time if it holds
+// while it still has the braking distance, so the hold comes earlier the faster it goes.
+TEST_F(Reflex, ATrackedPersonHoldsWhileTheRobotCanStillStopBeforeThem) {
+  perception::Track t;
+  t.radius_m = 0.25;
+  t.confirmed = true;
+  // 1.0 m away at 60 deg left, walking straight at the robot at 1.2 m/s: contact in
+  // about (1.0 - 0.35) / 1.2 = 0.54 s, about the time a 0.5 m/s robot needs to stop.
+  t.position = {1.0 * std::cos(M_PI / 3), 1.0 * std::sin(M_PI / 3)};
+  t.velocity_mps = {-1.2 * std::cos(M_PI / 3), -1.2 * std::sin(M_PI / 3)};
+  tracks_.tracks.push_back(t);
+  EXPECT_TRUE(stops(drive(0.5)));
+  // The same person 1.6 m away: the robot still has time.
+  tracks_.tracks[0].position = {1.6 * std::cos(M_PI / 3), 1.6 * std::sin(M_PI / 3)};
+  EXPECT_FALSE(stops(drive(0.5)));
+  // At 1.0 m, a base that brakes ten times harder can still go on.
+  tracks_.tracks[0].position = {1.0 * std::cos(M_PI / 3), 1.0 * std::sin(M_PI / 3)};
+  ReflexParams hard_brake;
+  hard_brake.brake_mps2 = 10.0;
+  EXPECT_FALSE(SafetyReflex(hard_brake).should_stop(*sogm_, tracks_, detections_, {}, drive(0.5)));
+}
+
+// The bumper: a person touching the robot is closer than the camera's minimum depth.
+TEST(ReflexNearContact, AReturnTouchingTheSweptDiscHoldsOnlyMotionTowardIt) {
+  const auto map = sim::testing::room(8.0, 6.0);
+  const hal::Pose2D pose{3.0, 3.0, 0.0};
+  const double bearing = -0.5;  // front-right, in contact
+  sim::PersonState person;
+  person.position_m = sim::Vec2(3.0 + 0.36 * std::cos(bearing), 3.0 + 0.36 * std::sin(bearing));
+  hal::CameraSpec camera;
+  hal::PanoramaFrame frame;
+  frame.allocate(camera);
+  sim::PanoramaRenderer renderer;
+  renderer.configure(camera);
+  rt::Rng rng(1);
+  renderer.render(*map, std::vector<sim::PersonState>{person}, pose, frame, rng);
+  perception::DepthScan scan;
+  scan.configure(camera, {});
+  scan.process(frame);
+  const SafetyReflex reflex;
+  hal::VelocityCommand forward, back, turn;
+  forward.linear_mps = 0.2;
+  back.linear_mps = -0.1;
+  turn.angular_radps = 1.0;
+  EXPECT_TRUE(reflex.near_contact(scan, pose, forward));
+  EXPECT_FALSE(reflex.near_contact(scan, pose, back));
+  EXPECT_FALSE(reflex.near_contact(scan, pose, turn));
+  // Facing away from the person, forward is free; the walls are metres away.
+  EXPECT_FALSE(reflex.near_contact(scan, {3.0, 3.0, M_PI}, forward));
 }
 
 TEST_F(Reflex, SameInputSameAnswer) {
