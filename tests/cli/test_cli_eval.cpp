@@ -70,6 +70,7 @@ TEST(CliEval, WritesResultsSummaryTableAndPlotsThatAgree) {
   EXPECT_NE(table.find("| anticipatory |"), std::string::npos) << table;
   EXPECT_NE(table.find("| ahead-serial |"), std::string::npos) << table;
   EXPECT_NE(r.output.find("| ahead-serial |"), std::string::npos) << "the table is printed";
+  EXPECT_NE(r.output.find(" agents = 4 runs"), std::string::npos) << "the start line (the bad-input test looks for it)";
   const nlohmann::json throughput = nlohmann::json::parse(read_file(dir / "throughput.json"));
   EXPECT_GT(throughput.at("sim_s_per_core_s").get<double>(), 1.0);
   fs::remove_all(dir);
@@ -147,7 +148,7 @@ TEST(CliEval, BadInputIsAClearErrorWithExitTwoBeforeAnyWork) {
     const CliRun r = run_cli(c.args + " --out " + out.string());
     EXPECT_EQ(r.exit_code, 2) << c.args << "\n" << r.output;
     EXPECT_NE(r.output.find(c.expect), std::string::npos) << c.args << "\n" << r.output;
-    EXPECT_EQ(r.output.find("episodes x"), std::string::npos) << "work started: " << c.args << "\n" << r.output;
+    EXPECT_EQ(r.output.find(" agents = "), std::string::npos) << "work started: " << c.args << "\n" << r.output;
   }
   EXPECT_FALSE(fs::exists(out));
   fs::remove_all(dir);

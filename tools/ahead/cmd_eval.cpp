@@ -193,6 +193,7 @@ int run_eval(const EvalOptions& o) {
   base.seed = o.seed;
   EpisodeSet set;
   if (!load_episode_set(o.episodes, o.data_dir, -1, set, error)) return fail(error);
+  const size_t loaded = set.episodes.size();
   sample_episodes(set, o.sample, o.seed);
   if (set.episodes.empty()) return fail("no episodes to run (" + std::to_string(set.excluded) + " excluded)");
   std::error_code ec;
@@ -204,9 +205,9 @@ int run_eval(const EvalOptions& o) {
     if (static_cast<int>(e % static_cast<size_t>(shard_count)) != shard_index) continue;
     for (const std::string& a : agents) tasks.push_back({e, a});
   }
-  std::fprintf(stderr, "ahead eval: %zu episodes (%d loaded of %d records, %d excluded) x %zu agents = %zu runs, %d jobs%s\n",
-               tasks.size() / agents.size(), static_cast<int>(set.episodes.size()), set.records, set.excluded,
-               agents.size(), tasks.size(), o.jobs, o.shard.empty() ? "" : (", shard " + o.shard).c_str());
+  std::fprintf(stderr, "ahead eval: %zu episodes (of %zu loaded; %d records, %d excluded) x %zu agents = %zu runs, %d jobs%s\n",
+               tasks.size() / agents.size(), loaded, set.records, set.excluded, agents.size(), tasks.size(), o.jobs,
+               o.shard.empty() ? "" : (", shard " + o.shard).c_str());
 
   std::vector<nlohmann::json> records(tasks.size());
   std::vector<double> sim_s(tasks.size(), 0.0), wall_s(tasks.size(), 0.0);
