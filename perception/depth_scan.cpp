@@ -56,12 +56,20 @@ DepthScanStats DepthScan::process(const hal::PanoramaFrame& frame) noexcept {
   near_range_m_.fill(max_range);
   const float blind_tan = static_cast<float>(-eye / params_.blind_floor_range_m);
 
+  // Locals: the hit stores below could alias the members, which would be reloaded per pixel.
+  const DepthScanParams p = params_;
+  const double min_depth = camera_.min_depth_m, max_depth = camera_.max_depth_m;
+  const hal::Pose2D pose = pose_;
+  const GridIndex origin = bev_origin_;
+  PixelHit* const hits = hits_.data();
+  const float* const tan_elevation_of = pixel_tan_elevation_.data();
+
   for (int v = 0; v < camera_.views; ++v) {
     const cv::Mat& depth = frame.depth_m[static_cast<size_t>(v)];
     const double view_yaw = camera_.view_yaw_rad(v);
     for (int c = 0; c < w; ++c) {
       const double azimuth = view_yaw + column_offset_rad_[static_cast<size_t>(c)];
-      const double world_yaw = pose_.yaw_rad + azimuth;
+      const double world_yaw = pose.yaw_rad + azimuth;
       const double cos_a = std::cos(world_yaw), sin_a = std::sin(world_yaw);
       long bin = std::lround(azimuth / kBinRad) % static_cast<long>(kHeatAngleBins);
       if (bin < 0) bin += static_cast<long>(kHeatAngleBins);
@@ -78,9 +86,9 @@ DepthScanStats DepthScan::process(const hal::PanoramaFrame& frame) noexcept {
       size_t run_first_hit = hit_count;
       auto end_run = [&](bool reaches_image_top) {
         if (!in_run) return;
-        const bool structure = reaches_image_top || run_top > params_.structure_height_m;
+        const bool structure = reaches_image_top || run_top > p.structure_height_m;
         for (size_t i = run_first_hit; i < hit_count; ++i) {
-          PixelHit& hit = hits_[i];
+          PixelHit& hit = hits[i];
           hit.structure = structure;
           if (!structure) continue;
           column_structure_m = std::min(column_structure_m, hit.range_m);
@@ -91,10 +99,10 @@ DepthScanStats DepthScan::process(const hal::PanoramaFrame& frame) noexcept {
       for (int r = h - 1; r >= 0; --r) {
         ++stats.pixels;
         const float z = depth.at<float>(r, c);
-        const float tan_elevation = pixel_tan_elevation_[static_cast<size_t>(c * h + r)];
+        const float tan_elevation = tan_elevation_of[c * h + r];
         const bool near_floor = tan_elevation < blind_tan;
         near_floor_pixels += near_floor;
-        if (!(z >= camera_.min_depth_m && z <= camera_.max_depth_m)) {  // also rejects NaN
+        if (!(z >= min_depth && z <= max_depth)) {  // also rejects NaN
           ++stats.invalid;
           blind_pixels += near_floor;
           end_run(false);
@@ -104,11 +112,11 @@ DepthScanStats DepthScan::process(const hal::PanoramaFrame& frame) noexcept {
         column_valid = true;
         const double s = z * scale;
         const double height = eye + s * tan_elevation;
-        if (height < params_.obstacle_min_height_m || s > params_.max_range_m) {  // floor, or too far
+        if (height < p.obstacle_min_height_m || s > p.max_range_m) {  // floor, or too far
           end_run(false);
           continue;
         }
-        const double tolerance = params_.run_tolerance_m + params_.run_tolerance_per_m * s;
+        const double tolerance = p.run_tolerance_m + p.run_tolerance_per_m * s;
         if (!in_run || std::abs(s - run_range) > tolerance) {
           end_run(false);
           in_run = true;
@@ -117,12 +125,12 @@ DepthScanStats DepthScan::process(const hal::PanoramaFrame& frame) noexcept {
         }
         run_range = s;
         run_top = std::max(run_top, height);
-        if (height <= params_.obstacle_max_height_m) {
+        if (height <= p.obstacle_max_height_m) {
           column_near_m = std::min(column_near_m, static_cast<float>(s));
-          const double x = pose_.x_m + s * cos_a, y = pose_.y_m + s * sin_a;
-          const int32_t col = lattice_index(x) - bev_origin_.ix, row = lattice_index(y) - bev_origin_.iy;
+          const double x = pose.x_m + s * cos_a, y = pose.y_m + s * sin_a;
+          const int32_t col = lattice_index(x) - origin.ix, row = lattice_index(y) - origin.iy;
           const bool inside = col >= 0 && row >= 0 && col < n && row < n;
-          hits_[hit_count++] = {inside ? row * n + col : -1, true,
+          hits[hit_count++] = {inside ? row * n + col : -1, true,
                                 static_cast<float>(s), static_cast<float>(x), static_cast<float>(y),
                                 static_cast<float>(height)};
         }
@@ -131,8 +139,8 @@ DepthScanStats DepthScan::process(const hal::PanoramaFrame& frame) noexcept {
       // Per column, not per hit: a chain of read-modify-writes on one bin is slow.
       column_free_m_[column] = column_valid ? column_structure_m : 0.0f;
       structure_range_m_[static_cast<size_t>(bin)] = std::min(structure_range_m_[static_cast<size_t>(bin)], column_structure_m);
-      if (near_floor_pixels > 0 && blind_pixels >= params_.blind_fraction * near_floor_pixels) {
-        column_near_m = std::min(column_near_m, static_cast<float>(camera_.min_depth_m));
+      if (near_floor_pixels > 0 && blind_pixels >= p.blind_fraction * near_floor_pixels) {
+        column_near_m = std::min(column_near_m, static_cast<float>(min_depth));
       }
       near_range_m_[static_cast<size_t>(bin)] = std::min(near_range_m_[static_cast<size_t>(bin)], column_near_m);
     }
