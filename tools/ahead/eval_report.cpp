@@ -105,8 +105,8 @@ bool write_metric_plots(const std::string& path, const nlohmann::json& s, const 
   for (const std::string& a : agents) {
     if (s.contains(a)) present.push_back(a);
   }
-  const int panel_w = 420, panel_h = 300, cols = 3, rows = 2;
-  cv::Mat image(panel_h * rows, panel_w * cols, CV_8UC3, cv::Scalar(255, 255, 255));
+  const int panel_w = 420, panel_h = 260, cols = 3, rows = 2, legend_h = 28 * ((static_cast<int>(present.size()) + 3) / 4);
+  cv::Mat image(panel_h * rows + legend_h, panel_w * cols, CV_8UC3, cv::Scalar(255, 255, 255));
   const cv::Scalar colors[] = {{180, 120, 60}, {60, 160, 220}, {40, 40, 200}, {90, 90, 200},
                                {120, 60, 180}, {60, 180, 120}, {140, 140, 140}, {30, 100, 30}};
   for (int m = 0; m < 6; ++m) {
@@ -114,7 +114,7 @@ bool write_metric_plots(const std::string& path, const nlohmann::json& s, const 
     double top = 1e-9;
     for (const std::string& a : present) top = std::max(top, s[a][metrics[m].key].get<double>());
     cv::putText(image, metrics[m].label, {x0 + 10, y0 + 22}, cv::FONT_HERSHEY_SIMPLEX, 0.6, {0, 0, 0}, 1, cv::LINE_AA);
-    const int base = y0 + panel_h - 60, height = panel_h - 100;
+    const int base = y0 + panel_h - 20, height = panel_h - 60;
     const int bar_w = present.empty() ? 10 : (panel_w - 40) / static_cast<int>(present.size());
     for (size_t i = 0; i < present.size(); ++i) {
       const double v = s[present[i]][metrics[m].key].get<double>();
@@ -124,15 +124,13 @@ bool write_metric_plots(const std::string& path, const nlohmann::json& s, const 
       char value[32];
       std::snprintf(value, sizeof value, "%.2f", v);
       cv::putText(image, value, {bx + 4, base - h - 4}, cv::FONT_HERSHEY_SIMPLEX, 0.35, {0, 0, 0}, 1, cv::LINE_AA);
-      cv::Mat label(14, 110, CV_8UC3, cv::Scalar(255, 255, 255));
-      cv::putText(label, present[i], {0, 11}, cv::FONT_HERSHEY_SIMPLEX, 0.33, {0, 0, 0}, 1, cv::LINE_AA);
-      cv::Mat rotated;
-      cv::rotate(label, rotated, cv::ROTATE_90_COUNTERCLOCKWISE);
-      const cv::Rect roi(bx + bar_w / 2 - 7, base + 4, rotated.cols, std::min(rotated.rows, panel_h - (base + 4 - y0)));
-      if (roi.x >= 0 && roi.y + roi.height <= image.rows && roi.x + roi.width <= image.cols) {
-        rotated(cv::Rect(0, 0, roi.width, roi.height)).copyTo(image(roi));
-      }
     }
+  }
+  // Legend: the bars' colours, in the table's order.
+  for (size_t i = 0; i < present.size(); ++i) {
+    const int x = 20 + static_cast<int>(i % 4) * (panel_w * cols / 4), y = panel_h * rows + 8 + static_cast<int>(i / 4) * 28;
+    cv::rectangle(image, {x, y}, {x + 14, y + 14}, colors[i % 8], cv::FILLED);
+    cv::putText(image, present[i], {x + 20, y + 12}, cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0}, 1, cv::LINE_AA);
   }
   const std::string tmp = path + ".tmp.png";
   if (!cv::imwrite(tmp, image) || std::rename(tmp.c_str(), path.c_str()) != 0) {
