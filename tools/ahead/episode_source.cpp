@@ -45,14 +45,23 @@ bool load_episode_set(const std::string& spec, const std::string& data_dir, int 
     error = "--episodes '" + spec + "': expected builtin, ha-r2r-de:FILE or r2r:FILE";
     return false;
   }
-  if (!std::filesystem::is_directory(data_dir)) {
-    error = "data folder " + data_dir + " does not exist (pass --data DIR or set AHEAD_DATA)";
+  // A file given by its path is checked first (its own errors name it); the worlds need
+  // the data folder in any case.
+  const std::string file = spec.substr(colon + 1);
+  const bool data_folder = std::filesystem::is_directory(data_dir);
+  const std::string no_data = "data folder " + data_dir + " does not exist (pass --data DIR or set AHEAD_DATA)";
+  if (!data_folder && !std::filesystem::exists(file)) {
+    error = no_data;
     return false;
   }
   const auto format = kind == "r2r" ? sim::EpisodeFormat::kR2r : sim::EpisodeFormat::kHaR2rDe;
-  out.file = sim::resolve_episode_file(data_dir, format, spec.substr(colon + 1));
+  out.file = sim::resolve_episode_file(data_dir, format, file);
   std::vector<sim::EpisodeRecord> records;
   if (!sim::read_episode_file(out.file, records, error)) return false;
+  if (!data_folder) {
+    error = no_data;
+    return false;
+  }
   out.records = static_cast<int>(records.size());
   if (only_index >= out.records) {
     error = out.file + ": index " + std::to_string(only_index) + " out of range (file has " +
