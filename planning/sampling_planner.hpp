@@ -37,7 +37,7 @@ struct SamplingParams {
   double min_clearance_m = 0.12; // closer to structure is a collision
   // Anticipatory: a sample that enters at least this expected share of a person within
   // this time is rejected like a collision with a person seen now.
-  double forecast_collision_share = 0.3;
+  double forecast_collision_share = 0.2;
   double forecast_collision_horizon_s = 1.5;
 };
 
