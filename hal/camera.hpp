@@ -30,6 +30,14 @@ struct CameraSpec {
   double center_x_px() const { return 0.5 * width_px; }
   double center_y_px() const { return 0.5 * height_px; }
   double view_yaw_rad(int view) const { return view * view_spacing_rad; }
+  // Pixel geometry, shared by the renderer and the depth scan: the tangent of column c's
+  // horizontal angle right of the view axis, and the tangent of pixel (c, r)'s elevation
+  // above the horizon (r counts down from the top row).
+  double column_tan(int c) const { return (c + 0.5 - center_x_px()) / focal_px(); }
+  double tan_elevation(int c, int r) const {
+    const double x = column_tan(c);
+    return (center_y_px() - (r + 0.5)) / focal_px() / std::sqrt(1.0 + x * x);
+  }
 };
 
 struct PanoramaFrame {

@@ -13,17 +13,15 @@ void DepthScan::configure(const hal::CameraSpec& camera, const DepthScanParams& 
   camera_ = camera;
   params_ = params;
   const int w = camera.width_px, h = camera.height_px;
-  const double f = camera.focal_px();
   column_offset_rad_.resize(static_cast<size_t>(w));
   column_range_scale_.resize(static_cast<size_t>(w));
   pixel_tan_elevation_.resize(static_cast<size_t>(w * h));
   for (int c = 0; c < w; ++c) {
-    const double x = (c + 0.5 - camera.center_x_px()) / f;
+    const double x = camera.column_tan(c);
     column_offset_rad_[static_cast<size_t>(c)] = static_cast<float>(-std::atan(x));
     column_range_scale_[static_cast<size_t>(c)] = static_cast<float>(std::sqrt(1.0 + x * x));
     for (int r = 0; r < h; ++r) {
-      const double y_up = (camera.center_y_px() - (r + 0.5)) / f;
-      pixel_tan_elevation_[static_cast<size_t>(c * h + r)] = static_cast<float>(y_up / std::sqrt(1.0 + x * x));
+      pixel_tan_elevation_[static_cast<size_t>(c * h + r)] = static_cast<float>(camera.tan_elevation(c, r));
     }
   }
   hits_.resize(static_cast<size_t>(camera.views * w * h));

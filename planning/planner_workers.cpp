@@ -24,15 +24,19 @@ PlannerStatus OfflineBrainPolicy::decide(const DecisionContext& context, BrainDe
   return out.kind == BrainDecision::Kind::kNone ? PlannerStatus::kNoOption : PlannerStatus::kOk;
 }
 
-PlannerStatus OfflineCerebellumPolicy::write(const CerebellumRequest& request, Script& out) {
+DecisionContext CerebellumRequest::as_context() const noexcept {
   DecisionContext context;
-  context.id = request.context_id;
-  context.stamp_ns = request.stamp_ns;
-  context.pose = request.pose;
-  context.speed_mps = request.speed_mps;
-  context.risk_available = request.risk_available;
-  context.options.push_back(request.option);
-  out = cerebellum_.write(context, 0);
+  context.id = context_id;
+  context.stamp_ns = stamp_ns;
+  context.pose = pose;
+  context.speed_mps = speed_mps;
+  context.risk_available = risk_available;
+  context.options.push_back(option);
+  return context;
+}
+
+PlannerStatus OfflineCerebellumPolicy::write(const CerebellumRequest& request, Script& out) {
+  out = cerebellum_.write(request.as_context(), 0);
   return validate_script(out) == ScriptError::kNone ? PlannerStatus::kOk : PlannerStatus::kInvalidAnswer;
 }
 

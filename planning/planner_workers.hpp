@@ -46,6 +46,8 @@ struct CerebellumRequest {
   bool has_option = false;
   uint8_t option_index = 0;
   PathOption option;
+  // The one-option context the Cerebellum policies plan in (its option is index 0).
+  DecisionContext as_context() const noexcept;
 };
 
 // The policies the workers run (offline, or an LLM backend); called on worker threads.

@@ -17,19 +17,15 @@ void PanoramaRenderer::configure(const hal::CameraSpec& camera, const DepthNoise
   camera_ = camera;
   noise_ = noise;
   const int w = camera.width_px, h = camera.height_px;
-  const double f = camera.focal_px();
   column_offset_rad_.resize(static_cast<size_t>(w));
   column_depth_scale_.resize(static_cast<size_t>(w));
   pixel_tan_elevation_.resize(static_cast<size_t>(w * h));
   for (int c = 0; c < w; ++c) {
     // Image x grows to the right, which is clockwise (negative yaw) in REP-103.
-    const double x = (c + 0.5 - camera.center_x_px()) / f;
+    const double x = camera.column_tan(c);
     column_offset_rad_[static_cast<size_t>(c)] = -std::atan(x);
     column_depth_scale_[static_cast<size_t>(c)] = 1.0 / std::sqrt(1.0 + x * x);
-    for (int r = 0; r < h; ++r) {
-      const double y_up = (camera.center_y_px() - (r + 0.5)) / f;
-      pixel_tan_elevation_[static_cast<size_t>(c * h + r)] = y_up / std::sqrt(1.0 + x * x);
-    }
+    for (int r = 0; r < h; ++r) pixel_tan_elevation_[static_cast<size_t>(c * h + r)] = camera.tan_elevation(c, r);
   }
 }
 

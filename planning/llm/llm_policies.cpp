@@ -180,15 +180,9 @@ PlannerStatus LlmBrainPolicy::decide(const DecisionContext& context, BrainDecisi
 std::string LlmBrainPolicy::last_error() const { return last_error_; }
 
 PlannerStatus LlmCerebellumPolicy::write(const CerebellumRequest& request, Script& out) {
-  DecisionContext context;
-  context.id = request.context_id;
-  context.stamp_ns = request.stamp_ns;
-  context.pose = request.pose;
-  context.risk_available = request.risk_available;
-  context.options.push_back(request.option);
   LlmRequest llm;
   llm.planner_role = "cerebellum";
-  llm.messages = {{"user", render_cerebellum_prompt(context, 0)}};
+  llm.messages = {{"user", render_cerebellum_prompt(request.as_context(), 0)}};
   llm.schema_name = "action_script";
   llm.json_schema = cerebellum_answer_schema();
   const LlmResponse response = backend_.complete(llm);

@@ -8,18 +8,13 @@
 #include <vector>
 
 #include "firmware_like/sim_episode.hpp"
-#include "sim_hal/scenarios.hpp"
 #include "tests/support/alloc_counter.hpp"
+#include "tests/support/builtin_scenario.hpp"
 
 namespace ahead::firmware {
 namespace {
 
-sim::Episode scenario(const std::string& name) {
-  sim::Episode e;
-  std::string error;
-  EXPECT_TRUE(sim::make_builtin_scenario(name, e, error)) << error;
-  return e;
-}
+sim::Episode scenario(const std::string& name) { return test::builtin_scenario(name); }
 
 EpisodeOutcome run_agent(const std::string& scenario_name, const std::string& agent, uint64_t seed = 1,
                          std::vector<hal::Pose2D>* trace = nullptr, double limit_s = 125.0) {

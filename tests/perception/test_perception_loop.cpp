@@ -8,19 +8,14 @@
 
 #include "firmware_like/sim_episode.hpp"
 #include "perception/pipeline.hpp"
-#include "sim_hal/scenarios.hpp"
 #include "tests/perception/perception_test_scenes.hpp"
 #include "tests/support/alloc_counter.hpp"
+#include "tests/support/builtin_scenario.hpp"
 
 namespace ahead::perception {
 namespace {
 
-sim::Episode scenario(const std::string& name) {
-  sim::Episode e;
-  std::string error;
-  EXPECT_TRUE(sim::make_builtin_scenario(name, e, error)) << error;
-  return e;
-}
+sim::Episode scenario(const std::string& name) { return test::builtin_scenario(name); }
 
 firmware::EpisodeOptions with_perception(uint64_t seed = 1) {
   firmware::EpisodeOptions o;

@@ -15,10 +15,8 @@
 #include "planning/motion_executor.hpp"
 #include "planning/path_follower.hpp"
 #include "planning/safety_reflex.hpp"
-#include "rt/random.hpp"
-#include "sim_hal/renderer.hpp"
+#include "tests/perception/perception_test_scenes.hpp"
 #include "tests/planning/planning_fixtures.hpp"
-#include "tests/sim/sim_test_worlds.hpp"
 
 namespace ahead::planning {
 namespace {
@@ -471,17 +469,10 @@ TEST(ReflexNearContact, AReturnTouchingTheSweptDiscHoldsOnlyMotionTowardIt) {
   const auto map = sim::testing::room(8.0, 6.0);
   const hal::Pose2D pose{3.0, 3.0, 0.0};
   const double bearing = -0.5;  // front-right, in contact
-  sim::PersonState person;
-  person.position_m = sim::Vec2(3.0 + 0.36 * std::cos(bearing), 3.0 + 0.36 * std::sin(bearing));
-  hal::CameraSpec camera;
-  hal::PanoramaFrame frame;
-  frame.allocate(camera);
-  sim::PanoramaRenderer renderer;
-  renderer.configure(camera);
-  rt::Rng rng(1);
-  renderer.render(*map, std::vector<sim::PersonState>{person}, pose, frame, rng);
+  const hal::PanoramaFrame frame = perception::testing::render(
+      *map, {perception::testing::person_at(3.0 + 0.36 * std::cos(bearing), 3.0 + 0.36 * std::sin(bearing))}, pose);
   perception::DepthScan scan;
-  scan.configure(camera, {});
+  scan.configure(frame.spec, {});
   scan.process(frame);
   const SafetyReflex reflex;
   hal::VelocityCommand forward, back, turn;
