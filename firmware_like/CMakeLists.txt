@@ -1,8 +1,13 @@
-# ahead_firmware: boot sequence, task/budget tables and the composition roots that wire
-# a HAL to the loop. The one place where components are wired together.
+# ahead_firmware: boot sequence, task/budget tables, the parameter table and its YAML
+# configuration, and the composition roots that wire a HAL to the loop. The one place
+# where components are wired together.
+find_package(yaml-cpp REQUIRED)
+
 add_library(ahead_firmware
+  config.cpp
   executive_bench.cpp
+  parameters.cpp
   sim_episode.cpp)
 target_link_libraries(ahead_firmware
   PUBLIC ahead_rt ahead_hal ahead_sim_hal ahead_perception ahead_planning ahead_llm
-  PRIVATE ahead_warnings)
+  PRIVATE yaml-cpp ahead_warnings)

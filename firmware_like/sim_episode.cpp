@@ -188,15 +188,17 @@ class HierarchicalStage final : public rt::Stage {
 class SamplingStage final : public rt::Stage {
  public:
   SamplingStage(const SenseStage& sense, hal::Base& base, const hal::Mission& mission,
-                const perception::Perception& perception, const planning::SamplingPlanner& planner)
-      : sense_(sense), base_(base), mission_(mission), perception_(perception), planner_(planner) {}
+                const perception::Perception& perception, const planning::SamplingPlanner& planner,
+                const GuidanceParams& guidance, const planning::OfflineBrainParams& brain)
+      : sense_(sense), base_(base), mission_(mission), perception_(perception), planner_(planner), guidance_(guidance),
+        brain_(brain) {}
   void run(const rt::TickInfo&) noexcept override {
     const hal::OdometrySample& odometry = sense_.odometry();
     const hal::Pose2D& pose = odometry.pose;
     command_ = hal::VelocityCommand{};
     command_.stamp_ns = odometry.stamp_ns;
     const auto& route = mission_.route;
-    if (!route.empty() && std::hypot(route.back().x_m - pose.x_m, route.back().y_m - pose.y_m) < kStopDistanceM) {
+    if (!route.empty() && std::hypot(route.back().x_m - pose.x_m, route.back().y_m - pose.y_m) < guidance_.stop_distance_m) {
       command_.stop_episode = true;
       return;
     }
@@ -221,7 +223,7 @@ class SamplingStage final : public rt::Stage {
       // The first keypoint at least lookahead away (or the path's end).
       guide = guide_path_.keypoints.back().position;
       for (const perception::Keypoint& k : guide_path_.keypoints) {
-        if (std::hypot(k.position.x_m - pose.x_m, k.position.y_m - pose.y_m) >= kLookaheadM) {
+        if (std::hypot(k.position.x_m - pose.x_m, k.position.y_m - pose.y_m) >= guidance_.lookahead_m) {
           guide = k.position;
           break;
         }
@@ -235,13 +237,12 @@ class SamplingStage final : public rt::Stage {
   void on_overrun(rt::OverrunPolicy) noexcept override { base_.send_velocity(hal::VelocityCommand{}); }
 
  private:
-  static constexpr double kStopDistanceM = 1.0;  // as the Brain's STOP
-  static constexpr double kLookaheadM = 1.0;
   const SenseStage& sense_;
   hal::Base& base_;
   const hal::Mission& mission_;
   const perception::Perception& perception_;
   const planning::SamplingPlanner& planner_;
+  const GuidanceParams guidance_;
   planning::OfflineBrain brain_;
   planning::BrainMemory memory_;
   perception::CandidatePath guide_path_;
@@ -293,13 +294,15 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
   }
   Impl& m = *impl_;
   m.options = options;
+  resolve_shared(m.options.params);
+  const Parameters& params = m.options.params;
   if (options.paced_real_time) m.options.worker_timing = rt::TimingMode::kRealTime;
   m.clock.set_paced(options.paced_real_time);
-  if (rt::Status s = m.world.configure(options.sim, episode, options.seed); !s) {
+  if (rt::Status s = m.world.configure(params.sim, episode, options.seed); !s) {
     if (error) *error = s.message();
     return s;
   }
-  if (rt::Status s = m.executive.configure({.period_ns = options.sim.period_ns, .stage_timer = &m.stage_timer}); !s) {
+  if (rt::Status s = m.executive.configure({.period_ns = params.sim.period_ns, .stage_timer = &m.stage_timer}); !s) {
     return s;
   }
   m.sim_stage = std::make_unique<SimStepStage>(m.world);
@@ -313,7 +316,7 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
 
   if (options.perception || agent.perception) {
     m.perception = std::make_unique<perception::Perception>();
-    m.perception->configure(options.perception_params, m.world.camera_spec(), m.world.limits());
+    m.perception->configure(params.perception, m.world.camera_spec(), m.world.limits());
     m.perception->start(m.options.worker_timing);
     m.perception_input_stage = std::make_unique<PerceptionInputStage>(*m.sense_stage, *m.perception);
     rt::StageSpec input = task_spec(Task::kScan);
@@ -326,53 +329,58 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
     m.executive.add_stage(task_spec(Task::kTracking), m.perception->tracking_stage());
     m.executive.add_stage(task_spec(Task::kForecast), m.perception->forecast_stage());
     m.executive.add_stage(task_spec(Task::kMapping), m.perception->mapping_stage());
-    m.pra_stage = std::make_unique<planning::PraStage>(*m.perception, std::make_unique<planning::AnalyticPra>());
+    m.pra_stage = std::make_unique<planning::PraStage>(*m.perception, std::make_unique<planning::AnalyticPra>(params.pra),
+                                                      params.pra, params.risk_compiler);
     m.executive.add_stage(task_spec(Task::kPra), *m.pra_stage);
   }
 
   if (agent.hierarchical) {
-    planning::PlannerTiming timing = options.planner_timing;
+    planning::PlannerTiming timing = params.planner_timing;
     timing.mode = m.options.worker_timing;
     timing.serial = agent.serial;
     std::unique_ptr<planning::BrainPolicy> brain;
     std::vector<std::unique_ptr<planning::CerebellumPolicy>> cerebellum;
     const size_t cerebellum_workers = agent.serial ? 1 : kMaxPaths;
-    if (options.backend == "offline") {
-      brain = std::make_unique<planning::OfflineBrainPolicy>();
-      for (size_t k = 0; k < cerebellum_workers; ++k) cerebellum.push_back(std::make_unique<planning::OfflineCerebellumPolicy>());
+    if (params.backend == "offline") {
+      brain = std::make_unique<planning::OfflineBrainPolicy>(params.brain);
+      for (size_t k = 0; k < cerebellum_workers; ++k) {
+        cerebellum.push_back(std::make_unique<planning::OfflineCerebellumPolicy>(params.cerebellum));
+      }
     } else {
       std::string why;
-      if (options.backend == "openai") {
-        m.backend = planning::make_openai_backend(options.openai);
+      if (params.backend == "openai") {
+        m.backend = planning::make_openai_backend(params.openai);
         if (!options.record_path.empty()) {
           m.backend = planning::make_recording_backend(std::move(m.backend), options.record_path, why);
         }
-      } else if (options.backend.rfind("replay:", 0) == 0) {
-        m.backend = planning::make_replay_backend(options.backend.substr(7), why);
+      } else if (params.backend.rfind("replay:", 0) == 0) {
+        m.backend = planning::make_replay_backend(params.backend.substr(7), why);
       } else {
-        why = "unknown backend '" + options.backend + "' (offline, openai, replay:FILE)";
+        why = "unknown backend '" + params.backend + "' (offline, openai, replay:FILE)";
       }
       if (!m.backend) {
         if (error) *error = why;
         return {rt::StatusCode::kInvalidArgument, "planner backend"};
       }
-      brain = std::make_unique<planning::LlmBrainPolicy>(*m.backend);
+      brain = std::make_unique<planning::LlmBrainPolicy>(*m.backend, params.brain_history_tokens, params.brain.subgoal_reached_m);
       for (size_t k = 0; k < cerebellum_workers; ++k) cerebellum.push_back(std::make_unique<planning::LlmCerebellumPolicy>(*m.backend));
     }
     m.workers.start(timing, m.world.mission(), std::move(brain), std::move(cerebellum));
-    planning::ControllerParams controller = options.controller;
+    planning::ControllerParams controller = params.controller;
     controller.use_cerebellum = agent.cerebellum;
     controller.risk_available = agent.pra;
     m.controller = std::make_unique<planning::HierarchicalController>(m.workers, controller, m.world.limits());
     m.controller->reset(m.world.mission());
     m.agent_stage = std::make_unique<HierarchicalStage>(*m.sense_stage, m.world, *m.perception, *m.pra_stage,
-                                                        *m.controller, static_cast<double>(options.sim.period_ns) * 1e-9);
+                                                        *m.controller, static_cast<double>(params.sim.period_ns) * 1e-9);
   } else if (agent.sampling) {
     m.sampling = std::make_unique<planning::SamplingPlanner>(
         agent.anticipatory ? planning::PeopleCost::kAnticipatory : planning::PeopleCost::kReactive,
-        planning::SamplingParams{}, m.world.limits());
-    m.agent_stage = std::make_unique<SamplingStage>(*m.sense_stage, m.world, m.world.mission(), *m.perception, *m.sampling);
+        params.sampling, m.world.limits());
+    m.agent_stage = std::make_unique<SamplingStage>(*m.sense_stage, m.world, m.world.mission(), *m.perception, *m.sampling,
+                                                     params.guidance, params.brain);
   } else {
+    m.route_follower = planning::RouteFollower(params.route_follower);
     m.route_follower.reset(m.world.mission());
     m.agent_stage = std::make_unique<RouteFollowerStage>(*m.sense_stage, m.world, m.route_follower);
   }

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "firmware_like/parameters.hpp"
 #include "perception/pipeline.hpp"
 #include "planning/hierarchical_controller.hpp"
 #include "planning/llm/llm_backend.hpp"
@@ -43,9 +44,10 @@ bool agent_spec(const std::string& name, AgentSpec& out);
 struct EpisodeOptions {
   std::string agent = "route-follower";
   uint64_t seed = 1;
-  sim::SimConfig sim;
+  // Every tunable (defaults, or loaded with firmware::load_parameters). The set-up resolves
+  // the shared values (robot and person radius, limits) itself, so a test may set them here.
+  Parameters params;
   bool perception = false;        // run perception even if the agent does not need it
-  perception::PerceptionParams perception_params;
   std::string save_map_path;      // write the octree here at the end (.bt)
   // Lockstep (default) makes the mapping thread's results deterministic; real-time
   // timing lets the loop run ahead of it (benches that measure the loop's own time).
@@ -57,12 +59,7 @@ struct EpisodeOptions {
   // host allows, bit-identical for a seed.
   bool paced_real_time = false;
   const rt::RtSetupRequest* rt_setup = nullptr;  // RT setup of the loop thread at start()
-  planning::PlannerTiming planner_timing;        // modelled latencies (mode follows worker_timing)
-  planning::ControllerParams controller;
-  // Planner backend: "offline" (deterministic, default), "openai", or "replay:FILE".
-  std::string backend = "offline";
-  planning::OpenAiConfig openai;
-  std::string record_path;  // openai: also record every exchange to this JSONL (replayable)
+  std::string record_path;  // openai backend: also record every exchange to this JSONL (replayable)
 };
 
 struct EpisodeOutcome {

@@ -149,7 +149,7 @@ void LlmBrainPolicy::remember(const std::string& entry) {
 }
 
 PlannerStatus LlmBrainPolicy::decide(const DecisionContext& context, BrainDecision& out) {
-  advance_route_index(mission_, context.pose.x_m, context.pose.y_m, OfflineBrainParams{}.subgoal_reached_m, route_index_);
+  advance_route_index(mission_, context.pose.x_m, context.pose.y_m, subgoal_reached_m_, route_index_);
   LlmRequest request;
   request.planner_role = "brain";
   request.messages = {{"user", render_brain_prompt(context, mission_, route_index_, history_)}};

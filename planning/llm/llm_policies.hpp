@@ -22,8 +22,10 @@ std::string cerebellum_answer_schema();
 
 class LlmBrainPolicy final : public BrainPolicy {
  public:
-  explicit LlmBrainPolicy(LlmBackend& backend, size_t history_budget_tokens = 300)
-      : backend_(backend), history_budget_chars_(4 * history_budget_tokens) {}
+  // subgoal_reached_m: a route sub-goal counts as passed this close (as the offline Brain's).
+  explicit LlmBrainPolicy(LlmBackend& backend, size_t history_budget_tokens = 300,
+                          double subgoal_reached_m = OfflineBrainParams{}.subgoal_reached_m)
+      : backend_(backend), history_budget_chars_(4 * history_budget_tokens), subgoal_reached_m_(subgoal_reached_m) {}
   void reset(const hal::Mission& mission) override;
   PlannerStatus decide(const DecisionContext& context, BrainDecision& out) override;
   std::string last_error() const;  // for reports (copied under no lock: call after stop)
@@ -33,6 +35,7 @@ class LlmBrainPolicy final : public BrainPolicy {
 
   LlmBackend& backend_;
   size_t history_budget_chars_;
+  double subgoal_reached_m_;
   hal::Mission mission_;
   size_t route_index_ = 0;
   BrainHistory history_;

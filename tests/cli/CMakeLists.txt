@@ -1,6 +1,6 @@
 find_package(nlohmann_json 3 REQUIRED)
 ahead_add_test(cli_tests
-  SOURCES test_cli.cpp test_cli_eval.cpp
+  SOURCES test_cli.cpp test_cli_eval.cpp test_cli_config.cpp
   LIBS nlohmann_json::nlohmann_json
   LABELS cli)
 target_compile_definitions(cli_tests PRIVATE AHEAD_CLI="$<TARGET_FILE:ahead>")

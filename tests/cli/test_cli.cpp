@@ -17,7 +17,7 @@ using ahead::test::run_cli;
 
 TEST(Cli, HelpOnEverySubcommand) {
   for (const char* args : {"--help", "version --help", "bench --help", "bench executive --help", "bench sim --help",
-                           "episode --help"}) {
+                           "episode --help", "eval --help", "config --help"}) {
     const CliRun r = run_cli(args);
     EXPECT_EQ(r.exit_code, 0) << args << "\n" << r.output;
     EXPECT_NE(r.output.find("Usage"), std::string::npos) << args;

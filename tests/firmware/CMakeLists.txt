@@ -2,3 +2,8 @@ ahead_add_test(closed_loop_tests
   SOURCES test_closed_loop.cpp $<TARGET_OBJECTS:ahead_test_support>
   LIBS ahead_firmware ahead_sim_hal
   LABELS integration)
+
+ahead_add_test(config_tests
+  SOURCES test_config.cpp
+  LIBS ahead_firmware
+  LABELS unit)

@@ -22,7 +22,7 @@ EpisodeOutcome run_agent(const std::string& scenario_name, const std::string& ag
   EpisodeOptions options;
   options.agent = agent;
   options.seed = seed;
-  options.sim.episode_limit_s = limit_s;
+  options.params.sim.episode_limit_s = limit_s;
   std::string error;
   EXPECT_TRUE(run.setup(scenario(scenario_name), options, &error)) << error;
   EpisodeOutcome out = run.run();

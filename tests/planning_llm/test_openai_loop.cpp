@@ -215,18 +215,18 @@ LoopRun run_loop(const FakeChatServer& server, const sim::Episode& episode, cons
                  long timeout_ms = 300) {
   firmware::EpisodeOptions options;
   options.agent = agent;
-  options.sim.episode_limit_s = limit_s;
+  options.params.sim.episode_limit_s = limit_s;
   options.paced_real_time = true;
-  options.backend = "openai";
-  options.openai.base_url = server.base_url();
-  options.openai.brain_model = kBrainModel;
-  options.openai.cerebellum_model = kCerebellumModel;
-  options.openai.api_key_env = "AHEAD_TEST_LOOP_UNSET_KEY";
-  options.openai.connect_timeout_ms = 200;
-  options.openai.total_timeout_ms = timeout_ms;
-  options.openai.max_retries = 1;
-  options.openai.backoff_initial_ms = 20;
-  options.openai.backoff_max_ms = 250;  // lets the 0.2 s Retry-After through
+  options.params.backend = "openai";
+  options.params.openai.base_url = server.base_url();
+  options.params.openai.brain_model = kBrainModel;
+  options.params.openai.cerebellum_model = kCerebellumModel;
+  options.params.openai.api_key_env = "AHEAD_TEST_LOOP_UNSET_KEY";
+  options.params.openai.connect_timeout_ms = 200;
+  options.params.openai.total_timeout_ms = timeout_ms;
+  options.params.openai.max_retries = 1;
+  options.params.openai.backoff_initial_ms = 20;
+  options.params.openai.backoff_max_ms = 250;  // lets the 0.2 s Retry-After through
   // As on the robot, the loop thread runs SCHED_FIFO where that is permitted (the other
   // jobs of a loaded host cannot delay its ticks then); no memory locking in a test.
   // The planner, curl and server threads exist before it starts: they stay SCHED_OTHER.

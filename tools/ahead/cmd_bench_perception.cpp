@@ -126,7 +126,7 @@ void evaluate_episode(const sim::Episode& episode, uint64_t seed, ForecastTotals
   options.perception = true;
   if (!run.setup(episode, options)) return;
   const sim::SimWorld& world = run.world();
-  const double period_s = static_cast<double>(options.sim.period_ns) * 1e-9;
+  const double period_s = static_cast<double>(options.params.sim.period_ns) * 1e-9;
   struct Snapshot {
     size_t tick;
     std::unique_ptr<perception::Sogm> sogm;
@@ -156,7 +156,7 @@ void evaluate_episode(const sim::Episode& episode, uint64_t seed, ForecastTotals
     }
   }
   run.finish();
-  const double radius = options.sim.crowd.radius_m;
+  const double radius = options.params.sim.crowd.radius_m;
   const std::vector<double> horizons = {0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 4.8};
   for (const Snapshot& s : snapshots) {
     const perception::Sogm& sogm = *s.sogm;

@@ -118,7 +118,7 @@ void evaluate_pra(const sim::Episode& episode, uint64_t seed, QualityTotals& tot
   options.seed = seed;
   options.perception = true;
   if (!run.setup(episode, options)) return;
-  const double period_s = static_cast<double>(options.sim.period_ns) * 1e-9;
+  const double period_s = static_cast<double>(options.params.sim.period_ns) * 1e-9;
   struct Sample {
     size_t tick;
     perception::PathSet paths;
@@ -149,7 +149,7 @@ void evaluate_pra(const sim::Episode& episode, uint64_t seed, QualityTotals& tot
     }
   }
   run.finish();
-  const double radius = options.sim.crowd.radius_m;
+  const double radius = options.params.sim.crowd.radius_m;
   planning::AnalyticPra pra;
   const double cylinder = pra.people_cylinder_m();
   std::array<planning::PraHeads, kMaxPaths> scratch;

@@ -10,7 +10,7 @@
 #include "tools/ahead/commands.hpp"
 #include "tools/ahead/episode_source.hpp"
 #include "tools/ahead/output.hpp"
-#include "tools/ahead/planner_options.hpp"
+#include "tools/ahead/config_options.hpp"
 #include "tools/ahead/report.hpp"
 
 namespace ahead::cli {
@@ -32,7 +32,7 @@ struct EpisodeCliOptions {
   bool perception = false;
   bool real_time = false;
   std::string save_map;
-  PlannerCliOptions planner;
+  ConfigCliOptions config;
 };
 
 int fail_input(const std::string& message) {
@@ -53,13 +53,18 @@ int run_episode_command(const EpisodeCliOptions& o) {
     if (!std::filesystem::is_directory(parent)) return fail_input("output folder " + parent.string() + " does not exist");
   }
 
-  sim::Episode episode;
   std::string error;
+  firmware::EpisodeOptions options;
+  std::vector<firmware::ParamOverride> flags;
+  if (o.no_route_hint) flags.push_back({"--no-route-hint", "sim.route_hint", "false"});
+  if (o.people_see_robot) flags.push_back({"--people-see-robot", "sim.crowd.see_robot", "true"});
+  if (!load_cli_parameters(o.config, std::move(flags), options.params, error)) return fail_input(error);
+  sim::Episode episode;
   if (!o.scenario.empty()) {
     if (!sim::make_builtin_scenario(o.scenario, episode, error)) return fail_input(error);
   } else {
     EpisodeSet set;
-    if (!load_episode_set(o.episodes, o.data_dir, o.index, set, error)) return fail_input(error);
+    if (!load_episode_set(o.episodes, o.data_dir, o.index, set, error, options.params.mp3d)) return fail_input(error);
     if (set.episodes.empty()) {
       return fail_input(set.file + ": " + (set.exclusion_reasons.empty() ? "no such episode" : set.exclusion_reasons[0]) +
                         " (excluded)");
@@ -67,12 +72,9 @@ int run_episode_command(const EpisodeCliOptions& o) {
     episode = std::move(set.episodes.front());
   }
 
-  firmware::EpisodeOptions options;
-  if (!apply_planner_options(o.planner, options, error)) return fail_input(error);
+  options.record_path = o.config.record_path;
   options.agent = o.agent;
   options.seed = o.seed;
-  options.sim.route_hint = !o.no_route_hint;
-  options.sim.crowd.see_robot = o.people_see_robot;
   options.perception = o.perception || !o.save_map.empty();
   options.save_map_path = o.save_map;
   options.paced_real_time = o.real_time;
@@ -169,14 +171,15 @@ void add_episode_command(CLI::App& app, int& exit_code) {
   cmd->add_option("--video", o->video_mp4, "Write a top-down replay (MP4)");
   cmd->add_option("--json", o->json_path, "Write the metrics as JSON");
   cmd->add_flag("--list-scenarios", o->list, "List the built-in scenarios and exit");
-  cmd->add_flag("--no-route-hint", o->no_route_hint, "Do not give agents the route");
-  cmd->add_flag("--people-see-robot", o->people_see_robot, "People avoid the robot (default: they do not)");
+  cmd->add_flag("--no-route-hint", o->no_route_hint, "Do not give agents the route (sim.route_hint=false)");
+  cmd->add_flag("--people-see-robot", o->people_see_robot, "People avoid the robot (sim.crowd.see_robot=true)");
   cmd->add_flag("--perception", o->perception, "Run perception even if the agent does not need it");
   cmd->add_flag("--real-time", o->real_time,
                 "Pace the loop in real time (monotonic clock, absolute deadlines; planners at their real latencies, "
                 "the modelled ones unused): simulated time == wall time, not deterministic");
   cmd->add_option("--save-map", o->save_map, "Write the static map (OctoMap binary .bt) at the end; implies --perception");
-  add_planner_options(cmd, o->planner);
+  add_config_options(cmd, o->config);
+  add_planner_options(cmd, o->config);
   cmd->callback([o, &exit_code] { exit_code = run_episode_command(*o); });
 }
 

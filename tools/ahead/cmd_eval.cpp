@@ -26,7 +26,8 @@
 #include "tools/ahead/episode_source.hpp"
 #include "tools/ahead/eval_report.hpp"
 #include "tools/ahead/output.hpp"
-#include "tools/ahead/planner_options.hpp"
+#include "firmware_like/config.hpp"
+#include "tools/ahead/config_options.hpp"
 #include "tools/ahead/report.hpp"
 
 namespace ahead::cli {
@@ -42,7 +43,7 @@ struct EvalOptions {
   std::string shard;  // "I/N"
   std::string out_dir = "eval-out";
   bool no_pictures = false;
-  PlannerCliOptions planner;
+  ConfigCliOptions config;
 };
 
 int fail(const std::string& message) {
@@ -151,7 +152,7 @@ nlohmann::json run_task(const sim::Episode& episode, size_t episode_index, const
   const planning::ControllerStats& p = out.planner;
   const double minutes = out.metrics.time_s / 60.0;
   j["fallbacks"] = p.fallbacks;
-  j["fallback_time_s"] = static_cast<double>(p.fallback_ticks) * static_cast<double>(options.sim.period_ns) * 1e-9;
+  j["fallback_time_s"] = static_cast<double>(p.fallback_ticks) * static_cast<double>(options.params.sim.period_ns) * 1e-9;
   j["reflex_stops"] = p.reflex_stops;
   j["brain_switches"] = p.brain_switches;
   j["switches_per_min"] = minutes > 0 ? static_cast<double>(p.brain_switches) / minutes : 0.0;
@@ -189,10 +190,11 @@ int run_eval(const EvalOptions& o) {
   if (o.jobs < 1) return fail("--jobs must be at least 1");
   if (o.sample < 0) return fail("--sample must be >= 0");
   firmware::EpisodeOptions base;
-  if (!apply_planner_options(o.planner, base, error)) return fail(error);
+  if (!load_cli_parameters(o.config, {}, base.params, error)) return fail(error);
+  base.record_path = o.config.record_path;
   base.seed = o.seed;
   EpisodeSet set;
-  if (!load_episode_set(o.episodes, o.data_dir, -1, set, error)) return fail(error);
+  if (!load_episode_set(o.episodes, o.data_dir, -1, set, error, base.params.mp3d)) return fail(error);
   const size_t loaded = set.episodes.size();
   sample_episodes(set, o.sample, o.seed);
   if (set.episodes.empty()) return fail("no episodes to run (" + std::to_string(set.excluded) + " excluded)");
@@ -233,12 +235,22 @@ int run_eval(const EvalOptions& o) {
   std::string lines;
   for (const nlohmann::json& r : records) lines += r.dump() + "\n";
   if (!write_file_atomically(o.out_dir + "/results.jsonl", lines, error)) return fail(error);
-  const nlohmann::json config = {{"episodes", o.episodes},   {"file", set.file},      {"sample", o.sample},
-                                 {"seed", o.seed},           {"agents", agents},      {"backend", o.planner.backend},
-                                 {"shard", o.shard},         {"loaded", set.episodes.size()},
-                                 {"excluded", set.excluded}, {"records", set.records},
-                                 {"brain_latency_s", o.planner.brain_latency_s},
-                                 {"cerebellum_latency_s", o.planner.cerebellum_latency_s}};
+  // The effective configuration beside the results; its digest identifies it in the summary.
+  if (!write_file_atomically(o.out_dir + "/config.yaml", firmware::dump_config(base.params), error)) return fail(error);
+  const nlohmann::json config = {{"episodes", o.episodes},
+                                 {"file", set.file},
+                                 {"sample", o.sample},
+                                 {"seed", o.seed},
+                                 {"agents", agents},
+                                 {"backend", base.params.backend},
+                                 {"shard", o.shard},
+                                 {"loaded", set.episodes.size()},
+                                 {"excluded", set.excluded},
+                                 {"records", set.records},
+                                 {"brain_latency_s", static_cast<double>(base.params.planner_timing.brain_latency_ns) / 1e9},
+                                 {"cerebellum_latency_s",
+                                  static_cast<double>(base.params.planner_timing.cerebellum_latency_ns) / 1e9},
+                                 {"config_digest", firmware::config_digest(base.params)}};
   if (!write_eval_reports(o.out_dir, records, agents, config, error)) return fail(error);
   // Throughput depends on the host: its own file, so summary.json stays byte-identical.
   double total_sim = 0, total_wall = 0;
@@ -276,7 +288,7 @@ int run_eval(const EvalOptions& o) {
   std::printf("throughput: %.0f simulated s per wall s (%.0fx real time per core), %.1f episodes/min, %.1f s wall\n",
               throughput["sim_s_per_wall_s"].get<double>(), throughput["sim_s_per_core_s"].get<double>(),
               throughput["episodes_per_min"].get<double>(), elapsed_s);
-  std::printf("written: %s/{results.jsonl, summary.json, table.md, metrics.png, throughput.json, worst_*.png}\n",
+  std::printf("written: %s/{results.jsonl, summary.json, config.yaml, table.md, metrics.png, throughput.json, worst_*.png}\n",
               o.out_dir.c_str());
   return kExitOk;
 }
@@ -290,6 +302,7 @@ int run_merge(const MergeOptions& o) {
   std::vector<nlohmann::json> records;
   std::set<std::pair<std::string, std::string>> seen;
   nlohmann::json config;
+  std::string config_yaml_dir;  // the first shard: its config.yaml goes to the merged folder
   std::vector<std::string> agents;
   for (const std::string& dir : o.dirs) {
     const std::string path = dir + "/results.jsonl";
@@ -323,6 +336,11 @@ int run_merge(const MergeOptions& o) {
     shard_config.erase("shard");
     if (config.is_null()) {
       config = shard_config;
+      config_yaml_dir = dir;
+    } else if (shard_config.value("config_digest", "") != config.value("config_digest", "")) {
+      return fail_merge(dir + " ran with another configuration (digest " + shard_config.value("config_digest", "none") +
+                        " vs " + config.value("config_digest", "none") + " in " + config_yaml_dir +
+                        "; compare their config.yaml)");
     } else if (shard_config != config) {
       return fail_merge("" + dir + " is from a different run (config differs: " + shard_config.dump() + " vs " +
                   config.dump() + ")");
@@ -346,6 +364,12 @@ int run_merge(const MergeOptions& o) {
   for (const nlohmann::json& r : records) lines += r.dump() + "\n";
   if (!write_file_atomically(o.out_dir + "/results.jsonl", lines, error)) return fail_merge(error);
   config["shard"] = "";
+  std::ifstream config_yaml(config_yaml_dir + "/config.yaml");
+  if (!config_yaml) return fail_merge("cannot read " + config_yaml_dir + "/config.yaml");
+  if (!write_file_atomically(o.out_dir + "/config.yaml", std::string(std::istreambuf_iterator<char>(config_yaml), {}),
+                             error)) {
+    return fail_merge(error);
+  }
   if (!write_eval_reports(o.out_dir, records, agents, config, error)) return fail_merge(error);
   std::ifstream table(o.out_dir + "/table.md");
   std::printf("%s\n", std::string(std::istreambuf_iterator<char>(table), {}).c_str());
@@ -367,7 +391,8 @@ void add_eval_commands(CLI::App& app, int& exit_code) {
   eval->add_option("--shard", o->shard, "Run only shard I of N (episode index mod N == I), e.g. 0/4");
   eval->add_option("--out", o->out_dir, "Output folder")->capture_default_str();
   eval->add_flag("--no-pictures", o->no_pictures, "Skip the worst-episode pictures");
-  add_planner_options(eval, o->planner);
+  add_config_options(eval, o->config);
+  add_planner_options(eval, o->config);
   eval->callback([o, &exit_code] { exit_code = run_eval(*o); });
 
   auto m = std::make_shared<MergeOptions>();

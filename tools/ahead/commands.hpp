@@ -7,6 +7,7 @@
 namespace ahead::cli {
 
 void add_bench_commands(CLI::App& app, int& exit_code);
+void add_config_command(CLI::App& app, int& exit_code);
 void add_episode_command(CLI::App& app, int& exit_code);
 void add_eval_commands(CLI::App& app, int& exit_code);
 // Under `bench` (called by add_bench_commands).

@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
                 ahead::kCompiler, ahead::kSanitizers[0] ? ", sanitizers " : "", ahead::kSanitizers);
   });
   ahead::cli::add_bench_commands(app, exit_code);
+  ahead::cli::add_config_command(app, exit_code);
   ahead::cli::add_episode_command(app, exit_code);
   ahead::cli::add_eval_commands(app, exit_code);
 

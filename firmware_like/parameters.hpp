@@ -1,0 +1,83 @@
+// The parameter table (PX4 style): every tunable of the controller and the simulator is
+// declared once here with its dotted name, type, unit, allowed range and description,
+// bound to the field of the *Params struct that the component reads at configure time.
+// Defaults are the structs' own initialisers (the pure cores stay usable on their own);
+// values that several modules share (robot and person radius, base limits, the loop
+// period) are declared once and copied to every module by resolve_shared().
+// YAML files and `--set` go through config.hpp; nothing here parses text formats.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "perception/pipeline.hpp"
+#include "planning/hierarchical_controller.hpp"
+#include "planning/llm/llm_backend.hpp"
+#include "planning/offline_planner.hpp"
+#include "planning/planner_workers.hpp"
+#include "planning/pra.hpp"
+#include "planning/risk_compiler.hpp"
+#include "planning/route_follower.hpp"
+#include "planning/sampling_planner.hpp"
+#include "sim_hal/mp3d.hpp"
+#include "sim_hal/sim_world.hpp"
+
+namespace ahead::firmware {
+
+// The baselines' route guidance (the sampling agents' own STOP and lookahead).
+struct GuidanceParams {
+  double stop_distance_m = 1.0;  // STOP this close to the goal, as the Brain's STOP
+  double lookahead_m = 1.0;      // steer to the first guidance keypoint at least this far
+};
+
+// Every tunable, grouped by the component that reads it.
+struct Parameters {
+  sim::SimConfig sim;                  // loop period, camera, base limits, crowd, metrics
+  sim::Mp3dWorldParams mp3d;           // Matterport3D worlds
+  double person_radius_m = 0.25;       // shared: simulated people and the controller's model of them
+  perception::PerceptionParams perception;
+  planning::AnalyticPraParams pra;
+  planning::CompilerParams risk_compiler;
+  planning::ControllerParams controller;
+  planning::OfflineBrainParams brain;
+  planning::OfflineCerebellumParams cerebellum;
+  planning::PlannerTiming planner_timing;  // modelled latencies (mode and serial follow the agent)
+  size_t brain_history_tokens = 300;       // LLM Brain: condensed history budget
+  std::string backend = "offline";         // offline | openai | replay:FILE
+  planning::OpenAiConfig openai;
+  planning::SamplingParams sampling;
+  GuidanceParams guidance;
+  planning::RouteFollowerParams route_follower;
+};
+
+// Copies the shared values (robot radius and limits, person radius) into every module's
+// struct. Called after every change of the table's values, before the set-up reads them.
+void resolve_shared(Parameters& p);
+
+enum class ParamType : uint8_t { kReal, kInteger, kBool, kText, kChoice };
+
+struct ParamSpec {
+  std::string name;         // dotted: "perception.tracker.gate_m"
+  ParamType type = ParamType::kReal;
+  std::string unit;         // "m", "s", "ms", "m/s", "rad", "" (dimensionless)
+  double min = 0, max = 0;  // kReal / kInteger (inclusive)
+  bool max_is_capacity = false;  // max is a fixed-size buffer's capacity (rt/capacities.hpp)
+  std::vector<std::string> choices;  // kChoice
+  std::string description;
+  // The value as a YAML scalar (numbers in shortest round-trip form).
+  std::function<std::string(const Parameters&)> format;
+  // Stores an already type-checked value: double (kReal, kInteger), bool, or text.
+  std::function<void(Parameters&, double)> set_number;
+  std::function<void(Parameters&, bool)> set_bool;
+  std::function<void(Parameters&, const std::string&)> set_text;
+  // kText: extra validation (empty string = valid).
+  std::function<std::string(const std::string&)> validate_text;
+};
+
+// The table, in dump order (grouped by dotted prefix).
+const std::vector<ParamSpec>& parameter_table();
+// nullptr when no parameter has that name.
+const ParamSpec* find_parameter(const std::string& name);
+
+}  // namespace ahead::firmware
