@@ -46,6 +46,7 @@ bool Executive::step() noexcept {
     tick_ += skipped;
     cycle_slips_ += skipped;
     release += static_cast<int64_t>(skipped) * period;
+    if (config_.log) config_.log->push(LogLevel::kWarn, release, "cycle slip: the last tick ran late, {} releases skipped", skipped);
   }
   const int64_t wake = clock_.sleep_until_ns(release);
   wakeup_latency_.record(wake - release);
@@ -76,6 +77,12 @@ bool Executive::step() noexcept {
     if (entry.spec.budget_ns > 0 && sched_end - sched_start > entry.spec.budget_ns) {
       ++stats.misses;
       entry.stage->on_overrun(entry.spec.overrun);
+      if (config_.log) {
+        config_.log->push(LogLevel::kWarn, release, "stage {} over budget: {:.3f} ms > {:.3f} ms, {}", entry.spec.name,
+                          static_cast<double>(sched_end - sched_start) * 1e-6,
+                          static_cast<double>(entry.spec.budget_ns) * 1e-6,
+                          entry.spec.overrun == OverrunPolicy::kDropResult ? "result dropped" : "previous result kept");
+      }
     } else {
       entry.stage->commit();
     }

@@ -7,7 +7,8 @@
 // in run() and the executive then either commit()s its result or, when it ran past its
 // budget, tells it on_overrun() to drop the result or keep the previous one; the miss
 // is counted. A tick that runs past the next release skips the releases already gone
-// (counted as cycle slips) so the schedule never drifts.
+// (counted as cycle slips) so the schedule never drifts. Both are also pushed to the
+// loop's log ring when one is configured (wait-free; a drain thread writes them).
 //
 // Lifecycle: configure() (allocates nothing after) -> add_stage()* -> activate() (RT
 // setup on the calling thread) -> step()/run_*() -> deactivate().
@@ -20,6 +21,7 @@
 
 #include "rt/clock.hpp"
 #include "rt/latency_histogram.hpp"
+#include "rt/log_ring.hpp"
 #include "rt/rt_setup.hpp"
 #include "rt/running_stats.hpp"
 #include "rt/status.hpp"
@@ -68,6 +70,9 @@ struct ExecutiveConfig {
   // lockstep mode pass a MonotonicClock to see real compute time; misses are always
   // judged on the schedule clock, so lockstep runs stay deterministic.
   const Clock* stage_timer = nullptr;
+  // Budget overruns and cycle slips are also logged here (warn, stamped with the tick's
+  // release time); null: counted only.
+  LogRing* log = nullptr;
 };
 
 class Executive {

@@ -1,5 +1,5 @@
 ahead_add_test(rt_unit_tests
-  SOURCES test_executive.cpp test_histogram.cpp test_containers.cpp test_handoff.cpp test_rt_setup.cpp
+  SOURCES test_executive.cpp test_histogram.cpp test_containers.cpp test_handoff.cpp test_log_ring.cpp test_rt_setup.cpp
   LIBS ahead_rt
   LABELS unit)
 ahead_add_test(rt_handoff_stress_tests

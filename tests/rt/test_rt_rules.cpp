@@ -9,6 +9,7 @@
 
 #include "rt/executive.hpp"
 #include "rt/fixed_string.hpp"
+#include "rt/log_ring.hpp"
 #include "rt/spsc_ring.hpp"
 #include "rt/triple_buffer.hpp"
 #include "rt/versioned_slot.hpp"
@@ -152,6 +153,66 @@ TEST(RtRules, LoopAllocatesNothingAndTakesNoPageFaultsAfterActivate) {
   EXPECT_EQ(r.heap_ops.allocations, 0u);
   EXPECT_EQ(r.heap_ops.frees, 0u);
   EXPECT_EQ(r.page_faults_after_warmup, 0);
+}
+
+// Logs every tick (text, integer and real arguments) and overruns its budget every 10th
+// tick, so that the executive logs too.
+class LoggingStage final : public Stage {
+ public:
+  explicit LoggingStage(LogRing& log) : log_(log) {}
+  void run(const TickInfo& tick) noexcept override {
+    log_.push(LogLevel::kInfo, tick.release_ns, "tick {} of {} at {:.3f} s", tick.tick, "the loop",
+              static_cast<double>(tick.release_ns) * 1e-9);
+    if (tick.tick % 10 == 0) {
+      const int64_t end = monotonic_now_ns() + 300 * kNsPerUs;  // past its 200 us budget
+      while (monotonic_now_ns() < end) {
+      }
+    }
+  }
+
+ private:
+  LogRing& log_;
+};
+
+TEST(RtRules, LoggingFromTheLoopAllocatesNothing) {
+  if (!allocation_counting_supported()) GTEST_SKIP() << "allocation counting needs the plain allocator (no sanitizer)";
+  LogRing log;
+  std::atomic<bool> stop{false};
+  std::atomic<uint64_t> drained{0};
+  std::thread drain([&] {  // the consumer side only pops (formatting is the drain's, off the loop)
+    LogRecord r;
+    while (!stop.load(std::memory_order_acquire)) {
+      while (log.pop(r)) drained.fetch_add(1, std::memory_order_relaxed);
+      std::this_thread::sleep_for(std::chrono::microseconds(500));
+    }
+    while (log.pop(r)) drained.fetch_add(1, std::memory_order_relaxed);
+  });
+  HeapOps ops;
+  uint64_t misses = 0, ticks = 0;
+  std::thread loop([&] {
+    MonotonicClock clock;
+    Executive exec(clock);
+    LoggingStage stage(log);
+    if (!exec.configure({.period_ns = 1 * kNsPerMs, .log = &log})) return;
+    if (!exec.add_stage({.name = "logging", .budget_ns = 200 * kNsPerUs}, stage)) return;
+    if (!exec.activate()) return;
+    exec.run_ticks(20);  // warm-up
+    start_counting_heap_ops();
+    exec.run_ticks(500);
+    ops = stop_counting_heap_ops();
+    misses = exec.total_misses();
+    ticks = exec.ticks_run();
+    if (!exec.deactivate()) ticks = 0;
+  });
+  loop.join();
+  stop.store(true, std::memory_order_release);
+  drain.join();
+  EXPECT_EQ(ticks, 520u);
+  EXPECT_GE(misses, 40u);  // about every 10th tick: the executive's overrun records were pushed too
+  EXPECT_EQ(ops.allocations, 0u);
+  EXPECT_EQ(ops.frees, 0u);
+  // Every record arrived or was counted as dropped (plus a cycle-slip record per late tick).
+  EXPECT_GE(drained.load() + log.dropped(), ticks + misses);
 }
 
 TEST(RtRules, CounterCatchesAnAllocatingStage) {
