@@ -34,6 +34,9 @@ endif()
 include_directories(${CMAKE_SOURCE_DIR})
 
 find_package(Threads REQUIRED)
+# Logging on the non-RT threads and in the tools (not in rt/ or the pure cores). Found
+# here so that its imported target is visible to every folder that links it.
+find_package(spdlog REQUIRED)
 
 execute_process(COMMAND git -C ${CMAKE_SOURCE_DIR} rev-parse --short=12 HEAD
   OUTPUT_VARIABLE AHEAD_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)

@@ -4,6 +4,9 @@
 #include <cmath>
 #include <utility>
 
+#include <spdlog/spdlog.h>
+
+#include "firmware_like/log_drain.hpp"
 #include "firmware_like/task_table.hpp"
 #include "hal/sensors.hpp"
 #include "planning/llm/llm_policies.hpp"
@@ -271,6 +274,9 @@ struct SimEpisode::Impl {
   EpisodeOptions options;
   int64_t wall_start_ns = 0;
   rt::RtSetupReport rt_report;
+  rt::LogRing log_ring;  // the loop's log (executive, controller), drained by log_drain
+  LogDrain log_drain;
+  std::string log_source;  // "<agent> <episode id>": the prefix of this episode's log lines
 };
 
 SimEpisode::SimEpisode() : impl_(std::make_unique<Impl>()) {}
@@ -293,13 +299,16 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
   }
   Impl& m = *impl_;
   m.options = options;
+  m.log_source = options.agent + " " + episode.id;
   if (options.paced_real_time) m.options.worker_timing = rt::TimingMode::kRealTime;
   m.clock.set_paced(options.paced_real_time);
   if (rt::Status s = m.world.configure(options.sim, episode, options.seed); !s) {
     if (error) *error = s.message();
     return s;
   }
-  if (rt::Status s = m.executive.configure({.period_ns = options.sim.period_ns, .stage_timer = &m.stage_timer}); !s) {
+  if (rt::Status s = m.executive.configure(
+          {.period_ns = options.sim.period_ns, .stage_timer = &m.stage_timer, .log = &m.log_ring});
+      !s) {
     return s;
   }
   m.sim_stage = std::make_unique<SimStepStage>(m.world);
@@ -365,6 +374,7 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
     controller.risk_available = agent.pra;
     m.controller = std::make_unique<planning::HierarchicalController>(m.workers, controller, m.world.limits());
     m.controller->reset(m.world.mission());
+    m.controller->set_log(&m.log_ring);
     m.agent_stage = std::make_unique<HierarchicalStage>(*m.sense_stage, m.world, *m.perception, *m.pra_stage,
                                                         *m.controller, static_cast<double>(options.sim.period_ns) * 1e-9);
   } else if (agent.sampling) {
@@ -377,12 +387,16 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
     m.agent_stage = std::make_unique<RouteFollowerStage>(*m.sense_stage, m.world, m.route_follower);
   }
   m.executive.add_stage(task_spec(Task::kAgent), *m.agent_stage);
+  spdlog::debug("{}: set up, {} stages, backend {}, {}", m.log_source, m.executive.stage_count(), options.backend,
+                options.paced_real_time ? "paced real time" : "lockstep");
   return rt::Status::ok();
 }
 
 void SimEpisode::start() {
-  impl_->wall_start_ns = rt::monotonic_now_ns();
-  impl_->executive.activate(impl_->options.rt_setup, &impl_->rt_report);
+  Impl& m = *impl_;
+  m.wall_start_ns = rt::monotonic_now_ns();
+  m.log_drain.start(m.log_ring, m.log_source);  // before the RT setup: the drain stays SCHED_OTHER
+  m.executive.activate(m.options.rt_setup, &m.rt_report);
 }
 
 bool SimEpisode::step() { return !impl_->world.done() && impl_->executive.step(); }
@@ -398,6 +412,7 @@ EpisodeOutcome SimEpisode::finish() {
   out.metrics = m.world.metrics();
   out.rt_setup = m.rt_report;
   m.workers.stop();
+  m.log_drain.stop();
   if (m.controller) out.planner = m.controller->stats();
   if (m.perception) {
     out.map_saved = m.perception->stop(m.options.save_map_path);

@@ -40,6 +40,7 @@ void HierarchicalController::reset(const hal::Mission& mission) noexcept {
   has_plan_direction_ = false;
   in_fallback_ = false;
   fallback_since_ns_ = 0;
+  reflex_holding_ = false;
   last_risk_stamp_ = 0;
 }
 
@@ -252,6 +253,7 @@ hal::VelocityCommand HierarchicalController::step(int64_t now_ns, double dt_s, c
     if (!out.done) {  // the reflex judges the primitive that runs this tick
       const bool hold = reflex_hold(perception, odometry.pose, executor_.intended(odometry));
       stats_.reflex_stops += hold;
+      note_reflex(now_ns, hold);
       out = executor_.command(odometry, dt_s, hold);
     }
     if (out.stop_episode) {
@@ -267,7 +269,9 @@ hal::VelocityCommand HierarchicalController::step(int64_t now_ns, double dt_s, c
   } else if (follower_.active()) {
     bool done = false, blocked = false;
     cmd = follower_.step(odometry, dt_s, done, blocked);
-    if (reflex_hold(perception, odometry.pose, cmd)) {
+    const bool hold = reflex_hold(perception, odometry.pose, cmd);
+    note_reflex(now_ns, hold);
+    if (hold) {
       ++stats_.reflex_stops;
       cmd.linear_mps = cmd.angular_radps = 0.0;
     }
@@ -288,9 +292,14 @@ hal::VelocityCommand HierarchicalController::step(int64_t now_ns, double dt_s, c
     in_fallback_ = true;
     fallback_since_ns_ = now_ns;
     ++stats_.fallbacks;
+    if (log_) log_->push(rt::LogLevel::kDebug, now_ns, "fallback {}: no valid plan, waiting", stats_.fallbacks);
   } else if (now_ns - fallback_since_ns_ >= params_.fallback_stop_after_ns &&
              now_ns - fallback_since_ns_ - static_cast<int64_t>(dt_s * 1e9) < params_.fallback_stop_after_ns) {
     ++stats_.fallback_stops;
+    if (log_) {
+      log_->push(rt::LogLevel::kInfo, now_ns, "fallback: no plan for {:.1f} s, counted as a STOP",
+                 static_cast<double>(params_.fallback_stop_after_ns) * 1e-9);
+    }
   }
   ++stats_.fallback_ticks;
   return cmd;

@@ -22,6 +22,7 @@
 #include "planning/risk_schema.hpp"
 #include "planning/safety_reflex.hpp"
 #include "rt/latency_histogram.hpp"
+#include "rt/log_ring.hpp"
 
 namespace ahead::planning {
 
@@ -61,6 +62,8 @@ class HierarchicalController {
  public:
   HierarchicalController(PlannerWorkers& workers, const ControllerParams& params, const hal::BaseLimits& limits);
   void reset(const hal::Mission& mission) noexcept;  // a new episode (set-up time)
+  // Fallback and safety-reflex events are logged here (the loop's ring; null: counted only).
+  void set_log(rt::LogRing* log) noexcept { log_ = log; }
   // One tick: everything above. risk may be null (no PRA running).
   hal::VelocityCommand step(int64_t now_ns, double dt_s, const hal::OdometrySample& odometry,
                             const perception::Perception& perception, const RiskSet* risk) noexcept;
@@ -82,9 +85,14 @@ class HierarchicalController {
     return reflex_.should_stop(perception.sogm(), perception.tracks(), perception.detections(), pose, command) ||
            reflex_.near_contact(perception.scan(), pose, command);
   }
+  void note_reflex(int64_t now_ns, bool hold) noexcept {
+    if (hold && !reflex_holding_ && log_) log_->push(rt::LogLevel::kDebug, now_ns, "safety reflex: holding the robot");
+    reflex_holding_ = hold;
+  }
   const DecisionContext* context_by_id(uint64_t id) const noexcept;
 
   PlannerWorkers& workers_;
+  rt::LogRing* log_ = nullptr;
   ControllerParams params_;
   hal::BaseLimits limits_;
   hal::Mission mission_;
@@ -116,6 +124,7 @@ class HierarchicalController {
   double plan_bearing_rad_ = 0.0;
   bool in_fallback_ = false;
   int64_t fallback_since_ns_ = 0;
+  bool reflex_holding_ = false;  // for logging the start of a hold only
   int64_t last_risk_stamp_ = 0;
 };
 

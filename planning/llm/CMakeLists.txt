@@ -9,4 +9,4 @@ add_library(ahead_llm STATIC
   replay_backend.cpp)
 target_link_libraries(ahead_llm
   PUBLIC ahead_planning
-  PRIVATE CURL::libcurl nlohmann_json::nlohmann_json Threads::Threads ahead_warnings)
+  PRIVATE CURL::libcurl nlohmann_json::nlohmann_json spdlog::spdlog Threads::Threads ahead_warnings)

@@ -1,7 +1,7 @@
 // OpenAI-compatible chat-completions client. One I/O thread drives a curl_multi handle;
 // complete() hands its transfer to that thread and blocks on a future. Retries are
 // scheduled (a due time per transfer), never slept, so one request's backoff does not
-// hold up the others.
+// hold up the others. Retries are logged at debug level (the API key redacted).
 #include <curl/curl.h>
 
 #include <algorithm>
@@ -16,6 +16,8 @@
 #include <string>
 #include <thread>
 #include <vector>
+
+#include <spdlog/spdlog.h>
 
 #include "planning/llm/llm_backend.hpp"
 
@@ -320,7 +322,10 @@ class OpenAiBackend final : public LlmBackend {
     if (status != 0) t->http_status = static_cast<int>(status);
     AttemptOutcome outcome = classify(code, static_cast<int>(status), *t);
     if (outcome.retryable && t->attempts <= config_.max_retries) {
-      t->due = Clock::now() + retry_delay(*t);
+      const std::chrono::milliseconds delay = retry_delay(*t);
+      spdlog::debug("openai: attempt {} failed ({}), retrying in {} ms", t->attempts, redact(outcome.response.detail),
+                    delay.count());
+      t->due = Clock::now() + delay;
       waiting_.push_back(t);
       return;
     }

@@ -1,8 +1,12 @@
 // The command line as a user runs it: help, version, bad input, bench executive JSON.
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
+
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -37,6 +41,45 @@ TEST(Cli, BadInputExitsTwo) {
   EXPECT_EQ(run_cli("bench executive --no-such-option").exit_code, 2);
   EXPECT_EQ(run_cli("bench executive --ticks 0").exit_code, 2);
   EXPECT_EQ(run_cli("bench executive --priority 120").exit_code, 2);
+}
+
+// stdout and stderr apart (run_cli joins them).
+struct SplitRun {
+  int exit_code = -1;
+  std::string out, err;
+};
+SplitRun run_cli_split(const std::string& args) {
+  const auto dir = fresh_test_dir();
+  const std::string out = (dir / "out").string(), err = (dir / "err").string();
+  const int status = std::system((std::string(AHEAD_CLI) + " " + args + " >" + out + " 2>" + err).c_str());
+  auto read = [](const std::string& path) {
+    std::ifstream in(path);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  SplitRun r{WIFEXITED(status) ? WEXITSTATUS(status) : -1, read(out), read(err)};
+  std::filesystem::remove_all(dir);
+  return r;
+}
+
+TEST(Cli, LogLevelIsGlobalAndLogsGoToStderrOnly) {
+  EXPECT_EQ(run_cli("--log-level loud version").exit_code, 2);
+  EXPECT_EQ(run_cli("version --log-level").exit_code, 2);
+  // Before or after the subcommand; debug shows the episode's set-up, on stderr only.
+  for (const char* args : {"--log-level debug episode --scenario empty_corridor",
+                           "episode --scenario empty_corridor --log-level debug"}) {
+    const SplitRun r = run_cli_split(args);
+    EXPECT_EQ(r.exit_code, 0) << args << "\n" << r.err;
+    EXPECT_NE(r.out.find("episode builtin:empty_corridor"), std::string::npos) << args << "\n" << r.out;
+    EXPECT_EQ(r.out.find("[debug]"), std::string::npos) << args << "\n" << r.out;
+    EXPECT_NE(r.err.find("[debug] route-follower builtin:empty_corridor: set up"), std::string::npos) << args << "\n" << r.err;
+  }
+  const SplitRun quiet = run_cli_split("episode --scenario empty_corridor");  // default: info
+  EXPECT_EQ(quiet.exit_code, 0);
+  EXPECT_EQ(quiet.err.find("[debug]"), std::string::npos) << quiet.err;
+  const SplitRun off = run_cli_split("--log-level off bench executive --period-ms 1 --ticks 20 --load-us 10 --priority 0");
+  EXPECT_EQ(off.exit_code, 0) << off.err;
+  EXPECT_EQ(off.err, "");
+  EXPECT_NE(off.out.find("wake-up latency"), std::string::npos) << off.out;
 }
 
 TEST(Cli, BenchExecutiveWritesTheDocumentedJson) {

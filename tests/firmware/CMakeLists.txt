@@ -2,3 +2,7 @@ ahead_add_test(closed_loop_tests
   SOURCES test_closed_loop.cpp $<TARGET_OBJECTS:ahead_test_support>
   LIBS ahead_firmware ahead_sim_hal
   LABELS integration)
+ahead_add_test(log_drain_tests
+  SOURCES test_log_drain.cpp
+  LIBS ahead_firmware spdlog::spdlog
+  LABELS unit)

@@ -2,6 +2,8 @@
 
 #include <cstdio>
 
+#include <spdlog/spdlog.h>
+
 #include "rt/time.hpp"
 #include "tools/ahead/output.hpp"
 
@@ -34,7 +36,7 @@ bool load_bench_episodes(const BenchEpisodeOptions& o, const char* command, Epis
 }
 
 void report_progress(size_t done, size_t total) {
-  if (total >= 10 && done % (total / 10) == 0) std::fprintf(stderr, "  %zu / %zu episodes\n", done, total);
+  if (total >= 10 && done % (total / 10) == 0) spdlog::info("{} / {} episodes", done, total);
 }
 
 nlohmann::json latency_json(const rt::LatencyHistogram& h) {

@@ -7,6 +7,7 @@
 #include <string>
 
 #include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
 
 #include "firmware_like/executive_bench.hpp"
 #include "planning/route_follower.hpp"
@@ -61,8 +62,8 @@ int run_bench_executive(const ExecutiveOptions& o) {
   config.rt.cpu = o.cpu;
   config.rt.lock_memory = !o.no_mlock;
   if (o.ticks > 10'000 && o.period_ms * static_cast<double>(o.ticks) > 10'000.0) {
-    std::fprintf(stderr, "running %llu ticks of %.3f ms (%.0f s)...\n", static_cast<unsigned long long>(o.ticks),
-                 o.period_ms, o.period_ms * static_cast<double>(o.ticks) / 1000.0);
+    spdlog::info("running {} ticks of {:.3f} ms ({:.0f} s)...", o.ticks, o.period_ms,
+                 o.period_ms * static_cast<double>(o.ticks) / 1000.0);
   }
   const firmware::ExecutiveBenchReport r = firmware::run_executive_bench(config);
 

@@ -18,6 +18,8 @@
 #include <thread>
 #include <vector>
 
+#include <spdlog/spdlog.h>
+
 #include "firmware_like/sim_episode.hpp"
 #include "rt/clock.hpp"
 #include "rt/random.hpp"
@@ -205,9 +207,9 @@ int run_eval(const EvalOptions& o) {
     if (static_cast<int>(e % static_cast<size_t>(shard_count)) != shard_index) continue;
     for (const std::string& a : agents) tasks.push_back({e, a});
   }
-  std::fprintf(stderr, "ahead eval: %zu episodes (of %zu loaded; %d records, %d excluded) x %zu agents = %zu runs, %d jobs%s\n",
+  spdlog::info("ahead eval: {} episodes (of {} loaded; {} records, {} excluded) x {} agents = {} runs, {} jobs{}",
                tasks.size() / agents.size(), loaded, set.records, set.excluded, agents.size(), tasks.size(), o.jobs,
-               o.shard.empty() ? "" : (", shard " + o.shard).c_str());
+               o.shard.empty() ? "" : ", shard " + o.shard);
 
   std::vector<nlohmann::json> records(tasks.size());
   std::vector<double> sim_s(tasks.size(), 0.0), wall_s(tasks.size(), 0.0);
