@@ -392,6 +392,22 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
   return rt::Status::ok();
 }
 
+namespace {
+
+// What a user must see, once per episode with counts: every request of a role failing
+// is a warning, some failing is information; with the first failure's detail.
+void log_requests(const std::string& source, const char* role, const planning::PlannerRequestStats& r) {
+  if (r.failures == 0) return;
+  if (r.failures == r.requests) {
+    spdlog::warn("{}: every {} request failed ({} of {}); the first: {}", source, role, r.failures, r.requests,
+                 r.first_error);
+  } else {
+    spdlog::info("{}: {} of {} {} requests failed; the first: {}", source, r.failures, r.requests, role, r.first_error);
+  }
+}
+
+}  // namespace
+
 void SimEpisode::start() {
   Impl& m = *impl_;
   m.wall_start_ns = rt::monotonic_now_ns();
@@ -414,6 +430,10 @@ EpisodeOutcome SimEpisode::finish() {
   m.workers.stop();
   m.log_drain.stop();
   if (m.controller) out.planner = m.controller->stats();
+  out.brain_requests = m.workers.brain_requests();
+  out.cerebellum_requests = m.workers.cerebellum_requests();
+  log_requests(m.log_source, "Brain", out.brain_requests);
+  log_requests(m.log_source, "Cerebellum", out.cerebellum_requests);
   if (m.perception) {
     out.map_saved = m.perception->stop(m.options.save_map_path);
     out.perception = m.perception->counters();

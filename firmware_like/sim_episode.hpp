@@ -73,6 +73,7 @@ struct EpisodeOutcome {
   double wall_s = 0.0;  // host time the episode took
   perception::PerceptionCounters perception;
   planning::ControllerStats planner;  // the hierarchical agents
+  planning::PlannerRequestStats brain_requests, cerebellum_requests;  // ... as the workers saw them
   bool map_saved = true;
   rt::RtSetupReport rt_setup;  // what start() achieved (when a setup was requested)
 };
@@ -85,7 +86,8 @@ class SimEpisode {
   // executive and its stages. error gets a one-line reason when the set-up fails.
   rt::Status setup(const sim::Episode& episode, const EpisodeOptions& options, std::string* error = nullptr);
   // Runs the loop until the episode ends (STOP or the time limit): start(), step()
-  // until it returns false, finish().
+  // until it returns false, finish(). finish() logs what a user needs to see once, with
+  // counts (planner requests that failed and the first error).
   EpisodeOutcome run();
   void start();
   bool step();  // one tick; false once the episode is over

@@ -55,6 +55,10 @@ void PlannerWorkers::start(const PlannerTiming& timing, const hal::Mission& miss
   cerebellum_ = std::move(cerebellum_policies);
   decision_.clear();
   stop_.store(false);
+  {
+    std::lock_guard lock(requests_mutex_);
+    brain_requests_ = cerebellum_requests_ = PlannerRequestStats{};
+  }
   brain_channel_.configure(timing.mode, timing.brain_latency_ns);
   for (size_t k = 0; k < kMaxPaths; ++k) {
     // Serial: path k's script comes after the k scripts before it.
@@ -78,6 +82,22 @@ void PlannerWorkers::stop() {
   threads_.clear();
 }
 
+PlannerRequestStats PlannerWorkers::brain_requests() const {
+  std::lock_guard lock(requests_mutex_);
+  return brain_requests_;
+}
+
+PlannerRequestStats PlannerWorkers::cerebellum_requests() const {
+  std::lock_guard lock(requests_mutex_);
+  return cerebellum_requests_;
+}
+
+void PlannerWorkers::count_request(PlannerStatus status, const std::string& detail, PlannerRequestStats& stats) {
+  ++stats.requests;
+  if (status != PlannerStatus::kBackendError && status != PlannerStatus::kInvalidAnswer) return;
+  if (stats.failures++ == 0) stats.first_error = detail.empty() ? planner_status_name(status) : detail;
+}
+
 void PlannerWorkers::run_brain() {
   while (const DecisionContext* context = brain_channel_.wait_for_request(stop_)) {
     const auto t0 = std::chrono::steady_clock::now();
@@ -85,6 +105,10 @@ void PlannerWorkers::run_brain() {
     PlannerAck& ack = brain_channel_.result_buffer();
     ack.context_id = context->id;
     ack.status = brain_->decide(*context, d);
+    {
+      std::lock_guard lock(requests_mutex_);
+      count_request(ack.status, ack.status == PlannerStatus::kOk ? std::string() : brain_->last_error(), brain_requests_);
+    }
     if (ack.status == PlannerStatus::kOk) {
       d.context_id = context->id;
       decision_.publish(d);
@@ -113,6 +137,8 @@ void PlannerWorkers::run_cerebellum(size_t first, size_t count) {
       record.path = request->option.path;
       ack.status = policy.write(*request, record.script);
       if (ack.status == PlannerStatus::kOk) scripts_.write(k, record);
+      std::lock_guard lock(requests_mutex_);
+      count_request(ack.status, ack.status == PlannerStatus::kOk ? std::string() : policy.last_error(), cerebellum_requests_);
     }
     ack.latency_s = seconds_since(t0);
     channel.publish();

@@ -11,6 +11,7 @@
 #include <array>
 #include <atomic>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
@@ -36,6 +37,14 @@ struct PlannerAck {
   float latency_s = 0.0f;  // wall time the policy took
 };
 
+// What the workers saw of one role's requests in an episode (non-RT; for the report at
+// its end): how many the policy got, how many failed, and the first failure's detail.
+struct PlannerRequestStats {
+  uint64_t requests = 0;
+  uint64_t failures = 0;     // backend errors and invalid answers
+  std::string first_error;   // e.g. "http_error: HTTP 401: {...}"; empty without failures
+};
+
 // What a Cerebellum worker gets: the context of one option.
 struct CerebellumRequest {
   uint64_t context_id = 0;
@@ -57,6 +66,8 @@ class BrainPolicy {
   virtual void reset(const hal::Mission& mission) = 0;  // a new episode
   // The decision for the context (context_id set); status kOk or why not.
   virtual PlannerStatus decide(const DecisionContext& context, BrainDecision& out) = 0;
+  // One line on the last failed decide() (empty: only the status is known).
+  virtual std::string last_error() const { return {}; }
 };
 
 class CerebellumPolicy {
@@ -64,6 +75,8 @@ class CerebellumPolicy {
   virtual ~CerebellumPolicy() = default;
   // A validated script for request.option; status kOk or why not.
   virtual PlannerStatus write(const CerebellumRequest& request, Script& out) = 0;
+  // One line on the last failed write() (empty: only the status is known).
+  virtual std::string last_error() const { return {}; }
 };
 
 // Offline (deterministic) policies.
@@ -113,10 +126,14 @@ class PlannerWorkers {
   const BrainDecisionWord& decision() const { return decision_; }
   const ScriptPool& scripts() const { return scripts_; }
   const PlannerTiming& timing() const { return timing_; }
+  // Non-RT (e.g. after stop()): the requests of this episode, per role.
+  PlannerRequestStats brain_requests() const;
+  PlannerRequestStats cerebellum_requests() const;
 
  private:
   void run_brain();
   void run_cerebellum(size_t first, size_t count);
+  static void count_request(PlannerStatus status, const std::string& detail, PlannerRequestStats& stats);
 
   PlannerTiming timing_;
   std::unique_ptr<BrainPolicy> brain_;
@@ -127,6 +144,8 @@ class PlannerWorkers {
   ScriptPool scripts_;
   std::vector<std::thread> threads_;
   std::atomic<bool> stop_{false};
+  mutable std::mutex requests_mutex_;  // worker threads only (the loop never takes it)
+  PlannerRequestStats brain_requests_, cerebellum_requests_;
 };
 
 }  // namespace ahead::planning

@@ -186,9 +186,18 @@ PlannerStatus LlmCerebellumPolicy::write(const CerebellumRequest& request, Scrip
   llm.schema_name = "action_script";
   llm.json_schema = cerebellum_answer_schema();
   const LlmResponse response = backend_.complete(llm);
-  if (!response.ok) return PlannerStatus::kBackendError;
+  if (!response.ok) {
+    last_error_ = std::string(llm_error_name(response.error)) + ": " + response.detail;
+    return PlannerStatus::kBackendError;
+  }
   std::string why;
-  return parse_cerebellum_answer(response.content, out, why) ? PlannerStatus::kOk : PlannerStatus::kInvalidAnswer;
+  if (!parse_cerebellum_answer(response.content, out, why)) {
+    last_error_ = "invalid answer: " + why;
+    return PlannerStatus::kInvalidAnswer;
+  }
+  return PlannerStatus::kOk;
 }
+
+std::string LlmCerebellumPolicy::last_error() const { return last_error_; }
 
 }  // namespace ahead::planning

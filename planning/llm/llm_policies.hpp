@@ -26,7 +26,9 @@ class LlmBrainPolicy final : public BrainPolicy {
       : backend_(backend), history_budget_chars_(4 * history_budget_tokens) {}
   void reset(const hal::Mission& mission) override;
   PlannerStatus decide(const DecisionContext& context, BrainDecision& out) override;
-  std::string last_error() const;  // for reports (copied under no lock: call after stop)
+  // "<llm error>: <detail>" or "invalid answer: <why>"; on the worker thread after
+  // decide(), or after the workers stopped.
+  std::string last_error() const override;
 
  private:
   void remember(const std::string& entry);
@@ -43,9 +45,11 @@ class LlmCerebellumPolicy final : public CerebellumPolicy {
  public:
   explicit LlmCerebellumPolicy(LlmBackend& backend) : backend_(backend) {}
   PlannerStatus write(const CerebellumRequest& request, Script& out) override;
+  std::string last_error() const override;  // as LlmBrainPolicy's
 
  private:
   LlmBackend& backend_;
+  std::string last_error_;
 };
 
 }  // namespace ahead::planning

@@ -331,6 +331,7 @@ TEST(LlmCerebellumPolicy, BackendFailuresAreBackendErrors) {
     LlmCerebellumPolicy policy(backend);
     Script s;
     EXPECT_EQ(policy.write(request_for(scene.context, 2), s), PlannerStatus::kBackendError) << llm_error_name(e);
+    EXPECT_EQ(policy.last_error(), std::string(llm_error_name(e)) + ": x");
   }
 }
 
@@ -400,6 +401,31 @@ TEST_F(WorkersOnFakeBackends, TheBrainDecisionIsPublishedOnlyForValidAnswers) {
     EXPECT_EQ(d.context_id, 2u);
     EXPECT_EQ(d.choice, 2);
   }
+}
+
+TEST_F(WorkersOnFakeBackends, RequestsAreCountedPerRoleWithTheFirstErrorsDetail) {
+  DecisionContext ctx = scene_.context;
+  ctx.id = 1;
+  brain_backend_.answer(R"({"choice": "1", "reason": "r"})");
+  EXPECT_EQ(ask_brain(ctx, 0).status, PlannerStatus::kOk);
+  ctx.id = 2;
+  brain_backend_.fail(LlmError::kHttpError, "HTTP 401: invalid api key");
+  EXPECT_EQ(ask_brain(ctx, 2'000'000'000).status, PlannerStatus::kBackendError);
+  ctx.id = 3;
+  brain_backend_.answer("not json");
+  EXPECT_EQ(ask_brain(ctx, 4'000'000'000).status, PlannerStatus::kInvalidAnswer);
+  cerebellum_backend_.answer(R"({"script": [{"action": "JUMP", "value": 1.0}]})");
+  EXPECT_EQ(ask_cerebellum(ctx, 0, 0).status, PlannerStatus::kInvalidAnswer);
+  workers_->stop();
+
+  const PlannerRequestStats brain = workers_->brain_requests();
+  EXPECT_EQ(brain.requests, 3u);
+  EXPECT_EQ(brain.failures, 2u);
+  EXPECT_EQ(brain.first_error, "http_error: HTTP 401: invalid api key");  // the first, not the last
+  const PlannerRequestStats cerebellum = workers_->cerebellum_requests();
+  EXPECT_EQ(cerebellum.requests, 1u);
+  EXPECT_EQ(cerebellum.failures, 1u);
+  EXPECT_EQ(cerebellum.first_error.rfind("invalid answer: action 'JUMP'", 0), 0u) << cerebellum.first_error;
 }
 
 TEST_F(WorkersOnFakeBackends, ScriptsEnterThePoolOnlyForValidAnswers) {

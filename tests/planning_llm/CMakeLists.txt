@@ -8,5 +8,5 @@ ahead_add_test(llm_backend_tests
 # The openai backend in the closed loop (paced real time, the built-in corridor).
 ahead_add_test(llm_loop_tests
   SOURCES fake_chat_server.cpp test_openai_loop.cpp $<TARGET_OBJECTS:ahead_test_support>
-  LIBS ahead_firmware PkgConfig::HTTPLIB nlohmann_json::nlohmann_json Threads::Threads
+  LIBS ahead_firmware PkgConfig::HTTPLIB nlohmann_json::nlohmann_json spdlog::spdlog Threads::Threads
   LABELS integration)

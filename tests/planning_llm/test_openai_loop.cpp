@@ -23,8 +23,13 @@
 #include <cmath>
 #include <cstdio>
 #include <mutex>
+#include <sstream>
 #include <string>
 #include <thread>
+
+#include <spdlog/logger.h>
+#include <spdlog/sinks/ostream_sink.h>
+#include <spdlog/spdlog.h>
 
 #include "firmware_like/sim_episode.hpp"
 #include "planning/action_script.hpp"
@@ -408,6 +413,71 @@ TEST(OpenAiLoop, PromptInjectionNeverReachesTheExecutor) {
   expect_fell_back(r, model, true, true);
   // Nothing flew: within the base's limits over the whole episode.
   EXPECT_LE(r.outcome.metrics.path_length_m, 0.5 * kCaseLimitS + 1e-6);
+}
+
+// spdlog's default logger captured for one test (the episode logs through it).
+class CapturedDefaultLog {
+ public:
+  CapturedDefaultLog() : previous_(spdlog::default_logger()) {
+    auto logger = std::make_shared<spdlog::logger>("captured", std::make_shared<spdlog::sinks::ostream_sink_mt>(text_));
+    logger->set_pattern("%l|%v");
+    spdlog::set_default_logger(logger);
+  }
+  ~CapturedDefaultLog() { spdlog::set_default_logger(previous_); }
+  std::string text() const { return text_.str(); }
+  size_t count(const std::string& what) const {
+    size_t n = 0;
+    const std::string t = text();
+    for (size_t at = t.find(what); at != std::string::npos; at = t.find(what, at + 1)) ++n;
+    return n;
+  }
+
+ private:
+  std::ostringstream text_;
+  std::shared_ptr<spdlog::logger> previous_;
+};
+
+// A wrong API key: every request of the episode fails with HTTP 401. The loop falls back
+// as for any error; at the end the episode says so once per role, with the counts and
+// the server's own message, and returns the same.
+TEST(OpenAiLoop, EveryRequestFailingIsReportedOnceWithTheFirstErrorsDetail) {
+  FakeChatServer server;
+  server.on_chat([](const ChatCall&, httplib::Response& res) {
+    res.status = 401;
+    res.set_content(R"({"error": {"message": "Incorrect API key provided", "code": "invalid_api_key"}})",
+                    "application/json");
+  });
+  firmware::EpisodeOptions options;  // lockstep: the modelled latencies, real HTTP
+  options.agent = "ahead";
+  options.sim.episode_limit_s = 4.0;
+  options.backend = "openai";
+  options.openai.base_url = server.base_url();
+  options.openai.api_key_env = "AHEAD_TEST_LOOP_UNSET_KEY";
+  options.openai.connect_timeout_ms = 200;
+  options.openai.total_timeout_ms = 1000;
+  CapturedDefaultLog log;
+  firmware::SimEpisode run;
+  std::string error;
+  ASSERT_TRUE(run.setup(scenario("corridor_oncoming"), options, &error)) << error;
+  const firmware::EpisodeOutcome o = run.run();
+
+  EXPECT_EQ(o.planner.plans_selected, 0u);
+  EXPECT_GT(o.planner.brain_errors, 0u);
+  for (const PlannerRequestStats* r : {&o.brain_requests, &o.cerebellum_requests}) {
+    EXPECT_GT(r->requests, 0u);
+    EXPECT_EQ(r->failures, r->requests);
+    EXPECT_EQ(r->first_error.rfind("http_error: HTTP 401: ", 0), 0u) << r->first_error;
+    EXPECT_NE(r->first_error.find("Incorrect API key provided"), std::string::npos) << r->first_error;
+  }
+  EXPECT_EQ(server.calls().size(), o.brain_requests.requests + o.cerebellum_requests.requests);  // 4xx: no retry
+  for (const char* role : {"Brain", "Cerebellum"}) {
+    const PlannerRequestStats& r = std::string(role) == "Brain" ? o.brain_requests : o.cerebellum_requests;
+    const std::string line = "warning|ahead builtin:corridor_oncoming: every " + std::string(role) + " request failed (" +
+                             std::to_string(r.failures) + " of " + std::to_string(r.requests) + "); the first: " +
+                             r.first_error;
+    EXPECT_EQ(log.count(line), 1u) << log.text();
+    EXPECT_EQ(log.count(std::string("every ") + role + " request failed"), 1u) << "once per episode\n" << log.text();
+  }
 }
 
 // Parallel vs serial Cerebellum scripting with real latencies (Brain 300 ms, Cerebellum
