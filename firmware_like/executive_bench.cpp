@@ -37,13 +37,17 @@ ExecutiveBenchReport run_executive_bench(const ExecutiveBenchConfig& config) {
     rt::MonotonicClock clock;
     rt::Executive executive(clock);
     SyntheticLoadStage stage(cfg.load_ns);
-    executive.configure({.period_ns = cfg.period_ns});
-    executive.add_stage({.name = "synthetic_load", .budget_ns = cfg.budget_ns}, stage);
-    executive.activate(&cfg.rt, &report.rt_setup);
+    rt::Status s = executive.configure({.period_ns = cfg.period_ns});
+    if (s) s = executive.add_stage({.name = "synthetic_load", .budget_ns = cfg.budget_ns}, stage);
+    if (s) s = executive.activate(&cfg.rt, &report.rt_setup);
+    if (!s) {
+      report.error = s.message();
+      return;
+    }
     const int64_t start = clock.now_ns();
     executive.run_ticks(cfg.ticks);
     report.wall_s = rt::ns_to_s(clock.now_ns() - start);
-    executive.deactivate();
+    if (rt::Status d = executive.deactivate(); !d) report.error = d.message();
     report.ticks = executive.ticks_run();
     report.misses = executive.total_misses();
     report.cycle_slips = executive.cycle_slips();

@@ -29,6 +29,7 @@ struct ExecutiveBenchReport {
   rt::RtSetupReport rt_setup;
   rt::KernelInfo kernel;
   double wall_s = 0.0;
+  const char* error = nullptr;  // the executive refused the set-up (static message); nothing ran
 };
 
 ExecutiveBenchReport run_executive_bench(const ExecutiveBenchConfig& config);

@@ -89,6 +89,21 @@ class SimStepStage final : public rt::Stage {
   uint64_t next_tick_ = 0;
 };
 
+// HAL calls of a stage that failed: counted, the first one's call and (static) message
+// kept for the report at the end of the episode (logged once, with the count).
+struct HalErrors {
+  uint64_t count = 0;
+  const char* first_call = nullptr;
+  const char* first_message = nullptr;
+  void note(const char* call, const rt::Status& status) noexcept {
+    if (status) return;
+    if (count++ == 0) {
+      first_call = call;
+      first_message = status.message();
+    }
+  }
+};
+
 // Reads the HAL: odometry every tick, the newest panorama when the camera has one
 // (double-buffered so perception always sees a complete frame).
 class SenseStage final : public rt::Stage {
@@ -98,16 +113,19 @@ class SenseStage final : public rt::Stage {
     frames_[1].allocate(sensors.camera_spec());
   }
   void run(const rt::TickInfo&) noexcept override {
-    base_.read_odometry(odometry_);
+    // On failure the previous sample stays (its stamp tells the consumers its age).
+    hal_errors_.note("read_odometry", base_.read_odometry(odometry_));
     if (!separate_capture_) capture();
   }
   // The panorama read: on the simulated HAL this renders the frame (simulator work).
+  // Not ready (no new frame) is the usual case between camera frames, not an error.
   void capture() noexcept {
     if (sensors_.read_panorama(frames_[1 - newest_])) newest_ = 1 - newest_;
   }
   void set_separate_capture(bool separate) noexcept { separate_capture_ = separate; }
   const hal::OdometrySample& odometry() const { return odometry_; }
   const hal::PanoramaFrame& newest() const { return frames_[newest_]; }
+  const HalErrors& hal_errors() const { return hal_errors_; }
 
  private:
   hal::Sensors& sensors_;
@@ -116,6 +134,7 @@ class SenseStage final : public rt::Stage {
   int newest_ = 0;
   hal::OdometrySample odometry_;
   bool separate_capture_ = false;
+  HalErrors hal_errors_;
 };
 
 // Paced real time: the simulated camera renders in its own stage without a budget, like
@@ -147,52 +166,63 @@ class PerceptionInputStage final : public rt::Stage {
   uint64_t last_sequence_ = 0;
 };
 
+// An agent stage: run() computes command_; within budget it goes to the base, past the
+// budget the base gets a stop instead. A refused command is counted.
+class CommandStage : public rt::Stage {
+ public:
+  explicit CommandStage(hal::Base& base) : base_(base) {}
+  void commit() noexcept override { hal_errors_.note("send_velocity", base_.send_velocity(command_)); }
+  void on_overrun(rt::OverrunPolicy) noexcept override {
+    hal_errors_.note("send_velocity", base_.send_velocity(hal::VelocityCommand{}));
+  }
+  const HalErrors& hal_errors() const { return hal_errors_; }
+
+ protected:
+  hal::VelocityCommand command_;
+
+ private:
+  hal::Base& base_;
+  HalErrors hal_errors_;
+};
+
 // The route follower: route hint in, velocity command out.
-class RouteFollowerStage final : public rt::Stage {
+class RouteFollowerStage final : public CommandStage {
  public:
   RouteFollowerStage(const SenseStage& sense, hal::Base& base, planning::RouteFollower& agent)
-      : sense_(sense), base_(base), agent_(agent) {}
+      : CommandStage(base), sense_(sense), agent_(agent) {}
   void run(const rt::TickInfo&) noexcept override { command_ = agent_.step(sense_.odometry()); }
-  void commit() noexcept override { base_.send_velocity(command_); }
-  void on_overrun(rt::OverrunPolicy) noexcept override { base_.send_velocity(hal::VelocityCommand{}); }
 
  private:
   const SenseStage& sense_;
-  hal::Base& base_;
   planning::RouteFollower& agent_;
-  hal::VelocityCommand command_;
 };
 
 // The AHead family: the hierarchical controller (publish contexts, select, execute).
-class HierarchicalStage final : public rt::Stage {
+class HierarchicalStage final : public CommandStage {
  public:
   HierarchicalStage(const SenseStage& sense, hal::Base& base, const perception::Perception& perception,
                     const planning::PraStage& pra, planning::HierarchicalController& controller, double dt_s)
-      : sense_(sense), base_(base), perception_(perception), pra_(pra), controller_(controller), dt_s_(dt_s) {}
+      : CommandStage(base), sense_(sense), perception_(perception), pra_(pra), controller_(controller), dt_s_(dt_s) {}
   void run(const rt::TickInfo&) noexcept override {
     const hal::OdometrySample& odometry = sense_.odometry();
     command_ = controller_.step(odometry.stamp_ns, dt_s_, odometry, perception_, &pra_.risk());
   }
-  void commit() noexcept override { base_.send_velocity(command_); }
-  void on_overrun(rt::OverrunPolicy) noexcept override { base_.send_velocity(hal::VelocityCommand{}); }
 
  private:
   const SenseStage& sense_;
-  hal::Base& base_;
   const perception::Perception& perception_;
   const planning::PraStage& pra_;
   planning::HierarchicalController& controller_;
   double dt_s_;
-  hal::VelocityCommand command_;
 };
 
 // The baselines: route guidance from the shared candidate paths (the offline Brain's
 // route progress, without risk), velocity sampling toward it.
-class SamplingStage final : public rt::Stage {
+class SamplingStage final : public CommandStage {
  public:
   SamplingStage(const SenseStage& sense, hal::Base& base, const hal::Mission& mission,
                 const perception::Perception& perception, const planning::SamplingPlanner& planner)
-      : sense_(sense), base_(base), mission_(mission), perception_(perception), planner_(planner) {}
+      : CommandStage(base), sense_(sense), mission_(mission), perception_(perception), planner_(planner) {}
   void run(const rt::TickInfo&) noexcept override {
     const hal::OdometrySample& odometry = sense_.odometry();
     const hal::Pose2D& pose = odometry.pose;
@@ -234,14 +264,11 @@ class SamplingStage final : public rt::Stage {
     }
     command_ = planner_.plan(odometry, guide, perception_.free_space(), perception_.detections(), perception_.sogm());
   }
-  void commit() noexcept override { base_.send_velocity(command_); }
-  void on_overrun(rt::OverrunPolicy) noexcept override { base_.send_velocity(hal::VelocityCommand{}); }
 
  private:
   static constexpr double kStopDistanceM = 1.0;  // as the Brain's STOP
   static constexpr double kLookaheadM = 1.0;
   const SenseStage& sense_;
-  hal::Base& base_;
   const hal::Mission& mission_;
   const perception::Perception& perception_;
   const planning::SamplingPlanner& planner_;
@@ -249,7 +276,6 @@ class SamplingStage final : public rt::Stage {
   planning::BrainMemory memory_;
   perception::CandidatePath guide_path_;
   bool has_guide_ = false;
-  hal::VelocityCommand command_;
 };
 
 }  // namespace
@@ -266,7 +292,7 @@ struct SimEpisode::Impl {
   std::unique_ptr<SimCameraStage> camera_stage;  // paced real time only
   std::unique_ptr<PerceptionInputStage> perception_input_stage;
   std::unique_ptr<planning::PraStage> pra_stage;
-  std::unique_ptr<rt::Stage> agent_stage;
+  std::unique_ptr<CommandStage> agent_stage;
   std::unique_ptr<planning::LlmBackend> backend;  // before the workers: they use it
   planning::PlannerWorkers workers;
   std::unique_ptr<planning::HierarchicalController> controller;
@@ -300,6 +326,10 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
   Impl& m = *impl_;
   m.options = options;
   m.log_source = options.agent + " " + episode.id;
+  rt::Status staged = rt::Status::ok();  // the first add_stage() failure, reported at the end
+  const auto add_stage = [&](const rt::StageSpec& spec, rt::Stage& stage) {
+    if (rt::Status s = m.executive.add_stage(spec, stage); !s && staged) staged = s;
+  };
   if (options.paced_real_time) m.options.worker_timing = rt::TimingMode::kRealTime;
   m.clock.set_paced(options.paced_real_time);
   if (rt::Status s = m.world.configure(options.sim, episode, options.seed); !s) {
@@ -309,16 +339,17 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
   if (rt::Status s = m.executive.configure(
           {.period_ns = options.sim.period_ns, .stage_timer = &m.stage_timer, .log = &m.log_ring});
       !s) {
+    if (error) *error = std::string("executive: ") + s.message();
     return s;
   }
   m.sim_stage = std::make_unique<SimStepStage>(m.world);
   m.sense_stage = std::make_unique<SenseStage>(m.world, m.world);
-  m.executive.add_stage(task_spec(Task::kSim), *m.sim_stage);
+  add_stage(task_spec(Task::kSim), *m.sim_stage);
   if (options.paced_real_time) {
     m.camera_stage = std::make_unique<SimCameraStage>(*m.sense_stage);
-    m.executive.add_stage({.name = "sim_camera"}, *m.camera_stage);
+    add_stage({.name = "sim_camera"}, *m.camera_stage);
   }
-  m.executive.add_stage(task_spec(Task::kSense), *m.sense_stage);
+  add_stage(task_spec(Task::kSense), *m.sense_stage);
 
   if (options.perception || agent.perception) {
     m.perception = std::make_unique<perception::Perception>();
@@ -329,14 +360,14 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
     input.name = "perception_input";
     input.budget_ns = 0;
     input.grouped = false;
-    m.executive.add_stage(input, *m.perception_input_stage);
-    m.executive.add_stage(task_spec(Task::kScan), m.perception->scan_stage());
-    m.executive.add_stage(task_spec(Task::kWaypoints), m.perception->waypoint_stage());
-    m.executive.add_stage(task_spec(Task::kTracking), m.perception->tracking_stage());
-    m.executive.add_stage(task_spec(Task::kForecast), m.perception->forecast_stage());
-    m.executive.add_stage(task_spec(Task::kMapping), m.perception->mapping_stage());
+    add_stage(input, *m.perception_input_stage);
+    add_stage(task_spec(Task::kScan), m.perception->scan_stage());
+    add_stage(task_spec(Task::kWaypoints), m.perception->waypoint_stage());
+    add_stage(task_spec(Task::kTracking), m.perception->tracking_stage());
+    add_stage(task_spec(Task::kForecast), m.perception->forecast_stage());
+    add_stage(task_spec(Task::kMapping), m.perception->mapping_stage());
     m.pra_stage = std::make_unique<planning::PraStage>(*m.perception, std::make_unique<planning::AnalyticPra>());
-    m.executive.add_stage(task_spec(Task::kPra), *m.pra_stage);
+    add_stage(task_spec(Task::kPra), *m.pra_stage);
   }
 
   if (agent.hierarchical) {
@@ -386,7 +417,11 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
     m.route_follower.reset(m.world.mission());
     m.agent_stage = std::make_unique<RouteFollowerStage>(*m.sense_stage, m.world, m.route_follower);
   }
-  m.executive.add_stage(task_spec(Task::kAgent), *m.agent_stage);
+  add_stage(task_spec(Task::kAgent), *m.agent_stage);
+  if (!staged) {
+    if (error) *error = std::string("stage table: ") + staged.message();
+    return staged;
+  }
   spdlog::debug("{}: set up, {} stages, backend {}, {}", m.log_source, m.executive.stage_count(), options.backend,
                 options.paced_real_time ? "paced real time" : "lockstep");
   return rt::Status::ok();
@@ -408,11 +443,11 @@ void log_requests(const std::string& source, const char* role, const planning::P
 
 }  // namespace
 
-void SimEpisode::start() {
+rt::Status SimEpisode::start() {
   Impl& m = *impl_;
   m.wall_start_ns = rt::monotonic_now_ns();
   m.log_drain.start(m.log_ring, m.log_source);  // before the RT setup: the drain stays SCHED_OTHER
-  m.executive.activate(m.options.rt_setup, &m.rt_report);
+  return m.executive.activate(m.options.rt_setup, &m.rt_report);
 }
 
 bool SimEpisode::step() { return !impl_->world.done() && impl_->executive.step(); }
@@ -420,7 +455,7 @@ bool SimEpisode::step() { return !impl_->world.done() && impl_->executive.step()
 EpisodeOutcome SimEpisode::finish() {
   Impl& m = *impl_;
   EpisodeOutcome out;
-  m.executive.deactivate();
+  if (rt::Status s = m.executive.deactivate(); !s) spdlog::warn("{}: finish(): {}", m.log_source, s.message());
   out.wall_s = rt::ns_to_s(rt::monotonic_now_ns() - m.wall_start_ns);
   out.ticks = m.executive.ticks_run();
   out.deadline_misses = m.executive.total_misses();
@@ -434,6 +469,12 @@ EpisodeOutcome SimEpisode::finish() {
   out.cerebellum_requests = m.workers.cerebellum_requests();
   log_requests(m.log_source, "Brain", out.brain_requests);
   log_requests(m.log_source, "Cerebellum", out.cerebellum_requests);
+  for (const HalErrors* e : {m.sense_stage ? &m.sense_stage->hal_errors() : nullptr,
+                              m.agent_stage ? &m.agent_stage->hal_errors() : nullptr}) {
+    if (e == nullptr || e->count == 0) continue;
+    out.hal_errors += e->count;
+    spdlog::warn("{}: {} {} calls failed; the first: {}", m.log_source, e->count, e->first_call, e->first_message);
+  }
   if (m.perception) {
     out.map_saved = m.perception->stop(m.options.save_map_path);
     out.perception = m.perception->counters();
@@ -442,7 +483,7 @@ EpisodeOutcome SimEpisode::finish() {
 }
 
 EpisodeOutcome SimEpisode::run() {
-  start();
+  if (rt::Status s = start(); !s) spdlog::error("{}: the loop did not start: {}", impl_->log_source, s.message());
   while (step()) {
   }
   return finish();

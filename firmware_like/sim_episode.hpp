@@ -74,6 +74,7 @@ struct EpisodeOutcome {
   perception::PerceptionCounters perception;
   planning::ControllerStats planner;  // the hierarchical agents
   planning::PlannerRequestStats brain_requests, cerebellum_requests;  // ... as the workers saw them
+  uint64_t hal_errors = 0;  // HAL calls that failed (odometry read, velocity command)
   bool map_saved = true;
   rt::RtSetupReport rt_setup;  // what start() achieved (when a setup was requested)
 };
@@ -87,9 +88,9 @@ class SimEpisode {
   rt::Status setup(const sim::Episode& episode, const EpisodeOptions& options, std::string* error = nullptr);
   // Runs the loop until the episode ends (STOP or the time limit): start(), step()
   // until it returns false, finish(). finish() logs what a user needs to see once, with
-  // counts (planner requests that failed and the first error).
+  // counts (planner requests that failed and the first error, HAL errors).
   EpisodeOutcome run();
-  void start();
+  rt::Status start();  // fails when set-up did not succeed
   bool step();  // one tick; false once the episode is over
   EpisodeOutcome finish();
 

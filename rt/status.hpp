@@ -1,5 +1,7 @@
 // Status: what run-time operations that can fail return (asserts are for invariants).
 // Trivially copyable and allocation-free so the real-time path can use it too.
+// [[nodiscard]]: every result is handled (an error reported, counted or acted on); where
+// ignoring one is provably right, a comment says why.
 #pragma once
 
 #include <cstdint>
@@ -16,7 +18,7 @@ enum class StatusCode : uint8_t {
   kDataError,        // malformed input (file, frame, answer)
 };
 
-class Status {
+class [[nodiscard]] Status {
  public:
   constexpr Status() = default;
   // message must have static storage duration (a string literal).

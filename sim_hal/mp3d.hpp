@@ -44,7 +44,7 @@ struct EpisodeRecord {
 };
 
 // Reads a whole episode file; false with a one-line error naming the file otherwise.
-bool read_episode_file(const std::string& path, std::vector<EpisodeRecord>& out, std::string& error);
+[[nodiscard]] bool read_episode_file(const std::string& path, std::vector<EpisodeRecord>& out, std::string& error);
 
 struct ScanViewpoint {
   std::string id;
@@ -75,9 +75,9 @@ class Mp3dDataset {
  public:
   Mp3dDataset(std::string data_dir, Mp3dWorldParams params);
   // Loads the HA-VLN annotations (needed for people); false with an error otherwise.
-  bool load_annotations(std::string& error);
+  [[nodiscard]] bool load_annotations(std::string& error);
   // Loads (and caches) a scan's connectivity graph.
-  bool scan_graph(const std::string& scan, const ScanGraph*& out, std::string& error);
+  [[nodiscard]] bool scan_graph(const std::string& scan, const ScanGraph*& out, std::string& error);
   // Builds the episode of one record (instruction 0). kExcluded: message says why.
   BuildOutcome build_episode(const EpisodeRecord& record, const std::string& source, Episode& out, std::string& message);
 

@@ -17,6 +17,6 @@ struct ScenarioInfo {
 
 const std::vector<ScenarioInfo>& builtin_scenarios();
 // false (and error set) for an unknown name.
-bool make_builtin_scenario(const std::string& name, Episode& out, std::string& error);
+[[nodiscard]] bool make_builtin_scenario(const std::string& name, Episode& out, std::string& error);
 
 }  // namespace ahead::sim

@@ -15,8 +15,8 @@
 namespace ahead::planning {
 
 // Parsers of the models' answers (tolerant of a ```json fence, strict about content).
-bool parse_brain_answer(const std::string& content, size_t options, BrainDecision& out, std::string& why);
-bool parse_cerebellum_answer(const std::string& content, Script& out, std::string& why);
+[[nodiscard]] bool parse_brain_answer(const std::string& content, size_t options, BrainDecision& out, std::string& why);
+[[nodiscard]] bool parse_cerebellum_answer(const std::string& content, Script& out, std::string& why);
 std::string brain_answer_schema(size_t options);
 std::string cerebellum_answer_schema();
 

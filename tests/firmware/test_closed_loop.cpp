@@ -71,7 +71,7 @@ TEST(ClosedLoop, AheadLoopAllocatesNothingAfterStart) {
   EpisodeOptions options;
   options.agent = "ahead";
   ASSERT_TRUE(run.setup(scenario("doorway"), options));
-  run.start();
+  ASSERT_TRUE(run.start());
   for (int i = 0; i < 20; ++i) run.step();  // warm-up
   test::start_counting_heap_ops();
   int ticks = 0;

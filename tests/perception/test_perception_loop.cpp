@@ -35,7 +35,7 @@ TEST(PerceptionLoop, TracksFollowThePeopleInSimulatedEpisodes) {
   for (const char* name : {"circle_crossing", "crossing_flow", "doorway", "standing_group"}) {
     firmware::SimEpisode run;
     ASSERT_TRUE(run.setup(scenario(name), with_perception()));
-    run.start();
+    ASSERT_TRUE(run.start());
     uint64_t tracks = 0, true_tracks = 0, visible_people = 0, found_people = 0;
     for (int tick = 0; run.step(); ++tick) {
       if (tick % 10 != 3 || tick < 20) continue;
@@ -89,7 +89,7 @@ TEST(PerceptionLoop, LoopThreadAllocatesNothingAfterStart) {
   if (!test::allocation_counting_supported()) GTEST_SKIP() << "allocation counting needs the plain allocator";
   firmware::SimEpisode run;
   ASSERT_TRUE(run.setup(scenario("dense_lobby"), with_perception()));
-  run.start();
+  ASSERT_TRUE(run.start());
   for (int i = 0; i < 20; ++i) run.step();  // warm-up
   test::start_counting_heap_ops();
   int ticks = 0;

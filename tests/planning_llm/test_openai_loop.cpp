@@ -251,7 +251,9 @@ LoopRun run_loop(const FakeChatServer& server, const sim::Episode& episode, cons
   const HierarchicalController* controller = run.controller();
   EXPECT_NE(controller, nullptr);
   if (controller == nullptr) return r;
-  run.start();
+  const bool started = static_cast<bool>(run.start());
+  EXPECT_TRUE(started);
+  if (!started) return r;
   for (int tick = 0; run.step(); ++tick) {
     if (tick == 20) ahead::test::start_counting_heap_ops();  // after the first round (and its plan)
     if (!controller->executor().active()) continue;

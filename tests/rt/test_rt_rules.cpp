@@ -121,16 +121,18 @@ LoopResult run_loop(Stage* extra_stage, uint64_t ticks) {
     SensorStage sensor(commands);
     SelectorStage selector(scripts);
     TelemetryStage telemetry_stage(telemetry);
-    exec.configure({.period_ns = 1 * kNsPerMs});
-    exec.add_stage({.name = "sensor", .budget_ns = 500 * kNsPerUs}, sensor);
-    exec.add_stage({.name = "selector", .budget_ns = 500 * kNsPerUs, .divisor = 2}, selector);
-    exec.add_stage({.name = "telemetry"}, telemetry_stage);
-    if (extra_stage) exec.add_stage({.name = "extra"}, *extra_stage);
+    Status s = exec.configure({.period_ns = 1 * kNsPerMs});
+    if (s) s = exec.add_stage({.name = "sensor", .budget_ns = 500 * kNsPerUs}, sensor);
+    if (s) s = exec.add_stage({.name = "selector", .budget_ns = 500 * kNsPerUs, .divisor = 2}, selector);
+    if (s) s = exec.add_stage({.name = "telemetry"}, telemetry_stage);
+    if (s && extra_stage) s = exec.add_stage({.name = "extra"}, *extra_stage);
     RtSetupRequest request;
     request.fifo_priority = 0;  // do not compete with the test runner
     request.lock_memory = false;
     RtSetupReport report;
-    exec.activate(&request, &report);
+    if (s) s = exec.activate(&request, &report);
+    EXPECT_TRUE(s) << s.message();
+    if (!s) return;
     exec.run_ticks(50);  // warm-up: first touches of code and data
     const long faults_before = thread_minor_page_faults();
     start_counting_heap_ops();
@@ -138,7 +140,7 @@ LoopResult run_loop(Stage* extra_stage, uint64_t ticks) {
     result.heap_ops = stop_counting_heap_ops();
     result.page_faults_after_warmup = thread_minor_page_faults() - faults_before;
     result.ticks = exec.ticks_run() - 50;
-    exec.deactivate();
+    EXPECT_TRUE(exec.deactivate());
   });
   loop.join();
   stop.store(true, std::memory_order_release);

@@ -67,10 +67,10 @@ TEST(SimWorld, DrivingIntoAWallForOneSecondCountsFourCollisions) {
   SimWorld world;
   ASSERT_TRUE(world.configure({}, e, 1));
   for (int i = 0; i < 20; ++i) {  // 1 s at 20 Hz, always pushing into the wall x = 4
-    world.send_velocity({.linear_mps = 0.3});
+    EXPECT_TRUE(world.send_velocity({.linear_mps = 0.3}));
     world.step();
   }
-  world.send_velocity({.stop_episode = true});
+  EXPECT_TRUE(world.send_velocity({.stop_episode = true}));
   const EpisodeMetrics m = world.metrics();
   EXPECT_TRUE(m.stopped);
   // The first 0.1 m of travel is free (clearance 0.15 m at the start), then every
@@ -140,12 +140,12 @@ TEST(SimWorld, RejectsNonFiniteCommandsAndStopsTheBase) {
   const Episode e = testing::room_episode(6, 6, {1.0, 3.0, 0.0}, Vec2(2.0, 3.0));
   SimWorld world;
   ASSERT_TRUE(world.configure({}, e, 1));
-  world.send_velocity({.linear_mps = 0.4});
+  EXPECT_TRUE(world.send_velocity({.linear_mps = 0.4}));
   for (int i = 0; i < 10; ++i) world.step();
   EXPECT_FALSE(world.send_velocity({.linear_mps = std::nan("")}));
   for (int i = 0; i < 20; ++i) world.step();
   hal::OdometrySample odom;
-  world.read_odometry(odom);
+  ASSERT_TRUE(world.read_odometry(odom));
   EXPECT_EQ(odom.linear_mps, 0.0);
 }
 

@@ -21,7 +21,7 @@ struct BenchEpisodeOptions {
 
 void add_bench_episode_options(CLI::App* cmd, BenchEpisodeOptions& o, int default_sample);
 // Loads and samples the episodes; false (message printed) on bad input or none left.
-bool load_bench_episodes(const BenchEpisodeOptions& o, const char* command, EpisodeSet& set);
+[[nodiscard]] bool load_bench_episodes(const BenchEpisodeOptions& o, const char* command, EpisodeSet& set);
 // A log line (info) per 10 % for long runs.
 void report_progress(size_t done, size_t total);
 

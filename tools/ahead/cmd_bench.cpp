@@ -66,6 +66,10 @@ int run_bench_executive(const ExecutiveOptions& o) {
                  o.period_ms * static_cast<double>(o.ticks) / 1000.0);
   }
   const firmware::ExecutiveBenchReport r = firmware::run_executive_bench(config);
+  if (r.error) {
+    std::fprintf(stderr, "ahead bench executive: %s\n", r.error);
+    return kExitBadInput;  // the executive refused the period or the stage
+  }
 
   std::printf("AHead executive bench: period %.3f ms, %llu ticks, synthetic load %.1f us, budget %.1f us\n",
               o.period_ms, static_cast<unsigned long long>(r.ticks), o.load_us, rt::ns_to_us(r.config.budget_ns));
@@ -124,6 +128,12 @@ struct SimBenchOptions {
   std::string json_path;
 };
 
+// The world or the simulated HAL refused a call: nothing to measure.
+int fail_sim(const std::string& message) {
+  std::fprintf(stderr, "ahead bench sim: %s\n", message.c_str());
+  return kExitFailure;
+}
+
 // The world whose episode has the most people (the heaviest case), plus data statistics.
 int run_bench_sim(const SimBenchOptions& o) {
   EpisodeSet set;
@@ -143,7 +153,7 @@ int run_bench_sim(const SimBenchOptions& o) {
   {
     sim::SimWorld probe;
     for (size_t i = 0; i < set.episodes.size(); ++i) {
-      probe.configure(config, set.episodes[i], 1);
+      if (rt::Status s = probe.configure(config, set.episodes[i], 1); !s) return fail_sim(set.episodes[i].id + ": " + s.message());
       areas.push_back(set.episodes[i].map->free_area_m2());
       people.push_back(static_cast<double>(probe.people().size()));
       if (people.back() > people[heaviest]) heaviest = i;
@@ -162,7 +172,7 @@ int run_bench_sim(const SimBenchOptions& o) {
 
   // 1. Panorama renders while the world moves.
   sim::SimWorld world;
-  world.configure(config, episode, 1);
+  if (rt::Status s = world.configure(config, episode, 1); !s) return fail_sim(s.message());
   hal::PanoramaFrame frame;
   frame.allocate(config.camera);
   rt::LatencyHistogram render_time, step_time;
@@ -170,12 +180,12 @@ int run_bench_sim(const SimBenchOptions& o) {
     world.step();
     world.step();  // one camera period
     const int64_t t0 = rt::monotonic_now_ns();
-    world.read_panorama(frame);
+    if (rt::Status s = world.read_panorama(frame); !s) return fail_sim(std::string("panorama: ") + s.message());
     render_time.record(rt::monotonic_now_ns() - t0);
   }
 
   // 2. Simulated seconds with the route follower driving: world steps + camera at its rate.
-  world.configure(config, episode, 2);
+  if (rt::Status s = world.configure(config, episode, 2); !s) return fail_sim(s.message());
   planning::RouteFollower follower;
   follower.reset(world.mission());
   const int64_t steps = static_cast<int64_t>(o.sim_seconds * 1e9 / static_cast<double>(config.period_ns));
@@ -184,16 +194,20 @@ int run_bench_sim(const SimBenchOptions& o) {
   for (int64_t i = 0; i < steps; ++i) {
     if (world.done()) {  // restart to keep the people count constant
       simulated_s += world.time_s();
-      world.configure(config, episode, 3 + static_cast<uint64_t>(i));
+      if (rt::Status s = world.configure(config, episode, 3 + static_cast<uint64_t>(i)); !s) return fail_sim(s.message());
       follower.reset(world.mission());
     }
     const int64_t t0 = rt::monotonic_now_ns();
     world.step();
     step_time.record(rt::monotonic_now_ns() - t0);
-    world.read_panorama(frame);
+    // The camera renders at its own rate: "no new panorama" on the steps in between.
+    if (rt::Status s = world.read_panorama(frame); !s && s.code() != rt::StatusCode::kUnavailable) {
+      return fail_sim(std::string("panorama: ") + s.message());
+    }
     hal::OdometrySample odometry;
-    world.read_odometry(odometry);
-    world.send_velocity(follower.step(odometry));
+    rt::Status s = world.read_odometry(odometry);
+    if (s) s = world.send_velocity(follower.step(odometry));
+    if (!s) return fail_sim(std::string("base: ") + s.message());
   }
   simulated_s += world.time_s();
   const double wall_s = rt::ns_to_s(rt::monotonic_now_ns() - wall0);

@@ -137,7 +137,7 @@ void evaluate_episode(const sim::Episode& episode, uint64_t seed, ForecastTotals
   std::vector<std::vector<sim::Vec2>> truth;  // per tick, per person
   std::vector<Snapshot> snapshots;
   const size_t snapshot_every = static_cast<size_t>(std::lround(0.5 / period_s));
-  run.start();
+  if (!run.start()) return;
   for (size_t tick = 0; run.step(); ++tick) {
     std::vector<sim::Vec2> now;
     for (const sim::PersonState& p : world.people()) now.push_back(p.position_m);
@@ -307,7 +307,10 @@ int run_bench_waypoints(const BenchEpisodeOptions& o) {
       world.teleport_robot({position.x(), position.y(), heading});
       world.step();
       world.step();  // a new panorama is due every other step
-      world.read_panorama(frame);
+      if (rt::Status s = world.read_panorama(frame); !s) {
+        std::fprintf(stderr, "ahead bench waypoints: panorama: %s\n", s.message());
+        return kExitFailure;
+      }
       scan.process(frame);
       rt::FixedVector<perception::Waypoint, kMaxPaths> waypoints;
       predictor.predict(scan, waypoints);

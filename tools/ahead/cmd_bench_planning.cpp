@@ -130,7 +130,7 @@ void evaluate_pra(const sim::Episode& episode, uint64_t seed, QualityTotals& tot
   };
   std::vector<std::vector<sim::Vec2>> truth;
   std::vector<Sample> samples;
-  run.start();
+  if (!run.start()) return;
   for (size_t tick = 0; run.step(); ++tick) {
     std::vector<sim::Vec2> now;
     for (const sim::PersonState& p : run.world().people()) now.push_back(p.position_m);

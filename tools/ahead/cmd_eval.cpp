@@ -265,12 +265,18 @@ int run_eval(const EvalOptions& o) {
       options.agent = agent;
       options.seed = rt::derive_seed(base.seed, e);
       firmware::SimEpisode run;
-      if (!run.setup(set.episodes[e], options)) continue;
+      std::string why;
+      if (rt::Status s = run.setup(set.episodes[e], options, &why); !s) {  // it ran before: not expected
+        spdlog::warn("ahead eval: no picture of {}'s worst episode: {}", agent, why.empty() ? s.message() : why);
+        continue;
+      }
       run.run();
       char title[160];
       std::snprintf(title, sizeof title, "%s  %s  collisions %d  NE %.1f m", agent.c_str(), set.episodes[e].id.c_str(),
                     (*w)["collisions"].get<int>(), (*w)["NE"].get<double>());
-      sim::write_episode_png(o.out_dir + "/worst_" + agent + ".png", run.world(), title, error);
+      if (!sim::write_episode_png(o.out_dir + "/worst_" + agent + ".png", run.world(), title, error)) {
+        spdlog::warn("ahead eval: {}", error);  // the results are written; a missing picture is not fatal
+      }
     }
   }
   std::ifstream table(o.out_dir + "/table.md");

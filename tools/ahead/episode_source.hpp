@@ -25,7 +25,7 @@ struct EpisodeSet {
 
 // Loads every episode of the spec, or only `only_index` (file record index) if >= 0.
 // false with a one-line error (naming the file) on bad input.
-bool load_episode_set(const std::string& spec, const std::string& data_dir, int only_index, EpisodeSet& out,
+[[nodiscard]] bool load_episode_set(const std::string& spec, const std::string& data_dir, int only_index, EpisodeSet& out,
                       std::string& error, const sim::Mp3dWorldParams& world = {});
 
 // Keeps n episodes drawn with the seed (a seeded shuffle, then file order restored);

@@ -10,8 +10,8 @@ namespace ahead::cli {
 
 // Writes content to path via a temporary file and rename(); on failure returns false
 // and sets error to a one-line message naming the file.
-bool write_file_atomically(const std::string& path, std::string_view content, std::string& error);
-bool write_json_file(const std::string& path, const nlohmann::json& value, std::string& error);
+[[nodiscard]] bool write_file_atomically(const std::string& path, std::string_view content, std::string& error);
+[[nodiscard]] bool write_json_file(const std::string& path, const nlohmann::json& value, std::string& error);
 
 // Exit codes of every subcommand.
 inline constexpr int kExitOk = 0;

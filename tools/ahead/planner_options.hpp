@@ -23,6 +23,6 @@ struct PlannerCliOptions {
 
 void add_planner_options(CLI::App* cmd, PlannerCliOptions& o);
 // Fills the episode options; false with a one-line error for bad values.
-bool apply_planner_options(const PlannerCliOptions& o, firmware::EpisodeOptions& out, std::string& error);
+[[nodiscard]] bool apply_planner_options(const PlannerCliOptions& o, firmware::EpisodeOptions& out, std::string& error);
 
 }  // namespace ahead::cli
