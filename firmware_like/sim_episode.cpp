@@ -4,6 +4,9 @@
 #include <cmath>
 #include <utility>
 
+#include <spdlog/spdlog.h>
+
+#include "firmware_like/log_drain.hpp"
 #include "firmware_like/task_table.hpp"
 #include "hal/sensors.hpp"
 #include "planning/llm/llm_policies.hpp"
@@ -86,6 +89,21 @@ class SimStepStage final : public rt::Stage {
   uint64_t next_tick_ = 0;
 };
 
+// HAL calls of a stage that failed: counted, the first one's call and (static) message
+// kept for the report at the end of the episode (logged once, with the count).
+struct HalErrors {
+  uint64_t count = 0;
+  const char* first_call = nullptr;
+  const char* first_message = nullptr;
+  void note(const char* call, const rt::Status& status) noexcept {
+    if (status) return;
+    if (count++ == 0) {
+      first_call = call;
+      first_message = status.message();
+    }
+  }
+};
+
 // Reads the HAL: odometry every tick, the newest panorama when the camera has one
 // (double-buffered so perception always sees a complete frame).
 class SenseStage final : public rt::Stage {
@@ -95,16 +113,19 @@ class SenseStage final : public rt::Stage {
     frames_[1].allocate(sensors.camera_spec());
   }
   void run(const rt::TickInfo&) noexcept override {
-    base_.read_odometry(odometry_);
+    // On failure the previous sample stays (its stamp tells the consumers its age).
+    hal_errors_.note("read_odometry", base_.read_odometry(odometry_));
     if (!separate_capture_) capture();
   }
   // The panorama read: on the simulated HAL this renders the frame (simulator work).
+  // Not ready (no new frame) is the usual case between camera frames, not an error.
   void capture() noexcept {
     if (sensors_.read_panorama(frames_[1 - newest_])) newest_ = 1 - newest_;
   }
   void set_separate_capture(bool separate) noexcept { separate_capture_ = separate; }
   const hal::OdometrySample& odometry() const { return odometry_; }
   const hal::PanoramaFrame& newest() const { return frames_[newest_]; }
+  const HalErrors& hal_errors() const { return hal_errors_; }
 
  private:
   hal::Sensors& sensors_;
@@ -113,6 +134,7 @@ class SenseStage final : public rt::Stage {
   int newest_ = 0;
   hal::OdometrySample odometry_;
   bool separate_capture_ = false;
+  HalErrors hal_errors_;
 };
 
 // Paced real time: the simulated camera renders in its own stage without a budget, like
@@ -144,54 +166,65 @@ class PerceptionInputStage final : public rt::Stage {
   uint64_t last_sequence_ = 0;
 };
 
+// An agent stage: run() computes command_; within budget it goes to the base, past the
+// budget the base gets a stop instead. A refused command is counted.
+class CommandStage : public rt::Stage {
+ public:
+  explicit CommandStage(hal::Base& base) : base_(base) {}
+  void commit() noexcept override { hal_errors_.note("send_velocity", base_.send_velocity(command_)); }
+  void on_overrun(rt::OverrunPolicy) noexcept override {
+    hal_errors_.note("send_velocity", base_.send_velocity(hal::VelocityCommand{}));
+  }
+  const HalErrors& hal_errors() const { return hal_errors_; }
+
+ protected:
+  hal::VelocityCommand command_;
+
+ private:
+  hal::Base& base_;
+  HalErrors hal_errors_;
+};
+
 // The route follower: route hint in, velocity command out.
-class RouteFollowerStage final : public rt::Stage {
+class RouteFollowerStage final : public CommandStage {
  public:
   RouteFollowerStage(const SenseStage& sense, hal::Base& base, planning::RouteFollower& agent)
-      : sense_(sense), base_(base), agent_(agent) {}
+      : CommandStage(base), sense_(sense), agent_(agent) {}
   void run(const rt::TickInfo&) noexcept override { command_ = agent_.step(sense_.odometry()); }
-  void commit() noexcept override { base_.send_velocity(command_); }
-  void on_overrun(rt::OverrunPolicy) noexcept override { base_.send_velocity(hal::VelocityCommand{}); }
 
  private:
   const SenseStage& sense_;
-  hal::Base& base_;
   planning::RouteFollower& agent_;
-  hal::VelocityCommand command_;
 };
 
 // The AHead family: the hierarchical controller (publish contexts, select, execute).
-class HierarchicalStage final : public rt::Stage {
+class HierarchicalStage final : public CommandStage {
  public:
   HierarchicalStage(const SenseStage& sense, hal::Base& base, const perception::Perception& perception,
                     const planning::PraStage& pra, planning::HierarchicalController& controller, double dt_s)
-      : sense_(sense), base_(base), perception_(perception), pra_(pra), controller_(controller), dt_s_(dt_s) {}
+      : CommandStage(base), sense_(sense), perception_(perception), pra_(pra), controller_(controller), dt_s_(dt_s) {}
   void run(const rt::TickInfo&) noexcept override {
     const hal::OdometrySample& odometry = sense_.odometry();
     command_ = controller_.step(odometry.stamp_ns, dt_s_, odometry, perception_, &pra_.risk());
   }
-  void commit() noexcept override { base_.send_velocity(command_); }
-  void on_overrun(rt::OverrunPolicy) noexcept override { base_.send_velocity(hal::VelocityCommand{}); }
 
  private:
   const SenseStage& sense_;
-  hal::Base& base_;
   const perception::Perception& perception_;
   const planning::PraStage& pra_;
   planning::HierarchicalController& controller_;
   double dt_s_;
-  hal::VelocityCommand command_;
 };
 
 // The baselines: route guidance from the shared candidate paths (the offline Brain's
 // route progress, without risk), velocity sampling toward it.
-class SamplingStage final : public rt::Stage {
+class SamplingStage final : public CommandStage {
  public:
   SamplingStage(const SenseStage& sense, hal::Base& base, const hal::Mission& mission,
                 const perception::Perception& perception, const planning::SamplingPlanner& planner,
                 const GuidanceParams& guidance, const planning::OfflineBrainParams& brain)
-      : sense_(sense), base_(base), mission_(mission), perception_(perception), planner_(planner), guidance_(guidance),
-        brain_(brain) {}
+      : CommandStage(base), sense_(sense), mission_(mission), perception_(perception), planner_(planner),
+        guidance_(guidance), brain_(brain) {}
   void run(const rt::TickInfo&) noexcept override {
     const hal::OdometrySample& odometry = sense_.odometry();
     const hal::Pose2D& pose = odometry.pose;
@@ -233,12 +266,9 @@ class SamplingStage final : public rt::Stage {
     }
     command_ = planner_.plan(odometry, guide, perception_.free_space(), perception_.detections(), perception_.sogm());
   }
-  void commit() noexcept override { base_.send_velocity(command_); }
-  void on_overrun(rt::OverrunPolicy) noexcept override { base_.send_velocity(hal::VelocityCommand{}); }
 
  private:
   const SenseStage& sense_;
-  hal::Base& base_;
   const hal::Mission& mission_;
   const perception::Perception& perception_;
   const planning::SamplingPlanner& planner_;
@@ -247,7 +277,6 @@ class SamplingStage final : public rt::Stage {
   planning::BrainMemory memory_;
   perception::CandidatePath guide_path_;
   bool has_guide_ = false;
-  hal::VelocityCommand command_;
 };
 
 }  // namespace
@@ -264,7 +293,7 @@ struct SimEpisode::Impl {
   std::unique_ptr<SimCameraStage> camera_stage;  // paced real time only
   std::unique_ptr<PerceptionInputStage> perception_input_stage;
   std::unique_ptr<planning::PraStage> pra_stage;
-  std::unique_ptr<rt::Stage> agent_stage;
+  std::unique_ptr<CommandStage> agent_stage;
   std::unique_ptr<planning::LlmBackend> backend;  // before the workers: they use it
   planning::PlannerWorkers workers;
   std::unique_ptr<planning::HierarchicalController> controller;
@@ -272,6 +301,9 @@ struct SimEpisode::Impl {
   EpisodeOptions options;
   int64_t wall_start_ns = 0;
   rt::RtSetupReport rt_report;
+  rt::LogRing log_ring;  // the loop's log (executive, controller), drained by log_drain
+  LogDrain log_drain;
+  std::string log_source;  // "<agent> <episode id>": the prefix of this episode's log lines
 };
 
 SimEpisode::SimEpisode() : impl_(std::make_unique<Impl>()) {}
@@ -296,23 +328,31 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
   m.options = options;
   resolve_shared(m.options.params);
   const Parameters& params = m.options.params;
+  m.log_source = options.agent + " " + episode.id;
+  rt::Status staged = rt::Status::ok();  // the first add_stage() failure, reported at the end
+  const auto add_stage = [&](const rt::StageSpec& spec, rt::Stage& stage) {
+    if (rt::Status s = m.executive.add_stage(spec, stage); !s && staged) staged = s;
+  };
   if (options.paced_real_time) m.options.worker_timing = rt::TimingMode::kRealTime;
   m.clock.set_paced(options.paced_real_time);
   if (rt::Status s = m.world.configure(params.sim, episode, options.seed); !s) {
     if (error) *error = s.message();
     return s;
   }
-  if (rt::Status s = m.executive.configure({.period_ns = params.sim.period_ns, .stage_timer = &m.stage_timer}); !s) {
+  if (rt::Status s = m.executive.configure(
+          {.period_ns = params.sim.period_ns, .stage_timer = &m.stage_timer, .log = &m.log_ring});
+      !s) {
+    if (error) *error = std::string("executive: ") + s.message();
     return s;
   }
   m.sim_stage = std::make_unique<SimStepStage>(m.world);
   m.sense_stage = std::make_unique<SenseStage>(m.world, m.world);
-  m.executive.add_stage(task_spec(Task::kSim), *m.sim_stage);
+  add_stage(task_spec(Task::kSim), *m.sim_stage);
   if (options.paced_real_time) {
     m.camera_stage = std::make_unique<SimCameraStage>(*m.sense_stage);
-    m.executive.add_stage({.name = "sim_camera"}, *m.camera_stage);
+    add_stage({.name = "sim_camera"}, *m.camera_stage);
   }
-  m.executive.add_stage(task_spec(Task::kSense), *m.sense_stage);
+  add_stage(task_spec(Task::kSense), *m.sense_stage);
 
   if (options.perception || agent.perception) {
     m.perception = std::make_unique<perception::Perception>();
@@ -323,15 +363,15 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
     input.name = "perception_input";
     input.budget_ns = 0;
     input.grouped = false;
-    m.executive.add_stage(input, *m.perception_input_stage);
-    m.executive.add_stage(task_spec(Task::kScan), m.perception->scan_stage());
-    m.executive.add_stage(task_spec(Task::kWaypoints), m.perception->waypoint_stage());
-    m.executive.add_stage(task_spec(Task::kTracking), m.perception->tracking_stage());
-    m.executive.add_stage(task_spec(Task::kForecast), m.perception->forecast_stage());
-    m.executive.add_stage(task_spec(Task::kMapping), m.perception->mapping_stage());
+    add_stage(input, *m.perception_input_stage);
+    add_stage(task_spec(Task::kScan), m.perception->scan_stage());
+    add_stage(task_spec(Task::kWaypoints), m.perception->waypoint_stage());
+    add_stage(task_spec(Task::kTracking), m.perception->tracking_stage());
+    add_stage(task_spec(Task::kForecast), m.perception->forecast_stage());
+    add_stage(task_spec(Task::kMapping), m.perception->mapping_stage());
     m.pra_stage = std::make_unique<planning::PraStage>(*m.perception, std::make_unique<planning::AnalyticPra>(params.pra),
                                                       params.pra, params.risk_compiler);
-    m.executive.add_stage(task_spec(Task::kPra), *m.pra_stage);
+    add_stage(task_spec(Task::kPra), *m.pra_stage);
   }
 
   if (agent.hierarchical) {
@@ -371,6 +411,7 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
     controller.risk_available = agent.pra;
     m.controller = std::make_unique<planning::HierarchicalController>(m.workers, controller, m.world.limits());
     m.controller->reset(m.world.mission());
+    m.controller->set_log(&m.log_ring);
     m.agent_stage = std::make_unique<HierarchicalStage>(*m.sense_stage, m.world, *m.perception, *m.pra_stage,
                                                         *m.controller, static_cast<double>(params.sim.period_ns) * 1e-9);
   } else if (agent.sampling) {
@@ -384,13 +425,37 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
     m.route_follower.reset(m.world.mission());
     m.agent_stage = std::make_unique<RouteFollowerStage>(*m.sense_stage, m.world, m.route_follower);
   }
-  m.executive.add_stage(task_spec(Task::kAgent), *m.agent_stage);
+  add_stage(task_spec(Task::kAgent), *m.agent_stage);
+  if (!staged) {
+    if (error) *error = std::string("stage table: ") + staged.message();
+    return staged;
+  }
+  spdlog::debug("{}: set up, {} stages, backend {}, {}", m.log_source, m.executive.stage_count(), params.backend,
+                options.paced_real_time ? "paced real time" : "lockstep");
   return rt::Status::ok();
 }
 
-void SimEpisode::start() {
-  impl_->wall_start_ns = rt::monotonic_now_ns();
-  impl_->executive.activate(impl_->options.rt_setup, &impl_->rt_report);
+namespace {
+
+// What a user must see, once per episode with counts: every request of a role failing
+// is a warning, some failing is information; with the first failure's detail.
+void log_requests(const std::string& source, const char* role, const planning::PlannerRequestStats& r) {
+  if (r.failures == 0) return;
+  if (r.failures == r.requests) {
+    spdlog::warn("{}: every {} request failed ({} of {}); the first: {}", source, role, r.failures, r.requests,
+                 r.first_error);
+  } else {
+    spdlog::info("{}: {} of {} {} requests failed; the first: {}", source, r.failures, r.requests, role, r.first_error);
+  }
+}
+
+}  // namespace
+
+rt::Status SimEpisode::start() {
+  Impl& m = *impl_;
+  m.wall_start_ns = rt::monotonic_now_ns();
+  m.log_drain.start(m.log_ring, m.log_source);  // before the RT setup: the drain stays SCHED_OTHER
+  return m.executive.activate(m.options.rt_setup, &m.rt_report);
 }
 
 bool SimEpisode::step() { return !impl_->world.done() && impl_->executive.step(); }
@@ -398,7 +463,7 @@ bool SimEpisode::step() { return !impl_->world.done() && impl_->executive.step()
 EpisodeOutcome SimEpisode::finish() {
   Impl& m = *impl_;
   EpisodeOutcome out;
-  m.executive.deactivate();
+  if (rt::Status s = m.executive.deactivate(); !s) spdlog::warn("{}: finish(): {}", m.log_source, s.message());
   out.wall_s = rt::ns_to_s(rt::monotonic_now_ns() - m.wall_start_ns);
   out.ticks = m.executive.ticks_run();
   out.deadline_misses = m.executive.total_misses();
@@ -406,7 +471,18 @@ EpisodeOutcome SimEpisode::finish() {
   out.metrics = m.world.metrics();
   out.rt_setup = m.rt_report;
   m.workers.stop();
+  m.log_drain.stop();
   if (m.controller) out.planner = m.controller->stats();
+  out.brain_requests = m.workers.brain_requests();
+  out.cerebellum_requests = m.workers.cerebellum_requests();
+  log_requests(m.log_source, "Brain", out.brain_requests);
+  log_requests(m.log_source, "Cerebellum", out.cerebellum_requests);
+  for (const HalErrors* e : {m.sense_stage ? &m.sense_stage->hal_errors() : nullptr,
+                              m.agent_stage ? &m.agent_stage->hal_errors() : nullptr}) {
+    if (e == nullptr || e->count == 0) continue;
+    out.hal_errors += e->count;
+    spdlog::warn("{}: {} {} calls failed; the first: {}", m.log_source, e->count, e->first_call, e->first_message);
+  }
   if (m.perception) {
     out.map_saved = m.perception->stop(m.options.save_map_path);
     out.perception = m.perception->counters();
@@ -415,7 +491,7 @@ EpisodeOutcome SimEpisode::finish() {
 }
 
 EpisodeOutcome SimEpisode::run() {
-  start();
+  if (rt::Status s = start(); !s) spdlog::error("{}: the loop did not start: {}", impl_->log_source, s.message());
   while (step()) {
   }
   return finish();

@@ -15,8 +15,8 @@
 namespace ahead::planning {
 
 // Parsers of the models' answers (tolerant of a ```json fence, strict about content).
-bool parse_brain_answer(const std::string& content, size_t options, BrainDecision& out, std::string& why);
-bool parse_cerebellum_answer(const std::string& content, Script& out, std::string& why);
+[[nodiscard]] bool parse_brain_answer(const std::string& content, size_t options, BrainDecision& out, std::string& why);
+[[nodiscard]] bool parse_cerebellum_answer(const std::string& content, Script& out, std::string& why);
 std::string brain_answer_schema(size_t options);
 std::string cerebellum_answer_schema();
 
@@ -28,7 +28,9 @@ class LlmBrainPolicy final : public BrainPolicy {
       : backend_(backend), history_budget_chars_(4 * history_budget_tokens), subgoal_reached_m_(subgoal_reached_m) {}
   void reset(const hal::Mission& mission) override;
   PlannerStatus decide(const DecisionContext& context, BrainDecision& out) override;
-  std::string last_error() const;  // for reports (copied under no lock: call after stop)
+  // "<llm error>: <detail>" or "invalid answer: <why>"; on the worker thread after
+  // decide(), or after the workers stopped.
+  std::string last_error() const override;
 
  private:
   void remember(const std::string& entry);
@@ -46,9 +48,11 @@ class LlmCerebellumPolicy final : public CerebellumPolicy {
  public:
   explicit LlmCerebellumPolicy(LlmBackend& backend) : backend_(backend) {}
   PlannerStatus write(const CerebellumRequest& request, Script& out) override;
+  std::string last_error() const override;  // as LlmBrainPolicy's
 
  private:
   LlmBackend& backend_;
+  std::string last_error_;
 };
 
 }  // namespace ahead::planning

@@ -7,3 +7,8 @@ ahead_add_test(config_tests
   SOURCES test_config.cpp
   LIBS ahead_firmware
   LABELS unit)
+
+ahead_add_test(log_drain_tests
+  SOURCES test_log_drain.cpp
+  LIBS ahead_firmware spdlog::spdlog
+  LABELS unit)

@@ -18,6 +18,8 @@
 #include <thread>
 #include <vector>
 
+#include <spdlog/spdlog.h>
+
 #include "firmware_like/sim_episode.hpp"
 #include "rt/clock.hpp"
 #include "rt/random.hpp"
@@ -207,9 +209,9 @@ int run_eval(const EvalOptions& o) {
     if (static_cast<int>(e % static_cast<size_t>(shard_count)) != shard_index) continue;
     for (const std::string& a : agents) tasks.push_back({e, a});
   }
-  std::fprintf(stderr, "ahead eval: %zu episodes (of %zu loaded; %d records, %d excluded) x %zu agents = %zu runs, %d jobs%s\n",
+  spdlog::info("ahead eval: {} episodes (of {} loaded; {} records, {} excluded) x {} agents = {} runs, {} jobs{}",
                tasks.size() / agents.size(), loaded, set.records, set.excluded, agents.size(), tasks.size(), o.jobs,
-               o.shard.empty() ? "" : (", shard " + o.shard).c_str());
+               o.shard.empty() ? "" : ", shard " + o.shard);
 
   std::vector<nlohmann::json> records(tasks.size());
   std::vector<double> sim_s(tasks.size(), 0.0), wall_s(tasks.size(), 0.0);
@@ -275,12 +277,18 @@ int run_eval(const EvalOptions& o) {
       options.agent = agent;
       options.seed = rt::derive_seed(base.seed, e);
       firmware::SimEpisode run;
-      if (!run.setup(set.episodes[e], options)) continue;
+      std::string why;
+      if (rt::Status s = run.setup(set.episodes[e], options, &why); !s) {  // it ran before: not expected
+        spdlog::warn("ahead eval: no picture of {}'s worst episode: {}", agent, why.empty() ? s.message() : why);
+        continue;
+      }
       run.run();
       char title[160];
       std::snprintf(title, sizeof title, "%s  %s  collisions %d  NE %.1f m", agent.c_str(), set.episodes[e].id.c_str(),
                     (*w)["collisions"].get<int>(), (*w)["NE"].get<double>());
-      sim::write_episode_png(o.out_dir + "/worst_" + agent + ".png", run.world(), title, error);
+      if (!sim::write_episode_png(o.out_dir + "/worst_" + agent + ".png", run.world(), title, error)) {
+        spdlog::warn("ahead eval: {}", error);  // the results are written; a missing picture is not fatal
+      }
     }
   }
   std::ifstream table(o.out_dir + "/table.md");
