@@ -1,5 +1,5 @@
 # The `ahead` command line (build/bin/ahead).
-find_package(CLI11 CONFIG QUIET)
+find_package(CLI11 2 CONFIG REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 
 get_filename_component(AHEAD_DEFAULT_DATA_DIR ${CMAKE_SOURCE_DIR}/../shared/data ABSOLUTE)
@@ -8,7 +8,7 @@ configure_file(ahead/version.hpp.in ${CMAKE_BINARY_DIR}/generated/ahead/version.
 add_library(ahead_cli_support STATIC ahead/output.cpp ahead/report.cpp ahead/episode_source.cpp ahead/bench_common.cpp
   ahead/planner_options.cpp ahead/eval_report.cpp)
 target_include_directories(ahead_cli_support PRIVATE ${CMAKE_BINARY_DIR}/generated)
-target_link_libraries(ahead_cli_support PUBLIC nlohmann_json::nlohmann_json ahead_sim_hal ahead_firmware opencv_imgcodecs PRIVATE ahead_warnings)
+target_link_libraries(ahead_cli_support PUBLIC CLI11::CLI11 nlohmann_json::nlohmann_json ahead_sim_hal ahead_firmware opencv_imgcodecs PRIVATE ahead_warnings)
 
 add_executable(ahead
   ahead/main.cpp
@@ -18,4 +18,4 @@ add_executable(ahead
   ahead/cmd_episode.cpp
   ahead/cmd_eval.cpp)
 target_include_directories(ahead PRIVATE ${CMAKE_BINARY_DIR}/generated)
-target_link_libraries(ahead PRIVATE ahead_firmware ahead_cli_support ahead_warnings)
+target_link_libraries(ahead PRIVATE CLI11::CLI11 ahead_firmware ahead_cli_support ahead_warnings)
