@@ -5,6 +5,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <numbers>
 
 #include <opencv2/core.hpp>
 
@@ -20,11 +21,11 @@ struct CameraSpec {
   int views = 12;
   int width_px = 64;
   int height_px = 64;
-  double hfov_rad = M_PI / 2;            // 90 deg
-  double view_spacing_rad = M_PI / 6;    // 30 deg
+  double hfov_rad = std::numbers::pi / 2;          // 90 deg
+  double view_spacing_rad = std::numbers::pi / 6;  // 30 deg
   double camera_height_m = 1.5;
-  double min_depth_m = 0.1;              // closer returns read as 0 (no data)
-  double max_depth_m = 10.0;             // farther returns read as 0 (no data)
+  double min_depth_m = 0.1;                        // closer returns read as 0 (no data)
+  double max_depth_m = 10.0;                       // farther returns read as 0 (no data)
 
   double focal_px() const { return 0.5 * width_px / std::tan(0.5 * hfov_rad); }
   double center_x_px() const { return 0.5 * width_px; }

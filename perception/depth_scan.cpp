@@ -3,10 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <numbers>
 
 namespace ahead::perception {
 namespace {
-constexpr double kBinRad = 2.0 * M_PI / kHeatAngleBins;
+constexpr double kBinRad = 2.0 * std::numbers::pi / kHeatAngleBins;
 }
 
 void DepthScan::configure(const hal::CameraSpec& camera, const DepthScanParams& params) {

@@ -2,12 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 #include "hal/types.hpp"
 
 namespace ahead::perception {
 namespace {
-constexpr double kBinRad = 2.0 * M_PI / kHeatAngleBins;
+constexpr double kBinRad = 2.0 * std::numbers::pi / kHeatAngleBins;
 constexpr double kDistanceStepM = (kHeatMaxDistanceM - kHeatMinDistanceM) / (kHeatDistanceBins - 1);
 constexpr int kViewWindowBins = 1;  // +-3 deg
 }  // namespace
@@ -19,7 +20,7 @@ void WaypointPredictor::describe(double bearing_rad, double distance_m, double b
                                  rt::FixedString<63>& out) noexcept {
   static const char* const kSectors[] = {"forward",      "forward-left", "left",  "back-left",
                                          "back",         "back-right",   "right", "forward-right"};
-  double deg = bearing_rad * 180.0 / M_PI;
+  double deg = bearing_rad * 180.0 / std::numbers::pi;
   if (deg < 0) deg += 360.0;
   const size_t sector = static_cast<size_t>(std::lround(deg / 45.0)) % 8;
   const char* what = open_width_deg < 30.0 ? "into a narrow passage"
@@ -46,7 +47,7 @@ size_t WaypointPredictor::predict(const DepthScan& scan, rt::FixedVector<Waypoin
                                           kHeatAngleBins]);
     }
     view = std::min(view, params_.openness_range_m);
-    const double ahead = 1.0 - params_.forward_bias * std::abs(bin_angle_rad(i)) / M_PI;
+    const double ahead = 1.0 - params_.forward_bias * std::abs(bin_angle_rad(i)) / std::numbers::pi;
     // Navigable cells of this bearing, and the farthest one: the heat peaks there (up to
     // the preferred distance), so an opening seen only up to its entrance still counts.
     std::array<bool, kHeatDistanceBins> navigable{};
@@ -75,7 +76,7 @@ size_t WaypointPredictor::predict(const DepthScan& scan, rt::FixedVector<Waypoin
     }
   }
   // Greedy non-maximum suppression.
-  const int window_a = static_cast<int>(std::lround(params_.nms_angle_deg * M_PI / 180.0 / kBinRad));
+  const int window_a = static_cast<int>(std::lround(params_.nms_angle_deg * std::numbers::pi / 180.0 / kBinRad));
   const int window_d = static_cast<int>(std::lround(params_.nms_distance_m / kDistanceStepM));
   while (!out.full()) {
     size_t best_i = 0, best_j = 0;

@@ -12,6 +12,7 @@
 #pragma once
 
 #include <cstdint>
+#include <numbers>
 
 #include "hal/mission.hpp"
 #include "perception/pipeline.hpp"
@@ -31,7 +32,7 @@ struct ControllerParams {
   double subgoal_trigger_m = 1.0;
   int64_t max_plan_age_ns = 12'000'000'000;     // an older plan is no longer valid
   int64_t fallback_stop_after_ns = 10'000'000'000;  // WAIT this long in fallback, then STOP
-  double switch_angle_rad = M_PI / 4;           // a new choice this different is a Brain switch
+  double switch_angle_rad = std::numbers::pi / 4;  // a new choice this different is a Brain switch
   bool use_cerebellum = true;
   bool risk_available = true;
   ExecutorParams executor;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 namespace ahead::planning {
 namespace {
@@ -19,7 +20,7 @@ void MotionExecutor::start(const Script& script, const hal::Pose2D& origin, cons
       pose.x_m += p.value * std::cos(pose.yaw_rad);
       pose.y_m += p.value * std::sin(pose.yaw_rad);
     } else if (p.action == Action::kTurnLeft || p.action == Action::kTurnRight) {
-      pose.yaw_rad = hal::wrap_angle(pose.yaw_rad + (p.action == Action::kTurnLeft ? 1 : -1) * p.value * M_PI / 180.0);
+      pose.yaw_rad = hal::wrap_angle(pose.yaw_rad + (p.action == Action::kTurnLeft ? 1 : -1) * p.value * std::numbers::pi / 180.0);
     }
     targets_[i] = pose;
   }
@@ -32,7 +33,7 @@ double MotionExecutor::nominal_s(const Primitive& p) const noexcept {
   switch (p.action) {
     case Action::kForward: return p.value / params_.cruise_mps;
     case Action::kTurnLeft:
-    case Action::kTurnRight: return p.value * M_PI / 180.0 / params_.turn_radps;
+    case Action::kTurnRight: return p.value * std::numbers::pi / 180.0 / params_.turn_radps;
     case Action::kWait: return p.value;
     case Action::kStop: return 0.0;
   }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 namespace ahead::planning {
 
@@ -176,10 +177,10 @@ Script OfflineCerebellum::write(const DecisionContext& ctx, size_t option) const
     // The leg is driven along the heading rounded to 15 deg: every keypoint it passes
     // (and its end) must stay within leg_tolerance_m of that quantised line.
     auto quantised_heading = [&](const perception::Point2& end) {
-      const double turn = hal::wrap_angle(std::atan2(end.y_m - y, end.x_m - x) - heading) * 180.0 / M_PI;
+      const double turn = hal::wrap_angle(std::atan2(end.y_m - y, end.x_m - x) - heading) * 180.0 / std::numbers::pi;
       if (std::abs(turn) < p.min_turn_deg) return heading;
       const double steps = std::clamp(std::round(std::abs(turn) / ActionSpace::kTurnStepDeg), 1.0, 12.0);
-      return hal::wrap_angle(heading + (turn > 0 ? 1 : -1) * steps * ActionSpace::kTurnStepDeg * M_PI / 180.0);
+      return hal::wrap_angle(heading + (turn > 0 ? 1 : -1) * steps * ActionSpace::kTurnStepDeg * std::numbers::pi / 180.0);
     };
     size_t far = l;
     for (size_t m = l + 1; m < kKeypoints; ++m) {
@@ -198,13 +199,13 @@ Script OfflineCerebellum::write(const DecisionContext& ctx, size_t option) const
     const double dx = kp.x_m - x, dy = kp.y_m - y;
     const double distance = std::hypot(dx, dy);
     if (distance < 0.125) continue;  // closer than half a forward step
-    const double turn_deg = hal::wrap_angle(std::atan2(dy, dx) - heading) * 180.0 / M_PI;
+    const double turn_deg = hal::wrap_angle(std::atan2(dy, dx) - heading) * 180.0 / std::numbers::pi;
     if (std::abs(turn_deg) >= p.min_turn_deg) {
       const double steps = std::clamp(std::round(std::abs(turn_deg) / ActionSpace::kTurnStepDeg), 1.0, 12.0);
       const double deg = steps * ActionSpace::kTurnStepDeg;
       tl.add(turn_deg > 0 ? Action::kTurnLeft : Action::kTurnRight, static_cast<float>(deg),
-             deg * M_PI / 180.0 / p.turn_radps);
-      heading = hal::wrap_angle(heading + (turn_deg > 0 ? 1 : -1) * deg * M_PI / 180.0);
+             deg * std::numbers::pi / 180.0 / p.turn_radps);
+      heading = hal::wrap_angle(heading + (turn_deg > 0 ? 1 : -1) * deg * std::numbers::pi / 180.0);
     }
     // Forward in 0.25 m steps toward the keypoint, at most 1 m per primitive.
     double remaining = std::round(distance / 0.25) * 0.25;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 namespace ahead::planning {
 
@@ -63,7 +64,7 @@ size_t AnalyticPra::associate(const perception::Sogm& sogm, const perception::Pa
   const double r_people = people_cylinder_m(), r_static = static_cylinder_m();
   // Cell area over a person's mass in the SOGM (pi r^2): converts summed cells to persons.
   const auto cells_per_person = static_cast<float>(kSogmCellM * kSogmCellM /
-                                                   (M_PI * params_.person_radius_m * params_.person_radius_m));
+                                                   (std::numbers::pi * params_.person_radius_m * params_.person_radius_m));
   // Forecast steps are at sogm time + step_time; paths start at their own stamp.
   const double path_age_s = static_cast<double>(sogm.stamp_ns - paths.stamp_ns) * 1e-9;
   for (size_t k = 0; k < paths.paths.size(); ++k) {

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <numbers>
 
 #include "planning/offline_planner.hpp"
 #include "planning/prompt_text.hpp"  // generated from prompts/*.txt
@@ -97,7 +98,7 @@ std::string render_brain_prompt(const DecisionContext& ctx, const hal::Mission& 
     const auto& w = mission.route[i];
     const double bearing = hal::wrap_angle(std::atan2(w.y_m - ctx.pose.y_m, w.x_m - ctx.pose.x_m) - ctx.pose.yaw_rad);
     route = format("next route point %.1f m away at %.0f deg (left positive); ", std::hypot(w.x_m - ctx.pose.x_m, w.y_m - ctx.pose.y_m),
-                   bearing * 180.0 / M_PI) +
+                   bearing * 180.0 / std::numbers::pi) +
             format("goal %.1f m along the route", OfflineBrain::route_distance_m(mission, route_index, ctx.pose.x_m, ctx.pose.y_m));
   }
   return render_template(brain_template(), {{"instruction", std::string(mission.instruction.view())},

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 namespace ahead::planning {
 namespace {
@@ -20,7 +21,7 @@ bool SafetyReflex::should_stop(const perception::Sogm& sogm, const perception::T
   constexpr auto n = static_cast<int32_t>(perception::Sogm::kN);
   const double people_r = params_.robot_radius_m + params_.person_radius_m;
   const auto cells_per_person = static_cast<float>(kSogmCellM * kSogmCellM /
-                                                   (M_PI * params_.person_radius_m * params_.person_radius_m));
+                                                   (std::numbers::pi * params_.person_radius_m * params_.person_radius_m));
   // Tracked people, who may be walking into the robot: hold unless the robot can still
   // stop short of them. If it keeps the command one more reaction_s and then brakes at
   // brake_mps2, where is it while they keep their velocity, until it stands (plus the
@@ -80,7 +81,7 @@ bool SafetyReflex::near_contact(const perception::DepthScan& scan, const hal::Po
   const auto& near = scan.near_range_m();
   for (size_t b = 0; b < near.size(); ++b) {
     if (near[b] > relevant) continue;
-    const double a = seen_from.yaw_rad + static_cast<double>(b) * 2.0 * M_PI / static_cast<double>(near.size());
+    const double a = seen_from.yaw_rad + static_cast<double>(b) * 2.0 * std::numbers::pi / static_cast<double>(near.size());
     const double qx = seen_from.x_m + near[b] * std::cos(a), qy = seen_from.y_m + near[b] * std::sin(a);
     const double now = std::hypot(qx - pose.x_m, qy - pose.y_m);
     for (int i = 1; i <= params_.samples; ++i) {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 
 namespace ahead::planning {
 
@@ -18,7 +19,7 @@ hal::VelocityCommand SamplingPlanner::plan(const hal::OdometrySample& odometry, 
   const double w_hi = std::min(limits_.max_angular_radps, w0 + limits_.max_angular_accel_radps2 * p.window_s);
   const double horizon = mode_ == PeopleCost::kAnticipatory ? p.anticipatory_horizon_s : p.horizon_s;
   const double start_goal = std::hypot(guide.x_m - pose.x_m, guide.y_m - pose.y_m);  // once per plan
-  const auto person_share = static_cast<float>(kSogmCellM * kSogmCellM / (M_PI * p.person_radius_m * p.person_radius_m));
+  const auto person_share = static_cast<float>(kSogmCellM * kSogmCellM / (std::numbers::pi * p.person_radius_m * p.person_radius_m));
   const double footprint_m = p.robot_radius_m + p.person_radius_m, footprint_sq = footprint_m * footprint_m;
   const double sogm_age_s = static_cast<double>(odometry.stamp_ns - sogm.stamp_ns) * 1e-9;
 

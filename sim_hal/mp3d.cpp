@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <numbers>
 #include <queue>
 #include <sstream>
 
@@ -39,7 +40,7 @@ bool contains_any(const std::string& text, std::initializer_list<const char*> wo
 }
 
 // Matterport heading (from +y, positive toward +x) to REP-103 yaw (from +x, CCW).
-double mp3d_heading_to_yaw(double heading_rad) { return std::remainder(M_PI / 2 - heading_rad, 2 * M_PI); }
+double mp3d_heading_to_yaw(double heading_rad) { return std::remainder(std::numbers::pi / 2 - heading_rad, 2 * std::numbers::pi); }
 
 }  // namespace
 
@@ -369,7 +370,7 @@ BuildOutcome Mp3dDataset::build_episode(const EpisodeRecord& record, const std::
       if (vp_it == graph->index.end() || graph->viewpoints[static_cast<size_t>(vp_it->second)].layer != layer_id) continue;
       const Vec2 anchor = graph->viewpoints[static_cast<size_t>(vp_it->second)].position_m;
       const ActivityMotion motion = activity_motion(h.description);
-      const double yaw = M_PI / 2 - h.heading_deg * M_PI / 180.0;
+      const double yaw = std::numbers::pi / 2 - h.heading_deg * std::numbers::pi / 180.0;
       const Vec2 axis(std::cos(yaw), std::sin(yaw));
       for (int k = 0; k < motion.group_size; ++k) {
         PersonSpec p;
@@ -379,7 +380,7 @@ BuildOutcome Mp3dDataset::build_episode(const EpisodeRecord& record, const std::
         p.speed_factor = motion.speed_factor;
         p.start_m = anchor;
         if (motion.group_size > 1) {
-          const double a = yaw + 2.0 * M_PI * k / motion.group_size;
+          const double a = yaw + 2.0 * std::numbers::pi * k / motion.group_size;
           const Vec2 candidate = anchor + 0.45 * Vec2(std::cos(a), std::sin(a));
           if (world.map->clearance_m(candidate) > 0.3) p.start_m = candidate;
         }

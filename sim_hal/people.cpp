@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 namespace ahead::sim {
 namespace {
@@ -30,7 +31,7 @@ void Crowd::configure(const CrowdParams& params, const WorldMap& map, const Walk
     }
     a.preferred_speed_mps = std::min(speed * spec.speed_factor, params.speed_max_mps);
     a.anchor_m = spec.start_m;
-    a.sway_phase = a.rng.uniform(0.0, 2.0 * M_PI);
+    a.sway_phase = a.rng.uniform(0.0, 2.0 * std::numbers::pi);
     PersonState& s = states_[i];
     s.position_m = spec.start_m;
     s.radius_m = params.radius_m;

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <functional>
 #include <map>
+#include <numbers>
 
 namespace ahead::sim {
 namespace {
@@ -170,9 +171,9 @@ Episode standing_group() {
 // CrowdNav's circle crossing: 5 people on a 4 m circle, each heading to the opposite point.
 Episode circle_crossing() {
   Builder b("circle_crossing", "Cross the open hall to the opposite side and stop; people are crossing it too.");
-  b.room(-6, -6, 6, 6).start(0.0, -4.0, M_PI / 2).route({Vec2(0.0, 4.0)});
+  b.room(-6, -6, 6, 6).start(0.0, -4.0, std::numbers::pi / 2).route({Vec2(0.0, 4.0)});
   for (int k = 0; k < 5; ++k) {
-    const double a = (-60.0 + 72.0 * k) * M_PI / 180.0;
+    const double a = (-60.0 + 72.0 * k) * std::numbers::pi / 180.0;
     const Vec2 p(4.0 * std::cos(a), 4.0 * std::sin(a));
     b.scripted({p, Vec2(-p)}, 0.0, 1.0, false, "circle crosser");
   }
@@ -183,7 +184,7 @@ Episode circle_crossing() {
 Episode dense_lobby() {
   return Builder("dense_lobby", "Cross the crowded lobby to the opposite corner and stop there.")
       .room(0, 0, 10, 10)
-      .start(1.0, 1.0, M_PI / 4)
+      .start(1.0, 1.0, std::numbers::pi / 4)
       .route({Vec2(9.0, 9.0)})
       .walkers(30, 0.3, 0.3, 9.7, 9.7)
       .build();

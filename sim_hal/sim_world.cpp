@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 namespace ahead::sim {
 
@@ -40,7 +41,7 @@ void SimWorld::add_background_crowd(std::vector<PersonSpec>& specs, rt::Rng& rng
       }
       if (far_enough(p)) {
         spec.start_m = p;
-        spec.heading_rad = rng.uniform(-M_PI, M_PI);
+        spec.heading_rad = rng.uniform(-std::numbers::pi, std::numbers::pi);
         placed = true;
       }
     }
@@ -92,7 +93,7 @@ rt::Status SimWorld::configure(const SimConfig& config, const Episode& episode, 
 }
 
 void SimWorld::advance(double dt_s, const DiscreteAction* discrete) noexcept {
-  constexpr double kForwardM = 0.25, kTurnRad = 15.0 * M_PI / 180.0;
+  constexpr double kForwardM = 0.25, kTurnRad = 15.0 * std::numbers::pi / 180.0;
   const double start_s = time_s();
   const hal::Pose2D before = plant_.pose();
   crowd_.step(dt_s, start_s, Vec2(before.x_m, before.y_m), config_.base.radius_m);

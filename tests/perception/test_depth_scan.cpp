@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 
 #include "perception/depth_scan.hpp"
 #include "tests/perception/perception_test_scenes.hpp"
@@ -10,7 +11,7 @@
 namespace ahead::perception {
 namespace {
 
-constexpr double kBinRad = 2 * M_PI / kHeatAngleBins;
+constexpr double kBinRad = 2 * std::numbers::pi / kHeatAngleBins;
 
 TEST(DepthScan, StructureRangePerBinMatchesTheRoom) {
   const auto map = sim::testing::room(8.0, 6.0);
@@ -89,18 +90,18 @@ TEST(DepthScan, NearRangeSeesAPersonTouchingTheRobot) {
     scan.configure(frame.spec, {});
     scan.process(frame);
     EXPECT_NEAR(scan.near_range_m()[bin_of(0.0)], 1.25, 0.05);
-    EXPECT_NEAR(scan.near_range_m()[bin_of(M_PI / 2)], 3.0, 0.1);  // the wall y = 6
+    EXPECT_NEAR(scan.near_range_m()[bin_of(std::numbers::pi / 2)], 3.0, 0.1);  // the wall y = 6
   }
   // In contact (centres 0.35 m apart at -50 deg: the surface is at the camera's minimum
   // depth): the person fills the view to the top, so it reads as structure or no return
   // at all; the near range still puts something right there, and nowhere else.
-  const double bearing = -50.0 * M_PI / 180.0;
+  const double bearing = -50.0 * std::numbers::pi / 180.0;
   const hal::PanoramaFrame frame =
       testing::render(*map, {testing::person_at(3.0 + 0.35 * std::cos(bearing), 3.0 + 0.35 * std::sin(bearing))}, pose);
   scan.process(frame);
   EXPECT_LE(scan.near_range_m()[bin_of(bearing)], 0.15);
-  EXPECT_GT(scan.near_range_m()[bin_of(bearing + M_PI)], 2.5);
-  EXPECT_GT(scan.near_range_m()[bin_of(M_PI / 2)], 2.5);
+  EXPECT_GT(scan.near_range_m()[bin_of(bearing + std::numbers::pi)], 2.5);
+  EXPECT_GT(scan.near_range_m()[bin_of(std::numbers::pi / 2)], 2.5);
 }
 
 TEST(DepthScan, NanAndMissingPixelsAreCountedAndSkipped) {

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 
 #include "perception/local_path.hpp"
 
@@ -49,7 +50,7 @@ TEST(LocalPath, BentPathTurnsAtItsVertexAndEndsAtTheWaypoint) {
   EXPECT_NEAR(path.keypoints[3].position.y_m, 0.0, 1e-9);
   EXPECT_NEAR(path.keypoints[7].position.y_m, 1.0, 1e-9);
   // Keypoints after the vertex include the 90 deg turn (pi/2 s at 1 rad/s).
-  EXPECT_NEAR(path.keypoints[4].arrival_s - path.keypoints[3].arrival_s, M_PI / 2 + 0.25 / 0.5, 1e-9);
+  EXPECT_NEAR(path.keypoints[4].arrival_s - path.keypoints[3].arrival_s, std::numbers::pi / 2 + 0.25 / 0.5, 1e-9);
   for (size_t l = 1; l < kKeypoints; ++l) EXPECT_GT(path.keypoints[l].arrival_s, path.keypoints[l - 1].arrival_s);
 }
 
@@ -57,7 +58,7 @@ TEST(LocalPath, TurnAtTheStartMeansStartingFromRest) {
   const LocalPlanner planner({.planned_speed_mps = 0.5, .planned_turn_radps = 1.0}, limits());
   CandidatePath path;
   planner.plan({0, 0, 0}, 0.4, along({{0, 0}, {-1.0, 0.0}}), path);  // straight behind
-  EXPECT_NEAR(path.keypoints[0].arrival_s, M_PI + planner.travel_time_s(0.125, 0.0), 1e-9);
+  EXPECT_NEAR(path.keypoints[0].arrival_s, std::numbers::pi + planner.travel_time_s(0.125, 0.0), 1e-9);
 }
 
 TEST(LocalPath, PathSetHasOnePathPerWaypoint) {

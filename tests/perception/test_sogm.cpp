@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 
 #include "perception/sogm.hpp"
 
@@ -102,7 +103,7 @@ TEST(Sogm, PersonMassIsConservedAsTheForecastSpreads) {
   tracks.tracks.push_back(track(0.3, -0.2, 0.4, 0.0, true));
   auto sogm = std::make_unique<Sogm>();
   SogmForecaster().forecast(tracks, nullptr, nullptr, {0, 0, 0}, 0, *sogm);
-  const double disc = M_PI * 0.25 * 0.25;
+  const double disc = std::numbers::pi * 0.25 * 0.25;
   for (size_t k = 0; k < kSogmSteps; ++k) {
     double mass = 0;
     for (float v : sogm->dynamic[k]) mass += v * kSogmCellM * kSogmCellM;

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 
 #include "perception/waypoint_predictor.hpp"
 #include "tests/perception/perception_test_scenes.hpp"
@@ -10,7 +11,7 @@
 namespace ahead::perception {
 namespace {
 
-double bearing_deg(const Waypoint& w) { return w.bearing_rad * 180 / M_PI; }
+double bearing_deg(const Waypoint& w) { return w.bearing_rad * 180 / std::numbers::pi; }
 
 rt::FixedVector<Waypoint, kMaxPaths> predict(const sim::WorldMap& map, const hal::Pose2D& pose,
                                              WaypointPredictor* keep = nullptr) {
@@ -79,7 +80,7 @@ TEST(WaypointPredictor, JunctionOpeningsAndNmsSeparation) {
   EXPECT_TRUE(north);
   for (size_t i = 0; i < out.size(); ++i) {
     for (size_t j = i + 1; j < out.size(); ++j) {
-      const double gap = std::abs(hal::wrap_angle(out[i].bearing_rad - out[j].bearing_rad)) * 180 / M_PI;
+      const double gap = std::abs(hal::wrap_angle(out[i].bearing_rad - out[j].bearing_rad)) * 180 / std::numbers::pi;
       const double dist = std::abs(out[i].distance_m - out[j].distance_m);
       // NMS works on the bins; a waypoint may then move to the best cell nearby (snap).
       EXPECT_TRUE(gap > 15.0 || dist > 1.25) << gap << " deg, " << dist << " m";
@@ -109,11 +110,11 @@ TEST(WaypointPredictor, OpenRoomFillsAllFiveSlotsAheadFirst) {
 
 TEST(WaypointPredictor, DirectionText) {
   rt::FixedString<63> text;
-  WaypointPredictor::describe(40 * M_PI / 180, 1.8, 3.0, 60, text);
+  WaypointPredictor::describe(40 * std::numbers::pi / 180, 1.8, 3.0, 60, text);
   EXPECT_EQ(text, "forward-left, 1.8 m, towards an opening");
-  WaypointPredictor::describe(-95 * M_PI / 180, 2.0, 0.4, 60, text);
+  WaypointPredictor::describe(-95 * std::numbers::pi / 180, 2.0, 0.4, 60, text);
   EXPECT_EQ(text, "right, 2.0 m, towards a wall");
-  WaypointPredictor::describe(178 * M_PI / 180, 1.0, 3.0, 15, text);
+  WaypointPredictor::describe(178 * std::numbers::pi / 180, 1.0, 3.0, 15, text);
   EXPECT_EQ(text, "back, 1.0 m, into a narrow passage");
 }
 

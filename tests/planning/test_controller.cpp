@@ -10,6 +10,7 @@
 
 #include <cmath>
 #include <functional>
+#include <numbers>
 #include <vector>
 
 #include "planning/motion_executor.hpp"
@@ -111,7 +112,7 @@ TEST(MotionExecutor, TurnsReachTheirAngleInPlace) {
     const RunResult r = run(executor, base, 10.0);
     ASSERT_TRUE(r.finished) << c.deg;
     EXPECT_FALSE(r.last.blocked);
-    const double expected = hal::wrap_angle(0.3 + (c.action == Action::kTurnLeft ? 1 : -1) * c.deg * M_PI / 180.0);
+    const double expected = hal::wrap_angle(0.3 + (c.action == Action::kTurnLeft ? 1 : -1) * c.deg * std::numbers::pi / 180.0);
     EXPECT_NEAR(hal::wrap_angle(base.odometry.pose.yaw_rad - expected), 0.0, ExecutorParams{}.turn_tolerance_rad)
         << action_name(c.action) << "(" << c.deg << ")";
     EXPECT_DOUBLE_EQ(base.odometry.pose.x_m, 1.0);  // in place
@@ -176,7 +177,7 @@ TEST(MotionExecutor, AScriptOfSeveralPrimitivesEndsAtItsDeadReckonedPose) {
   EXPECT_FALSE(r.last.blocked);
   EXPECT_NEAR(base.odometry.pose.x_m, 0.5, 0.06);
   EXPECT_NEAR(base.odometry.pose.y_m, 0.5, 0.06);
-  EXPECT_NEAR(hal::wrap_angle(base.odometry.pose.yaw_rad - M_PI / 4), 0.0, 0.05);
+  EXPECT_NEAR(hal::wrap_angle(base.odometry.pose.yaw_rad - std::numbers::pi / 4), 0.0, 0.05);
   for (size_t i = 1; i < indices.size(); ++i) EXPECT_GE(indices[i], indices[i - 1]);  // primitives in order
   EXPECT_EQ(indices.back(), 4u);
   expect_within_limits(r.commands, limits);
@@ -209,7 +210,7 @@ TEST(MotionExecutor, PrimitivesAreTargetsFromTheScriptsOriginNotFromWhereTheRobo
   const RunResult r = run(executor, base, 10.0);
   ASSERT_TRUE(r.finished);
   EXPECT_NEAR(base.odometry.pose.x_m, 1.0, 0.04);
-  EXPECT_NEAR(hal::wrap_angle(base.odometry.pose.yaw_rad - M_PI / 2), 0.0, 0.05);
+  EXPECT_NEAR(hal::wrap_angle(base.odometry.pose.yaw_rad - std::numbers::pi / 2), 0.0, 0.05);
 }
 
 TEST(MotionExecutor, AHoldGivesZeroVelocityAndPausesTheTimeout) {
@@ -351,7 +352,7 @@ class Reflex : public ::testing::Test {
   // The expected number of people in a stamped disc (what the reflex thresholds).
   static double people_in(size_t cells, float value) {
     const ReflexParams p;
-    return cells * value * kSogmCellM * kSogmCellM / (M_PI * p.person_radius_m * p.person_radius_m);
+    return cells * value * kSogmCellM * kSogmCellM / (std::numbers::pi * p.person_radius_m * p.person_radius_m);
   }
 
   SafetyReflex reflex_;
@@ -395,7 +396,7 @@ TEST_F(Reflex, PeopleOutsideTheSweptDiscPass) {
   // The disc moves with the robot's pose and heading: the person ahead of a robot at
   // (1.5, 0) facing +x, but not of one facing -x.
   EXPECT_TRUE(stops(drive(0.5), {1.5, 0.0, 0.0}));
-  EXPECT_FALSE(stops(drive(0.5), {1.5, 0.0, M_PI}));
+  EXPECT_FALSE(stops(drive(0.5), {1.5, 0.0, std::numbers::pi}));
 }
 
 TEST_F(Reflex, StandingStillOrTurningInPlaceNeverHolds) {
@@ -450,15 +451,15 @@ TEST_F(Reflex, ATrackedPersonHoldsWhileTheRobotCanStillStopBeforeThem) {
   t.confirmed = true;
   // 1.0 m away at 60 deg left, walking straight at the robot at 1.2 m/s: contact in
   // about (1.0 - 0.35) / 1.2 = 0.54 s, about the time a 0.5 m/s robot needs to stop.
-  t.position = {1.0 * std::cos(M_PI / 3), 1.0 * std::sin(M_PI / 3)};
-  t.velocity_mps = {-1.2 * std::cos(M_PI / 3), -1.2 * std::sin(M_PI / 3)};
+  t.position = {1.0 * std::cos(std::numbers::pi / 3), 1.0 * std::sin(std::numbers::pi / 3)};
+  t.velocity_mps = {-1.2 * std::cos(std::numbers::pi / 3), -1.2 * std::sin(std::numbers::pi / 3)};
   tracks_.tracks.push_back(t);
   EXPECT_TRUE(stops(drive(0.5)));
   // The same person 1.6 m away: the robot still has time.
-  tracks_.tracks[0].position = {1.6 * std::cos(M_PI / 3), 1.6 * std::sin(M_PI / 3)};
+  tracks_.tracks[0].position = {1.6 * std::cos(std::numbers::pi / 3), 1.6 * std::sin(std::numbers::pi / 3)};
   EXPECT_FALSE(stops(drive(0.5)));
   // At 1.0 m, a base that brakes ten times harder can still go on.
-  tracks_.tracks[0].position = {1.0 * std::cos(M_PI / 3), 1.0 * std::sin(M_PI / 3)};
+  tracks_.tracks[0].position = {1.0 * std::cos(std::numbers::pi / 3), 1.0 * std::sin(std::numbers::pi / 3)};
   ReflexParams hard_brake;
   hard_brake.brake_mps2 = 10.0;
   EXPECT_FALSE(SafetyReflex(hard_brake).should_stop(*sogm_, tracks_, detections_, {}, drive(0.5)));
@@ -483,7 +484,7 @@ TEST(ReflexNearContact, AReturnTouchingTheSweptDiscHoldsOnlyMotionTowardIt) {
   EXPECT_FALSE(reflex.near_contact(scan, pose, back));
   EXPECT_FALSE(reflex.near_contact(scan, pose, turn));
   // Facing away from the person, forward is free; the walls are metres away.
-  EXPECT_FALSE(reflex.near_contact(scan, {3.0, 3.0, M_PI}, forward));
+  EXPECT_FALSE(reflex.near_contact(scan, {3.0, 3.0, std::numbers::pi}, forward));
 }
 
 TEST_F(Reflex, SameInputSameAnswer) {

@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <mutex>
+#include <numbers>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -73,7 +74,7 @@ class FakeBackend final : public LlmBackend {
 // standing person by the door on the right. The route runs straight up the corridor
 // (so the distance along it and the straight distance to the goal agree).
 struct Scene {
-  hal::Pose2D pose{2.0, 1.0, M_PI / 2};
+  hal::Pose2D pose{2.0, 1.0, std::numbers::pi / 2};
   hal::Mission mission = mission_to({{2.0, 4.0}, {2.0, 7.0}}, "Walk down the corridor and stop at the door on the right.");
   DecisionContext context;
   // The policies keep their own route index: with the goal alone it is 0 whatever they do.
@@ -85,7 +86,7 @@ struct Scene {
   }
 
   Scene() {
-    const auto ahead = straight_path(pose, M_PI / 2, 2.0, "forward, 2.0 m, along the corridor");
+    const auto ahead = straight_path(pose, std::numbers::pi / 2, 2.0, "forward, 2.0 m, along the corridor");
     const auto left = path_through(pose, {{1.0, 1.0}, {0.4, 0.6}}, "left, 1.7 m, towards an opening");
     const auto right = path_through(pose, {{2.5, 1.5}, {3.6, 1.5}}, "right, 1.8 m, towards a door");
     context = context_at(7, pose,

@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <numbers>
 #include <string>
 #include <vector>
 
@@ -230,7 +231,7 @@ std::vector<Phase> timeline(const Script& script, const OfflineCerebellumParams&
     switch (q.action) {
       case Action::kForward: ph.t1 = t + q.value / p.cruise_mps, ph.s1 = s + q.value; break;
       case Action::kTurnLeft:
-      case Action::kTurnRight: ph.t1 = t + q.value * M_PI / 180.0 / p.turn_radps; break;
+      case Action::kTurnRight: ph.t1 = t + q.value * std::numbers::pi / 180.0 / p.turn_radps; break;
       case Action::kWait: ph.t1 = t + q.value; break;
       case Action::kStop: break;
     }
@@ -282,7 +283,7 @@ hal::Pose2D end_pose(const Script& script, hal::Pose2D pose) {
       pose.x_m += p.value * std::cos(pose.yaw_rad);
       pose.y_m += p.value * std::sin(pose.yaw_rad);
     } else if (p.action == Action::kTurnLeft || p.action == Action::kTurnRight) {
-      pose.yaw_rad = hal::wrap_angle(pose.yaw_rad + (p.action == Action::kTurnLeft ? 1 : -1) * p.value * M_PI / 180.0);
+      pose.yaw_rad = hal::wrap_angle(pose.yaw_rad + (p.action == Action::kTurnLeft ? 1 : -1) * p.value * std::numbers::pi / 180.0);
     }
   }
   return pose;
@@ -319,7 +320,7 @@ TEST(OfflineCerebellum, TurnsTowardThePathInWholeStepsFirst) {
   };
   for (const Case& c : {Case{90, Action::kTurnLeft, 90}, Case{-45, Action::kTurnRight, 45}, Case{135, Action::kTurnLeft, 135},
                         Case{-150, Action::kTurnRight, 150}, Case{30, Action::kTurnLeft, 30}}) {
-    const Script s = write(option_of(straight_path(kOrigin, c.heading_deg * M_PI / 180.0, 2.0)));
+    const Script s = write(option_of(straight_path(kOrigin, c.heading_deg * std::numbers::pi / 180.0, 2.0)));
     ASSERT_GE(s.size(), 2u) << c.heading_deg;
     EXPECT_EQ(s[0].action, c.turn) << c.heading_deg << ": " << text(s);
     EXPECT_EQ(s[0].value, c.deg) << c.heading_deg << ": " << text(s);
@@ -327,14 +328,14 @@ TEST(OfflineCerebellum, TurnsTowardThePathInWholeStepsFirst) {
     EXPECT_EQ(count(s, Action::kTurnLeft) + count(s, Action::kTurnRight), 1u) << text(s);
   }
   // Relative to the robot's heading, not the world's: facing +y, a path along +x is a right turn.
-  const hal::Pose2D facing_y{1.0, 1.0, M_PI / 2};
+  const hal::Pose2D facing_y{1.0, 1.0, std::numbers::pi / 2};
   const Script s = write(option_of(straight_path(facing_y, 0.0, 1.0)), facing_y);
   ASSERT_FALSE(s.empty());
   EXPECT_EQ(s[0].action, Action::kTurnRight) << text(s);
   EXPECT_EQ(s[0].value, 90.0f);
   // A heading difference under half a step is not turned at the start (the leg goes
   // straight while the path stays within its tolerance).
-  const Script slight = write(option_of(straight_path(kOrigin, 5.0 * M_PI / 180.0, 2.0)));
+  const Script slight = write(option_of(straight_path(kOrigin, 5.0 * std::numbers::pi / 180.0, 2.0)));
   ASSERT_FALSE(slight.empty());
   EXPECT_EQ(slight[0].action, Action::kForward) << text(slight);
 }
@@ -342,7 +343,7 @@ TEST(OfflineCerebellum, TurnsTowardThePathInWholeStepsFirst) {
 TEST(OfflineCerebellum, StraightPathsInEveryDirectionEndWhereThePathEnds) {
   for (int deg = -180; deg < 180; deg += 5) {
     for (double length : {1.0, 2.5, 4.0}) {
-      const auto path = straight_path(kOrigin, deg * M_PI / 180.0, length);
+      const auto path = straight_path(kOrigin, deg * std::numbers::pi / 180.0, length);
       const Script s = write(option_of(path));
       const hal::Pose2D end = end_pose(s, kOrigin);
       EXPECT_LT(std::hypot(end.x_m - path.waypoint.x_m, end.y_m - path.waypoint.y_m), 0.15)
@@ -365,7 +366,7 @@ TEST(OfflineCerebellum, BentPathsAreFollowedToTheirEnd) {
   s = write(option_of(arc_path));
   const hal::Pose2D end = end_pose(s, kOrigin);
   EXPECT_LT(std::hypot(end.x_m - 2.0, end.y_m + 2.0), 0.3) << text(s);
-  EXPECT_NEAR(end.yaw_rad, -M_PI / 2, 20.0 * M_PI / 180.0) << text(s);  // heading along the arc's end
+  EXPECT_NEAR(end.yaw_rad, -std::numbers::pi / 2, 20.0 * std::numbers::pi / 180.0) << text(s);  // heading along the arc's end
 }
 
 // Figure 1's corridor: a person crosses keypoints 3-5 (1.5-2.5 m) between 1.0 s and

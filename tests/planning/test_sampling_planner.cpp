@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstring>
 #include <memory>
+#include <numbers>
 
 #include "hal/camera.hpp"
 #include "perception/depth_scan.hpp"
@@ -83,7 +84,7 @@ TEST(SamplingPlanner, InFreeSpaceItHeadsForTheGuidance) {
     EXPECT_GT(c.linear_mps, 0.0);
     EXPECT_LT(c.angular_radps, -0.1);
     // Relative to the robot's pose: facing +y, a guide at +y is straight ahead.
-    c = planner.plan(at({0.0, 0.0, M_PI / 2}), {0.0, 3.0}, *grid, {}, *sogm);
+    c = planner.plan(at({0.0, 0.0, std::numbers::pi / 2}), {0.0, 3.0}, *grid, {}, *sogm);
     EXPECT_NEAR(c.linear_mps, kLimits.max_linear_mps, 1e-9);
     EXPECT_NEAR(c.angular_radps, 0.0, 1e-9);
   }

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 
 #include "sim_hal/base_plant.hpp"
 #include "tests/sim/sim_test_worlds.hpp"
@@ -51,7 +52,7 @@ TEST(BasePlant, ArcIntegrationIsExact) {
 TEST(BasePlant, SlidesAlongAWallAndReportsTheBlock) {
   const auto map = testing::room(10, 4);
   BasePlant plant;
-  plant.configure(limits(), {5.0, 3.85, M_PI / 4});  // heading into the wall y = 4 at 45 deg
+  plant.configure(limits(), {5.0, 3.85, std::numbers::pi / 4});  // heading into the wall y = 4 at 45 deg
   plant.set_command(0.5, 0.0);
   MotionOutcome last;
   for (int i = 0; i < 20; ++i) last = plant.step(0.05, *map, {});
@@ -86,16 +87,16 @@ TEST(BasePlant, StopsAtAPersonButMayBackAway) {
 TEST(BasePlant, DiscreteForwardMovesExactlyOrIsBlocked) {
   const auto map = testing::room(10, 4);
   BasePlant plant;
-  plant.configure(limits(), {5.0, 2.0, M_PI / 2});
+  plant.configure(limits(), {5.0, 2.0, std::numbers::pi / 2});
   MotionOutcome out = plant.move_straight(0.25, *map, {});
   EXPECT_FALSE(out.blocked_by_wall);
   EXPECT_NEAR(plant.pose().y_m, 2.25, 1e-9);
-  plant.configure(limits(), {5.0, 3.8, M_PI / 2});
+  plant.configure(limits(), {5.0, 3.8, std::numbers::pi / 2});
   out = plant.move_straight(0.25, *map, {});
   EXPECT_TRUE(out.blocked_by_wall);
   EXPECT_LT(plant.pose().y_m, 3.91);
-  plant.rotate(15.0 * M_PI / 180.0);
-  EXPECT_NEAR(plant.pose().yaw_rad, M_PI / 2 + 15.0 * M_PI / 180.0, 1e-12);
+  plant.rotate(15.0 * std::numbers::pi / 180.0);
+  EXPECT_NEAR(plant.pose().yaw_rad, std::numbers::pi / 2 + 15.0 * std::numbers::pi / 180.0, 1e-12);
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <numbers>
 
 #include "sim_hal/mp3d.hpp"
 #include "sim_hal/sim_world.hpp"
@@ -74,7 +75,7 @@ TEST(Mp3dData, FirstEpisodeMatchesTheFile) {
   ASSERT_TRUE(data.scan_graph("vyrNrziPKCB", graph, error));
   const ScanViewpoint& start = graph->viewpoints[static_cast<size_t>(graph->index.at(records[0].path[0]))];
   EXPECT_DOUBLE_EQ(e.start.x_m, start.position_m.x());
-  EXPECT_NEAR(e.start.yaw_rad, M_PI / 2 - 0.053, 1e-12);
+  EXPECT_NEAR(e.start.yaw_rad, std::numbers::pi / 2 - 0.053, 1e-12);
   EXPECT_EQ(e.instruction, records[0].instructions[0]);
   // The annotated person of this path's scan is among the people (on this floor).
   bool annotated = false;

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cstring>
+#include <numbers>
 
 #include "firmware_like/sim_episode.hpp"
 #include "sim_hal/scenarios.hpp"
@@ -89,7 +90,7 @@ TEST(SimWorld, DiscreteActionsFollowHaVlnAndTakeAQuarterSecond) {
   world.apply_discrete_action(SimWorld::DiscreteAction::kForward);
   world.apply_discrete_action(SimWorld::DiscreteAction::kTurnLeft);
   EXPECT_NEAR(world.robot_pose().x_m, 1.5, 1e-9);
-  EXPECT_NEAR(world.robot_pose().yaw_rad, 15.0 * M_PI / 180.0, 1e-12);
+  EXPECT_NEAR(world.robot_pose().yaw_rad, 15.0 * std::numbers::pi / 180.0, 1e-12);
   EXPECT_NEAR(world.time_s(), 0.75, 1e-9);
   world.apply_discrete_action(SimWorld::DiscreteAction::kStop);
   const EpisodeMetrics m = world.metrics();

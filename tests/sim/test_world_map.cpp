@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 
 #include "tests/sim/sim_test_worlds.hpp"
 
@@ -18,7 +19,7 @@ TEST(WorldMap, RaycastHitsRoomWallsAtTheAnalyticDistance) {
   EXPECT_NEAR(map->raycast(origin, Vec2(0, -1), 20).distance_m, 1.1, 1e-9);
   // Oblique rays: the wall plane x = 4 at distance (4 - x0) / cos(a).
   for (double a_deg : {5.0, 20.0, 33.0}) {
-    const double a = a_deg * M_PI / 180;
+    const double a = a_deg * std::numbers::pi / 180;
     const RayHit hit = map->raycast(origin, Vec2(std::cos(a), std::sin(a)), 20);
     ASSERT_TRUE(hit.hit);
     EXPECT_NEAR(hit.distance_m, (4.0 - 1.3) / std::cos(a), 1e-9) << a_deg;
@@ -54,7 +55,7 @@ TEST(WorldMap, DiscsCapsulesAndObstacles) {
   EXPECT_TRUE(map.is_free(Vec2(0.6, 0.6)));
   EXPECT_FALSE(map.is_free(Vec2(0, 0)));
   EXPECT_NEAR(map.raycast(Vec2(-0.6, 0), Vec2(1, 0), 5).distance_m, 0.4, 0.051);  // to the pillar
-  const double expected_area = 2 * M_PI * 1.0 - M_PI * 0.04 + 4.0 * 1.0 + 0.1;  // discs + corridor between
+  const double expected_area = 2 * std::numbers::pi * 1.0 - std::numbers::pi * 0.04 + 4.0 * 1.0 + 0.1;  // discs + corridor between
   EXPECT_NEAR(map.free_area_m2(), expected_area, 0.35);
 }
 

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <numbers>
 #include <string>
 #include <thread>
 #include <vector>
@@ -42,7 +43,7 @@ int run_bench_pra(const PraBenchOptions& o) {
   rt::FixedVector<perception::Waypoint, kMaxPaths> waypoints;
   for (int k = 0; k < static_cast<int>(kMaxPaths); ++k) {
     perception::Waypoint w;
-    w.bearing_rad = (-60.0 + 30.0 * k) * M_PI / 180.0;
+    w.bearing_rad = (-60.0 + 30.0 * k) * std::numbers::pi / 180.0;
     w.distance_m = 2.5;
     waypoints.push_back(w);
   }
