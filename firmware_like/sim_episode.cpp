@@ -216,7 +216,7 @@ class SamplingStage final : public rt::Stage {
         has_guide_ = true;
       }
     }
-    perception::Point2 guide;
+    hal::Point2 guide;
     if (has_guide_) {
       // The first keypoint at least lookahead away (or the path's end).
       guide = guide_path_.keypoints.back().position;
@@ -227,7 +227,7 @@ class SamplingStage final : public rt::Stage {
         }
       }
     } else if (!route.empty()) {
-      guide = perception::Point2{route[0].x_m, route[0].y_m};
+      guide = hal::Point2{route[0].x_m, route[0].y_m};
     }
     command_ = planner_.plan(odometry, guide, perception_.free_space(), perception_.detections(), perception_.sogm());
   }

@@ -3,21 +3,17 @@
 // through this interface, so instruction grounding can later replace the hint.
 #pragma once
 
+#include "hal/types.hpp"
 #include "rt/fixed_string.hpp"
 #include "rt/fixed_vector.hpp"
 
 namespace ahead::hal {
 
-struct Waypoint2D {
-  double x_m = 0.0;
-  double y_m = 0.0;
-};
-
 struct Mission {
   static constexpr size_t kMaxRouteWaypoints = 32;
   rt::FixedString<1023> instruction;
   bool route_hint_enabled = true;
-  using RouteStorage = rt::FixedVector<Waypoint2D, kMaxRouteWaypoints>;
+  using RouteStorage = rt::FixedVector<Point2, kMaxRouteWaypoints>;
   RouteStorage route;  // last one is the goal
 };
 

@@ -1,4 +1,4 @@
-// Plain data crossing the HAL: poses, velocity commands, odometry. REP-103 frames:
+// Plain data crossing the HAL: points, poses, velocity commands, odometry. REP-103 frames:
 // metres, radians, x forward, y left, z up, yaw counter-clockwise from the world x axis.
 #pragma once
 
@@ -7,6 +7,42 @@
 #include <numbers>
 
 namespace ahead::hal {
+
+// The one 2-D point type of every layer: a position in metres (world or body frame), and
+// also a 2-D vector (a difference of positions; a velocity where the member's name says
+// _mps). The arithmetic below is component-wise in the order Eigen evaluates it for a
+// Vector2d (the simulator's former point type), so it gives the same bits; the norm is
+// sqrt(x^2 + y^2), which rounds differently from std::hypot: keep whichever a formula used.
+struct Point2 {
+  double x_m = 0.0;
+  double y_m = 0.0;
+  bool operator==(const Point2&) const = default;
+};
+
+constexpr Point2 operator+(const Point2& a, const Point2& b) { return {a.x_m + b.x_m, a.y_m + b.y_m}; }
+constexpr Point2 operator-(const Point2& a, const Point2& b) { return {a.x_m - b.x_m, a.y_m - b.y_m}; }
+constexpr Point2 operator-(const Point2& a) { return {-a.x_m, -a.y_m}; }
+constexpr Point2 operator*(double s, const Point2& a) { return {s * a.x_m, s * a.y_m}; }
+constexpr Point2 operator*(const Point2& a, double s) { return {a.x_m * s, a.y_m * s}; }
+constexpr Point2 operator/(const Point2& a, double s) { return {a.x_m / s, a.y_m / s}; }
+constexpr Point2& operator+=(Point2& a, const Point2& b) { return a = a + b; }
+constexpr Point2& operator-=(Point2& a, const Point2& b) { return a = a - b; }
+constexpr Point2& operator*=(Point2& a, double s) { return a = a * s; }
+constexpr double dot(const Point2& a, const Point2& b) { return a.x_m * b.x_m + a.y_m * b.y_m; }
+constexpr double squared_norm(const Point2& a) { return dot(a, a); }
+inline double norm(const Point2& a) { return std::sqrt(squared_norm(a)); }
+// a / |a|; a itself when it is zero.
+inline Point2 normalized(const Point2& a) {
+  const double n2 = squared_norm(a);
+  return n2 > 0.0 ? a / std::sqrt(n2) : a;
+}
+// Component-wise minimum and maximum (corners of bounding boxes).
+constexpr Point2 min_corner(const Point2& a, const Point2& b) {
+  return {b.x_m < a.x_m ? b.x_m : a.x_m, b.y_m < a.y_m ? b.y_m : a.y_m};
+}
+constexpr Point2 max_corner(const Point2& a, const Point2& b) {
+  return {a.x_m < b.x_m ? b.x_m : a.x_m, a.y_m < b.y_m ? b.y_m : a.y_m};
+}
 
 struct Pose2D {
   double x_m = 0.0;

@@ -12,10 +12,7 @@
 
 namespace ahead::perception {
 
-struct Point2 {
-  double x_m = 0.0;
-  double y_m = 0.0;
-};
+using hal::Point2;  // the one 2-D point type (hal/types.hpp)
 
 // One keypoint of a candidate path: world position and nominal arrival time from now.
 struct Keypoint {

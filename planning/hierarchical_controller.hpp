@@ -112,7 +112,7 @@ class HierarchicalController {
   uint64_t plan_context_ = 0;
   int64_t plan_start_ns_ = 0;
   RiskLevel plan_level_ = RiskLevel::kNone;
-  perception::Point2 plan_waypoint_;
+  hal::Point2 plan_waypoint_;
   bool has_plan_direction_ = false;
   double plan_bearing_rad_ = 0.0;
   bool in_fallback_ = false;

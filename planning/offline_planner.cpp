@@ -25,8 +25,8 @@ struct LegProjection {
   double t = 0.0, distance_m = 0.0, to_leg_end_m = 0.0;
 };
 LegProjection project_on_leg(const hal::Mission& mission, size_t i, double x, double y) {
-  const hal::Waypoint2D& a = mission.route[i];
-  const hal::Waypoint2D& b = mission.route[i + 1];
+  const hal::Point2& a = mission.route[i];
+  const hal::Point2& b = mission.route[i + 1];
   const double dx = b.x_m - a.x_m, dy = b.y_m - a.y_m, len2 = dx * dx + dy * dy;
   LegProjection p;
   p.t = len2 > 0.0 ? ((x - a.x_m) * dx + (y - a.y_m) * dy) / len2 : 0.0;
@@ -176,7 +176,7 @@ Script OfflineCerebellum::write(const DecisionContext& ctx, size_t option) const
   for (size_t l = 0; l < kKeypoints && !tl.full();) {
     // The leg is driven along the heading rounded to 15 deg: every keypoint it passes
     // (and its end) must stay within leg_tolerance_m of that quantised line.
-    auto quantised_heading = [&](const perception::Point2& end) {
+    auto quantised_heading = [&](const hal::Point2& end) {
       const double turn = hal::wrap_angle(std::atan2(end.y_m - y, end.x_m - x) - heading) * 180.0 / std::numbers::pi;
       if (std::abs(turn) < p.min_turn_deg) return heading;
       const double steps = std::clamp(std::round(std::abs(turn) / ActionSpace::kTurnStepDeg), 1.0, 12.0);

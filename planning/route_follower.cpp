@@ -24,7 +24,7 @@ hal::VelocityCommand RouteFollower::step(const hal::OdometrySample& odometry) no
     cmd.stop_episode = true;
     return cmd;
   }
-  const hal::Waypoint2D& target = route_[index_];
+  const hal::Point2& target = route_[index_];
   const double error = hal::wrap_angle(std::atan2(target.y_m - pose.y_m, target.x_m - pose.x_m) - pose.yaw_rad);
   cmd.angular_radps = std::clamp(params_.heading_gain * error, -params_.max_angular_radps, params_.max_angular_radps);
   if (std::abs(error) < params_.turn_in_place_rad) {

@@ -7,7 +7,7 @@
 
 namespace ahead::planning {
 
-hal::VelocityCommand SamplingPlanner::plan(const hal::OdometrySample& odometry, const perception::Point2& guide,
+hal::VelocityCommand SamplingPlanner::plan(const hal::OdometrySample& odometry, const hal::Point2& guide,
                                            const perception::LocalGrid& grid, const perception::DetectionList& people,
                                            const perception::Sogm& sogm) const noexcept {
   const SamplingParams& p = params_;

@@ -47,7 +47,7 @@ class SamplingPlanner {
       : mode_(mode), params_(params), limits_(limits) {}
   // The best velocity toward `guide` (a point to make progress to), or zero when every
   // sample collides. sogm is used by the anticipatory mode only.
-  hal::VelocityCommand plan(const hal::OdometrySample& odometry, const perception::Point2& guide,
+  hal::VelocityCommand plan(const hal::OdometrySample& odometry, const hal::Point2& guide,
                             const perception::LocalGrid& grid, const perception::DetectionList& people,
                             const perception::Sogm& sogm) const noexcept;
   PeopleCost mode() const { return mode_; }

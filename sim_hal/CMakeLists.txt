@@ -1,6 +1,5 @@
 # ahead_sim_hal: the simulated HAL: worlds (built-in scenarios, Matterport3D), people,
 # RGB-D panorama renderer, base plant, HA-VLN metrics, top-down pictures.
-find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
 find_package(nlohmann_json 3 REQUIRED)
 add_library(ahead_sim_hal
@@ -14,5 +13,5 @@ add_library(ahead_sim_hal
   topdown.cpp
   world_map.cpp)
 target_link_libraries(ahead_sim_hal
-  PUBLIC ahead_hal Eigen3::Eigen opencv_core opencv_imgproc
+  PUBLIC ahead_hal opencv_core opencv_imgproc
   PRIVATE opencv_imgcodecs opencv_videoio nlohmann_json::nlohmann_json ahead_warnings)

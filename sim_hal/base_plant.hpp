@@ -43,7 +43,7 @@ class BasePlant {
 
  private:
   // Moves the disc from pose_ toward target position; returns what happened.
-  MotionOutcome translate_to(const Vec2& target, const WorldMap& map, std::span<const PersonState> people) noexcept;
+  MotionOutcome translate_to(const Point2& target, const WorldMap& map, std::span<const PersonState> people) noexcept;
 
   hal::BaseLimits limits_;
   hal::Pose2D pose_;

@@ -18,8 +18,8 @@ struct Episode {
   std::string scan;         // Matterport3D scan id, or the scenario name
   std::string instruction;
   hal::Pose2D start;
-  Vec2 goal_m = Vec2::Zero();
-  std::vector<Vec2> route;  // ordered sub-goals; the last one is the goal
+  Point2 goal_m;
+  std::vector<Point2> route;  // ordered sub-goals; the last one is the goal
   double shortest_path_m = 0.0;
   std::shared_ptr<const WorldMap> map;
   std::shared_ptr<const WalkGraph> graph;  // may be null (builtin scenarios)

@@ -5,14 +5,14 @@
 
 namespace ahead::sim {
 
-void MetricsAccumulator::begin(const MetricsParams& params, const hal::Pose2D& start, const Vec2& goal_m,
+void MetricsAccumulator::begin(const MetricsParams& params, const hal::Pose2D& start, const Point2& goal_m,
                                double shortest_path_m, double robot_radius_m) {
   params_ = params;
   goal_m_ = goal_m;
   robot_radius_m_ = robot_radius_m;
   metrics_ = EpisodeMetrics{};
   metrics_.shortest_path_m = shortest_path_m;
-  metrics_.NE_m = (Vec2(start.x_m, start.y_m) - goal_m).norm();
+  metrics_.NE_m = norm(Point2{start.x_m, start.y_m} - goal_m);
   window_ = -1;
   window_wall_ = window_human_ = window_contact_ = false;
   intimate_s_ = personal_s_ = 0.0;
@@ -38,9 +38,9 @@ void MetricsAccumulator::record_step(double start_time_s, double dt_s, const hal
   window_human_ |= motion.blocked_by_person;
 
   double gap = std::numeric_limits<double>::infinity();
-  const Vec2 p(pose.x_m, pose.y_m);
+  const Point2 p{pose.x_m, pose.y_m};
   for (const PersonState& person : people) {
-    gap = std::min(gap, (p - person.position_m).norm() - person.radius_m - robot_radius_m_);
+    gap = std::min(gap, norm(p - person.position_m) - person.radius_m - robot_radius_m_);
   }
   if (gap < 1e-6) window_contact_ = true;
   gap = std::max(gap, 0.0);
@@ -61,7 +61,7 @@ EpisodeMetrics MetricsAccumulator::finish(bool stopped, bool timed_out, const ha
   EpisodeMetrics& m = metrics_;
   m.stopped = stopped;
   m.timed_out = timed_out;
-  m.NE_m = (Vec2(final_pose.x_m, final_pose.y_m) - goal_m_).norm();
+  m.NE_m = norm(Point2{final_pose.x_m, final_pose.y_m} - goal_m_);
   m.steps = m.time_s / params_.step_equivalent_s;
   const bool arrived = stopped && m.NE_m <= params_.success_distance_m;
   m.success = arrived && m.collisions == 0;

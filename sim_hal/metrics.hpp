@@ -47,7 +47,7 @@ struct EpisodeMetrics {
 
 class MetricsAccumulator {
  public:
-  void begin(const MetricsParams& params, const hal::Pose2D& start, const Vec2& goal_m, double shortest_path_m,
+  void begin(const MetricsParams& params, const hal::Pose2D& start, const Point2& goal_m, double shortest_path_m,
              double robot_radius_m);
   // One simulated step of dt_s starting at start_time_s.
   void record_step(double start_time_s, double dt_s, const hal::Pose2D& pose, const MotionOutcome& motion,
@@ -60,7 +60,7 @@ class MetricsAccumulator {
   void close_window() noexcept;
 
   MetricsParams params_;
-  Vec2 goal_m_ = Vec2::Zero();
+  Point2 goal_m_;
   double robot_radius_m_ = 0.1;
   EpisodeMetrics metrics_;
   int64_t window_ = -1;

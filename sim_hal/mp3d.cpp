@@ -198,7 +198,7 @@ bool Mp3dDataset::scan_graph(const std::string& scan, const ScanGraph*& out, std
     ScanViewpoint vp;
     vp.id = v["image_id"].get<std::string>();
     const json& pose = v["pose"];
-    vp.position_m = Vec2(pose[3].get<double>(), pose[7].get<double>());
+    vp.position_m = Point2{pose[3].get<double>(), pose[7].get<double>()};
     vp.camera_z_m = pose[11].get<double>();
     vp.floor_z_m = vp.camera_z_m - v["height"].get<double>();
     vp.included = v["included"].get<bool>();
@@ -240,21 +240,21 @@ const Mp3dDataset::Layer& Mp3dDataset::layer(const ScanGraph& graph, int layer_i
   if (auto it = layers_.find(key); it != layers_.end()) return it->second;
   Layer layer;
   std::vector<int> node_of(graph.viewpoints.size(), -1);
-  Vec2 lo(1e9, 1e9), hi(-1e9, -1e9);
+  Point2 lo{1e9, 1e9}, hi{-1e9, -1e9};
   std::vector<double> floors;
   for (size_t i = 0; i < graph.viewpoints.size(); ++i) {
     const ScanViewpoint& vp = graph.viewpoints[i];
     if (vp.layer != layer_id) continue;
     node_of[i] = static_cast<int>(layer.viewpoints.size());
     layer.viewpoints.push_back(static_cast<int>(i));
-    lo = lo.cwiseMin(vp.position_m);
-    hi = hi.cwiseMax(vp.position_m);
+    lo = hal::min_corner(lo, vp.position_m);
+    hi = hal::max_corner(hi, vp.position_m);
     floors.push_back(vp.floor_z_m);
   }
   std::nth_element(floors.begin(), floors.begin() + static_cast<long>(floors.size() / 2), floors.end());
   const double pad = params_.disc_radius_m + 0.5;
   auto map = std::make_shared<WorldMap>();
-  map->begin(lo - Vec2(pad, pad), hi + Vec2(pad, pad), params_.resolution_m);
+  map->begin(lo - Point2{pad, pad}, hi + Point2{pad, pad}, params_.resolution_m);
   for (int vp : layer.viewpoints) map->add_free_disc(graph.viewpoints[static_cast<size_t>(vp)].position_m, params_.disc_radius_m);
 
   const size_t n = layer.viewpoints.size();
@@ -262,10 +262,10 @@ const Mp3dDataset::Layer& Mp3dDataset::layer(const ScanGraph& graph, int layer_i
   for (const auto& [a, b] : graph.edges) {
     const int na = node_of[static_cast<size_t>(a)], nb = node_of[static_cast<size_t>(b)];
     if (na < 0 || nb < 0) continue;
-    const Vec2& pa = graph.viewpoints[static_cast<size_t>(a)].position_m;
-    const Vec2& pb = graph.viewpoints[static_cast<size_t>(b)].position_m;
+    const Point2& pa = graph.viewpoints[static_cast<size_t>(a)].position_m;
+    const Point2& pb = graph.viewpoints[static_cast<size_t>(b)].position_m;
     map->add_free_capsule(pa, pb, 0.5 * params_.corridor_width_m);
-    const double d = (pa - pb).norm();
+    const double d = norm(pa - pb);
     adjacency[static_cast<size_t>(na)].push_back({nb, d});
     adjacency[static_cast<size_t>(nb)].push_back({na, d});
   }
@@ -314,7 +314,7 @@ double Mp3dDataset::graph_distance_m(const Layer& layer, int from_vp, int to_vp)
   for (size_t guard = 0; u != target && guard < walk.size(); ++guard) {
     const uint16_t next = walk.hop(u, target);
     if (next == WalkGraph::kNoHop) return -1.0;
-    total += (walk.nodes[next] - walk.nodes[u]).norm();
+    total += norm(walk.nodes[next] - walk.nodes[u]);
     u = next;
   }
   return u == target ? total : -1.0;
@@ -352,8 +352,8 @@ BuildOutcome Mp3dDataset::build_episode(const EpisodeRecord& record, const std::
   e.id = std::string(source.find("R2R_") != std::string::npos ? "r2r:" : "ha-r2r-de:") + std::to_string(record.path_id);
   e.scan = record.scan;
   e.instruction = record.instructions.front();
-  const Vec2 start = graph->viewpoints[static_cast<size_t>(path.front())].position_m;
-  e.start = {start.x(), start.y(), mp3d_heading_to_yaw(record.heading_rad)};
+  const Point2 start = graph->viewpoints[static_cast<size_t>(path.front())].position_m;
+  e.start = {start.x_m, start.y_m, mp3d_heading_to_yaw(record.heading_rad)};
   for (size_t i = 1; i < path.size(); ++i) e.route.push_back(graph->viewpoints[static_cast<size_t>(path[i])].position_m);
   e.goal_m = e.route.back();
   e.shortest_path_m = graph_distance_m(world, path.front(), path.back());
@@ -368,10 +368,10 @@ BuildOutcome Mp3dDataset::build_episode(const EpisodeRecord& record, const std::
     for (const AnnotatedHuman& h : it->second) {
       const auto vp_it = graph->index.find(h.viewpoint);
       if (vp_it == graph->index.end() || graph->viewpoints[static_cast<size_t>(vp_it->second)].layer != layer_id) continue;
-      const Vec2 anchor = graph->viewpoints[static_cast<size_t>(vp_it->second)].position_m;
+      const Point2 anchor = graph->viewpoints[static_cast<size_t>(vp_it->second)].position_m;
       const ActivityMotion motion = activity_motion(h.description);
       const double yaw = std::numbers::pi / 2 - h.heading_deg * std::numbers::pi / 180.0;
-      const Vec2 axis(std::cos(yaw), std::sin(yaw));
+      const Point2 axis{std::cos(yaw), std::sin(yaw)};
       for (int k = 0; k < motion.group_size; ++k) {
         PersonSpec p;
         p.label = h.description;
@@ -381,18 +381,18 @@ BuildOutcome Mp3dDataset::build_episode(const EpisodeRecord& record, const std::
         p.start_m = anchor;
         if (motion.group_size > 1) {
           const double a = yaw + 2.0 * std::numbers::pi * k / motion.group_size;
-          const Vec2 candidate = anchor + 0.45 * Vec2(std::cos(a), std::sin(a));
+          const Point2 candidate = anchor + 0.45 * Point2{std::cos(a), std::sin(a)};
           if (world.map->clearance_m(candidate) > 0.3) p.start_m = candidate;
         }
         p.behavior = motion.behavior;
         if (motion.behavior == PersonBehavior::kPatrol) {
           // Back and forth along the facing direction, up to 1.5 m each way, kept off walls.
-          auto reach = [&](const Vec2& dir) {
+          auto reach = [&](const Point2& dir) {
             const RayHit hit = world.map->raycast(p.start_m, dir, 1.5 + 0.4);
             return std::clamp((hit.hit ? hit.distance_m : 1.9) - 0.4, 0.0, 1.5);
           };
-          Vec2 d = axis;
-          if (reach(d) + reach(-d) < 1.0) d = Vec2(-axis.y(), axis.x());
+          Point2 d = axis;
+          if (reach(d) + reach(-d) < 1.0) d = Point2{-axis.y_m, axis.x_m};
           const double forward = reach(d), backward = reach(-d);
           if (forward + backward < 1.0) {
             p.behavior = PersonBehavior::kStanding;

@@ -48,7 +48,7 @@ bool read_episode_file(const std::string& path, std::vector<EpisodeRecord>& out,
 
 struct ScanViewpoint {
   std::string id;
-  Vec2 position_m = Vec2::Zero();
+  Point2 position_m;
   double camera_z_m = 0.0;
   double floor_z_m = 0.0;
   bool included = false;

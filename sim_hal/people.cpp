@@ -19,7 +19,7 @@ void Crowd::configure(const CrowdParams& params, const WorldMap& map, const Walk
   specs_ = specs;
   agents_.assign(specs.size(), Agent{});
   states_.assign(specs.size(), PersonState{});
-  forces_.assign(specs.size(), Vec2::Zero());
+  forces_.assign(specs.size(), Point2{});
   for (size_t i = 0; i < specs.size(); ++i) {
     const PersonSpec& spec = specs_[i];
     Agent& a = agents_[i];
@@ -42,7 +42,7 @@ void Crowd::configure(const CrowdParams& params, const WorldMap& map, const Walk
       if (spec.region < 0 && graph_ != nullptr && graph_->size() > 0) {
         size_t nearest = 0;
         for (size_t n = 1; n < graph_->size(); ++n) {
-          if ((graph_->nodes[n] - spec.start_m).squaredNorm() < (graph_->nodes[nearest] - spec.start_m).squaredNorm()) {
+          if (squared_norm(graph_->nodes[n] - spec.start_m) < squared_norm(graph_->nodes[nearest] - spec.start_m)) {
             nearest = n;
           }
         }
@@ -53,9 +53,9 @@ void Crowd::configure(const CrowdParams& params, const WorldMap& map, const Walk
   }
 }
 
-Vec2 Crowd::random_free_point(const Region& region, rt::Rng& rng) const noexcept {
+Point2 Crowd::random_free_point(const Region& region, rt::Rng& rng) const noexcept {
   for (int attempt = 0; attempt < 64; ++attempt) {
-    const Vec2 p(rng.uniform(region.min_m.x(), region.max_m.x()), rng.uniform(region.min_m.y(), region.max_m.y()));
+    const Point2 p = uniform_point(rng, region.min_m, region.max_m);
     if (map_->clearance_m(p) > params_.radius_m + 0.05) return p;
   }
   return 0.5 * (region.min_m + region.max_m);
@@ -85,15 +85,15 @@ void Crowd::pick_walker_goal(size_t i) noexcept {
 }
 
 // The point person i walks toward now; walking=false for people who only hold a place.
-Vec2 Crowd::current_target(size_t i, double time_s, bool& walking) noexcept {
+Point2 Crowd::current_target(size_t i, double time_s, bool& walking) noexcept {
   const PersonSpec& spec = specs_[i];
   Agent& a = agents_[i];
   walking = true;
   switch (spec.behavior) {
     case PersonBehavior::kStanding:
       walking = false;
-      return a.anchor_m + params_.idle_sway_m * Vec2(std::sin(0.6 * time_s + a.sway_phase),
-                                                     std::cos(0.4 * time_s + a.sway_phase));
+      return a.anchor_m + params_.idle_sway_m * Point2{std::sin(0.6 * time_s + a.sway_phase),
+                                                     std::cos(0.4 * time_s + a.sway_phase)};
     case PersonBehavior::kPatrol:
       if (spec.waypoints.empty()) {
         walking = false;
@@ -153,7 +153,7 @@ void Crowd::advance_target(size_t i, double time_s) noexcept {
   }
 }
 
-void Crowd::step(double dt_s, double time_s, const Vec2& robot_position_m, double robot_radius_m) noexcept {
+void Crowd::step(double dt_s, double time_s, const Point2& robot_position_m, double robot_radius_m) noexcept {
   const CrowdParams& p = params_;
   const size_t n = states_.size();
   // Forces from the current state of everyone (synchronous update: order-independent).
@@ -161,9 +161,9 @@ void Crowd::step(double dt_s, double time_s, const Vec2& robot_position_m, doubl
     PersonState& s = states_[i];
     Agent& a = agents_[i];
     bool walking = true;
-    const Vec2 target = current_target(i, time_s, walking);
-    const Vec2 to_target = target - s.position_m;
-    const double distance = to_target.norm();
+    const Point2 target = current_target(i, time_s, walking);
+    const Point2 to_target = target - s.position_m;
+    const double distance = norm(to_target);
     if (walking && distance < p.waypoint_reached_m) {
       advance_target(i, time_s);
     } else if (walking) {
@@ -177,16 +177,16 @@ void Crowd::step(double dt_s, double time_s, const Vec2& robot_position_m, doubl
     }
     const double cruise = walking ? a.preferred_speed_mps : 0.3;
     const double speed = std::min(cruise, distance / p.relaxation_s);
-    const Vec2 heading = distance > 1e-6 ? Vec2(to_target / distance) : Vec2::Zero();
-    Vec2 force = (speed * heading - s.velocity_mps) / p.relaxation_s;
+    const Point2 heading = distance > 1e-6 ? to_target / distance : Point2{};
+    Point2 force = (speed * heading - s.velocity_mps) / p.relaxation_s;
 
-    const Vec2 facing = s.velocity_mps.norm() > 0.1 ? Vec2(s.velocity_mps.normalized()) : heading;
-    auto repel = [&](const Vec2& other, double other_radius, double strength, double range) {
-      const Vec2 d = s.position_m - other;
-      const double dist = d.norm();
+    const Point2 facing = norm(s.velocity_mps) > 0.1 ? normalized(s.velocity_mps) : heading;
+    auto repel = [&](const Point2& other, double other_radius, double strength, double range) {
+      const Point2 d = s.position_m - other;
+      const double dist = norm(d);
       if (dist > 3.0 || dist < 1e-9) return;
-      const Vec2 normal = d / dist;
-      const double cos_phi = -normal.dot(facing);
+      const Point2 normal = d / dist;
+      const double cos_phi = -dot(normal, facing);
       const double weight = p.anisotropy + (1.0 - p.anisotropy) * 0.5 * (1.0 + cos_phi);
       force += strength * std::exp((s.radius_m + other_radius - dist) / range) * weight * normal;
     };
@@ -195,11 +195,11 @@ void Crowd::step(double dt_s, double time_s, const Vec2& robot_position_m, doubl
     }
     // An unseen robot is felt on contact: people then step around it, to their right
     // (the sidestep breaks the symmetry of a head-on meeting).
-    const Vec2 from_robot = s.position_m - robot_position_m;
-    const double robot_gap = from_robot.norm() - s.radius_m - robot_radius_m;
+    const Point2 from_robot = s.position_m - robot_position_m;
+    const double robot_gap = norm(from_robot) - s.radius_m - robot_radius_m;
     if (p.see_robot || robot_gap < kFeltContactM) repel(robot_position_m, robot_radius_m, p.person_strength_mps2, p.person_range_m);
-    if (robot_gap < kFeltContactM && heading.dot(from_robot) < 0.0) {
-      force += p.person_strength_mps2 * Vec2(heading.y(), -heading.x());
+    if (robot_gap < kFeltContactM && dot(heading, from_robot) < 0.0) {
+      force += p.person_strength_mps2 * Point2{heading.y_m, -heading.x_m};
     }
     const double clearance = map_->clearance_m(s.position_m);
     if (clearance < 1.0) {
@@ -212,30 +212,30 @@ void Crowd::step(double dt_s, double time_s, const Vec2& robot_position_m, doubl
   for (size_t i = 0; i < n; ++i) {
     PersonState& s = states_[i];
     const double max_speed = std::max(1.3 * agents_[i].preferred_speed_mps, 0.3);
-    Vec2 v = s.velocity_mps + forces_[i] * dt_s;
-    if (v.norm() > max_speed) v *= max_speed / v.norm();
-    Vec2 next = s.position_m + v * dt_s;
+    Point2 v = s.velocity_mps + forces_[i] * dt_s;
+    if (norm(v) > max_speed) v *= max_speed / norm(v);
+    Point2 next = s.position_m + v * dt_s;
     // Walls are hard: slide along them, or stay.
     if (map_->clearance_m(next) < s.radius_m) {
-      const Vec2 g = map_->clearance_gradient(next);
-      Vec2 delta = next - s.position_m;
-      delta -= std::min(0.0, delta.dot(g)) * g;
+      const Point2 g = map_->clearance_gradient(next);
+      Point2 delta = next - s.position_m;
+      delta -= std::min(0.0, dot(delta, g)) * g;
       next = s.position_m + delta;
       if (map_->clearance_m(next) < std::min(s.radius_m, map_->clearance_m(s.position_m))) next = s.position_m;
     }
     // The robot is hard too: nobody walks through it, seen or not. A person who bumps
     // into it slides around it (where the walls leave room), like along a wall.
     const double contact = s.radius_m + robot_radius_m;
-    const double robot_distance_next = (next - robot_position_m).norm();
+    const double robot_distance_next = norm(next - robot_position_m);
     s.blocked_by_robot =
-        robot_distance_next < contact && robot_distance_next < (s.position_m - robot_position_m).norm();
+        robot_distance_next < contact && robot_distance_next < norm(s.position_m - robot_position_m);
     if (s.blocked_by_robot) {
-      const Vec2 away = s.position_m - robot_position_m;
-      const Vec2 normal = away.norm() > 1e-9 ? Vec2(away.normalized()) : Vec2(1.0, 0.0);
-      Vec2 delta = next - s.position_m;
-      delta -= std::min(0.0, delta.dot(normal)) * normal;
+      const Point2 away = s.position_m - robot_position_m;
+      const Point2 normal = norm(away) > 1e-9 ? normalized(away) : Point2{1.0, 0.0};
+      Point2 delta = next - s.position_m;
+      delta -= std::min(0.0, dot(delta, normal)) * normal;
       next = s.position_m + delta;
-      if ((next - robot_position_m).norm() < std::min(contact, away.norm()) ||
+      if (norm(next - robot_position_m) < std::min(contact, norm(away)) ||
           map_->clearance_m(next) < std::min(s.radius_m, map_->clearance_m(s.position_m))) {
         next = s.position_m;
       }

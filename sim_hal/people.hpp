@@ -22,14 +22,21 @@ enum class PersonBehavior : uint8_t {
   kScripted,  // waits until start_time_s, then walks its waypoints once (or in a loop)
 };
 
+// A uniform point in the box [lo, hi]. y is drawn before x: the order in which GCC
+// evaluated the arguments of the former Eigen constructor, kept so crowds stay the same.
+inline Point2 uniform_point(rt::Rng& rng, const Point2& lo, const Point2& hi) noexcept {
+  const double y = rng.uniform(lo.y_m, hi.y_m);
+  return {rng.uniform(lo.x_m, hi.x_m), y};
+}
+
 struct Region {
-  Vec2 min_m = Vec2::Zero();
-  Vec2 max_m = Vec2::Zero();
+  Point2 min_m;
+  Point2 max_m;
 };
 
 // Navigation graph for walkers: node positions and an all-pairs next-hop table.
 struct WalkGraph {
-  std::vector<Vec2> nodes;
+  std::vector<Point2> nodes;
   std::vector<uint16_t> next_hop;  // next_hop[from * n + to]; kNoHop if unreachable
   static constexpr uint16_t kNoHop = 0xffff;
   size_t size() const { return nodes.size(); }
@@ -38,11 +45,11 @@ struct WalkGraph {
 
 struct PersonSpec {
   PersonBehavior behavior = PersonBehavior::kStanding;
-  Vec2 start_m = Vec2::Zero();
+  Point2 start_m;
   double heading_rad = 0.0;
   double preferred_speed_mps = -1.0;  // < 0: drawn from the crowd's distribution
   double speed_factor = 1.0;          // multiplies the drawn speed (running, pacing)
-  std::vector<Vec2> waypoints;        // patrol / scripted targets
+  std::vector<Point2> waypoints;      // patrol / scripted targets
   double start_time_s = 0.0;          // scripted: stands until then
   bool loop = false;                  // scripted: repeat the waypoints
   int region = -1;                    // walker: goals from this region; -1: graph nodes
@@ -52,8 +59,8 @@ struct PersonSpec {
 
 // Trivially copyable snapshot of one person (truth for metrics, rendering, benches).
 struct PersonState {
-  Vec2 position_m = Vec2::Zero();
-  Vec2 velocity_mps = Vec2::Zero();
+  Point2 position_m;
+  Point2 velocity_mps;
   double radius_m = 0.25;
   double height_m = 1.7;
   uint16_t id = 0;
@@ -86,7 +93,7 @@ class Crowd {
   void configure(const CrowdParams& params, const WorldMap& map, const WalkGraph* graph,
                  std::vector<Region> regions, const std::vector<PersonSpec>& specs, uint64_t seed);
   // Advances everyone by dt_s (allocation-free).
-  void step(double dt_s, double time_s, const Vec2& robot_position_m, double robot_radius_m) noexcept;
+  void step(double dt_s, double time_s, const Point2& robot_position_m, double robot_radius_m) noexcept;
 
   std::span<const PersonState> people() const { return states_; }
   const PersonSpec& spec(size_t i) const { return specs_[i]; }
@@ -99,18 +106,18 @@ class Crowd {
     int direction = 1;         // patrol direction through the waypoints
     uint16_t node = 0;         // walker: node just left or reached
     uint16_t goal_node = 0;    // walker: goal node
-    Vec2 goal_m = Vec2::Zero();
-    Vec2 anchor_m = Vec2::Zero();
+    Point2 goal_m;
+    Point2 anchor_m;
     double sway_phase = 0.0;
     double last_progress_time_s = 0.0;
     double best_goal_distance_m = 1e9;
     bool finished = false;     // scripted, not looping, last waypoint reached
     rt::Rng rng;
   };
-  Vec2 current_target(size_t i, double time_s, bool& walking) noexcept;
+  Point2 current_target(size_t i, double time_s, bool& walking) noexcept;
   void advance_target(size_t i, double time_s) noexcept;
   void pick_walker_goal(size_t i) noexcept;
-  Vec2 random_free_point(const Region& region, rt::Rng& rng) const noexcept;
+  Point2 random_free_point(const Region& region, rt::Rng& rng) const noexcept;
 
   CrowdParams params_;
   const WorldMap* map_ = nullptr;
@@ -119,7 +126,7 @@ class Crowd {
   std::vector<PersonSpec> specs_;
   std::vector<Agent> agents_;
   std::vector<PersonState> states_;
-  std::vector<Vec2> forces_;  // scratch, sized at configure
+  std::vector<Point2> forces_;  // scratch, sized at configure
 };
 
 }  // namespace ahead::sim

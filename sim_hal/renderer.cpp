@@ -36,7 +36,7 @@ void PanoramaRenderer::render(const WorldMap& map, std::span<const PersonState> 
   const double eye_m = cam.camera_height_m;
   const double ceiling_m = map.ceiling_height_m();
   const double max_range = cam.max_depth_m * 1.5;  // horizontal range that can still be in depth range
-  const Vec2 origin(pose.x_m, pose.y_m);
+  const Point2 origin{pose.x_m, pose.y_m};
   const bool noisy = noise_.stddev_per_m > 0.0 || noise_.dropout_prob > 0.0;
 
   for (int v = 0; v < cam.views; ++v) {
@@ -45,7 +45,7 @@ void PanoramaRenderer::render(const WorldMap& map, std::span<const PersonState> 
     const double view_yaw = pose.yaw_rad + cam.view_yaw_rad(v);
     for (int c = 0; c < w; ++c) {
       const double azimuth = view_yaw + column_offset_rad_[static_cast<size_t>(c)];
-      const Vec2 dir(std::cos(azimuth), std::sin(azimuth));
+      const Point2 dir{std::cos(azimuth), std::sin(azimuth)};
       const RayHit wall = map.raycast(origin, dir, max_range);
       const double wall_s = wall.hit ? wall.distance_m : std::numeric_limits<double>::infinity();
       // Nearest person cylinder along this column (the only one any row can see: the
@@ -53,9 +53,9 @@ void PanoramaRenderer::render(const WorldMap& map, std::span<const PersonState> 
       double person_s = std::numeric_limits<double>::infinity();
       int person = -1;
       for (const PersonState& p : people) {
-        const Vec2 oc = origin - p.position_m;
-        const double b = oc.dot(dir);
-        const double disc = b * b - (oc.squaredNorm() - p.radius_m * p.radius_m);
+        const Point2 oc = origin - p.position_m;
+        const double b = dot(oc, dir);
+        const double disc = b * b - (squared_norm(oc) - p.radius_m * p.radius_m);
         if (disc < 0) continue;
         const double s = -b - std::sqrt(disc);
         if (s > 0 && s < person_s && s < wall_s) {

@@ -10,12 +10,12 @@ void SimWorld::add_background_crowd(std::vector<PersonSpec>& specs, rt::Rng& rng
   const WorldMap& map = *episode_.map;
   int count = episode_.crowd_count;
   if (count < 0) count = static_cast<int>(std::lround(episode_.crowd_density_per_m2 * map.free_area_m2()));
-  const Vec2 robot(episode_.start.x_m, episode_.start.y_m);
+  const Point2 robot{episode_.start.x_m, episode_.start.y_m};
   const double clearance_needed = config_.crowd.radius_m + 0.05;
-  auto far_enough = [&](const Vec2& p) {
-    if ((p - robot).norm() < 2.0 || map.clearance_m(p) < clearance_needed) return false;
+  auto far_enough = [&](const Point2& p) {
+    if (norm(p - robot) < 2.0 || map.clearance_m(p) < clearance_needed) return false;
     for (const PersonSpec& s : specs) {
-      if ((s.start_m - p).norm() < 2.0 * config_.crowd.radius_m + 0.2) return false;
+      if (norm(s.start_m - p) < 2.0 * config_.crowd.radius_m + 0.2) return false;
     }
     return true;
   };
@@ -26,18 +26,18 @@ void SimWorld::add_background_crowd(std::vector<PersonSpec>& specs, rt::Rng& rng
     spec.label = "background walker";
     bool placed = false;
     for (int attempt = 0; attempt < 200 && !placed; ++attempt) {
-      Vec2 p;
+      Point2 p;
       if (episode_.crowd_region >= 0) {
         const Region& r = episode_.regions[static_cast<size_t>(episode_.crowd_region)];
-        p = Vec2(rng.uniform(r.min_m.x(), r.max_m.x()), rng.uniform(r.min_m.y(), r.max_m.y()));
+        p = uniform_point(rng, r.min_m, r.max_m);
       } else if (episode_.graph && episode_.graph->size() > 0) {
         // Near a random viewpoint, so walkers start on the navigable graph.
-        const Vec2 node = episode_.graph->nodes[rng.below(episode_.graph->size())];
-        p = node + Vec2(rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5));
+        const Point2 node = episode_.graph->nodes[rng.below(episode_.graph->size())];
+        p = node + uniform_point(rng, {-0.5, -0.5}, {0.5, 0.5});
       } else {
-        const Vec2 lo = map.origin_m();
-        const Vec2 hi = lo + Vec2(map.width_cells(), map.height_cells()) * map.resolution_m();
-        p = Vec2(rng.uniform(lo.x(), hi.x()), rng.uniform(lo.y(), hi.y()));
+        const Point2 lo = map.origin_m();
+        const Point2 size_cells{static_cast<double>(map.width_cells()), static_cast<double>(map.height_cells())};
+        p = uniform_point(rng, lo, lo + size_cells * map.resolution_m());
       }
       if (far_enough(p)) {
         spec.start_m = p;
@@ -78,7 +78,7 @@ rt::Status SimWorld::configure(const SimConfig& config, const Episode& episode, 
   mission_.instruction.assign(episode.instruction);
   mission_.route_hint_enabled = config.route_hint;
   if (config.route_hint) {
-    for (const Vec2& w : episode.route) mission_.route.push_back({w.x(), w.y()});
+    for (const Point2& w : episode.route) mission_.route.push_back({w.x_m, w.y_m});
   }
 
   const size_t max_steps = static_cast<size_t>(config.episode_limit_s * 1e9 / static_cast<double>(config.period_ns)) + 8;
@@ -96,7 +96,7 @@ void SimWorld::advance(double dt_s, const DiscreteAction* discrete) noexcept {
   constexpr double kForwardM = 0.25, kTurnRad = 15.0 * std::numbers::pi / 180.0;
   const double start_s = time_s();
   const hal::Pose2D before = plant_.pose();
-  crowd_.step(dt_s, start_s, Vec2(before.x_m, before.y_m), config_.base.radius_m);
+  crowd_.step(dt_s, start_s, Point2{before.x_m, before.y_m}, config_.base.radius_m);
   MotionOutcome motion;
   if (discrete == nullptr) {
     motion = plant_.step(dt_s, *episode_.map, crowd_.people());
@@ -113,7 +113,7 @@ void SimWorld::advance(double dt_s, const DiscreteAction* discrete) noexcept {
 
   if (trace_.robot.size() < trace_.robot.capacity()) trace_.robot.push_back(pose);
   if ((motion.blocked_by_wall || motion.blocked_by_person) && trace_.collisions.size() < trace_.collisions.capacity()) {
-    trace_.collisions.push_back({Vec2(pose.x_m, pose.y_m), motion.blocked_by_person});
+    trace_.collisions.push_back({Point2{pose.x_m, pose.y_m}, motion.blocked_by_person});
   }
   if (start_s >= next_trail_sample_s_) {
     const auto people = crowd_.people();

@@ -38,11 +38,11 @@ struct SimConfig {
 // What happened, for pictures and debugging (reserved at configure, filled per step).
 struct EpisodeTrace {
   struct Collision {
-    Vec2 position_m;
+    Point2 position_m;
     bool human = false;
   };
   std::vector<hal::Pose2D> robot;             // one per step
-  std::vector<std::vector<Vec2>> people;      // per person, sampled every trail_sample_s
+  std::vector<std::vector<Point2>> people;    // per person, sampled every trail_sample_s
   std::vector<Collision> collisions;          // one per blocked step
 };
 

@@ -12,10 +12,10 @@ namespace {
 
 struct Canvas {
   cv::Mat image;
-  Vec2 origin_m;
+  Point2 origin_m;
   double scale = 40.0;  // px per m
-  cv::Point px(const Vec2& p) const {
-    return {static_cast<int>((p.x() - origin_m.x()) * scale), image.rows - 1 - static_cast<int>((p.y() - origin_m.y()) * scale)};
+  cv::Point px(const Point2& p) const {
+    return {static_cast<int>((p.x_m - origin_m.x_m) * scale), image.rows - 1 - static_cast<int>((p.y_m - origin_m.y_m) * scale)};
   }
 };
 
@@ -45,19 +45,19 @@ void draw_static(Canvas& c, const SimWorld& world, const TopdownStyle& style) {
   const Episode& e = world.episode();
   const int goal_r = std::max(2, static_cast<int>(style.success_radius_m * c.scale));
   cv::circle(c.image, c.px(e.goal_m), goal_r, cv::Scalar(170, 210, 170), 1, cv::LINE_AA);
-  Vec2 prev(e.start.x_m, e.start.y_m);
-  for (const Vec2& w : e.route) {
+  Point2 prev{e.start.x_m, e.start.y_m};
+  for (const Point2& w : e.route) {
     cv::line(c.image, c.px(prev), c.px(w), cv::Scalar(200, 200, 120), 1, cv::LINE_AA);
     prev = w;
   }
-  cv::circle(c.image, c.px(Vec2(e.start.x_m, e.start.y_m)), 6, cv::Scalar(0, 160, 0), -1, cv::LINE_AA);
+  cv::circle(c.image, c.px(Point2{e.start.x_m, e.start.y_m}), 6, cv::Scalar(0, 160, 0), -1, cv::LINE_AA);
   cv::drawMarker(c.image, c.px(e.goal_m), cv::Scalar(0, 0, 200), cv::MARKER_STAR, 14, 2);
 }
 
 void draw_robot_path(Canvas& c, const EpisodeTrace& trace, size_t upto) {
   for (size_t i = 1; i < std::min(upto, trace.robot.size()); ++i) {
-    cv::line(c.image, c.px(Vec2(trace.robot[i - 1].x_m, trace.robot[i - 1].y_m)),
-             c.px(Vec2(trace.robot[i].x_m, trace.robot[i].y_m)), cv::Scalar(200, 80, 0), 2, cv::LINE_AA);
+    cv::line(c.image, c.px(Point2{trace.robot[i - 1].x_m, trace.robot[i - 1].y_m}),
+             c.px(Point2{trace.robot[i].x_m, trace.robot[i].y_m}), cv::Scalar(200, 80, 0), 2, cv::LINE_AA);
   }
 }
 
@@ -82,7 +82,7 @@ bool write_episode_png(const std::string& path, const SimWorld& world, const std
                    cv::MARKER_TILTED_CROSS, 10, 2);
   }
   const hal::Pose2D end = world.robot_pose();
-  cv::circle(c.image, c.px(Vec2(end.x_m, end.y_m)), std::max(3, static_cast<int>(world.config().base.radius_m * c.scale)),
+  cv::circle(c.image, c.px(Point2{end.x_m, end.y_m}), std::max(3, static_cast<int>(world.config().base.radius_m * c.scale)),
              cv::Scalar(200, 80, 0), -1, cv::LINE_AA);
   cv::putText(c.image, title, cv::Point(8, 20), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
   try {

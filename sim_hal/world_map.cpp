@@ -8,71 +8,75 @@
 
 namespace ahead::sim {
 
-void WorldMap::begin(const Vec2& min_m, const Vec2& max_m, double resolution_m) {
+void WorldMap::begin(const Point2& min_m, const Point2& max_m, double resolution_m) {
   resolution_m_ = resolution_m;
   origin_m_ = min_m;
-  const int cols = std::max(1, static_cast<int>(std::ceil((max_m.x() - min_m.x()) / resolution_m)));
-  const int rows = std::max(1, static_cast<int>(std::ceil((max_m.y() - min_m.y()) / resolution_m)));
+  const int cols = std::max(1, static_cast<int>(std::ceil((max_m.x_m - min_m.x_m) / resolution_m)));
+  const int rows = std::max(1, static_cast<int>(std::ceil((max_m.y_m - min_m.y_m) / resolution_m)));
   free_ = cv::Mat::zeros(rows, cols, CV_8U);
   clearance_.release();
 }
 
-Vec2 WorldMap::cell_center_m(int col, int row) const {
-  return origin_m_ + Vec2((col + 0.5) * resolution_m_, (row + 0.5) * resolution_m_);
+Point2 WorldMap::cell_center_m(int col, int row) const {
+  return origin_m_ + Point2{(col + 0.5) * resolution_m_, (row + 0.5) * resolution_m_};
 }
 
 namespace {
 // Calls f(col, row, center) for every cell whose center lies in the box [lo, hi].
 template <typename F>
-void for_cells_in_box(const WorldMap& map, const Vec2& lo, const Vec2& hi, F&& f) {
+void for_cells_in_box(const WorldMap& map, const Point2& lo, const Point2& hi, F&& f) {
   const double res = map.resolution_m();
-  const int c0 = std::max(0, static_cast<int>(std::floor((lo.x() - map.origin_m().x()) / res)));
-  const int r0 = std::max(0, static_cast<int>(std::floor((lo.y() - map.origin_m().y()) / res)));
-  const int c1 = std::min(map.width_cells() - 1, static_cast<int>(std::ceil((hi.x() - map.origin_m().x()) / res)));
-  const int r1 = std::min(map.height_cells() - 1, static_cast<int>(std::ceil((hi.y() - map.origin_m().y()) / res)));
+  const int c0 = std::max(0, static_cast<int>(std::floor((lo.x_m - map.origin_m().x_m) / res)));
+  const int r0 = std::max(0, static_cast<int>(std::floor((lo.y_m - map.origin_m().y_m) / res)));
+  const int c1 = std::min(map.width_cells() - 1, static_cast<int>(std::ceil((hi.x_m - map.origin_m().x_m) / res)));
+  const int r1 = std::min(map.height_cells() - 1, static_cast<int>(std::ceil((hi.y_m - map.origin_m().y_m) / res)));
   for (int r = r0; r <= r1; ++r) {
     for (int c = c0; c <= c1; ++c) f(c, r, map.cell_center_m(c, r));
   }
 }
 
-double segment_distance(const Vec2& p, const Vec2& a, const Vec2& b) {
-  const Vec2 ab = b - a;
-  const double len2 = ab.squaredNorm();
-  const double t = len2 > 0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
-  return (p - (a + t * ab)).norm();
+bool in_rect(const Point2& p, const Point2& min_m, const Point2& max_m) {
+  return p.x_m >= min_m.x_m && p.y_m >= min_m.y_m && p.x_m <= max_m.x_m && p.y_m <= max_m.y_m;
+}
+
+double segment_distance(const Point2& p, const Point2& a, const Point2& b) {
+  const Point2 ab = b - a;
+  const double len2 = squared_norm(ab);
+  const double t = len2 > 0 ? std::clamp(dot(p - a, ab) / len2, 0.0, 1.0) : 0.0;
+  return norm(p - (a + t * ab));
 }
 }  // namespace
 
-void WorldMap::add_free_disc(const Vec2& center_m, double radius_m) {
-  const Vec2 r(radius_m, radius_m);
-  for_cells_in_box(*this, center_m - r, center_m + r, [&](int c, int row, const Vec2& p) {
-    if ((p - center_m).norm() <= radius_m) free_.at<uint8_t>(row, c) = 255;
+void WorldMap::add_free_disc(const Point2& center_m, double radius_m) {
+  const Point2 r{radius_m, radius_m};
+  for_cells_in_box(*this, center_m - r, center_m + r, [&](int c, int row, const Point2& p) {
+    if (norm(p - center_m) <= radius_m) free_.at<uint8_t>(row, c) = 255;
   });
 }
 
-void WorldMap::add_free_capsule(const Vec2& a_m, const Vec2& b_m, double half_width_m) {
-  const Vec2 r(half_width_m, half_width_m);
-  for_cells_in_box(*this, a_m.cwiseMin(b_m) - r, a_m.cwiseMax(b_m) + r, [&](int c, int row, const Vec2& p) {
+void WorldMap::add_free_capsule(const Point2& a_m, const Point2& b_m, double half_width_m) {
+  const Point2 r{half_width_m, half_width_m};
+  for_cells_in_box(*this, hal::min_corner(a_m, b_m) - r, hal::max_corner(a_m, b_m) + r, [&](int c, int row, const Point2& p) {
     if (segment_distance(p, a_m, b_m) <= half_width_m) free_.at<uint8_t>(row, c) = 255;
   });
 }
 
-void WorldMap::add_free_rect(const Vec2& min_m, const Vec2& max_m) {
-  for_cells_in_box(*this, min_m, max_m, [&](int c, int row, const Vec2& p) {
-    if ((p.array() >= min_m.array()).all() && (p.array() <= max_m.array()).all()) free_.at<uint8_t>(row, c) = 255;
+void WorldMap::add_free_rect(const Point2& min_m, const Point2& max_m) {
+  for_cells_in_box(*this, min_m, max_m, [&](int c, int row, const Point2& p) {
+    if (in_rect(p, min_m, max_m)) free_.at<uint8_t>(row, c) = 255;
   });
 }
 
-void WorldMap::add_obstacle_rect(const Vec2& min_m, const Vec2& max_m) {
-  for_cells_in_box(*this, min_m, max_m, [&](int c, int row, const Vec2& p) {
-    if ((p.array() >= min_m.array()).all() && (p.array() <= max_m.array()).all()) free_.at<uint8_t>(row, c) = 0;
+void WorldMap::add_obstacle_rect(const Point2& min_m, const Point2& max_m) {
+  for_cells_in_box(*this, min_m, max_m, [&](int c, int row, const Point2& p) {
+    if (in_rect(p, min_m, max_m)) free_.at<uint8_t>(row, c) = 0;
   });
 }
 
-void WorldMap::add_obstacle_disc(const Vec2& center_m, double radius_m) {
-  const Vec2 r(radius_m, radius_m);
-  for_cells_in_box(*this, center_m - r, center_m + r, [&](int c, int row, const Vec2& p) {
-    if ((p - center_m).norm() <= radius_m) free_.at<uint8_t>(row, c) = 0;
+void WorldMap::add_obstacle_disc(const Point2& center_m, double radius_m) {
+  const Point2 r{radius_m, radius_m};
+  for_cells_in_box(*this, center_m - r, center_m + r, [&](int c, int row, const Point2& p) {
+    if (norm(p - center_m) <= radius_m) free_.at<uint8_t>(row, c) = 0;
   });
 }
 
@@ -103,14 +107,14 @@ void WorldMap::finish(double floor_z_m, double ceiling_height_m) {
   }
 }
 
-bool WorldMap::in_bounds(const Vec2& p_m) const {
-  const Vec2 q = (p_m - origin_m_) / resolution_m_;
-  return q.x() >= 0 && q.y() >= 0 && q.x() < free_.cols && q.y() < free_.rows;
+bool WorldMap::in_bounds(const Point2& p_m) const {
+  const Point2 q = (p_m - origin_m_) / resolution_m_;
+  return q.x_m >= 0 && q.y_m >= 0 && q.x_m < free_.cols && q.y_m < free_.rows;
 }
 
-bool WorldMap::is_free(const Vec2& p_m) const {
-  const Vec2 q = (p_m - origin_m_) / resolution_m_;
-  return cell_free(static_cast<int>(std::floor(q.x())), static_cast<int>(std::floor(q.y())));
+bool WorldMap::is_free(const Point2& p_m) const {
+  const Point2 q = (p_m - origin_m_) / resolution_m_;
+  return cell_free(static_cast<int>(std::floor(q.x_m)), static_cast<int>(std::floor(q.y_m)));
 }
 
 double WorldMap::clearance_cell(int col, int row) const {
@@ -119,43 +123,43 @@ double WorldMap::clearance_cell(int col, int row) const {
   return clearance_.at<float>(row, col);
 }
 
-double WorldMap::clearance_m(const Vec2& p_m) const {
+double WorldMap::clearance_m(const Point2& p_m) const {
   if (!in_bounds(p_m)) return -1.0;
   // Bilinear between the four surrounding cell centres.
-  const Vec2 q = (p_m - origin_m_) / resolution_m_ - Vec2(0.5, 0.5);
-  const int c = static_cast<int>(std::floor(q.x()));
-  const int r = static_cast<int>(std::floor(q.y()));
-  const double fx = q.x() - c, fy = q.y() - r;
+  const Point2 q = (p_m - origin_m_) / resolution_m_ - Point2{0.5, 0.5};
+  const int c = static_cast<int>(std::floor(q.x_m));
+  const int r = static_cast<int>(std::floor(q.y_m));
+  const double fx = q.x_m - c, fy = q.y_m - r;
   const double top = (1 - fx) * clearance_cell(c, r) + fx * clearance_cell(c + 1, r);
   const double bottom = (1 - fx) * clearance_cell(c, r + 1) + fx * clearance_cell(c + 1, r + 1);
   return (1 - fy) * top + fy * bottom;
 }
 
-Vec2 WorldMap::clearance_gradient(const Vec2& p_m) const {
+Point2 WorldMap::clearance_gradient(const Point2& p_m) const {
   const double h = resolution_m_;
-  const Vec2 g((clearance_m(p_m + Vec2(h, 0)) - clearance_m(p_m - Vec2(h, 0))) / (2 * h),
-               (clearance_m(p_m + Vec2(0, h)) - clearance_m(p_m - Vec2(0, h))) / (2 * h));
-  const double n = g.norm();
-  return n > 1e-9 ? Vec2(g / n) : Vec2::Zero();
+  const Point2 g{(clearance_m(p_m + Point2{h, 0}) - clearance_m(p_m - Point2{h, 0})) / (2 * h),
+               (clearance_m(p_m + Point2{0, h}) - clearance_m(p_m - Point2{0, h})) / (2 * h)};
+  const double n = norm(g);
+  return n > 1e-9 ? g / n : Point2{};
 }
 
-RayHit WorldMap::raycast(const Vec2& origin_m, const Vec2& dir, double max_range_m) const noexcept {
+RayHit WorldMap::raycast(const Point2& origin_m, const Point2& dir, double max_range_m) const noexcept {
   // Amanatides-Woo grid traversal: exact distance to the first wall cell's boundary.
-  const Vec2 q = (origin_m - origin_m_) / resolution_m_;
-  int col = static_cast<int>(std::floor(q.x()));
-  int row = static_cast<int>(std::floor(q.y()));
+  const Point2 q = (origin_m - origin_m_) / resolution_m_;
+  int col = static_cast<int>(std::floor(q.x_m));
+  int row = static_cast<int>(std::floor(q.y_m));
   RayHit hit;
   if (!cell_free(col, row)) {
     hit.hit = true;
     return hit;
   }
   const double inf = std::numeric_limits<double>::infinity();
-  const int step_c = dir.x() > 0 ? 1 : -1;
-  const int step_r = dir.y() > 0 ? 1 : -1;
-  const double t_delta_c = dir.x() != 0 ? resolution_m_ / std::abs(dir.x()) : inf;
-  const double t_delta_r = dir.y() != 0 ? resolution_m_ / std::abs(dir.y()) : inf;
-  double t_max_c = dir.x() != 0 ? ((dir.x() > 0 ? (col + 1 - q.x()) : (q.x() - col)) * resolution_m_) / std::abs(dir.x()) : inf;
-  double t_max_r = dir.y() != 0 ? ((dir.y() > 0 ? (row + 1 - q.y()) : (q.y() - row)) * resolution_m_) / std::abs(dir.y()) : inf;
+  const int step_c = dir.x_m > 0 ? 1 : -1;
+  const int step_r = dir.y_m > 0 ? 1 : -1;
+  const double t_delta_c = dir.x_m != 0 ? resolution_m_ / std::abs(dir.x_m) : inf;
+  const double t_delta_r = dir.y_m != 0 ? resolution_m_ / std::abs(dir.y_m) : inf;
+  double t_max_c = dir.x_m != 0 ? ((dir.x_m > 0 ? (col + 1 - q.x_m) : (q.x_m - col)) * resolution_m_) / std::abs(dir.x_m) : inf;
+  double t_max_r = dir.y_m != 0 ? ((dir.y_m > 0 ? (row + 1 - q.y_m) : (q.y_m - row)) * resolution_m_) / std::abs(dir.y_m) : inf;
   for (;;) {
     double t;
     bool x_face;

@@ -7,12 +7,13 @@
 
 #include <cstdint>
 
-#include <Eigen/Core>
 #include <opencv2/core.hpp>
+
+#include "hal/types.hpp"
 
 namespace ahead::sim {
 
-using Vec2 = Eigen::Vector2d;
+using hal::Point2;  // the one 2-D point type (hal/types.hpp)
 
 struct RayHit {
   double distance_m = 0.0;   // along the ray, to the wall surface
@@ -23,34 +24,34 @@ struct RayHit {
 class WorldMap {
  public:
   // Starts a map covering [min, max] (metres) at the given cell size, all wall.
-  void begin(const Vec2& min_m, const Vec2& max_m, double resolution_m);
-  void add_free_disc(const Vec2& center_m, double radius_m);
-  void add_free_capsule(const Vec2& a_m, const Vec2& b_m, double half_width_m);
-  void add_free_rect(const Vec2& min_m, const Vec2& max_m);
-  void add_obstacle_rect(const Vec2& min_m, const Vec2& max_m);
-  void add_obstacle_disc(const Vec2& center_m, double radius_m);
+  void begin(const Point2& min_m, const Point2& max_m, double resolution_m);
+  void add_free_disc(const Point2& center_m, double radius_m);
+  void add_free_capsule(const Point2& a_m, const Point2& b_m, double half_width_m);
+  void add_free_rect(const Point2& min_m, const Point2& max_m);
+  void add_obstacle_rect(const Point2& min_m, const Point2& max_m);
+  void add_obstacle_disc(const Point2& center_m, double radius_m);
   // Computes the clearance field; the map is usable (and immutable) afterwards.
   void finish(double floor_z_m, double ceiling_height_m);
 
-  bool in_bounds(const Vec2& p_m) const;
-  bool is_free(const Vec2& p_m) const;  // the cell at p is free (outside the map: wall)
+  bool in_bounds(const Point2& p_m) const;
+  bool is_free(const Point2& p_m) const;  // the cell at p is free (outside the map: wall)
   // Signed distance from p to the nearest wall surface (negative inside walls),
   // bilinearly interpolated.
-  double clearance_m(const Vec2& p_m) const;
+  double clearance_m(const Point2& p_m) const;
   // Unit vector pointing away from the nearest wall (finite differences of clearance).
-  Vec2 clearance_gradient(const Vec2& p_m) const;
+  Point2 clearance_gradient(const Point2& p_m) const;
   // First wall along the ray from origin in direction (unit) dir, up to max_range_m.
-  RayHit raycast(const Vec2& origin_m, const Vec2& dir, double max_range_m) const noexcept;
+  RayHit raycast(const Point2& origin_m, const Point2& dir, double max_range_m) const noexcept;
 
   double resolution_m() const { return resolution_m_; }
   double floor_z_m() const { return floor_z_m_; }
   double ceiling_height_m() const { return ceiling_height_m_; }
   double free_area_m2() const { return free_area_m2_; }
-  const Vec2& origin_m() const { return origin_m_; }
+  const Point2& origin_m() const { return origin_m_; }
   int width_cells() const { return free_.cols; }
   int height_cells() const { return free_.rows; }
   const cv::Mat& free_mask() const { return free_; }  // CV_8U, 255 = free; row = y, col = x
-  Vec2 cell_center_m(int col, int row) const;
+  Point2 cell_center_m(int col, int row) const;
 
  private:
   bool cell_free(int col, int row) const {
@@ -58,7 +59,7 @@ class WorldMap {
   }
   double clearance_cell(int col, int row) const;
 
-  Vec2 origin_m_ = Vec2::Zero();  // world position of the corner of cell (0, 0)
+  Point2 origin_m_;  // world position of the corner of cell (0, 0)
   double resolution_m_ = 0.05;
   double floor_z_m_ = 0.0;
   double ceiling_height_m_ = 2.5;

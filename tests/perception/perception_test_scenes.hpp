@@ -12,7 +12,7 @@ namespace ahead::perception::testing {
 
 inline sim::PersonState person_at(double x, double y, uint16_t id = 0) {
   sim::PersonState p;
-  p.position_m = sim::Vec2(x, y);
+  p.position_m = hal::Point2{x, y};
   p.radius_m = 0.25;
   p.height_m = 1.7;
   p.id = id;

@@ -24,7 +24,7 @@ TEST(DepthScan, StructureRangePerBinMatchesTheRoom) {
   EXPECT_EQ(stats.pixels, 12u * 64 * 64);
   for (size_t b = 0; b < kHeatAngleBins; ++b) {
     const double a = pose.yaw_rad + b * kBinRad;
-    const sim::RayHit hit = map->raycast(sim::Vec2(pose.x_m, pose.y_m), sim::Vec2(std::cos(a), std::sin(a)), 20);
+    const sim::RayHit hit = map->raycast(hal::Point2{pose.x_m, pose.y_m}, hal::Point2{std::cos(a), std::sin(a)}, 20);
     // A bin spans +-1.5 deg: the nearest return in it can be a little closer.
     EXPECT_LE(scan.structure_range_m()[b], hit.distance_m + 0.02) << "bin " << b;
     EXPECT_GE(scan.structure_range_m()[b], hit.distance_m * 0.9 - 0.05) << "bin " << b;

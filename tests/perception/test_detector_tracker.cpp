@@ -30,8 +30,8 @@ TEST(Detector, FindsEachPersonNearItsCentre) {
   ASSERT_EQ(dets.size(), 3u);
   for (const sim::PersonState& p : people) {
     double best = 1e9;
-    for (const Detection& d : dets) best = std::min(best, std::hypot(d.position.x_m - p.position_m.x(), d.position.y_m - p.position_m.y()));
-    EXPECT_LT(best, 0.12) << "person at " << p.position_m.transpose();
+    for (const Detection& d : dets) best = std::min(best, std::hypot(d.position.x_m - p.position_m.x_m, d.position.y_m - p.position_m.y_m));
+    EXPECT_LT(best, 0.12) << "person at " << p.position_m.x_m << ", " << p.position_m.y_m;
   }
 }
 

@@ -25,10 +25,10 @@ firmware::EpisodeOptions with_perception(uint64_t seed = 1) {
 }
 
 // People the robot can see: within 4 m with a clear line of sight past the walls.
-bool visible(const sim::WorldMap& map, const hal::Pose2D& robot, const sim::Vec2& p) {
-  const sim::Vec2 origin(robot.x_m, robot.y_m), d = p - origin;
-  if (d.norm() > 4.0 || d.norm() < 0.4) return false;
-  return map.raycast(origin, d.normalized(), d.norm()).hit == false;
+bool visible(const sim::WorldMap& map, const hal::Pose2D& robot, const hal::Point2& p) {
+  const hal::Point2 origin{robot.x_m, robot.y_m}, d = p - origin;
+  if (norm(d) > 4.0 || norm(d) < 0.4) return false;
+  return map.raycast(origin, normalized(d), norm(d)).hit == false;
 }
 
 TEST(PerceptionLoop, TracksFollowThePeopleInSimulatedEpisodes) {
@@ -44,7 +44,7 @@ TEST(PerceptionLoop, TracksFollowThePeopleInSimulatedEpisodes) {
       for (const Track& t : ts.tracks) {
         ++tracks;
         for (const sim::PersonState& p : world.people()) {
-          if (std::hypot(p.position_m.x() - t.position.x_m, p.position_m.y() - t.position.y_m) < 0.5) {
+          if (std::hypot(p.position_m.x_m - t.position.x_m, p.position_m.y_m - t.position.y_m) < 0.5) {
             ++true_tracks;
             break;
           }
@@ -54,7 +54,7 @@ TEST(PerceptionLoop, TracksFollowThePeopleInSimulatedEpisodes) {
         if (!visible(world.map(), world.robot_pose(), p.position_m)) continue;
         ++visible_people;
         for (const Track& t : ts.tracks) {
-          if (std::hypot(p.position_m.x() - t.position.x_m, p.position_m.y() - t.position.y_m) < 0.5) {
+          if (std::hypot(p.position_m.x_m - t.position.x_m, p.position_m.y_m - t.position.y_m) < 0.5) {
             ++found_people;
             break;
           }

@@ -38,7 +38,7 @@ void expect_paths_through_free_space(const sim::WorldMap& map, const hal::Pose2D
       for (double t = 0; t <= 1.0; t += 0.05) {
         const double x = w.path[i - 1].x_m + t * (w.path[i].x_m - w.path[i - 1].x_m);
         const double y = w.path[i - 1].y_m + t * (w.path[i].y_m - w.path[i - 1].y_m);
-        EXPECT_GT(map.clearance_m(sim::Vec2(x, y)), 0.08) << w.direction.c_str();
+        EXPECT_GT(map.clearance_m(hal::Point2{x, y}), 0.08) << w.direction.c_str();
       }
     }
   }
@@ -48,9 +48,9 @@ TEST(WaypointPredictor, NarrowCorridorEntranceIsACandidateEvenOffItsAxis) {
   // Room [0,4] x [-2.5,2.5], a 0.65 m corridor east from x = 4, the robot 0.25 m off the
   // corridor's axis: no straight line fits, the geodesic does.
   auto map = std::make_shared<sim::WorldMap>();
-  map->begin(sim::Vec2(-0.5, -3), sim::Vec2(10.5, 3), 0.05);
-  map->add_free_rect(sim::Vec2(0, -2.5), sim::Vec2(4, 2.5));
-  map->add_free_rect(sim::Vec2(4, -0.325), sim::Vec2(10, 0.325));
+  map->begin(hal::Point2{-0.5, -3}, hal::Point2{10.5, 3}, 0.05);
+  map->add_free_rect(hal::Point2{0, -2.5}, hal::Point2{4, 2.5});
+  map->add_free_rect(hal::Point2{4, -0.325}, hal::Point2{10, 0.325});
   map->finish(0, 2.5);
   const hal::Pose2D pose{2.8, -0.25, 0.2};
   const auto out = predict(*map, pose);
@@ -63,10 +63,10 @@ TEST(WaypointPredictor, NarrowCorridorEntranceIsACandidateEvenOffItsAxis) {
 TEST(WaypointPredictor, JunctionOpeningsAndNmsSeparation) {
   // A 3 m room with exits east and north.
   auto map = std::make_shared<sim::WorldMap>();
-  map->begin(sim::Vec2(-8, -8), sim::Vec2(8, 8), 0.05);
-  map->add_free_rect(sim::Vec2(-1.5, -1.5), sim::Vec2(1.5, 1.5));
-  map->add_free_rect(sim::Vec2(1.5, -0.6), sim::Vec2(7.5, 0.6));
-  map->add_free_rect(sim::Vec2(-0.6, 1.5), sim::Vec2(0.6, 7.5));
+  map->begin(hal::Point2{-8, -8}, hal::Point2{8, 8}, 0.05);
+  map->add_free_rect(hal::Point2{-1.5, -1.5}, hal::Point2{1.5, 1.5});
+  map->add_free_rect(hal::Point2{1.5, -0.6}, hal::Point2{7.5, 0.6});
+  map->add_free_rect(hal::Point2{-0.6, 1.5}, hal::Point2{0.6, 7.5});
   map->finish(0, 2.5);
   const hal::Pose2D pose{0.0, 0.0, 0.0};
   const auto out = predict(*map, pose);

@@ -18,9 +18,9 @@ namespace ahead::planning::test {
 
 // A path from `from` through the polyline `points` (world frame), kKeypoints keypoints
 // at equal arc length, the last at the end; arrival times at speed_mps.
-inline perception::CandidatePath path_through(const hal::Pose2D& from, std::initializer_list<perception::Point2> points,
+inline perception::CandidatePath path_through(const hal::Pose2D& from, std::initializer_list<hal::Point2> points,
                                               const char* direction = "ahead", double speed_mps = 0.5) {
-  std::vector<perception::Point2> poly{{from.x_m, from.y_m}};
+  std::vector<hal::Point2> poly{{from.x_m, from.y_m}};
   poly.insert(poly.end(), points.begin(), points.end());
   std::vector<double> arc(poly.size(), 0.0);
   for (size_t i = 1; i < poly.size(); ++i) {
@@ -97,10 +97,10 @@ inline DecisionContext context_at(uint64_t id, const hal::Pose2D& pose, std::ini
   return ctx;
 }
 
-inline hal::Mission mission_to(std::initializer_list<hal::Waypoint2D> route, const char* instruction = "Go to the goal.") {
+inline hal::Mission mission_to(std::initializer_list<hal::Point2> route, const char* instruction = "Go to the goal.") {
   hal::Mission m;
   m.instruction.assign(instruction);
-  for (const hal::Waypoint2D& w : route) m.route.push_back(w);
+  for (const hal::Point2& w : route) m.route.push_back(w);
   return m;
 }
 

@@ -360,7 +360,7 @@ TEST(OfflineCerebellum, BentPathsAreFollowedToTheirEnd) {
   EXPECT_EQ(text(s), "FORWARD(1.00) FORWARD(1.00) TURN_LEFT(90) FORWARD(1.00) FORWARD(1.00)") << text(s);
   // A quarter circle of radius 2 m to the right: quantised turns and steps, still ending
   // at the path's end (within about a forward step's quantisation).
-  std::initializer_list<perception::Point2> arc = {{0.39, -0.04}, {0.77, -0.15}, {1.13, -0.35}, {1.41, -0.59},
+  std::initializer_list<hal::Point2> arc = {{0.39, -0.04}, {0.77, -0.15}, {1.13, -0.35}, {1.41, -0.59},
                                                    {1.66, -0.87}, {1.85, -1.23}, {1.96, -1.61}, {2.0, -2.0}};
   const auto arc_path = path_through(kOrigin, arc);
   s = write(option_of(arc_path));

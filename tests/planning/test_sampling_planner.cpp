@@ -55,7 +55,7 @@ perception::Detection person_now(double x, double y) {
 }
 
 // Where the planner's constant-velocity rollout of `cmd` is at time t (its integration).
-perception::Point2 rollout(const hal::Pose2D& pose, const hal::VelocityCommand& cmd, double t, double step_s = 0.1) {
+hal::Point2 rollout(const hal::Pose2D& pose, const hal::VelocityCommand& cmd, double t, double step_s = 0.1) {
   double x = pose.x_m, y = pose.y_m, yaw = pose.yaw_rad;
   for (double s = step_s; s <= t + 1e-9; s += step_s) {
     yaw += cmd.angular_radps * step_s;
@@ -117,7 +117,7 @@ TEST(SamplingPlanner, DoesNotDriveIntoAWallAhead) {
     const hal::VelocityCommand c = planner.plan(at({}), {3.0, 0.0}, *grid, {}, *sogm);
     const double horizon = mode == PeopleCost::kAnticipatory ? p.anticipatory_horizon_s : p.horizon_s;
     for (double t = p.step_s; t <= horizon + 1e-9; t += p.step_s) {
-      const perception::Point2 q = rollout({}, c, t);
+      const hal::Point2 q = rollout({}, c, t);
       EXPECT_GE(grid->clearance_at_m(q.x_m, q.y_m), p.min_clearance_m) << t;
     }
     EXPECT_LT(c.linear_mps, kLimits.max_linear_mps);  // the straight full-speed sample is rejected
@@ -144,7 +144,7 @@ TEST(SamplingPlanner, ReactiveNeverDrivesIntoAPersonRightAhead) {
   {
     const hal::VelocityCommand c = planner.plan(at({}), {3.0, 0.0}, *grid, people, *sogm);
     for (double t = p.step_s; t <= p.horizon_s + 1e-9; t += p.step_s) {
-      const perception::Point2 q = rollout({}, c, t);
+      const hal::Point2 q = rollout({}, c, t);
       EXPECT_GE(std::hypot(q.x_m - 1.0, q.y_m) - 0.25 - p.robot_radius_m, 0.0) << t;
     }
   }
@@ -172,10 +172,10 @@ struct Crossing {
   std::unique_ptr<perception::Sogm> sogm = test::empty_sogm();
   perception::DetectionList now;
   static constexpr double kX = 0.6, kY0 = -1.5, kVy = 1.5;
-  static perception::Point2 at_time(double t) { return {kX, kY0 + kVy * t}; }
+  static hal::Point2 at_time(double t) { return {kX, kY0 + kVy * t}; }
   Crossing() {
     for (size_t step = 0; step < kSogmSteps; ++step) {
-      const perception::Point2 c = at_time(perception::Sogm::step_time_s(step));
+      const hal::Point2 c = at_time(perception::Sogm::step_time_s(step));
       test::stamp_person(*sogm, step, c.x_m, c.y_m, 0.9f);
     }
     now.push_back(person_now(kX, kY0));
@@ -192,7 +192,7 @@ TEST(SamplingPlanner, AnticipatoryAvoidsAForecastCrossingThatReactiveDrivesInto)
       SamplingPlanner(PeopleCost::kAnticipatory, p, kLimits).plan(at({}), {3.0, 0.0}, *grid, crossing.now, *crossing.sogm);
   const double contact = p.robot_radius_m + p.person_radius_m;
   auto gap_at = [&](const hal::VelocityCommand& c, double t) {
-    const perception::Point2 q = rollout({}, c, t), person = Crossing::at_time(t);
+    const hal::Point2 q = rollout({}, c, t), person = Crossing::at_time(t);
     return std::hypot(q.x_m - person.x_m, q.y_m - person.y_m);
   };
   // Reactive ignores the forecast: straight on at full speed, into the crossing at 1 s.
@@ -211,7 +211,7 @@ TEST(SamplingPlanner, ReactiveIgnoresTheForecastEntirely) {
   const auto grid = grid_at({});
   const auto empty = test::empty_sogm();
   const SamplingPlanner reactive(PeopleCost::kReactive, {}, kLimits);
-  for (const perception::Point2 guide : {perception::Point2{3.0, 0.0}, perception::Point2{2.0, -2.0}}) {
+  for (const hal::Point2 guide : {hal::Point2{3.0, 0.0}, hal::Point2{2.0, -2.0}}) {
     const hal::VelocityCommand with = reactive.plan(at({}), guide, *grid, crossing.now, *crossing.sogm);
     const hal::VelocityCommand without = reactive.plan(at({}), guide, *grid, crossing.now, *empty);
     EXPECT_EQ(std::memcmp(&with.linear_mps, &without.linear_mps, sizeof(double)), 0);

@@ -44,8 +44,8 @@ TEST(BasePlant, ArcIntegrationIsExact) {
   const hal::Pose2D p0 = plant.pose();
   for (int i = 0; i < 40; ++i) plant.step(0.05, *map, {});
   const hal::Pose2D p1 = plant.pose();
-  const Vec2 center(p0.x_m - std::sin(p0.yaw_rad), p0.y_m + std::cos(p0.yaw_rad));
-  EXPECT_NEAR((Vec2(p1.x_m, p1.y_m) - center).norm(), 1.0, 1e-9);
+  const Point2 center{p0.x_m - std::sin(p0.yaw_rad), p0.y_m + std::cos(p0.yaw_rad)};
+  EXPECT_NEAR(norm(Point2{p1.x_m, p1.y_m} - center), 1.0, 1e-9);
   EXPECT_NEAR(hal::wrap_angle(p1.yaw_rad - p0.yaw_rad), 1.0, 1e-9);
 }
 
@@ -60,13 +60,13 @@ TEST(BasePlant, SlidesAlongAWallAndReportsTheBlock) {
   EXPECT_GT(last.actual_m, 0.2 * last.commanded_m);  // it slides, it does not stop
   EXPECT_LT(last.actual_m, last.commanded_m);
   EXPECT_GT(plant.pose().x_m, 5.1);
-  EXPECT_GE(map->clearance_m(Vec2(plant.pose().x_m, plant.pose().y_m)), 0.1 - 1e-3);
+  EXPECT_GE(map->clearance_m(Point2{plant.pose().x_m, plant.pose().y_m}), 0.1 - 1e-3);
 }
 
 TEST(BasePlant, StopsAtAPersonButMayBackAway) {
   const auto map = testing::room(10, 4);
   PersonState person;
-  person.position_m = Vec2(2.0, 2.0);
+  person.position_m = Point2{2.0, 2.0};
   person.radius_m = 0.25;
   BasePlant plant;
   plant.configure(limits(), {1.6, 2.0, 0.0});  // 0.05 m gap
@@ -76,7 +76,7 @@ TEST(BasePlant, StopsAtAPersonButMayBackAway) {
   EXPECT_TRUE(out.blocked_by_person);
   EXPECT_EQ(out.blocking_person, 0);
   EXPECT_LT(plant.pose().x_m, 1.66);
-  EXPECT_GE((Vec2(plant.pose().x_m, plant.pose().y_m) - person.position_m).norm(), 0.35 - 1e-9);
+  EXPECT_GE(norm(Point2{plant.pose().x_m, plant.pose().y_m} - person.position_m), 0.35 - 1e-9);
   // Backing away is never blocked.
   plant.configure(limits(), plant.pose());
   plant.set_command(-0.1, 0.0);

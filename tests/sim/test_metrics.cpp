@@ -14,7 +14,7 @@ MotionOutcome human_block() { return {.commanded_m = 0.025, .actual_m = 0.0, .bl
 
 TEST(Metrics, OneCollisionPerBlockedQuarterSecondWindow) {
   MetricsAccumulator acc;
-  acc.begin({}, {0, 0, 0}, Vec2(2, 0), 2.0, 0.1);
+  acc.begin({}, {0, 0, 0}, Point2{2, 0}, 2.0, 0.1);
   // 20 steps of 0.05 s = 4 windows of 0.25 s. Window 0: two wall blocks; window 1: none;
   // window 2: one human block and one wall block; window 3: one human block.
   const int blocked_wall[] = {1, 3, 11};
@@ -40,7 +40,7 @@ TEST(Metrics, OneCollisionPerBlockedQuarterSecondWindow) {
 
 TEST(Metrics, SuccessNeedsStopWithinThreeMetresAndNoCollision) {
   MetricsAccumulator acc;
-  acc.begin({}, {0, 0, 0}, Vec2(5, 0), 5.0, 0.1);
+  acc.begin({}, {0, 0, 0}, Point2{5, 0}, 5.0, 0.1);
   for (int i = 0; i < 10; ++i) acc.record_step(0.05 * i, 0.05, {0.3 * i, 0, 0}, free_move(0.3), 0.5, 0, {});
   EpisodeMetrics copy_check;
   {
@@ -57,13 +57,13 @@ TEST(Metrics, SuccessNeedsStopWithinThreeMetresAndNoCollision) {
 
 TEST(Metrics, HumanOnlySuccessIgnoresWallCollisionsAndSplUsesPathLength) {
   MetricsAccumulator acc;
-  acc.begin({}, {0, 0, 0}, Vec2(4, 0), 4.0, 0.1);
+  acc.begin({}, {0, 0, 0}, Point2{4, 0}, 4.0, 0.1);
   acc.record_step(0.0, 0.05, {0, 0, 0}, wall_block(), 0.0, 0.0, {});
   for (int i = 1; i <= 16; ++i) acc.record_step(0.05 * i, 0.05, {0.5 * i, 0, 0}, free_move(0.5), 0.5, 0.0, {});
   const EpisodeMetrics r = acc.finish(true, false, {8, 0, 0});  // NE 4: too far
   EXPECT_FALSE(r.success_h);
   MetricsAccumulator acc2;
-  acc2.begin({}, {0, 0, 0}, Vec2(4, 0), 4.0, 0.1);
+  acc2.begin({}, {0, 0, 0}, Point2{4, 0}, 4.0, 0.1);
   acc2.record_step(0.0, 0.05, {0, 0, 0}, wall_block(), 0.0, 0.0, {});
   for (int i = 1; i <= 16; ++i) acc2.record_step(0.05 * i, 0.05, {0.25 * i, 0, 0}, free_move(0.5), 0.5, 0.0, {});
   const EpisodeMetrics r2 = acc2.finish(true, false, {3.5, 0, 0});
@@ -74,9 +74,9 @@ TEST(Metrics, HumanOnlySuccessIgnoresWallCollisionsAndSplUsesPathLength) {
 
 TEST(Metrics, SocialZonesMinimumGapAndWaiting) {
   MetricsAccumulator acc;
-  acc.begin({}, {0, 0, 0}, Vec2(9, 0), 9.0, 0.1);
+  acc.begin({}, {0, 0, 0}, Point2{9, 0}, 9.0, 0.1);
   PersonState p;
-  p.position_m = Vec2(1.0, 0.0);
+  p.position_m = Point2{1.0, 0.0};
   p.radius_m = 0.25;
   // Robot at x = 0.5 (gap 0.15: intimate), then x = 0.0 (gap 0.65: personal), then far.
   acc.record_step(0.0, 0.5, {0.5, 0, 0}, free_move(0), 0.0, 0.0, std::span<const PersonState>(&p, 1));
@@ -88,7 +88,7 @@ TEST(Metrics, SocialZonesMinimumGapAndWaiting) {
   EXPECT_NEAR(r.personal_frac, 1.0 / 2.0, 1e-12);
   EXPECT_NEAR(r.wait_time_s, 0.5, 1e-12);
   MetricsAccumulator empty;
-  empty.begin({}, {0, 0, 0}, Vec2(1, 0), 1.0, 0.1);
+  empty.begin({}, {0, 0, 0}, Point2{1, 0}, 1.0, 0.1);
   empty.record_step(0, 0.05, {0, 0, 0}, free_move(0), 0, 0, {});
   EXPECT_TRUE(std::isinf(empty.finish(false, true, {0, 0, 0}).min_human_dist_m));
 }

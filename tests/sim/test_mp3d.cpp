@@ -41,8 +41,8 @@ TEST(Mp3dData, LoadsHaValSeenAndBuildsSingleFloorEpisodes) {
     }
     ++ok;
     // Start, route and goal lie in free space of the built world.
-    EXPECT_GT(e.map->clearance_m(Vec2(e.start.x_m, e.start.y_m)), 0.3) << e.id;
-    for (const Vec2& w : e.route) EXPECT_GT(e.map->clearance_m(w), 0.3) << e.id;
+    EXPECT_GT(e.map->clearance_m(Point2{e.start.x_m, e.start.y_m}), 0.3) << e.id;
+    for (const Point2& w : e.route) EXPECT_GT(e.map->clearance_m(w), 0.3) << e.id;
     EXPECT_EQ(e.route.size() + 1, r.path.size());
     // R2R paths are shortest paths on the 3D graph; on the floor plane the distance can
     // only be shorter (no height differences), and not by much.
@@ -74,7 +74,7 @@ TEST(Mp3dData, FirstEpisodeMatchesTheFile) {
   const ScanGraph* graph = nullptr;
   ASSERT_TRUE(data.scan_graph("vyrNrziPKCB", graph, error));
   const ScanViewpoint& start = graph->viewpoints[static_cast<size_t>(graph->index.at(records[0].path[0]))];
-  EXPECT_DOUBLE_EQ(e.start.x_m, start.position_m.x());
+  EXPECT_DOUBLE_EQ(e.start.x_m, start.position_m.x_m);
   EXPECT_NEAR(e.start.yaw_rad, std::numbers::pi / 2 - 0.053, 1e-12);
   EXPECT_EQ(e.instruction, records[0].instructions[0]);
   // The annotated person of this path's scan is among the people (on this floor).

@@ -65,7 +65,7 @@ TEST(Renderer, FloorAndCeilingDepthFollowTheCameraGeometry) {
 TEST(Renderer, PersonOccludesTheWallAtItsSurface) {
   const auto map = testing::room(8.0, 4.0);
   PersonState person;
-  person.position_m = Vec2(5.0, 2.0);
+  person.position_m = Point2{5.0, 2.0};
   person.radius_m = 0.25;
   person.height_m = 1.7;
   person.id = 3;

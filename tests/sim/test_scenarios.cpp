@@ -24,8 +24,8 @@ TEST(Scenarios, SuiteHasTheRequiredWorldsAndEachIsWellFormed) {
     EXPECT_FALSE(e.instruction.empty()) << info.name;
     ASSERT_FALSE(e.route.empty()) << info.name;
     EXPECT_EQ(e.route.back(), e.goal_m);
-    EXPECT_GT(e.map->clearance_m(Vec2(e.start.x_m, e.start.y_m)), 0.1) << info.name << " start";
-    for (const Vec2& w : e.route) EXPECT_GT(e.map->clearance_m(w), 0.1) << info.name << " route";
+    EXPECT_GT(e.map->clearance_m(Point2{e.start.x_m, e.start.y_m}), 0.1) << info.name << " start";
+    for (const Point2& w : e.route) EXPECT_GT(e.map->clearance_m(w), 0.1) << info.name << " route";
     for (const PersonSpec& p : e.people) EXPECT_GT(e.map->clearance_m(p.start_m), 0.25) << info.name << " person";
     EXPECT_GT(e.shortest_path_m, 3.0) << info.name;
   }
@@ -40,7 +40,7 @@ TEST(Scenarios, CirclingCrowdAndDenseLobbyHaveTheirPeople) {
   std::string error;
   ASSERT_TRUE(make_builtin_scenario("circle_crossing", e, error));
   EXPECT_EQ(e.people.size(), 5u);
-  for (const PersonSpec& p : e.people) EXPECT_NEAR(p.start_m.norm(), 4.0, 1e-9);
+  for (const PersonSpec& p : e.people) EXPECT_NEAR(norm(p.start_m), 4.0, 1e-9);
   ASSERT_TRUE(make_builtin_scenario("dense_lobby", e, error));
   SimWorld world;
   ASSERT_TRUE(world.configure({}, e, 1));

@@ -24,7 +24,7 @@ bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof(double)) 
 
 struct RunRecord {
   std::vector<hal::Pose2D> robot;
-  std::vector<Vec2> people_final;
+  std::vector<Point2> people_final;
   EpisodeMetrics metrics;
 };
 
@@ -51,8 +51,8 @@ TEST(SimWorld, SameSeedGivesBitIdenticalTrajectoryAndMetrics) {
   }
   ASSERT_EQ(a.people_final.size(), b.people_final.size());
   for (size_t i = 0; i < a.people_final.size(); ++i) {
-    EXPECT_TRUE(same_bits(a.people_final[i].x(), b.people_final[i].x()) &&
-                same_bits(a.people_final[i].y(), b.people_final[i].y()));
+    EXPECT_TRUE(same_bits(a.people_final[i].x_m, b.people_final[i].x_m) &&
+                same_bits(a.people_final[i].y_m, b.people_final[i].y_m));
   }
   EXPECT_TRUE(same_bits(a.metrics.NE_m, b.metrics.NE_m));
   EXPECT_EQ(a.metrics.collisions, b.metrics.collisions);
@@ -64,7 +64,7 @@ TEST(SimWorld, SameSeedGivesBitIdenticalTrajectoryAndMetrics) {
 }
 
 TEST(SimWorld, DrivingIntoAWallForOneSecondCountsFourCollisions) {
-  const Episode e = testing::room_episode(4, 4, {3.85, 2.0, 0.0}, Vec2(1, 2));
+  const Episode e = testing::room_episode(4, 4, {3.85, 2.0, 0.0}, Point2{1, 2});
   SimWorld world;
   ASSERT_TRUE(world.configure({}, e, 1));
   for (int i = 0; i < 20; ++i) {  // 1 s at 20 Hz, always pushing into the wall x = 4
@@ -83,7 +83,7 @@ TEST(SimWorld, DrivingIntoAWallForOneSecondCountsFourCollisions) {
 }
 
 TEST(SimWorld, DiscreteActionsFollowHaVlnAndTakeAQuarterSecond) {
-  const Episode e = testing::room_episode(6, 6, {1.0, 3.0, 0.0}, Vec2(2.0, 3.0));
+  const Episode e = testing::room_episode(6, 6, {1.0, 3.0, 0.0}, Point2{2.0, 3.0});
   SimWorld world;
   ASSERT_TRUE(world.configure({}, e, 1));
   world.apply_discrete_action(SimWorld::DiscreteAction::kForward);
@@ -138,7 +138,7 @@ TEST(SimWorld, PanoramaFramesAtTheCameraRateWithOdometryPose) {
 }
 
 TEST(SimWorld, RejectsNonFiniteCommandsAndStopsTheBase) {
-  const Episode e = testing::room_episode(6, 6, {1.0, 3.0, 0.0}, Vec2(2.0, 3.0));
+  const Episode e = testing::room_episode(6, 6, {1.0, 3.0, 0.0}, Point2{2.0, 3.0});
   SimWorld world;
   ASSERT_TRUE(world.configure({}, e, 1));
   world.send_velocity({.linear_mps = 0.4});
@@ -151,7 +151,7 @@ TEST(SimWorld, RejectsNonFiniteCommandsAndStopsTheBase) {
 }
 
 TEST(SimWorld, EpisodeEndsAtTheTimeLimit) {
-  const Episode e = testing::room_episode(6, 6, {1.0, 3.0, 0.0}, Vec2(5.0, 3.0));
+  const Episode e = testing::room_episode(6, 6, {1.0, 3.0, 0.0}, Point2{5.0, 3.0});
   SimConfig config;
   config.episode_limit_s = 2.0;
   SimWorld world;

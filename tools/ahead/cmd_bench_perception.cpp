@@ -132,14 +132,14 @@ void evaluate_episode(const sim::Episode& episode, uint64_t seed, ForecastTotals
     std::unique_ptr<perception::Sogm> sogm;
     perception::TrackSet tracks;
     std::vector<bool> visible;       // per person, line of sight within 8 m at the snapshot
-    std::vector<sim::Vec2> velocity;  // per person, true velocity at the snapshot
+    std::vector<hal::Point2> velocity;  // per person, true velocity at the snapshot
   };
-  std::vector<std::vector<sim::Vec2>> truth;  // per tick, per person
+  std::vector<std::vector<hal::Point2>> truth;  // per tick, per person
   std::vector<Snapshot> snapshots;
   const size_t snapshot_every = static_cast<size_t>(std::lround(0.5 / period_s));
   run.start();
   for (size_t tick = 0; run.step(); ++tick) {
-    std::vector<sim::Vec2> now;
+    std::vector<hal::Point2> now;
     for (const sim::PersonState& p : world.people()) now.push_back(p.position_m);
     truth.push_back(std::move(now));
     // Snapshot right after a perception update (the perception phase), every 0.5 s.
@@ -147,10 +147,10 @@ void evaluate_episode(const sim::Episode& episode, uint64_t seed, ForecastTotals
       Snapshot s{tick, std::make_unique<perception::Sogm>(run.perception()->sogm()), run.perception()->tracks(), {}, {}};
       for (const sim::PersonState& p : world.people()) s.velocity.push_back(p.velocity_mps);
       const hal::Pose2D robot = world.robot_pose();
-      const sim::Vec2 origin(robot.x_m, robot.y_m);
+      const hal::Point2 origin{robot.x_m, robot.y_m};
       for (const sim::PersonState& p : world.people()) {
-        const sim::Vec2 d = p.position_m - origin;
-        s.visible.push_back(d.norm() < 8.0 && (d.norm() < 1e-6 || !world.map().raycast(origin, d.normalized(), d.norm()).hit));
+        const hal::Point2 d = p.position_m - origin;
+        s.visible.push_back(norm(d) < 8.0 && (norm(d) < 1e-6 || !world.map().raycast(origin, normalized(d), norm(d)).hit));
       }
       snapshots.push_back(std::move(s));
     }
@@ -168,16 +168,16 @@ void evaluate_episode(const sim::Episode& episode, uint64_t seed, ForecastTotals
       std::array<uint8_t, perception::Sogm::kCellCount> true_cells{};  // 1: a person, 2: a visible one
       constexpr auto n = static_cast<int32_t>(perception::Sogm::kN);
       for (size_t person = 0; person < truth[future].size(); ++person) {
-        const sim::Vec2& p = truth[future][person];
-        for (int32_t row = perception::lattice_index(p.y() - radius) - sogm.origin.iy;
-             row <= perception::lattice_index(p.y() + radius) - sogm.origin.iy; ++row) {
-          for (int32_t col = perception::lattice_index(p.x() - radius) - sogm.origin.ix;
-               col <= perception::lattice_index(p.x() + radius) - sogm.origin.ix; ++col) {
+        const hal::Point2& p = truth[future][person];
+        for (int32_t row = perception::lattice_index(p.y_m - radius) - sogm.origin.iy;
+             row <= perception::lattice_index(p.y_m + radius) - sogm.origin.iy; ++row) {
+          for (int32_t col = perception::lattice_index(p.x_m - radius) - sogm.origin.ix;
+               col <= perception::lattice_index(p.x_m + radius) - sogm.origin.ix; ++col) {
             if (row < 0 || col < 0 || row >= n || col >= n) continue;
             const double cx = perception::lattice_center_m(sogm.origin.ix + col);
             const double cy = perception::lattice_center_m(sogm.origin.iy + row);
             uint8_t& cell = true_cells[static_cast<size_t>(row * n + col)];
-            if (std::hypot(p.x() - cx, p.y() - cy) <= radius) cell = std::max<uint8_t>(cell, s.visible[person] ? 2 : 1);
+            if (std::hypot(p.x_m - cx, p.y_m - cy) <= radius) cell = std::max<uint8_t>(cell, s.visible[person] ? 2 : 1);
           }
         }
       }
@@ -208,7 +208,7 @@ void evaluate_episode(const sim::Episode& episode, uint64_t seed, ForecastTotals
       size_t best = now.size();
       double best_d = 0.5;
       for (size_t i = 0; i < now.size(); ++i) {
-        const double d = std::hypot(now[i].x() - t.position.x_m, now[i].y() - t.position.y_m);
+        const double d = std::hypot(now[i].x_m - t.position.x_m, now[i].y_m - t.position.y_m);
         if (d < best_d) {
           best_d = d;
           best = i;
@@ -220,10 +220,10 @@ void evaluate_episode(const sim::Episode& episode, uint64_t seed, ForecastTotals
       for (size_t h = 0; h + 1 < horizons.size(); ++h) {
         const size_t future = s.tick + static_cast<size_t>(std::lround(horizons[h] / period_s));
         if (future >= truth.size()) break;
-        const sim::Vec2& p = truth[future][best];
-        const double err = std::hypot(t.position.x_m + t.velocity_mps.x_m * horizons[h] - p.x(),
-                                      t.position.y_m + t.velocity_mps.y_m * horizons[h] - p.y());
-        const double oracle = (now[best] + s.velocity[best] * horizons[h] - p).norm();
+        const hal::Point2& p = truth[future][best];
+        const double err = std::hypot(t.position.x_m + t.velocity_mps.x_m * horizons[h] - p.x_m,
+                                      t.position.y_m + t.velocity_mps.y_m * horizons[h] - p.y_m);
+        const double oracle = norm(now[best] + s.velocity[best] * horizons[h] - p);
         sum += err;
         oracle_sum += oracle;
         ++n;
@@ -237,9 +237,9 @@ void evaluate_episode(const sim::Episode& episode, uint64_t seed, ForecastTotals
       }
       const size_t far = s.tick + static_cast<size_t>(std::lround(horizons.back() / period_s));
       if (n + 1 == horizons.size() && far < truth.size()) {
-        const sim::Vec2& p = truth[far][best];
-        totals.fde48_sum += std::hypot(t.position.x_m + t.velocity_mps.x_m * horizons.back() - p.x(),
-                                       t.position.y_m + t.velocity_mps.y_m * horizons.back() - p.y());
+        const hal::Point2& p = truth[far][best];
+        totals.fde48_sum += std::hypot(t.position.x_m + t.velocity_mps.x_m * horizons.back() - p.x_m,
+                                       t.position.y_m + t.velocity_mps.y_m * horizons.back() - p.y_m);
         ++totals.trajectories48;
       }
     }
@@ -300,36 +300,36 @@ int run_bench_waypoints(const BenchEpisodeOptions& o) {
     sim::SimWorld world;
     if (!world.configure(config, episode, o.seed + e)) continue;
     for (int i = 0; i < 40; ++i) world.step();  // let the people spread out (2 s)
-    sim::Vec2 position(episode.start.x_m, episode.start.y_m);
+    hal::Point2 position{episode.start.x_m, episode.start.y_m};
     double heading = episode.start.yaw_rad;
     for (size_t r = 0; r < episode.route.size(); ++r) {
-      const sim::Vec2& next = episode.route[r];
-      world.teleport_robot({position.x(), position.y(), heading});
+      const hal::Point2& next = episode.route[r];
+      world.teleport_robot({position.x_m, position.y_m, heading});
       world.step();
       world.step();  // a new panorama is due every other step
       world.read_panorama(frame);
       scan.process(frame);
       rt::FixedVector<perception::Waypoint, kMaxPaths> waypoints;
       predictor.predict(scan, waypoints);
-      const sim::Vec2 to_next = next - position;
-      const double range = std::min(to_next.norm(), kHeatMaxDistanceM);
-      const sim::Vec2 target = position + range * to_next.normalized();
+      const hal::Point2 to_next = next - position;
+      const double range = std::min(norm(to_next), kHeatMaxDistanceM);
+      const hal::Point2 target = position + range * normalized(to_next);
       // Direction recall: a candidate ahead along the direction of the next viewpoint,
       // at most 1 m to its side. Point recall (stricter): a candidate within 1 m of the
       // point min(d, 3 m) along that direction.
-      const sim::Vec2 u = to_next.normalized();
+      const hal::Point2 u = normalized(to_next);
       bool along_direction = false, near_point = false;
       for (const perception::Waypoint& w : waypoints) {
         const double a = heading + w.bearing_rad;
-        const sim::Vec2 c = w.distance_m * sim::Vec2(std::cos(a), std::sin(a));
-        along_direction |= c.dot(u) > 0.0 && std::abs(c.x() * u.y() - c.y() * u.x()) <= 1.0;
-        near_point |= (position + c - target).norm() <= 1.0;
+        const hal::Point2 c = w.distance_m * hal::Point2{std::cos(a), std::sin(a)};
+        along_direction |= dot(c, u) > 0.0 && std::abs(c.x_m * u.y_m - c.y_m * u.x_m) <= 1.0;
+        near_point |= norm(position + c - target) <= 1.0;
       }
       ++decisions;
       covered += along_direction;
       covered_point += near_point;
       candidates += waypoints.size();
-      heading = std::atan2(to_next.y(), to_next.x());
+      heading = std::atan2(to_next.y_m, to_next.x_m);
       position = next;
     }
   }

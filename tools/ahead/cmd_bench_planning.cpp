@@ -129,11 +129,11 @@ void evaluate_pra(const sim::Episode& episode, uint64_t seed, QualityTotals& tot
     std::vector<float> static_occupancy;
     std::vector<bool> visible;  // per person: line of sight within 8 m at the sample
   };
-  std::vector<std::vector<sim::Vec2>> truth;
+  std::vector<std::vector<hal::Point2>> truth;
   std::vector<Sample> samples;
   run.start();
   for (size_t tick = 0; run.step(); ++tick) {
-    std::vector<sim::Vec2> now;
+    std::vector<hal::Point2> now;
     for (const sim::PersonState& p : run.world().people()) now.push_back(p.position_m);
     truth.push_back(std::move(now));
     if (tick % 20 == firmware::kPerceptionPhase && tick > 20 && !run.risk()->paths.empty()) {
@@ -141,11 +141,11 @@ void evaluate_pra(const sim::Episode& episode, uint64_t seed, QualityTotals& tot
       samples.push_back({tick, run.perception()->paths(), *run.risk(), sogm.origin, sogm.stamp_ns,
                          std::vector<float>(sogm.static_occupancy.begin(), sogm.static_occupancy.end()), {}});
       const hal::Pose2D robot = run.world().robot_pose();
-      const sim::Vec2 origin(robot.x_m, robot.y_m);
+      const hal::Point2 origin{robot.x_m, robot.y_m};
       for (const sim::PersonState& p : run.world().people()) {
-        const sim::Vec2 d = p.position_m - origin;
-        samples.back().visible.push_back(d.norm() < 8.0 &&
-                                         (d.norm() < 1e-6 || !run.world().map().raycast(origin, d.normalized(), d.norm()).hit));
+        const hal::Point2 d = p.position_m - origin;
+        samples.back().visible.push_back(norm(d) < 8.0 &&
+                                         (norm(d) < 1e-6 || !run.world().map().raycast(origin, normalized(d), norm(d)).hit));
       }
     }
   }
@@ -185,15 +185,15 @@ void evaluate_pra(const sim::Episode& episode, uint64_t seed, QualityTotals& tot
         const size_t future = s.tick + static_cast<size_t>(std::lround(perception::Sogm::step_time_s(k) / period_s));
         for (size_t person = 0; person < truth[future].size(); ++person) {
           if (visible_only && !s.visible[person]) continue;
-          const sim::Vec2& p = truth[future][person];
-          for (int32_t iy = perception::lattice_index(p.y() - radius); iy <= perception::lattice_index(p.y() + radius); ++iy) {
-            for (int32_t ix = perception::lattice_index(p.x() - radius); ix <= perception::lattice_index(p.x() + radius); ++ix) {
+          const hal::Point2& p = truth[future][person];
+          for (int32_t iy = perception::lattice_index(p.y_m - radius); iy <= perception::lattice_index(p.y_m + radius); ++iy) {
+            for (int32_t ix = perception::lattice_index(p.x_m - radius); ix <= perception::lattice_index(p.x_m + radius); ++ix) {
               const int32_t col = ix - o.origin.ix, row = iy - o.origin.iy;
               if (col < 0 || row < 0 || col >= static_cast<int32_t>(perception::Sogm::kN) ||
                   row >= static_cast<int32_t>(perception::Sogm::kN)) {
                 continue;
               }
-              if (std::hypot(perception::lattice_center_m(ix) - p.x(), perception::lattice_center_m(iy) - p.y()) <= radius) {
+              if (std::hypot(perception::lattice_center_m(ix) - p.x_m, perception::lattice_center_m(iy) - p.y_m) <= radius) {
                 o.dynamic[k][static_cast<size_t>(row) * perception::Sogm::kN + static_cast<size_t>(col)] = 1.0f;
               }
             }
@@ -219,7 +219,7 @@ void evaluate_pra(const sim::Episode& episode, uint64_t seed, QualityTotals& tot
           for (int j = e.t_start; j <= e.t_end && !correct; ++j) {
             const size_t future = s.tick + static_cast<size_t>(std::lround(perception::Sogm::step_time_s(static_cast<size_t>(j)) / period_s));
             const auto& kp = path.keypoints[static_cast<size_t>(l)].position;
-            for (const sim::Vec2& p : truth[future]) correct |= std::hypot(p.x() - kp.x_m, p.y() - kp.y_m) <= cylinder;
+            for (const hal::Point2& p : truth[future]) correct |= std::hypot(p.x_m - kp.x_m, p.y_m - kp.y_m) <= cylinder;
           }
         }
         totals.events_correct += correct;
