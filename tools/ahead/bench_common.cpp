@@ -59,4 +59,38 @@ int write_bench_json(const std::string& path, const char* command, const nlohman
   return kExitOk;
 }
 
+bool run_recording_truth(const sim::Episode& episode, uint64_t seed,
+                         const std::function<void(size_t tick, const firmware::SimEpisode& run)>& sample,
+                         PeopleTruth& truth) {
+  firmware::SimEpisode run;
+  firmware::EpisodeOptions options;
+  options.seed = seed;
+  options.perception = true;
+  if (!run.setup(episode, options)) return false;
+  truth.period_s = static_cast<double>(options.sim.period_ns) * 1e-9;
+  truth.person_radius_m = options.sim.crowd.radius_m;
+  truth.positions.clear();
+  run.start();
+  for (size_t tick = 0; run.step(); ++tick) {
+    std::vector<hal::Point2>& now = truth.positions.emplace_back();
+    for (const sim::PersonState& p : run.world().people()) now.push_back(p.position_m);
+    sample(tick, run);
+  }
+  run.finish();
+  return true;
+}
+
+std::vector<bool> people_in_sight(const sim::SimWorld& world, double max_range_m) {
+  const hal::Pose2D robot = world.robot_pose();
+  const hal::Point2 origin{robot.x_m, robot.y_m};
+  std::vector<bool> in_sight;
+  for (const sim::PersonState& p : world.people()) {
+    const hal::Point2 d = p.position_m - origin;
+    const double distance = norm(d);
+    in_sight.push_back(distance < max_range_m &&
+                       (distance < 1e-6 || !world.map().raycast(origin, normalized(d), distance).hit));
+  }
+  return in_sight;
+}
+
 }  // namespace ahead::cli

@@ -120,66 +120,39 @@ struct ForecastTotals {
 };
 
 void evaluate_episode(const sim::Episode& episode, uint64_t seed, ForecastTotals& totals) {
-  firmware::SimEpisode run;
-  firmware::EpisodeOptions options;
-  options.seed = seed;
-  options.perception = true;
-  if (!run.setup(episode, options)) return;
-  const sim::SimWorld& world = run.world();
-  const double period_s = static_cast<double>(options.sim.period_ns) * 1e-9;
   struct Snapshot {
     size_t tick;
     std::unique_ptr<perception::Sogm> sogm;
     perception::TrackSet tracks;
-    std::vector<bool> visible;       // per person, line of sight within 8 m at the snapshot
+    std::vector<bool> visible;          // per person, line of sight within 8 m at the snapshot
     std::vector<hal::Point2> velocity;  // per person, true velocity at the snapshot
   };
-  std::vector<std::vector<hal::Point2>> truth;  // per tick, per person
   std::vector<Snapshot> snapshots;
-  const size_t snapshot_every = static_cast<size_t>(std::lround(0.5 / period_s));
-  run.start();
-  for (size_t tick = 0; run.step(); ++tick) {
-    std::vector<hal::Point2> now;
-    for (const sim::PersonState& p : world.people()) now.push_back(p.position_m);
-    truth.push_back(std::move(now));
-    // Snapshot right after a perception update (the perception phase), every 0.5 s.
-    if (tick % snapshot_every == firmware::kPerceptionPhase && tick > 20) {
-      Snapshot s{tick, std::make_unique<perception::Sogm>(run.perception()->sogm()), run.perception()->tracks(), {}, {}};
-      for (const sim::PersonState& p : world.people()) s.velocity.push_back(p.velocity_mps);
-      const hal::Pose2D robot = world.robot_pose();
-      const hal::Point2 origin{robot.x_m, robot.y_m};
-      for (const sim::PersonState& p : world.people()) {
-        const hal::Point2 d = p.position_m - origin;
-        s.visible.push_back(norm(d) < 8.0 && (norm(d) < 1e-6 || !world.map().raycast(origin, normalized(d), norm(d)).hit));
-      }
-      snapshots.push_back(std::move(s));
-    }
-  }
-  run.finish();
-  const double radius = options.sim.crowd.radius_m;
+  PeopleTruth recorded;
+  auto sample = [&](size_t tick, const firmware::SimEpisode& run) {
+    // Right after a perception update (the perception phase), every 0.5 s.
+    const size_t snapshot_every = recorded.tick_after(0, 0.5);
+    if (tick % snapshot_every != firmware::kPerceptionPhase || tick <= 20) return;
+    Snapshot s{tick, std::make_unique<perception::Sogm>(run.perception()->sogm()), run.perception()->tracks(),
+               people_in_sight(run.world()), {}};
+    for (const sim::PersonState& p : run.world().people()) s.velocity.push_back(p.velocity_mps);
+    snapshots.push_back(std::move(s));
+  };
+  if (!run_recording_truth(episode, seed, sample, recorded)) return;
+  const auto& truth = recorded.positions;
   const std::vector<double> horizons = {0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 4.8};
   for (const Snapshot& s : snapshots) {
     const perception::Sogm& sogm = *s.sogm;
     // Occupancy against the true future.
     for (size_t k = 0; k < kSogmSteps; ++k) {
-      const size_t future = s.tick + static_cast<size_t>(std::lround(perception::Sogm::step_time_s(k) / period_s));
+      const size_t future = recorded.tick_after(s.tick, perception::Sogm::step_time_s(k));
       if (future >= truth.size()) continue;
       // The true occupancy: cells whose centre lies inside a person's disc.
       std::array<uint8_t, perception::Sogm::kCellCount> true_cells{};  // 1: a person, 2: a visible one
-      constexpr auto n = static_cast<int32_t>(perception::Sogm::kN);
       for (size_t person = 0; person < truth[future].size(); ++person) {
-        const hal::Point2& p = truth[future][person];
-        for (int32_t row = perception::lattice_index(p.y_m - radius) - sogm.origin.iy;
-             row <= perception::lattice_index(p.y_m + radius) - sogm.origin.iy; ++row) {
-          for (int32_t col = perception::lattice_index(p.x_m - radius) - sogm.origin.ix;
-               col <= perception::lattice_index(p.x_m + radius) - sogm.origin.ix; ++col) {
-            if (row < 0 || col < 0 || row >= n || col >= n) continue;
-            const double cx = perception::lattice_center_m(sogm.origin.ix + col);
-            const double cy = perception::lattice_center_m(sogm.origin.iy + row);
-            uint8_t& cell = true_cells[static_cast<size_t>(row * n + col)];
-            if (std::hypot(p.x_m - cx, p.y_m - cy) <= radius) cell = std::max<uint8_t>(cell, s.visible[person] ? 2 : 1);
-          }
-        }
+        const uint8_t value = s.visible[person] ? 2 : 1;
+        for_each_cell_in_disc<perception::Sogm::kN>(sogm.origin, truth[future][person], recorded.person_radius_m,
+                                                    [&](size_t i) { true_cells[i] = std::max(true_cells[i], value); });
       }
       uint64_t inter = 0, uni = 0;
       for (size_t row = 0; row < perception::Sogm::kN; ++row) {
@@ -218,7 +191,7 @@ void evaluate_episode(const sim::Episode& episode, uint64_t seed, ForecastTotals
       double sum = 0, oracle_sum = 0;
       size_t n = 0;
       for (size_t h = 0; h + 1 < horizons.size(); ++h) {
-        const size_t future = s.tick + static_cast<size_t>(std::lround(horizons[h] / period_s));
+        const size_t future = recorded.tick_after(s.tick, horizons[h]);
         if (future >= truth.size()) break;
         const hal::Point2& p = truth[future][best];
         const double err = std::hypot(t.position.x_m + t.velocity_mps.x_m * horizons[h] - p.x_m,
@@ -235,7 +208,7 @@ void evaluate_episode(const sim::Episode& episode, uint64_t seed, ForecastTotals
           ++totals.trajectories;
         }
       }
-      const size_t far = s.tick + static_cast<size_t>(std::lround(horizons.back() / period_s));
+      const size_t far = recorded.tick_after(s.tick, horizons.back());
       if (n + 1 == horizons.size() && far < truth.size()) {
         const hal::Point2& p = truth[far][best];
         totals.fde48_sum += std::hypot(t.position.x_m + t.velocity_mps.x_m * horizons.back() - p.x_m,

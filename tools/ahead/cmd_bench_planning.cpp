@@ -114,12 +114,6 @@ struct QualityTotals {
 bool intervals_meet(int a0, int a1, int b0, int b1) { return a0 <= b1 && b0 <= a1; }
 
 void evaluate_pra(const sim::Episode& episode, uint64_t seed, QualityTotals& totals) {
-  firmware::SimEpisode run;
-  firmware::EpisodeOptions options;
-  options.seed = seed;
-  options.perception = true;
-  if (!run.setup(episode, options)) return;
-  const double period_s = static_cast<double>(options.sim.period_ns) * 1e-9;
   struct Sample {
     size_t tick;
     perception::PathSet paths;
@@ -129,28 +123,17 @@ void evaluate_pra(const sim::Episode& episode, uint64_t seed, QualityTotals& tot
     std::vector<float> static_occupancy;
     std::vector<bool> visible;  // per person: line of sight within 8 m at the sample
   };
-  std::vector<std::vector<hal::Point2>> truth;
   std::vector<Sample> samples;
-  run.start();
-  for (size_t tick = 0; run.step(); ++tick) {
-    std::vector<hal::Point2> now;
-    for (const sim::PersonState& p : run.world().people()) now.push_back(p.position_m);
-    truth.push_back(std::move(now));
-    if (tick % 20 == firmware::kPerceptionPhase && tick > 20 && !run.risk()->paths.empty()) {
-      const perception::Sogm& sogm = run.perception()->sogm();
-      samples.push_back({tick, run.perception()->paths(), *run.risk(), sogm.origin, sogm.stamp_ns,
-                         std::vector<float>(sogm.static_occupancy.begin(), sogm.static_occupancy.end()), {}});
-      const hal::Pose2D robot = run.world().robot_pose();
-      const hal::Point2 origin{robot.x_m, robot.y_m};
-      for (const sim::PersonState& p : run.world().people()) {
-        const hal::Point2 d = p.position_m - origin;
-        samples.back().visible.push_back(norm(d) < 8.0 &&
-                                         (norm(d) < 1e-6 || !run.world().map().raycast(origin, normalized(d), norm(d)).hit));
-      }
-    }
-  }
-  run.finish();
-  const double radius = options.sim.crowd.radius_m;
+  auto sample = [&](size_t tick, const firmware::SimEpisode& run) {
+    if (tick % 20 != firmware::kPerceptionPhase || tick <= 20 || run.risk()->paths.empty()) return;
+    const perception::Sogm& sogm = run.perception()->sogm();
+    samples.push_back({tick, run.perception()->paths(), *run.risk(), sogm.origin, sogm.stamp_ns,
+                       std::vector<float>(sogm.static_occupancy.begin(), sogm.static_occupancy.end()),
+                       people_in_sight(run.world())});
+  };
+  PeopleTruth recorded;
+  if (!run_recording_truth(episode, seed, sample, recorded)) return;
+  const auto& truth = recorded.positions;
   planning::AnalyticPra pra;
   const double cylinder = pra.people_cylinder_m();
   std::array<planning::PraHeads, kMaxPaths> scratch;
@@ -170,7 +153,7 @@ void evaluate_pra(const sim::Episode& episode, uint64_t seed, QualityTotals& tot
     }
   };
   for (const Sample& s : samples) {
-    const size_t last = s.tick + static_cast<size_t>(std::lround(perception::Sogm::step_time_s(kSogmSteps - 1) / period_s));
+    const size_t last = recorded.tick_after(s.tick, perception::Sogm::step_time_s(kSogmSteps - 1));
     if (last >= truth.size()) continue;
     // The oracle forecast: the true future discs of the people (dynamic channel; all
     // of them, or only those in sight at the sample), the same static channel; the
@@ -182,22 +165,11 @@ void evaluate_pra(const sim::Episode& episode, uint64_t seed, QualityTotals& tot
       o.stamp_ns = s.stamp_ns;
       std::copy(s.static_occupancy.begin(), s.static_occupancy.end(), o.static_occupancy.begin());
       for (size_t k = 0; k < kSogmSteps; ++k) {
-        const size_t future = s.tick + static_cast<size_t>(std::lround(perception::Sogm::step_time_s(k) / period_s));
+        const size_t future = recorded.tick_after(s.tick, perception::Sogm::step_time_s(k));
         for (size_t person = 0; person < truth[future].size(); ++person) {
           if (visible_only && !s.visible[person]) continue;
-          const hal::Point2& p = truth[future][person];
-          for (int32_t iy = perception::lattice_index(p.y_m - radius); iy <= perception::lattice_index(p.y_m + radius); ++iy) {
-            for (int32_t ix = perception::lattice_index(p.x_m - radius); ix <= perception::lattice_index(p.x_m + radius); ++ix) {
-              const int32_t col = ix - o.origin.ix, row = iy - o.origin.iy;
-              if (col < 0 || row < 0 || col >= static_cast<int32_t>(perception::Sogm::kN) ||
-                  row >= static_cast<int32_t>(perception::Sogm::kN)) {
-                continue;
-              }
-              if (std::hypot(perception::lattice_center_m(ix) - p.x_m, perception::lattice_center_m(iy) - p.y_m) <= radius) {
-                o.dynamic[k][static_cast<size_t>(row) * perception::Sogm::kN + static_cast<size_t>(col)] = 1.0f;
-              }
-            }
-          }
+          for_each_cell_in_disc<perception::Sogm::kN>(o.origin, truth[future][person], recorded.person_radius_m,
+                                                      [&](size_t i) { o.dynamic[k][i] = 1.0f; });
         }
       }
       planning::associate_and_compile(pra, o, s.paths, pra.params(), {}, scratch, out);
@@ -217,7 +189,7 @@ void evaluate_pra(const sim::Episode& episode, uint64_t seed, QualityTotals& tot
         bool correct = false;
         for (int l = e.s_start; l <= e.s_end && !correct; ++l) {
           for (int j = e.t_start; j <= e.t_end && !correct; ++j) {
-            const size_t future = s.tick + static_cast<size_t>(std::lround(perception::Sogm::step_time_s(static_cast<size_t>(j)) / period_s));
+            const size_t future = recorded.tick_after(s.tick, perception::Sogm::step_time_s(static_cast<size_t>(j)));
             const auto& kp = path.keypoints[static_cast<size_t>(l)].position;
             for (const hal::Point2& p : truth[future]) correct |= std::hypot(p.x_m - kp.x_m, p.y_m - kp.y_m) <= cylinder;
           }
