@@ -12,6 +12,7 @@
 #pragma once
 
 #include <cstdint>
+#include <numbers>
 
 #include "hal/mission.hpp"
 #include "perception/pipeline.hpp"
@@ -32,7 +33,7 @@ struct ControllerParams {
   double subgoal_trigger_m = 1.0;
   int64_t max_plan_age_ns = 12'000'000'000;     // an older plan is no longer valid
   int64_t fallback_stop_after_ns = 10'000'000'000;  // WAIT this long in fallback, then STOP
-  double switch_angle_rad = M_PI / 4;           // a new choice this different is a Brain switch
+  double switch_angle_rad = std::numbers::pi / 4;  // a new choice this different is a Brain switch
   bool use_cerebellum = true;
   bool risk_available = true;
   ExecutorParams executor;
@@ -119,7 +120,7 @@ class HierarchicalController {
   uint64_t plan_context_ = 0;
   int64_t plan_start_ns_ = 0;
   RiskLevel plan_level_ = RiskLevel::kNone;
-  perception::Point2 plan_waypoint_;
+  hal::Point2 plan_waypoint_;
   bool has_plan_direction_ = false;
   double plan_bearing_rad_ = 0.0;
   bool in_fallback_ = false;

@@ -48,7 +48,7 @@ struct EpisodeRecord {
 
 struct ScanViewpoint {
   std::string id;
-  Vec2 position_m = Vec2::Zero();
+  Point2 position_m;
   double camera_z_m = 0.0;
   double floor_z_m = 0.0;
   bool included = false;

@@ -83,6 +83,16 @@ TEST(CliConfig, BadFilesAndSettingsExitTwoWithOneLine) {
   fs::remove_all(dir);
 }
 
+TEST(CliConfig, EveryCommandThatRunsTheControllerTakesTheConfiguration) {
+  for (const char* command : {"episode --scenario empty_corridor", "eval --episodes builtin", "bench sim", "bench pra",
+                              "bench perception --episodes builtin", "bench forecast --episodes builtin",
+                              "bench waypoints --episodes builtin", "bench pra-quality --episodes builtin"}) {
+    const CliRun r = run_cli(std::string(command) + " --set perception.tracker.gate=2");
+    EXPECT_EQ(r.exit_code, 2) << command << "\n" << r.output;
+    EXPECT_NE(r.output.find("did you mean perception.tracker.gate_m?"), std::string::npos) << command << "\n" << r.output;
+  }
+}
+
 TEST(CliConfig, MaxSpeedSettingMakesTheEpisodeSlower) {
   // The route follower drives the whole corridor at its cruise speed: 0.3 instead of 0.5
   // m/s shows almost fully; AHead's time also holds its waits for plans, so less of it.

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 
 #include "perception/depth_scan.hpp"
 #include "tests/perception/perception_test_scenes.hpp"
@@ -10,7 +11,7 @@
 namespace ahead::perception {
 namespace {
 
-constexpr double kBinRad = 2 * M_PI / kHeatAngleBins;
+constexpr double kBinRad = 2 * std::numbers::pi / kHeatAngleBins;
 
 TEST(DepthScan, StructureRangePerBinMatchesTheRoom) {
   const auto map = sim::testing::room(8.0, 6.0);
@@ -23,7 +24,7 @@ TEST(DepthScan, StructureRangePerBinMatchesTheRoom) {
   EXPECT_EQ(stats.pixels, 12u * 64 * 64);
   for (size_t b = 0; b < kHeatAngleBins; ++b) {
     const double a = pose.yaw_rad + b * kBinRad;
-    const sim::RayHit hit = map->raycast(sim::Vec2(pose.x_m, pose.y_m), sim::Vec2(std::cos(a), std::sin(a)), 20);
+    const sim::RayHit hit = map->raycast(hal::Point2{pose.x_m, pose.y_m}, hal::Point2{std::cos(a), std::sin(a)}, 20);
     // A bin spans +-1.5 deg: the nearest return in it can be a little closer.
     EXPECT_LE(scan.structure_range_m()[b], hit.distance_m + 0.02) << "bin " << b;
     EXPECT_GE(scan.structure_range_m()[b], hit.distance_m * 0.9 - 0.05) << "bin " << b;
@@ -89,18 +90,18 @@ TEST(DepthScan, NearRangeSeesAPersonTouchingTheRobot) {
     scan.configure(frame.spec, {});
     scan.process(frame);
     EXPECT_NEAR(scan.near_range_m()[bin_of(0.0)], 1.25, 0.05);
-    EXPECT_NEAR(scan.near_range_m()[bin_of(M_PI / 2)], 3.0, 0.1);  // the wall y = 6
+    EXPECT_NEAR(scan.near_range_m()[bin_of(std::numbers::pi / 2)], 3.0, 0.1);  // the wall y = 6
   }
   // In contact (centres 0.35 m apart at -50 deg: the surface is at the camera's minimum
   // depth): the person fills the view to the top, so it reads as structure or no return
   // at all; the near range still puts something right there, and nowhere else.
-  const double bearing = -50.0 * M_PI / 180.0;
+  const double bearing = -50.0 * std::numbers::pi / 180.0;
   const hal::PanoramaFrame frame =
       testing::render(*map, {testing::person_at(3.0 + 0.35 * std::cos(bearing), 3.0 + 0.35 * std::sin(bearing))}, pose);
   scan.process(frame);
   EXPECT_LE(scan.near_range_m()[bin_of(bearing)], 0.15);
-  EXPECT_GT(scan.near_range_m()[bin_of(bearing + M_PI)], 2.5);
-  EXPECT_GT(scan.near_range_m()[bin_of(M_PI / 2)], 2.5);
+  EXPECT_GT(scan.near_range_m()[bin_of(bearing + std::numbers::pi)], 2.5);
+  EXPECT_GT(scan.near_range_m()[bin_of(std::numbers::pi / 2)], 2.5);
 }
 
 TEST(DepthScan, NanAndMissingPixelsAreCountedAndSkipped) {

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 
 #include "perception/waypoint_predictor.hpp"
 #include "tests/perception/perception_test_scenes.hpp"
@@ -10,7 +11,7 @@
 namespace ahead::perception {
 namespace {
 
-double bearing_deg(const Waypoint& w) { return w.bearing_rad * 180 / M_PI; }
+double bearing_deg(const Waypoint& w) { return w.bearing_rad * 180 / std::numbers::pi; }
 
 rt::FixedVector<Waypoint, kMaxPaths> predict(const sim::WorldMap& map, const hal::Pose2D& pose,
                                              WaypointPredictor* keep = nullptr) {
@@ -37,7 +38,7 @@ void expect_paths_through_free_space(const sim::WorldMap& map, const hal::Pose2D
       for (double t = 0; t <= 1.0; t += 0.05) {
         const double x = w.path[i - 1].x_m + t * (w.path[i].x_m - w.path[i - 1].x_m);
         const double y = w.path[i - 1].y_m + t * (w.path[i].y_m - w.path[i - 1].y_m);
-        EXPECT_GT(map.clearance_m(sim::Vec2(x, y)), 0.08) << w.direction.c_str();
+        EXPECT_GT(map.clearance_m(hal::Point2{x, y}), 0.08) << w.direction.c_str();
       }
     }
   }
@@ -47,9 +48,9 @@ TEST(WaypointPredictor, NarrowCorridorEntranceIsACandidateEvenOffItsAxis) {
   // Room [0,4] x [-2.5,2.5], a 0.65 m corridor east from x = 4, the robot 0.25 m off the
   // corridor's axis: no straight line fits, the geodesic does.
   auto map = std::make_shared<sim::WorldMap>();
-  map->begin(sim::Vec2(-0.5, -3), sim::Vec2(10.5, 3), 0.05);
-  map->add_free_rect(sim::Vec2(0, -2.5), sim::Vec2(4, 2.5));
-  map->add_free_rect(sim::Vec2(4, -0.325), sim::Vec2(10, 0.325));
+  map->begin(hal::Point2{-0.5, -3}, hal::Point2{10.5, 3}, 0.05);
+  map->add_free_rect(hal::Point2{0, -2.5}, hal::Point2{4, 2.5});
+  map->add_free_rect(hal::Point2{4, -0.325}, hal::Point2{10, 0.325});
   map->finish(0, 2.5);
   const hal::Pose2D pose{2.8, -0.25, 0.2};
   const auto out = predict(*map, pose);
@@ -62,10 +63,10 @@ TEST(WaypointPredictor, NarrowCorridorEntranceIsACandidateEvenOffItsAxis) {
 TEST(WaypointPredictor, JunctionOpeningsAndNmsSeparation) {
   // A 3 m room with exits east and north.
   auto map = std::make_shared<sim::WorldMap>();
-  map->begin(sim::Vec2(-8, -8), sim::Vec2(8, 8), 0.05);
-  map->add_free_rect(sim::Vec2(-1.5, -1.5), sim::Vec2(1.5, 1.5));
-  map->add_free_rect(sim::Vec2(1.5, -0.6), sim::Vec2(7.5, 0.6));
-  map->add_free_rect(sim::Vec2(-0.6, 1.5), sim::Vec2(0.6, 7.5));
+  map->begin(hal::Point2{-8, -8}, hal::Point2{8, 8}, 0.05);
+  map->add_free_rect(hal::Point2{-1.5, -1.5}, hal::Point2{1.5, 1.5});
+  map->add_free_rect(hal::Point2{1.5, -0.6}, hal::Point2{7.5, 0.6});
+  map->add_free_rect(hal::Point2{-0.6, 1.5}, hal::Point2{0.6, 7.5});
   map->finish(0, 2.5);
   const hal::Pose2D pose{0.0, 0.0, 0.0};
   const auto out = predict(*map, pose);
@@ -79,7 +80,7 @@ TEST(WaypointPredictor, JunctionOpeningsAndNmsSeparation) {
   EXPECT_TRUE(north);
   for (size_t i = 0; i < out.size(); ++i) {
     for (size_t j = i + 1; j < out.size(); ++j) {
-      const double gap = std::abs(hal::wrap_angle(out[i].bearing_rad - out[j].bearing_rad)) * 180 / M_PI;
+      const double gap = std::abs(hal::wrap_angle(out[i].bearing_rad - out[j].bearing_rad)) * 180 / std::numbers::pi;
       const double dist = std::abs(out[i].distance_m - out[j].distance_m);
       // NMS works on the bins; a waypoint may then move to the best cell nearby (snap).
       EXPECT_TRUE(gap > 15.0 || dist > 1.25) << gap << " deg, " << dist << " m";
@@ -109,11 +110,11 @@ TEST(WaypointPredictor, OpenRoomFillsAllFiveSlotsAheadFirst) {
 
 TEST(WaypointPredictor, DirectionText) {
   rt::FixedString<63> text;
-  WaypointPredictor::describe(40 * M_PI / 180, 1.8, 3.0, 60, text);
+  WaypointPredictor::describe(40 * std::numbers::pi / 180, 1.8, 3.0, 60, text);
   EXPECT_EQ(text, "forward-left, 1.8 m, towards an opening");
-  WaypointPredictor::describe(-95 * M_PI / 180, 2.0, 0.4, 60, text);
+  WaypointPredictor::describe(-95 * std::numbers::pi / 180, 2.0, 0.4, 60, text);
   EXPECT_EQ(text, "right, 2.0 m, towards a wall");
-  WaypointPredictor::describe(178 * M_PI / 180, 1.0, 3.0, 15, text);
+  WaypointPredictor::describe(178 * std::numbers::pi / 180, 1.0, 3.0, 15, text);
   EXPECT_EQ(text, "back, 1.0 m, into a narrow passage");
 }
 

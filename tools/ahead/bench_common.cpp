@@ -17,13 +17,19 @@ void add_bench_episode_options(CLI::App* cmd, BenchEpisodeOptions& o, int defaul
   cmd->add_option("--sample", o.sample, "Episodes drawn with the seed (0: all)")->capture_default_str();
   cmd->add_option("--seed", o.seed, "Seed")->capture_default_str();
   cmd->add_option("--json", o.json_path, "Also write the results as JSON");
+  add_config_options(cmd, o.config);
 }
 
-bool load_bench_episodes(const BenchEpisodeOptions& o, const char* command, EpisodeSet& set) {
+bool load_bench_episodes(const BenchEpisodeOptions& o, const char* command, EpisodeSet& set,
+                         firmware::Parameters& params) {
   std::string spec = o.episodes;
   if (spec.empty()) spec = data_available(o.data_dir) ? "ha-r2r-de:HA_val_seen.json" : "builtin";
   std::string error;
-  if (!load_episode_set(spec, o.data_dir, -1, set, error)) {
+  if (!load_cli_parameters(o.config, {}, params, error)) {
+    std::fprintf(stderr, "ahead bench %s: %s\n", command, error.c_str());
+    return false;
+  }
+  if (!load_episode_set(spec, o.data_dir, -1, set, error, params.mp3d)) {
     std::fprintf(stderr, "ahead bench %s: %s\n", command, error.c_str());
     return false;
   }
@@ -59,6 +65,41 @@ int write_bench_json(const std::string& path, const char* command, const nlohman
     return kExitFailure;
   }
   return kExitOk;
+}
+
+bool run_recording_truth(const sim::Episode& episode, uint64_t seed, const firmware::Parameters& params,
+                         const std::function<void(size_t tick, const firmware::SimEpisode& run)>& sample,
+                         PeopleTruth& truth) {
+  firmware::SimEpisode run;
+  firmware::EpisodeOptions options;
+  options.seed = seed;
+  options.perception = true;
+  options.params = params;
+  if (!run.setup(episode, options)) return false;
+  truth.period_s = static_cast<double>(params.sim.period_ns) * 1e-9;
+  truth.person_radius_m = params.person_radius_m;
+  truth.positions.clear();
+  if (!run.start()) return false;
+  for (size_t tick = 0; run.step(); ++tick) {
+    std::vector<hal::Point2>& now = truth.positions.emplace_back();
+    for (const sim::PersonState& p : run.world().people()) now.push_back(p.position_m);
+    sample(tick, run);
+  }
+  run.finish();
+  return true;
+}
+
+std::vector<bool> people_in_sight(const sim::SimWorld& world, double max_range_m) {
+  const hal::Pose2D robot = world.robot_pose();
+  const hal::Point2 origin{robot.x_m, robot.y_m};
+  std::vector<bool> in_sight;
+  for (const sim::PersonState& p : world.people()) {
+    const hal::Point2 d = p.position_m - origin;
+    const double distance = norm(d);
+    in_sight.push_back(distance < max_range_m &&
+                       (distance < 1e-6 || !world.map().raycast(origin, normalized(d), distance).hit));
+  }
+  return in_sight;
 }
 
 }  // namespace ahead::cli

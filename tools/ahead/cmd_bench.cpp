@@ -126,6 +126,7 @@ struct SimBenchOptions {
   int renders = 500;
   double sim_seconds = 60.0;
   std::string json_path;
+  ConfigCliOptions config;
 };
 
 // The world or the simulated HAL refused a call: nothing to measure.
@@ -138,7 +139,9 @@ int fail_sim(const std::string& message) {
 int run_bench_sim(const SimBenchOptions& o) {
   EpisodeSet set;
   std::string error;
-  if (!load_episode_set(o.episodes, o.data_dir, o.index, set, error)) {
+  firmware::Parameters params;
+  if (!load_cli_parameters(o.config, {}, params, error) ||
+      !load_episode_set(o.episodes, o.data_dir, o.index, set, error, params.mp3d)) {
     std::fprintf(stderr, "ahead bench sim: %s\n", error.c_str());
     return kExitBadInput;
   }
@@ -146,7 +149,7 @@ int run_bench_sim(const SimBenchOptions& o) {
     std::fprintf(stderr, "ahead bench sim: no episode to run (%d excluded)\n", set.excluded);
     return kExitBadInput;
   }
-  sim::SimConfig config;
+  const sim::SimConfig& config = params.sim;
   // Statistics of the episode worlds: free area and people (annotated + background).
   std::vector<double> areas, people;
   size_t heaviest = 0;
@@ -278,6 +281,7 @@ void add_bench_commands(CLI::App& app, int& exit_code) {
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   simb->add_option("--json", sim_options->json_path, "Also write the results as JSON");
+  add_config_options(simb, sim_options->config);
   simb->callback([sim_options, &exit_code] { exit_code = run_bench_sim(*sim_options); });
 
   add_perception_bench_commands(*bench, exit_code);

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <numbers>
 #include <string>
 #include <thread>
 #include <vector>
@@ -33,24 +34,30 @@ struct PraBenchOptions {
   int iterations = 20000;
   uint64_t seed = 1;
   std::string json_path;
+  ConfigCliOptions config;
 };
 
 int run_bench_pra(const PraBenchOptions& o) {
+  firmware::Parameters params;
+  if (std::string error; !load_cli_parameters(o.config, {}, params, error)) {
+    std::fprintf(stderr, "ahead bench pra: %s\n", error.c_str());
+    return kExitBadInput;
+  }
   rt::Rng rng(o.seed);
   // K = 5 paths fanning out ahead, 2.5 m, from the origin.
-  perception::LocalPlanner planner({}, hal::BaseLimits{});
+  perception::LocalPlanner planner(params.perception.paths, params.sim.base);
   rt::FixedVector<perception::Waypoint, kMaxPaths> waypoints;
   for (int k = 0; k < static_cast<int>(kMaxPaths); ++k) {
     perception::Waypoint w;
-    w.bearing_rad = (-60.0 + 30.0 * k) * M_PI / 180.0;
+    w.bearing_rad = (-60.0 + 30.0 * k) * std::numbers::pi / 180.0;
     w.distance_m = 2.5;
     waypoints.push_back(w);
   }
   perception::PathSet paths;
   perception::build_path_set(planner, {0, 0, 0}, 0.3, 0, 1, waypoints, paths);
   auto sogm = std::make_unique<perception::Sogm>();
-  perception::SogmForecaster forecaster;
-  planning::AnalyticPra pra;
+  perception::SogmForecaster forecaster(params.perception.forecast);
+  planning::AnalyticPra pra(params.pra);
   std::array<planning::PraHeads, kMaxPaths> scratch;
   auto risk = std::make_unique<planning::RiskSet>();
   rt::LatencyHistogram time;
@@ -78,7 +85,7 @@ int run_bench_pra(const PraBenchOptions& o) {
       forecaster.forecast(tracks, nullptr, nullptr, {0, 0, 0}, 0, *sogm);
     }
     const int64_t t0 = rt::monotonic_now_ns();
-    planning::associate_and_compile(pra, *sogm, paths, pra.params(), {}, scratch, *risk);
+    planning::associate_and_compile(pra, *sogm, paths, pra.params(), params.risk_compiler, scratch, *risk);
     if (i >= kWarmupCalls) time.record(rt::monotonic_now_ns() - t0);
     for (const auto& p : risk->paths) events += p.events.size();
   }
@@ -112,13 +119,7 @@ struct QualityTotals {
 
 bool intervals_meet(int a0, int a1, int b0, int b1) { return a0 <= b1 && b0 <= a1; }
 
-void evaluate_pra(const sim::Episode& episode, uint64_t seed, QualityTotals& totals) {
-  firmware::SimEpisode run;
-  firmware::EpisodeOptions options;
-  options.seed = seed;
-  options.perception = true;
-  if (!run.setup(episode, options)) return;
-  const double period_s = static_cast<double>(options.params.sim.period_ns) * 1e-9;
+void evaluate_pra(const sim::Episode& episode, uint64_t seed, const firmware::Parameters& params, QualityTotals& totals) {
   struct Sample {
     size_t tick;
     perception::PathSet paths;
@@ -128,29 +129,18 @@ void evaluate_pra(const sim::Episode& episode, uint64_t seed, QualityTotals& tot
     std::vector<float> static_occupancy;
     std::vector<bool> visible;  // per person: line of sight within 8 m at the sample
   };
-  std::vector<std::vector<sim::Vec2>> truth;
   std::vector<Sample> samples;
-  if (!run.start()) return;
-  for (size_t tick = 0; run.step(); ++tick) {
-    std::vector<sim::Vec2> now;
-    for (const sim::PersonState& p : run.world().people()) now.push_back(p.position_m);
-    truth.push_back(std::move(now));
-    if (tick % 20 == firmware::kPerceptionPhase && tick > 20 && !run.risk()->paths.empty()) {
-      const perception::Sogm& sogm = run.perception()->sogm();
-      samples.push_back({tick, run.perception()->paths(), *run.risk(), sogm.origin, sogm.stamp_ns,
-                         std::vector<float>(sogm.static_occupancy.begin(), sogm.static_occupancy.end()), {}});
-      const hal::Pose2D robot = run.world().robot_pose();
-      const sim::Vec2 origin(robot.x_m, robot.y_m);
-      for (const sim::PersonState& p : run.world().people()) {
-        const sim::Vec2 d = p.position_m - origin;
-        samples.back().visible.push_back(d.norm() < 8.0 &&
-                                         (d.norm() < 1e-6 || !run.world().map().raycast(origin, d.normalized(), d.norm()).hit));
-      }
-    }
-  }
-  run.finish();
-  const double radius = options.params.sim.crowd.radius_m;
-  planning::AnalyticPra pra;
+  auto sample = [&](size_t tick, const firmware::SimEpisode& run) {
+    if (tick % 20 != firmware::kPerceptionPhase || tick <= 20 || run.risk()->paths.empty()) return;
+    const perception::Sogm& sogm = run.perception()->sogm();
+    samples.push_back({tick, run.perception()->paths(), *run.risk(), sogm.origin, sogm.stamp_ns,
+                       std::vector<float>(sogm.static_occupancy.begin(), sogm.static_occupancy.end()),
+                       people_in_sight(run.world())});
+  };
+  PeopleTruth recorded;
+  if (!run_recording_truth(episode, seed, params, sample, recorded)) return;
+  const auto& truth = recorded.positions;
+  planning::AnalyticPra pra(params.pra);
   const double cylinder = pra.people_cylinder_m();
   std::array<planning::PraHeads, kMaxPaths> scratch;
   auto oracle_sogm = std::make_unique<perception::Sogm>();
@@ -169,7 +159,7 @@ void evaluate_pra(const sim::Episode& episode, uint64_t seed, QualityTotals& tot
     }
   };
   for (const Sample& s : samples) {
-    const size_t last = s.tick + static_cast<size_t>(std::lround(perception::Sogm::step_time_s(kSogmSteps - 1) / period_s));
+    const size_t last = recorded.tick_after(s.tick, perception::Sogm::step_time_s(kSogmSteps - 1));
     if (last >= truth.size()) continue;
     // The oracle forecast: the true future discs of the people (dynamic channel; all
     // of them, or only those in sight at the sample), the same static channel; the
@@ -181,25 +171,14 @@ void evaluate_pra(const sim::Episode& episode, uint64_t seed, QualityTotals& tot
       o.stamp_ns = s.stamp_ns;
       std::copy(s.static_occupancy.begin(), s.static_occupancy.end(), o.static_occupancy.begin());
       for (size_t k = 0; k < kSogmSteps; ++k) {
-        const size_t future = s.tick + static_cast<size_t>(std::lround(perception::Sogm::step_time_s(k) / period_s));
+        const size_t future = recorded.tick_after(s.tick, perception::Sogm::step_time_s(k));
         for (size_t person = 0; person < truth[future].size(); ++person) {
           if (visible_only && !s.visible[person]) continue;
-          const sim::Vec2& p = truth[future][person];
-          for (int32_t iy = perception::lattice_index(p.y() - radius); iy <= perception::lattice_index(p.y() + radius); ++iy) {
-            for (int32_t ix = perception::lattice_index(p.x() - radius); ix <= perception::lattice_index(p.x() + radius); ++ix) {
-              const int32_t col = ix - o.origin.ix, row = iy - o.origin.iy;
-              if (col < 0 || row < 0 || col >= static_cast<int32_t>(perception::Sogm::kN) ||
-                  row >= static_cast<int32_t>(perception::Sogm::kN)) {
-                continue;
-              }
-              if (std::hypot(perception::lattice_center_m(ix) - p.x(), perception::lattice_center_m(iy) - p.y()) <= radius) {
-                o.dynamic[k][static_cast<size_t>(row) * perception::Sogm::kN + static_cast<size_t>(col)] = 1.0f;
-              }
-            }
-          }
+          for_each_cell_in_disc<perception::Sogm::kN>(o.origin, truth[future][person], recorded.person_radius_m,
+                                                      [&](size_t i) { o.dynamic[k][i] = 1.0f; });
         }
       }
-      planning::associate_and_compile(pra, o, s.paths, pra.params(), {}, scratch, out);
+      planning::associate_and_compile(pra, o, s.paths, pra.params(), params.risk_compiler, scratch, out);
     };
     build_oracle(false, oracle);
     build_oracle(true, visible_oracle);
@@ -216,9 +195,9 @@ void evaluate_pra(const sim::Episode& episode, uint64_t seed, QualityTotals& tot
         bool correct = false;
         for (int l = e.s_start; l <= e.s_end && !correct; ++l) {
           for (int j = e.t_start; j <= e.t_end && !correct; ++j) {
-            const size_t future = s.tick + static_cast<size_t>(std::lround(perception::Sogm::step_time_s(static_cast<size_t>(j)) / period_s));
+            const size_t future = recorded.tick_after(s.tick, perception::Sogm::step_time_s(static_cast<size_t>(j)));
             const auto& kp = path.keypoints[static_cast<size_t>(l)].position;
-            for (const sim::Vec2& p : truth[future]) correct |= std::hypot(p.x() - kp.x_m, p.y() - kp.y_m) <= cylinder;
+            for (const hal::Point2& p : truth[future]) correct |= std::hypot(p.x_m - kp.x_m, p.y_m - kp.y_m) <= cylinder;
           }
         }
         totals.events_correct += correct;
@@ -233,10 +212,11 @@ void evaluate_pra(const sim::Episode& episode, uint64_t seed, QualityTotals& tot
 
 int run_bench_pra_quality(const BenchEpisodeOptions& o) {
   EpisodeSet set;
-  if (!load_bench_episodes(o, "pra-quality", set)) return kExitBadInput;
+  firmware::Parameters params;
+  if (!load_bench_episodes(o, "pra-quality", set, params)) return kExitBadInput;
   QualityTotals totals;
   for (size_t e = 0; e < set.episodes.size(); ++e) {
-    evaluate_pra(set.episodes[e], o.seed + e, totals);
+    evaluate_pra(set.episodes[e], o.seed + e, params, totals);
     report_progress(e + 1, set.episodes.size());
   }
   auto ratio = [](uint64_t a, uint64_t b) { return b ? static_cast<double>(a) / static_cast<double>(b) : 0.0; };
@@ -282,6 +262,7 @@ void add_planning_bench_commands(CLI::App& bench, int& exit_code) {
   pra->add_option("--iterations", p->iterations, "Calls to time")->capture_default_str()->check(CLI::PositiveNumber);
   pra->add_option("--seed", p->seed, "Seed")->capture_default_str();
   pra->add_option("--json", p->json_path, "Also write the results as JSON");
+  add_config_options(pra, p->config);
   pra->callback([p, &exit_code] { exit_code = run_bench_pra(*p); });
 
   auto q = std::make_shared<BenchEpisodeOptions>();
