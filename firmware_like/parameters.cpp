@@ -136,7 +136,8 @@ std::string validate_backend(const std::string& v) {
   return "expected offline, openai or replay:FILE";
 }
 
-#define AHEAD_FIELD(path) +[](Parameters& p) -> auto& { return p.path; }
+// A member path cannot be parenthesised: p.(a.b) is not C++.
+#define AHEAD_FIELD(path) +[](Parameters& p) -> auto& { return p.path; }  // NOLINT(bugprone-macro-parentheses)
 
 std::vector<ParamSpec> make_table() {
   constexpr double kBig = 1e6;

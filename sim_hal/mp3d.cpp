@@ -209,7 +209,7 @@ bool Mp3dDataset::scan_graph(const std::string& scan, const ScanGraph*& out, std
     const json& row = doc[i]["unobstructed"];
     for (size_t j = i + 1; j < n; ++j) {
       if (row[j].get<bool>() && graph->viewpoints[i].included && graph->viewpoints[j].included) {
-        graph->edges.push_back({static_cast<int>(i), static_cast<int>(j)});
+        graph->edges.emplace_back(static_cast<int>(i), static_cast<int>(j));
       }
     }
   }

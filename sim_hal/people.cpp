@@ -55,7 +55,7 @@ void Crowd::configure(const CrowdParams& params, const WorldMap& map, const Walk
 
 Point2 Crowd::random_free_point(const Region& region, rt::Rng& rng) const noexcept {
   for (int attempt = 0; attempt < 64; ++attempt) {
-    const Point2 p = uniform_point(rng, region.min_m, region.max_m);
+    Point2 p = uniform_point(rng, region.min_m, region.max_m);
     if (map_->clearance_m(p) > params_.radius_m + 0.05) return p;
   }
   return 0.5 * (region.min_m + region.max_m);

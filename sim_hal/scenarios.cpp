@@ -25,11 +25,11 @@ struct Builder {
     e.instruction = instruction;
   }
   Builder& room(double x0, double y0, double x1, double y1) {
-    free_rects.push_back({Point2{x0, y0}, Point2{x1, y1}});
+    free_rects.emplace_back(Point2{x0, y0}, Point2{x1, y1});
     return *this;
   }
   Builder& obstacle(double x0, double y0, double x1, double y1) {
-    obstacles.push_back({Point2{x0, y0}, Point2{x1, y1}});
+    obstacles.emplace_back(Point2{x0, y0}, Point2{x1, y1});
     return *this;
   }
   Builder& start(double x, double y, double yaw) {
@@ -38,7 +38,7 @@ struct Builder {
   }
   // The route's corners; sub-goals are added between them at most kRouteSpacingM apart,
   // like the viewpoints of a Matterport3D route (about 2 m).
-  Builder& route(std::vector<Point2> corners) {
+  Builder& route(const std::vector<Point2>& corners) {
     constexpr double kRouteSpacingM = 2.0;
     e.route.clear();
     Point2 prev{e.start.x_m, e.start.y_m};

@@ -107,7 +107,7 @@ int run_episode_command(const EpisodeCliOptions& o) {
                 static_cast<unsigned long long>(c.stale_frames), static_cast<unsigned long long>(c.empty_frames),
                 static_cast<unsigned long long>(c.map_updates), p->tracks().tracks.size());
   }
-  if (run.world().episode().id.size() && outcome.planner.contexts > 0) {
+  if (!run.world().episode().id.empty() && outcome.planner.contexts > 0) {
     const planning::ControllerStats& p = outcome.planner;
     std::printf("  planner: %llu contexts, %llu plans (%llu revised, %llu blocked, %llu invalidated), %llu fallbacks, "
                 "%llu reflex stops, %llu Brain switches, %llu Brain / %llu Cerebellum errors, decision latency p50 %.2f s max %.2f s\n",

@@ -50,6 +50,9 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     const int code = app.exit(e);
     return code == 0 ? 0 : ahead::cli::kExitBadInput;
+  } catch (const std::exception& e) {  // a bug or exhausted memory: one line, not std::terminate
+    std::fprintf(stderr, "ahead: fatal: %s\n", e.what());
+    return ahead::cli::kExitFailure;
   }
   return exit_code;
 }
