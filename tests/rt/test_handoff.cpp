@@ -1,6 +1,7 @@
 // Handoff primitives, single-threaded semantics.
 #include <gtest/gtest.h>
 
+#include "rt/double_buffer.hpp"
 #include "rt/spsc_ring.hpp"
 #include "rt/triple_buffer.hpp"
 #include "rt/versioned_slot.hpp"
@@ -44,6 +45,25 @@ TEST(TripleBuffer, ReaderGetsTheNewestValueOnce) {
   EXPECT_TRUE(tb.update());
   EXPECT_EQ(tb.read_buffer(), 4);
   EXPECT_EQ(tb.publish_count(), 4u);
+}
+
+TEST(DoubleBuffer, ReadersSeeTheNewestUntilTheNextPublishWithoutACopy) {
+  DoubleBuffer<int> b;
+  const DoubleBuffer<int>& reader = b;
+  EXPECT_EQ(reader.newest(), 0);
+  b.back() = 1;  // filled in place: not visible before publish()
+  EXPECT_EQ(reader.newest(), 0);
+  const int* filled = &b.back();
+  b.publish();
+  EXPECT_EQ(reader.newest(), 1);
+  EXPECT_EQ(&reader.newest(), filled);  // the same object: swapped, not copied
+  b.back() = 2;
+  EXPECT_EQ(reader.newest(), 1);
+  b.publish();
+  EXPECT_EQ(reader.newest(), 2);
+  b.reset();
+  EXPECT_EQ(reader.newest(), 0);
+  EXPECT_EQ(b.back(), 0);
 }
 
 struct Record {
