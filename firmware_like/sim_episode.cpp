@@ -1,6 +1,7 @@
 #include "firmware_like/sim_episode.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <utility>
 
@@ -104,36 +105,42 @@ struct HalErrors {
   }
 };
 
-// Reads the HAL: odometry every tick, the newest panorama when the camera has one
-// (double-buffered so perception always sees a complete frame).
+// sense, sim_camera -> perception_input, agents: this tick's readings of the HAL. The
+// panorama is double-buffered so perception always sees a complete frame.
+struct SensorReadings {
+  hal::OdometrySample odometry;
+  std::array<hal::PanoramaFrame, 2> frames;
+  int newest = 0;
+
+  void allocate(const hal::CameraSpec& camera) {  // set-up time
+    for (hal::PanoramaFrame& f : frames) f.allocate(camera);
+  }
+  const hal::PanoramaFrame& newest_frame() const { return frames[static_cast<size_t>(newest)]; }
+  // The panorama read into the older buffer; on the simulated HAL this renders the frame.
+  // Not ready (no new frame) is the usual case between camera frames, not an error.
+  void capture(hal::Sensors& sensors) noexcept {
+    if (sensors.read_panorama(frames[static_cast<size_t>(1 - newest)])) newest = 1 - newest;
+  }
+};
+
+// Reads the HAL: odometry every tick, and the newest panorama when the camera has one
+// (unless the sim_camera stage reads it).
 class SenseStage final : public rt::Stage {
  public:
-  SenseStage(hal::Sensors& sensors, hal::Base& base) : sensors_(sensors), base_(base) {
-    frames_[0].allocate(sensors.camera_spec());
-    frames_[1].allocate(sensors.camera_spec());
-  }
+  SenseStage(hal::Sensors& sensors, hal::Base& base, bool capture_panorama, SensorReadings& out)
+      : sensors_(sensors), base_(base), capture_panorama_(capture_panorama), out_(out) {}
   void run(const rt::TickInfo&) noexcept override {
     // On failure the previous sample stays (its stamp tells the consumers its age).
-    hal_errors_.note("read_odometry", base_.read_odometry(odometry_));
-    if (!separate_capture_) capture();
+    hal_errors_.note("read_odometry", base_.read_odometry(out_.odometry));
+    if (capture_panorama_) out_.capture(sensors_);
   }
-  // The panorama read: on the simulated HAL this renders the frame (simulator work).
-  // Not ready (no new frame) is the usual case between camera frames, not an error.
-  void capture() noexcept {
-    if (sensors_.read_panorama(frames_[1 - newest_])) newest_ = 1 - newest_;
-  }
-  void set_separate_capture(bool separate) noexcept { separate_capture_ = separate; }
-  const hal::OdometrySample& odometry() const { return odometry_; }
-  const hal::PanoramaFrame& newest() const { return frames_[newest_]; }
   const HalErrors& hal_errors() const { return hal_errors_; }
 
  private:
   hal::Sensors& sensors_;
   hal::Base& base_;
-  hal::PanoramaFrame frames_[2];
-  int newest_ = 0;
-  hal::OdometrySample odometry_;
-  bool separate_capture_ = false;
+  bool capture_panorama_;
+  SensorReadings& out_;
   HalErrors hal_errors_;
 };
 
@@ -142,35 +149,36 @@ class SenseStage final : public rt::Stage {
 // camera delivers into a buffer). Runs just before the sense stage: same data as lockstep.
 class SimCameraStage final : public rt::Stage {
  public:
-  explicit SimCameraStage(SenseStage& sense) : sense_(sense) { sense.set_separate_capture(true); }
-  void run(const rt::TickInfo&) noexcept override { sense_.capture(); }
+  SimCameraStage(hal::Sensors& sensors, SensorReadings& out) : sensors_(sensors), out_(out) {}
+  void run(const rt::TickInfo&) noexcept override { out_.capture(sensors_); }
 
  private:
-  SenseStage& sense_;
+  hal::Sensors& sensors_;
+  SensorReadings& out_;
 };
 
 // Feeds perception the newest frame it has not processed yet (runs just before it).
 class PerceptionInputStage final : public rt::Stage {
  public:
-  PerceptionInputStage(const SenseStage& sense, perception::Perception& p) : sense_(sense), p_(p) {}
+  PerceptionInputStage(const SensorReadings& in, perception::FrameInput& out) : in_(in), out_(out) {}
   void run(const rt::TickInfo& tick) noexcept override {
-    const hal::PanoramaFrame& frame = sense_.newest();
+    const hal::PanoramaFrame& frame = in_.newest_frame();
     const bool fresh = frame.sequence > last_sequence_;
     last_sequence_ = std::max(last_sequence_, frame.sequence);
-    p_.set_inputs(fresh ? &frame : nullptr, sense_.odometry(), tick.release_ns);
+    out_ = {fresh ? &frame : nullptr, in_.odometry, tick.release_ns};
   }
 
  private:
-  const SenseStage& sense_;
-  perception::Perception& p_;
+  const SensorReadings& in_;
+  perception::FrameInput& out_;
   uint64_t last_sequence_ = 0;
 };
 
-// An agent stage: run() computes command_; within budget it goes to the base, past the
-// budget the base gets a stop instead. A refused command is counted.
+// An agent stage: run() computes command_; within budget it goes to the base (what the
+// stage writes), past the budget the base gets a stop instead. A refused command is counted.
 class CommandStage : public rt::Stage {
  public:
-  explicit CommandStage(hal::Base& base) : base_(base) {}
+  explicit CommandStage(hal::Base& out) : base_(out) {}
   void commit() noexcept override { hal_errors_.note("send_velocity", base_.send_velocity(command_)); }
   void on_overrun(rt::OverrunPolicy) noexcept override {
     hal_errors_.note("send_velocity", base_.send_velocity(hal::VelocityCommand{}));
@@ -188,30 +196,32 @@ class CommandStage : public rt::Stage {
 // The route follower: route hint in, velocity command out.
 class RouteFollowerStage final : public CommandStage {
  public:
-  RouteFollowerStage(const SenseStage& sense, hal::Base& base, planning::RouteFollower& agent)
-      : CommandStage(base), sense_(sense), agent_(agent) {}
-  void run(const rt::TickInfo&) noexcept override { command_ = agent_.step(sense_.odometry()); }
+  RouteFollowerStage(const SensorReadings& readings, planning::RouteFollower& agent, hal::Base& out)
+      : CommandStage(out), readings_(readings), agent_(agent) {}
+  void run(const rt::TickInfo&) noexcept override { command_ = agent_.step(readings_.odometry); }
 
  private:
-  const SenseStage& sense_;
+  const SensorReadings& readings_;
   planning::RouteFollower& agent_;
 };
 
 // The AHead family: the hierarchical controller (publish contexts, select, execute).
 class HierarchicalStage final : public CommandStage {
  public:
-  HierarchicalStage(const SenseStage& sense, hal::Base& base, const perception::Perception& perception,
-                    const planning::PraStage& pra, planning::HierarchicalController& controller, double dt_s)
-      : CommandStage(base), sense_(sense), perception_(perception), pra_(pra), controller_(controller), dt_s_(dt_s) {}
+  HierarchicalStage(const SensorReadings& readings, const perception::PerceptionOutputs& perception,
+                    const planning::RiskOutput& risk, planning::HierarchicalController& controller, double dt_s,
+                    hal::Base& out)
+      : CommandStage(out), readings_(readings), perception_(perception), risk_(risk), controller_(controller),
+        dt_s_(dt_s) {}
   void run(const rt::TickInfo&) noexcept override {
-    const hal::OdometrySample& odometry = sense_.odometry();
-    command_ = controller_.step(odometry.stamp_ns, dt_s_, odometry, perception_, &pra_.risk());
+    const hal::OdometrySample& odometry = readings_.odometry;
+    command_ = controller_.step(odometry.stamp_ns, dt_s_, odometry, perception_, &risk_.newest());
   }
 
  private:
-  const SenseStage& sense_;
-  const perception::Perception& perception_;
-  const planning::PraStage& pra_;
+  const SensorReadings& readings_;
+  const perception::PerceptionOutputs perception_;
+  const planning::RiskOutput& risk_;
   planning::HierarchicalController& controller_;
   double dt_s_;
 };
@@ -220,13 +230,13 @@ class HierarchicalStage final : public CommandStage {
 // route progress, without risk), velocity sampling toward it.
 class SamplingStage final : public CommandStage {
  public:
-  SamplingStage(const SenseStage& sense, hal::Base& base, const hal::Mission& mission,
-                const perception::Perception& perception, const planning::SamplingPlanner& planner,
-                const GuidanceParams& guidance, const planning::OfflineBrainParams& brain)
-      : CommandStage(base), sense_(sense), mission_(mission), perception_(perception), planner_(planner),
+  SamplingStage(const SensorReadings& readings, const hal::Mission& mission,
+                const perception::PerceptionOutputs& perception, const planning::SamplingPlanner& planner,
+                const GuidanceParams& guidance, const planning::OfflineBrainParams& brain, hal::Base& out)
+      : CommandStage(out), readings_(readings), mission_(mission), perception_(perception), planner_(planner),
         guidance_(guidance), brain_(brain) {}
   void run(const rt::TickInfo&) noexcept override {
-    const hal::OdometrySample& odometry = sense_.odometry();
+    const hal::OdometrySample& odometry = readings_.odometry;
     const hal::Pose2D& pose = odometry.pose;
     command_ = hal::VelocityCommand{};
     command_.stamp_ns = odometry.stamp_ns;
@@ -235,8 +245,8 @@ class SamplingStage final : public CommandStage {
       command_.stop_episode = true;
       return;
     }
-    const perception::PathSet& paths = perception_.paths();
-    if (perception_.fresh_this_tick() && !paths.paths.empty()) {  // re-choose the guidance path
+    const perception::PathSet& paths = perception_.paths;
+    if (perception_.scan.fresh && !paths.paths.empty()) {  // re-choose the guidance path
       planning::DecisionContext context;
       context.pose = pose;
       context.risk_available = false;
@@ -264,13 +274,13 @@ class SamplingStage final : public CommandStage {
     } else if (!route.empty()) {
       guide = hal::Point2{route[0].x_m, route[0].y_m};
     }
-    command_ = planner_.plan(odometry, guide, perception_.free_space(), perception_.detections(), perception_.sogm());
+    command_ = planner_.plan(odometry, guide, perception_.free_space, perception_.detections, perception_.sogm);
   }
 
  private:
-  const SenseStage& sense_;
+  const SensorReadings& readings_;
   const hal::Mission& mission_;
-  const perception::Perception& perception_;
+  const perception::PerceptionOutputs perception_;
   const planning::SamplingPlanner& planner_;
   const GuidanceParams guidance_;
   planning::OfflineBrain brain_;
@@ -288,9 +298,11 @@ struct SimEpisode::Impl {
   sim::SimWorld world;
   std::unique_ptr<perception::Perception> perception;
   planning::RouteFollower route_follower;
+  SensorReadings readings;  // the hand-offs outside perception
+  planning::RiskOutput risk;
   std::unique_ptr<SimStepStage> sim_stage;
-  std::unique_ptr<SenseStage> sense_stage;
   std::unique_ptr<SimCameraStage> camera_stage;  // paced real time only
+  std::unique_ptr<SenseStage> sense_stage;
   std::unique_ptr<PerceptionInputStage> perception_input_stage;
   std::unique_ptr<planning::PraStage> pra_stage;
   std::unique_ptr<CommandStage> agent_stage;
@@ -314,7 +326,7 @@ SimEpisode::~SimEpisode() {
 
 const sim::SimWorld& SimEpisode::world() const { return impl_->world; }
 const perception::Perception* SimEpisode::perception() const { return impl_->perception.get(); }
-const planning::RiskSet* SimEpisode::risk() const { return impl_->pra_stage ? &impl_->pra_stage->risk() : nullptr; }
+const planning::RiskSet* SimEpisode::risk() const { return impl_->pra_stage ? &impl_->risk.newest() : nullptr; }
 const planning::HierarchicalController* SimEpisode::controller() const { return impl_->controller.get(); }
 const rt::Executive& SimEpisode::executive() const { return impl_->executive; }
 
@@ -329,10 +341,6 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
   resolve_shared(m.options.params);
   const Parameters& params = m.options.params;
   m.log_source = options.agent + " " + episode.id;
-  rt::Status staged = rt::Status::ok();  // the first add_stage() failure, reported at the end
-  const auto add_stage = [&](const rt::StageSpec& spec, rt::Stage& stage) {
-    if (rt::Status s = m.executive.add_stage(spec, stage); !s && staged) staged = s;
-  };
   if (options.paced_real_time) m.options.worker_timing = rt::TimingMode::kRealTime;
   m.clock.set_paced(options.paced_real_time);
   if (rt::Status s = m.world.configure(params.sim, episode, options.seed); !s) {
@@ -345,33 +353,37 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
     if (error) *error = std::string("executive: ") + s.message();
     return s;
   }
-  m.sim_stage = std::make_unique<SimStepStage>(m.world);
-  m.sense_stage = std::make_unique<SenseStage>(m.world, m.world);
-  add_stage(task_spec(Task::kSim), *m.sim_stage);
+  // The stages, wired: each constructor takes what its stage reads and, after /* -> */,
+  // what it writes (the stage's row in task_table.hpp); registered from the table at the end.
+  TaskStages stages;
+  m.readings.allocate(m.world.camera_spec());
+  m.sim_stage = std::make_unique<SimStepStage>(/* -> */ m.world);
+  stages[Task::kSim] = m.sim_stage.get();
   if (options.paced_real_time) {
-    m.camera_stage = std::make_unique<SimCameraStage>(*m.sense_stage);
-    add_stage({.name = "sim_camera"}, *m.camera_stage);
+    m.camera_stage = std::make_unique<SimCameraStage>(m.world, /* -> */ m.readings);
+    stages[Task::kSimCamera] = m.camera_stage.get();
   }
-  add_stage(task_spec(Task::kSense), *m.sense_stage);
+  m.sense_stage =
+      std::make_unique<SenseStage>(m.world, m.world, /*capture_panorama=*/!m.camera_stage, /* -> */ m.readings);
+  stages[Task::kSense] = m.sense_stage.get();
 
   if (options.perception || agent.perception) {
     m.perception = std::make_unique<perception::Perception>();
     m.perception->configure(params.perception, m.world.camera_spec(), m.world.limits());
     m.perception->start(m.options.worker_timing);
-    m.perception_input_stage = std::make_unique<PerceptionInputStage>(*m.sense_stage, *m.perception);
-    rt::StageSpec input = task_spec(Task::kScan);
-    input.name = "perception_input";
-    input.budget_ns = 0;
-    input.grouped = false;
-    add_stage(input, *m.perception_input_stage);
-    add_stage(task_spec(Task::kScan), m.perception->scan_stage());
-    add_stage(task_spec(Task::kWaypoints), m.perception->waypoint_stage());
-    add_stage(task_spec(Task::kTracking), m.perception->tracking_stage());
-    add_stage(task_spec(Task::kForecast), m.perception->forecast_stage());
-    add_stage(task_spec(Task::kMapping), m.perception->mapping_stage());
-    m.pra_stage = std::make_unique<planning::PraStage>(*m.perception, std::make_unique<planning::AnalyticPra>(params.pra),
-                                                      params.pra, params.risk_compiler);
-    add_stage(task_spec(Task::kPra), *m.pra_stage);
+    perception::Perception& p = *m.perception;
+    m.perception_input_stage = std::make_unique<PerceptionInputStage>(m.readings, /* -> */ p.input());
+    stages[Task::kPerceptionInput] = m.perception_input_stage.get();
+    stages[Task::kScan] = &p.scan_stage();  // wired in perception/pipeline.hpp
+    stages[Task::kWaypoints] = &p.waypoint_stage();
+    stages[Task::kTracking] = &p.tracking_stage();
+    stages[Task::kForecast] = &p.forecast_stage();
+    stages[Task::kMapping] = &p.mapping_stage();
+    const perception::PerceptionOutputs out = p.outputs();
+    m.pra_stage = std::make_unique<planning::PraStage>(out.scan, out.paths, out.sogm, /* -> */ m.risk,
+                                                       std::make_unique<planning::AnalyticPra>(params.pra), params.pra,
+                                                       params.risk_compiler);
+    stages[Task::kPra] = m.pra_stage.get();
   }
 
   if (agent.hierarchical) {
@@ -412,23 +424,24 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
     m.controller = std::make_unique<planning::HierarchicalController>(m.workers, controller, m.world.limits());
     m.controller->reset(m.world.mission());
     m.controller->set_log(&m.log_ring);
-    m.agent_stage = std::make_unique<HierarchicalStage>(*m.sense_stage, m.world, *m.perception, *m.pra_stage,
-                                                        *m.controller, static_cast<double>(params.sim.period_ns) * 1e-9);
+    m.agent_stage = std::make_unique<HierarchicalStage>(m.readings, m.perception->outputs(), m.risk, *m.controller,
+                                                        static_cast<double>(params.sim.period_ns) * 1e-9,
+                                                        /* -> */ m.world);
   } else if (agent.sampling) {
     m.sampling = std::make_unique<planning::SamplingPlanner>(
         agent.anticipatory ? planning::PeopleCost::kAnticipatory : planning::PeopleCost::kReactive,
         params.sampling, m.world.limits());
-    m.agent_stage = std::make_unique<SamplingStage>(*m.sense_stage, m.world, m.world.mission(), *m.perception, *m.sampling,
-                                                     params.guidance, params.brain);
+    m.agent_stage = std::make_unique<SamplingStage>(m.readings, m.world.mission(), m.perception->outputs(), *m.sampling,
+                                                    params.guidance, params.brain, /* -> */ m.world);
   } else {
     m.route_follower = planning::RouteFollower(params.route_follower);
     m.route_follower.reset(m.world.mission());
-    m.agent_stage = std::make_unique<RouteFollowerStage>(*m.sense_stage, m.world, m.route_follower);
+    m.agent_stage = std::make_unique<RouteFollowerStage>(m.readings, m.route_follower, /* -> */ m.world);
   }
-  add_stage(task_spec(Task::kAgent), *m.agent_stage);
-  if (!staged) {
-    if (error) *error = std::string("stage table: ") + staged.message();
-    return staged;
+  stages[Task::kAgent] = m.agent_stage.get();
+  if (rt::Status s = stages.register_with(m.executive); !s) {
+    if (error) *error = std::string("stage table: ") + s.message();
+    return s;
   }
   spdlog::debug("{}: set up, {} stages, backend {}, {}", m.log_source, m.executive.stage_count(), params.backend,
                 options.paced_real_time ? "paced real time" : "lockstep");

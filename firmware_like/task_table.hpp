@@ -1,46 +1,148 @@
-// The static task table: every stage of the loop, its budget, its rate group and what
-// happens to a late result. The composition roots register stages from here only.
+// The static task table: every stage of the loop, its budget, its rate group, what
+// happens to a late result, and the data it reads and writes. The composition roots
+// register the loop's stages from here only, in the table's order (TaskStages); the
+// stage objects they wire take the hand-offs of their row as constructor arguments.
 // Budgets are for one core of the 2-core development VM at the default sizes
 // (perception + forecast <= 6 ms per tick in the worst case, issue 4).
 #pragma once
 
+#include <array>
+#include <cstddef>
+#include <cstdint>
+
 #include "rt/executive.hpp"
+#include "rt/status.hpp"
 
 namespace ahead::firmware {
 
-enum class Task : uint8_t { kSim, kSense, kScan, kWaypoints, kTracking, kForecast, kMapping, kPra, kAgent, kCount };
+enum class Task : uint8_t {
+  kSim, kSimCamera, kSense, kPerceptionInput, kScan, kWaypoints, kTracking, kForecast, kMapping, kPra, kAgent, kCount
+};
+inline constexpr size_t kTaskCount = static_cast<size_t>(Task::kCount);
+
+// What the stages hand each other on the loop thread, each a typed struct (named here)
+// with one writer (the panorama in kReadings: sense, or sim_camera in paced real time).
+// A row that reads a datum a later row writes gets the previous tick's.
+enum class Data : uint16_t {
+  kWorld = 1 << 0,        // the simulated HAL: sim::SimWorld behind hal::Sensors and hal::Base
+  kReadings = 1 << 1,     // SensorReadings (sim_episode.cpp): odometry, the newest panorama
+  kFrame = 1 << 2,        // perception::FrameInput: this tick's new frame (if any), odometry, time
+  kScan = 1 << 3,         // perception::ScanOutput: the depth scan, fresh this tick or not
+  kPaths = 1 << 4,        // perception::PathSet: the candidate paths
+  kFreeSpace = 1 << 5,    // perception::LocalGrid: free space of the last fresh scan
+  kDetections = 1 << 6,   // perception::DetectionList
+  kTracks = 1 << 7,       // perception::TrackSet
+  kSogm = 1 << 8,         // perception::Sogm: the forecast
+  kStaticMap = 1 << 9,    // perception::StaticMapOutput: the mapping thread's newest grid
+  kRisk = 1 << 10,        // planning::RiskOutput: S_k, R_k
+  kCommand = 1 << 11,     // hal::VelocityCommand sent to hal::Base
+};
+
+struct DataSet {
+  uint16_t bits = 0;
+  constexpr DataSet() = default;
+  constexpr DataSet(Data d) : bits(static_cast<uint16_t>(d)) {}  // NOLINT(google-explicit-constructor): a set of one
+};
+constexpr DataSet operator|(DataSet a, DataSet b) {
+  DataSet s;
+  s.bits = static_cast<uint16_t>(a.bits | b.bits);
+  return s;
+}
+constexpr DataSet operator|(Data a, Data b) { return DataSet(a) | DataSet(b); }
+
+struct TaskRow {
+  Task task;
+  rt::StageSpec spec;
+  DataSet reads;
+  DataSet writes;
+};
 
 // Perception runs at the camera rate: every kPerceptionDivisor-th 50 ms tick (10 Hz).
 inline constexpr uint32_t kPerceptionDivisor = 2;
 inline constexpr uint32_t kPerceptionPhase = 1;
 
-inline rt::StageSpec task_spec(Task task) {
-  using rt::OverrunPolicy;
-  constexpr int64_t us = 1'000;
-  switch (task) {
-    case Task::kSim: return {.name = "sim"};
-    case Task::kSense: return {.name = "sense", .budget_ns = 500 * us};
-    case Task::kScan:
-      return {.name = "scan", .budget_ns = 2'500 * us, .divisor = kPerceptionDivisor, .phase = kPerceptionPhase,
-              .grouped = true};
-    case Task::kWaypoints:
-      return {.name = "waypoints", .budget_ns = 1'000 * us, .divisor = kPerceptionDivisor, .phase = kPerceptionPhase,
-              .overrun = OverrunPolicy::kReusePrevious, .grouped = true};
-    case Task::kTracking:
-      return {.name = "tracking", .budget_ns = 1'000 * us, .divisor = kPerceptionDivisor, .phase = kPerceptionPhase,
-              .overrun = OverrunPolicy::kReusePrevious, .grouped = true};
-    case Task::kForecast:
-      return {.name = "forecast", .budget_ns = 1'500 * us, .divisor = kPerceptionDivisor, .phase = kPerceptionPhase,
-              .overrun = OverrunPolicy::kReusePrevious, .grouped = true};
-    case Task::kMapping:
-      return {.name = "mapping", .budget_ns = 300 * us, .divisor = kPerceptionDivisor, .phase = kPerceptionPhase,
-              .grouped = true};
-    case Task::kPra:
-      return {.name = "pra", .budget_ns = 1'000 * us, .divisor = kPerceptionDivisor, .phase = kPerceptionPhase};
-    case Task::kAgent: return {.name = "agent", .budget_ns = 2'000 * us};
-    case Task::kCount: break;
+namespace table {
+using rt::OverrunPolicy;
+using enum Data;
+inline constexpr int64_t us = 1'000;
+
+inline constexpr uint32_t kDiv = kPerceptionDivisor, kPhase = kPerceptionPhase;
+
+// Each row: the task; its stage spec; /* reads */ data; /* writes */ data.
+inline constexpr std::array<TaskRow, kTaskCount> kRows = {{
+    // The world steps first, under the command the agent sent last tick.
+    {Task::kSim, {.name = "sim"},
+     /* reads */ kCommand, /* writes */ kWorld},
+    // Paced real time only: the simulated camera renders outside the sense budget (a real
+    // camera delivers into a buffer); in lockstep the sense stage reads the panorama.
+    {Task::kSimCamera, {.name = "sim_camera"},
+     /* reads */ kWorld, /* writes */ kReadings},
+    {Task::kSense, {.name = "sense", .budget_ns = 500 * us},
+     /* reads */ kWorld, /* writes */ kReadings},
+    // The newest frame perception has not processed yet.
+    {Task::kPerceptionInput, {.name = "perception_input", .divisor = kDiv, .phase = kPhase},
+     /* reads */ kReadings, /* writes */ kFrame},
+    {Task::kScan, {.name = "scan", .budget_ns = 2'500 * us, .divisor = kDiv, .phase = kPhase, .grouped = true},
+     /* reads */ kFrame, /* writes */ kScan},
+    {Task::kWaypoints,
+     {.name = "waypoints", .budget_ns = 1'000 * us, .divisor = kDiv, .phase = kPhase,
+      .overrun = OverrunPolicy::kReusePrevious, .grouped = true},
+     /* reads */ kFrame | kScan, /* writes */ kPaths | kFreeSpace},
+    {Task::kTracking,
+     {.name = "tracking", .budget_ns = 1'000 * us, .divisor = kDiv, .phase = kPhase,
+      .overrun = OverrunPolicy::kReusePrevious, .grouped = true},
+     /* reads */ kFrame | kScan | kStaticMap, /* writes */ kDetections | kTracks},
+    {Task::kForecast,
+     {.name = "forecast", .budget_ns = 1'500 * us, .divisor = kDiv, .phase = kPhase,
+      .overrun = OverrunPolicy::kReusePrevious, .grouped = true},
+     /* reads */ kFrame | kScan | kStaticMap | kTracks, /* writes */ kSogm},
+    {Task::kMapping, {.name = "mapping", .budget_ns = 300 * us, .divisor = kDiv, .phase = kPhase, .grouped = true},
+     /* reads */ kFrame | kScan, /* writes */ kStaticMap},
+    {Task::kPra, {.name = "pra", .budget_ns = 1'000 * us, .divisor = kDiv, .phase = kPhase},
+     /* reads */ kScan | kPaths | kSogm, /* writes */ kRisk},
+    // The AHead agents read all of this; the baselines no risk, the route follower only
+    // the readings.
+    {Task::kAgent, {.name = "agent", .budget_ns = 2'000 * us},
+     /* reads */ kReadings | kScan | kPaths | kFreeSpace | kDetections | kTracks | kSogm | kRisk,
+     /* writes */ kCommand},
+}};
+
+constexpr bool rows_in_task_order() {
+  for (size_t i = 0; i < kTaskCount; ++i) {
+    if (static_cast<size_t>(kRows[i].task) != i) return false;
   }
-  return {};
+  return true;
 }
+// Every datum read has a writer, and every datum written a reader.
+constexpr bool reads_and_writes_match() {
+  DataSet read, written;
+  for (const TaskRow& row : kRows) {
+    read = read | row.reads;
+    written = written | row.writes;
+  }
+  return read.bits == written.bits;
+}
+static_assert(rows_in_task_order(), "one row per Task, in the enum's order");
+static_assert(reads_and_writes_match(), "a datum read but never written, or written but never read");
+}  // namespace table
+
+inline const rt::StageSpec& task_spec(Task task) { return table::kRows[static_cast<size_t>(task)].spec; }
+
+// The stage object that runs each task in one composition (null: not running there).
+class TaskStages {
+ public:
+  rt::Stage*& operator[](Task task) { return stages_[static_cast<size_t>(task)]; }
+  // Adds the stages that run to the executive, in the table's order, each with its row's spec.
+  rt::Status register_with(rt::Executive& executive) const noexcept {
+    for (size_t i = 0; i < kTaskCount; ++i) {
+      if (stages_[i] == nullptr) continue;
+      if (rt::Status s = executive.add_stage(table::kRows[i].spec, *stages_[i]); !s) return s;
+    }
+    return rt::Status::ok();
+  }
+
+ private:
+  std::array<rt::Stage*, kTaskCount> stages_{};
+};
 
 }  // namespace ahead::firmware

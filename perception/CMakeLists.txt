@@ -11,6 +11,7 @@ add_library(ahead_perception
   mapping_worker.cpp
   pipeline.cpp
   sogm.cpp
+  stages.cpp
   static_map.cpp
   tracker.cpp
   waypoint_predictor.cpp)

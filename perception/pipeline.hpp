@@ -1,7 +1,7 @@
-// Perception in the loop: the state of the perception cores and the thin RT stage
-// shells the composition root registers with the executive (scan -> waypoints and
-// paths -> detection and tracking -> SOGM forecast, and the hand-off to the mapping
-// thread). Everything is allocated in configure(); the stages allocate nothing.
+// Perception in the loop: its stages (perception/stages.hpp), wired here to the
+// hand-offs they read and write (perception/handoff.hpp): scan -> waypoints and paths ->
+// detection and tracking -> SOGM forecast, and the hand-off to the mapping thread.
+// Everything is allocated in configure(); the stages allocate nothing.
 //
 // Bad input is handled and counted, never fatal: no new frame this tick (previous
 // results kept), a stale frame (older than stale_after_ns), an empty panorama (no
@@ -11,15 +11,10 @@
 #include <memory>
 #include <string>
 
-#include "hal/types.hpp"
 #include "hal/camera.hpp"
-#include "perception/depth_scan.hpp"
-#include "perception/detector.hpp"
-#include "perception/local_path.hpp"
-#include "perception/mapping_worker.hpp"
-#include "perception/sogm.hpp"
-#include "perception/tracker.hpp"
-#include "perception/waypoint_predictor.hpp"
+#include "hal/types.hpp"
+#include "perception/handoff.hpp"
+#include "perception/stages.hpp"
 #include "rt/executive.hpp"
 
 namespace ahead::perception {
@@ -53,63 +48,47 @@ class Perception {
   void start(rt::TimingMode mode);                 // the mapping thread
   bool stop(const std::string& save_map_path = "");  // joins; optionally writes the octree
 
-  // Inputs, set by the sensing stage before the perception stages run: the new frame of
-  // this tick (null when none) and the latest odometry.
-  void set_inputs(const hal::PanoramaFrame* new_frame, const hal::OdometrySample& odometry, int64_t now_ns) noexcept;
-
+  // The input the perception_input stage writes each tick, before the stages run.
+  FrameInput& input() { return input_; }
   // The stages, in execution order.
-  rt::Stage& scan_stage();
-  rt::Stage& waypoint_stage();
-  rt::Stage& tracking_stage();
-  rt::Stage& forecast_stage();
-  rt::Stage& mapping_stage();
+  rt::Stage& scan_stage() { return scan_stage_; }
+  rt::Stage& waypoint_stage() { return waypoint_stage_; }
+  rt::Stage& tracking_stage() { return tracking_stage_; }
+  rt::Stage& forecast_stage() { return forecast_stage_; }
+  rt::Stage& mapping_stage() { return mapping_stage_; }
+  // What the PRA and the agents read.
+  PerceptionOutputs outputs() const {
+    return {scan_, paths_, waypoint_stage_.free_space(), detections_, tracks_, *sogm_};
+  }
 
-  // Outputs (read on the loop thread by later stages).
-  bool fresh_this_tick() const { return scan_valid_; }
+  // The same, one by one (tests, tools).
+  bool fresh_this_tick() const { return scan_.fresh; }
   const PathSet& paths() const { return paths_; }
   const TrackSet& tracks() const { return tracks_; }
   const Sogm& sogm() const { return *sogm_; }
-  const StaticGrid& static_map() const { return *static_map_; }
-  const DepthScan& scan() const { return scan_; }
-  const LocalGrid& free_space() const { return predictor_.grid(); }  // of the last fresh frame
+  const StaticGrid& static_map() const { return static_map_.newest(); }
+  const DepthScan& scan() const { return scan_.depth; }
+  const LocalGrid& free_space() const { return waypoint_stage_.free_space(); }
   const DetectionList& detections() const { return detections_; }
-  const PerceptionCounters& counters() const { return counters_; }
+  PerceptionCounters counters() const;
   const PerceptionParams& params() const { return params_; }
 
  private:
-  class ScanStage;
-  class WaypointStage;
-  class TrackingStage;
-  class ForecastStage;
-  class MappingStage;
-
   PerceptionParams params_;
-  DepthScan scan_;
-  WaypointPredictor predictor_;  // holds its free-space grid: ~160 KiB, so Perception lives on the heap
-  LocalPlanner planner_;
-  PeopleDetector detector_;
-  PeopleTracker tracker_;
-  SogmForecaster forecaster_;
-  MappingWorker mapping_;
-
-  const hal::PanoramaFrame* frame_ = nullptr;
-  hal::OdometrySample odometry_;
-  int64_t now_ns_ = 0;
-  bool scan_valid_ = false;
-  rt::FixedVector<Waypoint, kMaxPaths> waypoints_;
-  PathSet paths_;
-  DetectionList detections_;
-  TrackSet tracks_;
-  std::unique_ptr<Sogm> sogm_;
-  std::unique_ptr<StaticGrid> static_map_;
-  std::unique_ptr<StaticGrid> incoming_map_;
-  PerceptionCounters counters_;
-
-  std::unique_ptr<ScanStage> scan_stage_;
-  std::unique_ptr<WaypointStage> waypoint_stage_;
-  std::unique_ptr<TrackingStage> tracking_stage_;
-  std::unique_ptr<ForecastStage> forecast_stage_;
-  std::unique_ptr<MappingStage> mapping_stage_;
+  // The hand-offs, each with its writer.
+  FrameInput input_;                                    // perception_input (the composition root)
+  ScanOutput scan_;                                     // scan
+  PathSet paths_;                                       // waypoints
+  DetectionList detections_;                            // tracking
+  TrackSet tracks_;                                     // tracking
+  std::unique_ptr<Sogm> sogm_ = std::make_unique<Sogm>();  // forecast (~630 KiB)
+  StaticMapOutput static_map_;                          // mapping
+  // The stages, wired: what each reads -> what it writes.
+  ScanStage scan_stage_{input_, /* -> */ scan_};
+  WaypointStage waypoint_stage_{input_, scan_, /* -> */ paths_};
+  TrackingStage tracking_stage_{input_, scan_, static_map_, /* -> */ detections_, tracks_};
+  ForecastStage forecast_stage_{input_, scan_, static_map_, tracks_, /* -> */ *sogm_};
+  MappingStage mapping_stage_{input_, scan_, /* -> */ static_map_};
 };
 
 }  // namespace ahead::perception

@@ -74,7 +74,7 @@ void HierarchicalController::poll_workers(int64_t now_ns) noexcept {
 }
 
 bool HierarchicalController::decision_due(int64_t now_ns, const hal::OdometrySample& odometry,
-                                          const perception::Perception& perception, const RiskSet* risk) noexcept {
+                                          const perception::PerceptionOutputs& perception, const RiskSet* risk) noexcept {
   const hal::Pose2D& pose = odometry.pose;
   if (!decision_pending_ && now_ns - last_context_ns_ >= params_.max_decision_age_ns) {
     decision_pending_ = true;
@@ -89,7 +89,7 @@ bool HierarchicalController::decision_due(int64_t now_ns, const hal::OdometrySam
   }
   // Risk rising on the path being executed: the new risk set's path toward the same
   // waypoint (the nearest, within 1 m) has a higher level than at the decision.
-  const perception::PathSet& paths = perception.paths();
+  const perception::PathSet& paths = perception.paths;
   if (executing() && params_.risk_available && risk != nullptr && risk->stamp_ns > last_risk_stamp_ &&
       risk->frame_sequence == paths.frame_sequence && risk->paths.size() == paths.paths.size()) {
     last_risk_stamp_ = risk->stamp_ns;
@@ -122,8 +122,8 @@ bool HierarchicalController::decision_due(int64_t now_ns, const hal::OdometrySam
 }
 
 void HierarchicalController::publish_context(int64_t now_ns, const hal::OdometrySample& odometry,
-                                             const perception::Perception& perception, const RiskSet* risk) noexcept {
-  const perception::PathSet& paths = perception.paths();
+                                             const perception::PerceptionOutputs& perception, const RiskSet* risk) noexcept {
+  const perception::PathSet& paths = perception.paths;
   const size_t slot = (latest_slot_ + 1) % kContextHistory;
   DecisionContext& ctx = contexts_[slot];
   ctx.id = next_context_id_++;
@@ -222,7 +222,7 @@ bool HierarchicalController::try_select(int64_t now_ns, const hal::OdometrySampl
 }
 
 hal::VelocityCommand HierarchicalController::step(int64_t now_ns, double dt_s, const hal::OdometrySample& odometry,
-                                                  const perception::Perception& perception, const RiskSet* risk) noexcept {
+                                                  const perception::PerceptionOutputs& perception, const RiskSet* risk) noexcept {
   poll_workers(now_ns);
   hal::VelocityCommand cmd;
   cmd.stamp_ns = odometry.stamp_ns;
@@ -237,7 +237,7 @@ hal::VelocityCommand HierarchicalController::step(int64_t now_ns, double dt_s, c
     return cmd;
   }
   const bool interval_ok = stats_.contexts == 0 || now_ns - last_context_ns_ >= params_.min_decision_interval_ns;
-  if (decision_due(now_ns, odometry, perception, risk) && interval_ok && !perception.paths().paths.empty() &&
+  if (decision_due(now_ns, odometry, perception, risk) && interval_ok && !perception.paths.paths.empty() &&
       !workers_.brain_channel().busy()) {
     publish_context(now_ns, odometry, perception, risk);
   }

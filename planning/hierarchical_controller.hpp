@@ -15,7 +15,7 @@
 #include <numbers>
 
 #include "hal/mission.hpp"
-#include "perception/pipeline.hpp"
+#include "perception/handoff.hpp"
 #include "planning/decision.hpp"
 #include "planning/motion_executor.hpp"
 #include "planning/path_follower.hpp"
@@ -67,7 +67,7 @@ class HierarchicalController {
   void set_log(rt::LogRing* log) noexcept { log_ = log; }
   // One tick: everything above. risk may be null (no PRA running).
   hal::VelocityCommand step(int64_t now_ns, double dt_s, const hal::OdometrySample& odometry,
-                            const perception::Perception& perception, const RiskSet* risk) noexcept;
+                            const perception::PerceptionOutputs& perception, const RiskSet* risk) noexcept;
 
   const ControllerStats& stats() const { return stats_; }
   bool executing() const { return executor_.active() || follower_.active(); }
@@ -75,16 +75,16 @@ class HierarchicalController {
   const DecisionContext& last_context() const { return contexts_[latest_slot_]; }
 
  private:
-  bool decision_due(int64_t now_ns, const hal::OdometrySample& odometry, const perception::Perception& perception,
-                    const RiskSet* risk) noexcept;
-  void publish_context(int64_t now_ns, const hal::OdometrySample& odometry, const perception::Perception& perception,
-                       const RiskSet* risk) noexcept;
+  bool decision_due(int64_t now_ns, const hal::OdometrySample& odometry,
+                    const perception::PerceptionOutputs& perception, const RiskSet* risk) noexcept;
+  void publish_context(int64_t now_ns, const hal::OdometrySample& odometry,
+                       const perception::PerceptionOutputs& perception, const RiskSet* risk) noexcept;
   void poll_workers(int64_t now_ns) noexcept;
   bool try_select(int64_t now_ns, const hal::OdometrySample& odometry, bool& stop_episode) noexcept;
-  bool reflex_hold(const perception::Perception& perception, const hal::Pose2D& pose,
+  bool reflex_hold(const perception::PerceptionOutputs& perception, const hal::Pose2D& pose,
                    const hal::VelocityCommand& command) const noexcept {
-    return reflex_.should_stop(perception.sogm(), perception.tracks(), perception.detections(), pose, command) ||
-           reflex_.near_contact(perception.scan(), pose, command);
+    return reflex_.should_stop(perception.sogm, perception.tracks, perception.detections, pose, command) ||
+           reflex_.near_contact(perception.scan.depth, pose, command);
   }
   void note_reflex(int64_t now_ns, bool hold) noexcept {
     if (hold && !reflex_holding_ && log_) log_->push(rt::LogLevel::kDebug, now_ns, "safety reflex: holding the robot");

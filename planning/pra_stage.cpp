@@ -4,24 +4,20 @@
 
 namespace ahead::planning {
 
-PraStage::PraStage(const perception::Perception& perception, std::unique_ptr<PathRiskAssociator> pra,
-                   const AnalyticPraParams& bands, const CompilerParams& compiler)
-    : perception_(perception),
-      pra_(std::move(pra)),
-      bands_(bands),
-      compiler_(compiler),
-      candidate_(std::make_unique<RiskSet>()),
-      published_(std::make_unique<RiskSet>()) {}
+PraStage::PraStage(const perception::ScanOutput& scan, const perception::PathSet& paths, const perception::Sogm& sogm,
+                   RiskOutput& out, std::unique_ptr<PathRiskAssociator> pra, const AnalyticPraParams& bands,
+                   const CompilerParams& compiler)
+    : scan_(scan), paths_(paths), sogm_(sogm), out_(out), pra_(std::move(pra)), bands_(bands), compiler_(compiler) {}
 
 void PraStage::run(const rt::TickInfo&) noexcept {
-  have_candidate_ = perception_.fresh_this_tick();
+  have_candidate_ = scan_.fresh;
   if (!have_candidate_) return;  // nothing new: keep the published set (its stamp tells its age)
-  associate_and_compile(*pra_, perception_.sogm(), perception_.paths(), bands_, compiler_, scratch_, *candidate_);
+  associate_and_compile(*pra_, sogm_, paths_, bands_, compiler_, scratch_, out_.back());
 }
 
 void PraStage::commit() noexcept {
   if (!have_candidate_) return;
-  std::swap(candidate_, published_);
+  out_.publish();
   ++compiled_;
 }
 

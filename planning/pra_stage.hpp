@@ -6,32 +6,39 @@
 #include <array>
 #include <memory>
 
-#include "perception/pipeline.hpp"
+#include "perception/handoff.hpp"
 #include "planning/pra.hpp"
 #include "planning/risk_compiler.hpp"
+#include "rt/double_buffer.hpp"
 #include "rt/executive.hpp"
 
 namespace ahead::planning {
 
+// pra -> agents: the newest risk set, swapped in without a copy.
+using RiskOutput = rt::DoubleBuffer<RiskSet>;
+
 class PraStage final : public rt::Stage {
  public:
-  PraStage(const perception::Perception& perception, std::unique_ptr<PathRiskAssociator> pra,
-           const AnalyticPraParams& bands = {}, const CompilerParams& compiler = {});
+  // Reads the scan (is there a fresh one), the paths and the SOGM; writes out.
+  PraStage(const perception::ScanOutput& scan, const perception::PathSet& paths, const perception::Sogm& sogm,
+           RiskOutput& out, std::unique_ptr<PathRiskAssociator> pra, const AnalyticPraParams& bands = {},
+           const CompilerParams& compiler = {});
   void run(const rt::TickInfo& tick) noexcept override;
   void commit() noexcept override;
   void on_overrun(rt::OverrunPolicy policy) noexcept override;
 
-  const RiskSet& risk() const { return *published_; }
   uint64_t compiled() const { return compiled_; }
   uint64_t overruns() const { return overruns_; }
 
  private:
-  const perception::Perception& perception_;
+  const perception::ScanOutput& scan_;
+  const perception::PathSet& paths_;
+  const perception::Sogm& sogm_;
+  RiskOutput& out_;
   std::unique_ptr<PathRiskAssociator> pra_;
   AnalyticPraParams bands_;
   CompilerParams compiler_;
   std::array<PraHeads, kMaxPaths> scratch_{};
-  std::unique_ptr<RiskSet> candidate_, published_;
   bool have_candidate_ = false;
   uint64_t compiled_ = 0, overruns_ = 0;
 };

@@ -1,6 +1,7 @@
 // Closed loop on the simulated HAL, the whole composition (sim -> perception -> PRA ->
-// planners -> selector -> base): the paper's Figure 1 corridor, determinism of every
-// agent for a seed, and no allocation on the loop thread with the planners running.
+// planners -> selector -> base): its stages as the task table lists them, the paper's
+// Figure 1 corridor, determinism of every agent for a seed, and no allocation on the
+// loop thread with the planners running.
 #include <gtest/gtest.h>
 
 #include <cstring>
@@ -8,6 +9,7 @@
 #include <vector>
 
 #include "firmware_like/sim_episode.hpp"
+#include "firmware_like/task_table.hpp"
 #include "tests/support/alloc_counter.hpp"
 #include "tests/support/builtin_scenario.hpp"
 
@@ -28,6 +30,44 @@ EpisodeOutcome run_agent(const std::string& scenario_name, const std::string& ag
   EpisodeOutcome out = run.run();
   if (trace) *trace = run.world().trace().robot;
   return out;
+}
+
+// The tasks an episode's executive runs, in its order; each stage with its row's spec.
+std::vector<Task> registered_tasks(const std::string& agent, bool paced_real_time) {
+  SimEpisode run;
+  EpisodeOptions options;
+  options.agent = agent;
+  options.paced_real_time = paced_real_time;
+  EXPECT_TRUE(run.setup(scenario("doorway"), options));
+  std::vector<Task> tasks;
+  const rt::Executive& executive = run.executive();
+  for (size_t i = 0; i < executive.stage_count(); ++i) {
+    const rt::StageSpec& spec = executive.stage_spec(i);
+    size_t t = 0;
+    while (t < kTaskCount && std::string(task_spec(static_cast<Task>(t)).name) != spec.name) ++t;
+    if (t == kTaskCount) {
+      ADD_FAILURE() << spec.name << " is not in the task table";
+      continue;
+    }
+    const rt::StageSpec& row = task_spec(static_cast<Task>(t));
+    EXPECT_TRUE(spec.budget_ns == row.budget_ns && spec.divisor == row.divisor && spec.phase == row.phase &&
+                spec.overrun == row.overrun && spec.grouped == row.grouped)
+        << spec.name;
+    tasks.push_back(static_cast<Task>(t));
+  }
+  return tasks;
+}
+
+TEST(TaskTable, EveryStageIsRegisteredFromTheTableInItsOrder) {
+  using enum Task;
+  const std::vector<Task> perception = {kPerceptionInput, kScan, kWaypoints, kTracking, kForecast, kMapping, kPra};
+  std::vector<Task> expected = {kSim, kSense};
+  expected.insert(expected.end(), perception.begin(), perception.end());
+  expected.push_back(kAgent);
+  EXPECT_EQ(registered_tasks("ahead", false), expected);
+  expected.insert(expected.begin() + 1, kSimCamera);  // paced real time: the camera renders in its own stage
+  EXPECT_EQ(registered_tasks("reactive", true), expected);
+  EXPECT_EQ(registered_tasks("route-follower", false), (std::vector<Task>{kSim, kSense, kAgent}));
 }
 
 // Figure 1: a person comes down a corridor too narrow to pass each other in.

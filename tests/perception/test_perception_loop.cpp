@@ -130,7 +130,7 @@ class PerceptionInput : public ::testing::Test {
   void tick(const hal::PanoramaFrame* frame, int64_t now_ns) {
     hal::OdometrySample odom;
     odom.pose = frame_.pose;
-    p_.set_inputs(frame, odom, now_ns);
+    p_.input() = {frame, odom, now_ns};
     const rt::TickInfo info{};
     for (rt::Stage* s : {&p_.scan_stage(), &p_.waypoint_stage(), &p_.tracking_stage(), &p_.forecast_stage(),
                          &p_.mapping_stage()}) {

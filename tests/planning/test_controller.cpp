@@ -3,9 +3,9 @@
 // unicycle), the path follower (the "without Cerebellum" ablation) and the safety
 // reflex (people inside the swept disc over the next 0.5 s -> hold).
 //
-// The HierarchicalController itself needs a perception::Perception whose paths only
-// come out of its stages run on camera frames; it is exercised by the closed-loop tests
-// on the simulated HAL, not here.
+// The HierarchicalController itself reads perception's outputs, whose paths only come
+// out of its stages run on camera frames; it is exercised by the closed-loop tests on
+// the simulated HAL, not here.
 #include <gtest/gtest.h>
 
 #include <cmath>
