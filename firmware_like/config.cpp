@@ -382,8 +382,8 @@ std::string dump_config(const Parameters& p, bool comments) {
     for (const FixedValue& f : kFixedValues) {
       out << "#   " << f.name << " = " << shortest(f.value) << (f.unit[0] ? " " : "") << f.unit << "\n";
     }
-    out << "#   camera.views <= " << hal::CameraSpec::kMaxViews << ", perception.scan.max_map_points <= "
-        << kMaxMapPoints << "\n";
+    out << "#   camera.views <= " << hal::CameraSpec::kMaxViews
+        << ", perception.scan.max_map_points <= " << kMaxMapPoints << "\n";
   }
   return out.str();
 }

@@ -14,8 +14,8 @@ namespace ahead::firmware {
 struct ExecutiveBenchConfig {
   int64_t period_ns = 1'000'000;
   uint64_t ticks = 2000;
-  int64_t load_ns = 100'000;   // synthetic work per tick
-  int64_t budget_ns = 0;       // stage budget; <= 0: half the period
+  int64_t load_ns = 100'000;  // synthetic work per tick
+  int64_t budget_ns = 0;      // stage budget; <= 0: half the period
   rt::RtSetupRequest rt;
 };
 

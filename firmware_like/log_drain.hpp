@@ -40,7 +40,7 @@ class LogDrain {
   // thread, or on the caller's when no thread runs (start() then stop(), or tests).
   size_t drain();
 
-  uint64_t records() const { return records_; }        // formatted so far
+  uint64_t records() const { return records_; }  // formatted so far
   uint64_t drops_reported() const { return drops_reported_; }
   uint64_t format_errors() const { return format_errors_; }
 

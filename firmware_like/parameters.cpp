@@ -137,7 +137,10 @@ std::string validate_backend(const std::string& v) {
 }
 
 // A member path cannot be parenthesised: p.(a.b) is not C++.
-#define AHEAD_FIELD(path) +[](Parameters& p) -> auto& { return p.path; }  // NOLINT(bugprone-macro-parentheses)
+#define AHEAD_FIELD(path)        \
+  +[](Parameters & p) -> auto& { \
+    return p.path;               \
+  }  // NOLINT(bugprone-macro-parentheses)
 
 std::vector<ParamSpec> make_table() {
   constexpr double kBig = 1e6;
@@ -169,7 +172,8 @@ std::vector<ParamSpec> make_table() {
       real("camera.height_m", AHEAD_FIELD(sim.camera.camera_height_m), "m", 0.2, 2.5,
            "camera height above the floor (the mapping thread uses it too)"),
       real("camera.min_depth_m", AHEAD_FIELD(sim.camera.min_depth_m), "m", 0.0, 2.0, "closer returns read as no data"),
-      real("camera.max_depth_m", AHEAD_FIELD(sim.camera.max_depth_m), "m", 1.0, 50.0, "farther returns read as no data"),
+      real("camera.max_depth_m", AHEAD_FIELD(sim.camera.max_depth_m), "m", 1.0, 50.0,
+           "farther returns read as no data"),
 
       // The simulator.
       seconds("sim.camera_period_s", AHEAD_FIELD(sim.camera_period_ns), 0.02, 1.0, "a new panorama this often"),
@@ -184,7 +188,8 @@ std::vector<ParamSpec> make_table() {
       real("sim.crowd.height_m", AHEAD_FIELD(sim.crowd.height_m), "m", 0.5, 2.5, "people's height"),
       real("sim.crowd.speed_mean_mps", AHEAD_FIELD(sim.crowd.speed_mean_mps), "m/s", 0.1, 3.0,
            "preferred walking speed ~ N(mean, std), clipped to [min, max]"),
-      real("sim.crowd.speed_std_mps", AHEAD_FIELD(sim.crowd.speed_std_mps), "m/s", 0.0, 1.0, "spread of the walking speed"),
+      real("sim.crowd.speed_std_mps", AHEAD_FIELD(sim.crowd.speed_std_mps), "m/s", 0.0, 1.0,
+           "spread of the walking speed"),
       real("sim.crowd.speed_min_mps", AHEAD_FIELD(sim.crowd.speed_min_mps), "m/s", 0.0, 3.0, "slowest walking speed"),
       real("sim.crowd.speed_max_mps", AHEAD_FIELD(sim.crowd.speed_max_mps), "m/s", 0.1, 4.0, "fastest walking speed"),
       flag("sim.crowd.see_robot", AHEAD_FIELD(sim.crowd.see_robot), "people avoid the robot (social force)"),
@@ -192,7 +197,8 @@ std::vector<ParamSpec> make_table() {
            "social force tau: time to reach the desired velocity"),
       real("sim.crowd.person_strength_mps2", AHEAD_FIELD(sim.crowd.person_strength_mps2), "m/s^2", 0.0, 50.0,
            "person-person repulsion strength"),
-      real("sim.crowd.person_range_m", AHEAD_FIELD(sim.crowd.person_range_m), "m", 0.01, 5.0, "person-person repulsion range"),
+      real("sim.crowd.person_range_m", AHEAD_FIELD(sim.crowd.person_range_m), "m", 0.01, 5.0,
+           "person-person repulsion range"),
       real("sim.crowd.anisotropy", AHEAD_FIELD(sim.crowd.anisotropy), "", 0.0, 1.0,
            "social force lambda: weight of interactions behind a person"),
       real("sim.crowd.wall_strength_mps2", AHEAD_FIELD(sim.crowd.wall_strength_mps2), "m/s^2", 0.0, 100.0,
@@ -210,16 +216,20 @@ std::vector<ParamSpec> make_table() {
       real("sim.mp3d.disc_radius_m", AHEAD_FIELD(mp3d.disc_radius_m), "m", 0.2, 5.0, "free disc around each viewpoint"),
       real("sim.mp3d.corridor_width_m", AHEAD_FIELD(mp3d.corridor_width_m), "m", 0.2, 5.0,
            "free corridor along each navigable edge"),
-      real("sim.mp3d.layer_gap_m", AHEAD_FIELD(mp3d.layer_gap_m), "m", 0.1, 5.0, "floor-height jump that separates two floors"),
-      real("sim.mp3d.ceiling_height_m", AHEAD_FIELD(mp3d.ceiling_height_m), "m", 1.8, 10.0, "ceiling height of the world"),
+      real("sim.mp3d.layer_gap_m", AHEAD_FIELD(mp3d.layer_gap_m), "m", 0.1, 5.0,
+           "floor-height jump that separates two floors"),
+      real("sim.mp3d.ceiling_height_m", AHEAD_FIELD(mp3d.ceiling_height_m), "m", 1.8, 10.0,
+           "ceiling height of the world"),
       real("sim.metrics.success_distance_m", AHEAD_FIELD(sim.metrics.success_distance_m), "m", 0.1, 20.0,
            "HA-VLN success: stopped within this of the goal"),
       real("sim.metrics.collision_window_s", AHEAD_FIELD(sim.metrics.collision_window_s), "s", 0.05, 5.0,
            "blocked motion within one window counts as one collision step"),
       real("sim.metrics.step_equivalent_s", AHEAD_FIELD(sim.metrics.step_equivalent_s), "s", 0.05, 5.0,
            "one HA-VLN action (0.25 m or 15 deg) per this much time"),
-      real("sim.metrics.intimate_zone_m", AHEAD_FIELD(sim.metrics.intimate_zone_m), "m", 0.0, 5.0, "intimate zone radius"),
-      real("sim.metrics.personal_zone_m", AHEAD_FIELD(sim.metrics.personal_zone_m), "m", 0.0, 10.0, "personal zone radius"),
+      real("sim.metrics.intimate_zone_m", AHEAD_FIELD(sim.metrics.intimate_zone_m), "m", 0.0, 5.0,
+           "intimate zone radius"),
+      real("sim.metrics.personal_zone_m", AHEAD_FIELD(sim.metrics.personal_zone_m), "m", 0.0, 10.0,
+           "personal zone radius"),
       real("sim.metrics.wait_speed_mps", AHEAD_FIELD(sim.metrics.wait_speed_mps), "m/s", 0.0, 1.0,
            "slower than this (and not turning) counts as waiting"),
       real("sim.metrics.wait_yaw_rate_radps", AHEAD_FIELD(sim.metrics.wait_yaw_rate_radps), "rad/s", 0.0, 2.0,
@@ -282,11 +292,12 @@ std::vector<ParamSpec> make_table() {
               "smaller components are not people"),
       real("perception.detector.static_occupied", AHEAD_FIELD(perception.detector.static_occupied), "", 0.0, 1.0,
            "map cells at or above this occupancy explain the returns (not a person)"),
-      real("perception.tracker.gate_m", AHEAD_FIELD(perception.tracker.gate_m), "m", 0.05, 10.0, "association distance"),
-      real("perception.tracker.measurement_sigma_m", AHEAD_FIELD(perception.tracker.measurement_sigma_m), "m", 0.001, 2.0,
-           "detection position noise"),
-      real("perception.tracker.acceleration_sigma_mps2", AHEAD_FIELD(perception.tracker.acceleration_sigma_mps2), "m/s^2",
-           0.001, 20.0, "process noise (white acceleration)"),
+      real("perception.tracker.gate_m", AHEAD_FIELD(perception.tracker.gate_m), "m", 0.05, 10.0,
+           "association distance"),
+      real("perception.tracker.measurement_sigma_m", AHEAD_FIELD(perception.tracker.measurement_sigma_m), "m", 0.001,
+           2.0, "detection position noise"),
+      real("perception.tracker.acceleration_sigma_mps2", AHEAD_FIELD(perception.tracker.acceleration_sigma_mps2),
+           "m/s^2", 0.001, 20.0, "process noise (white acceleration)"),
       real("perception.tracker.initial_velocity_sigma_mps", AHEAD_FIELD(perception.tracker.initial_velocity_sigma_mps),
            "m/s", 0.001, 10.0, "velocity uncertainty of a new track"),
       integer("perception.tracker.confirm_hits", AHEAD_FIELD(perception.tracker.confirm_hits), "", 1, 100,
@@ -346,8 +357,8 @@ std::vector<ParamSpec> make_table() {
       // The hierarchical controller (selector, fallback, executor, reflex, path follower).
       seconds("planning.controller.max_decision_age_s", AHEAD_FIELD(controller.max_decision_age_ns), 0.1, 600.0,
               "a Brain decision for an older context is not executed"),
-      seconds("planning.controller.min_decision_interval_s", AHEAD_FIELD(controller.min_decision_interval_ns), 0.0, 60.0,
-              "least time between two published decision contexts"),
+      seconds("planning.controller.min_decision_interval_s", AHEAD_FIELD(controller.min_decision_interval_ns), 0.0,
+              60.0, "least time between two published decision contexts"),
       real("planning.controller.subgoal_trigger_m", AHEAD_FIELD(controller.subgoal_trigger_m), "m", 0.0, 10.0,
            "a new decision is due this close to the plan's end"),
       seconds("planning.controller.max_plan_age_s", AHEAD_FIELD(controller.max_plan_age_ns), 0.5, 600.0,
@@ -364,8 +375,8 @@ std::vector<ParamSpec> make_table() {
            "with the same rate"),
       real("planning.executor.heading_gain", AHEAD_FIELD(controller.executor.heading_gain), "1/s", 0.0, 20.0,
            "yaw rate per rad of heading error while driving"),
-      real("planning.executor.turn_tolerance_rad", AHEAD_FIELD(controller.executor.turn_tolerance_rad), "rad", 0.001, 0.5,
-           "a TURN ends this close to its heading"),
+      real("planning.executor.turn_tolerance_rad", AHEAD_FIELD(controller.executor.turn_tolerance_rad), "rad", 0.001,
+           0.5, "a TURN ends this close to its heading"),
       real("planning.executor.timeout_factor", AHEAD_FIELD(controller.executor.timeout_factor), "", 1.0, 100.0,
            "a primitive may take this many times its nominal time"),
       real("planning.executor.min_timeout_s", AHEAD_FIELD(controller.executor.min_timeout_s), "s", 0.1, 60.0,
@@ -402,7 +413,8 @@ std::vector<ParamSpec> make_table() {
       // The offline Brain and Cerebellum (deterministic default backend).
       real("planning.brain.risk_penalty_m.none", AHEAD_FIELD(brain.risk_penalty_m[0]), "m", 0.0, 100.0,
            "offline Brain: route-progress penalty of a NONE-risk path"),
-      real("planning.brain.risk_penalty_m.low", AHEAD_FIELD(brain.risk_penalty_m[1]), "m", 0.0, 100.0, "... of a LOW-risk path"),
+      real("planning.brain.risk_penalty_m.low", AHEAD_FIELD(brain.risk_penalty_m[1]), "m", 0.0, 100.0,
+           "... of a LOW-risk path"),
       real("planning.brain.risk_penalty_m.medium", AHEAD_FIELD(brain.risk_penalty_m[2]), "m", 0.0, 100.0,
            "... of a MEDIUM-risk path"),
       real("planning.brain.risk_penalty_m.high", AHEAD_FIELD(brain.risk_penalty_m[3]), "m", 0.0, 100.0,
@@ -425,7 +437,8 @@ std::vector<ParamSpec> make_table() {
            "offline Cerebellum: keypoints this close to a straight leg are passed on it"),
 
       // Planner backends and their latency model.
-      text("planning.backend", AHEAD_FIELD(backend), "planner backend: offline | openai | replay:FILE", validate_backend),
+      text("planning.backend", AHEAD_FIELD(backend), "planner backend: offline | openai | replay:FILE",
+           validate_backend),
       seconds("planning.latency.brain_s", AHEAD_FIELD(planner_timing.brain_latency_ns), 0.0, 30.0,
               "lockstep: a Brain answer becomes visible this long after its request (the paper's gpt-4o)"),
       seconds("planning.latency.cerebellum_s", AHEAD_FIELD(planner_timing.cerebellum_latency_ns), 0.0, 30.0,
@@ -464,7 +477,8 @@ std::vector<ParamSpec> make_table() {
               "yaw rates sampled, -max .. +max"),
       real("baselines.sampling.window_s", AHEAD_FIELD(sampling.window_s), "s", 0.05, 5.0,
            "velocities reachable within this at the accelerations"),
-      real("baselines.sampling.horizon_s", AHEAD_FIELD(sampling.horizon_s), "s", 0.1, 10.0, "reactive: simulated ahead"),
+      real("baselines.sampling.horizon_s", AHEAD_FIELD(sampling.horizon_s), "s", 0.1, 10.0,
+           "reactive: simulated ahead"),
       real("baselines.sampling.anticipatory_horizon_s", AHEAD_FIELD(sampling.anticipatory_horizon_s), "s", 0.1, 10.0,
            "anticipatory: simulated ahead"),
       real("baselines.sampling.step_s", AHEAD_FIELD(sampling.step_s), "s", 0.01, 1.0, "rollout step"),
@@ -491,10 +505,10 @@ std::vector<ParamSpec> make_table() {
            "route follower: forward speed"),
       real("baselines.route_follower.heading_gain", AHEAD_FIELD(route_follower.heading_gain), "1/s", 0.0, 20.0,
            "route follower: yaw rate per rad of heading error"),
-      real("baselines.route_follower.turn_in_place_rad", AHEAD_FIELD(route_follower.turn_in_place_rad), "rad", 0.0, 3.15,
-           "route follower: rotate without translating above this error"),
-      real("baselines.route_follower.waypoint_reached_m", AHEAD_FIELD(route_follower.waypoint_reached_m), "m", 0.05, 10.0,
-           "route follower: advance to the next sub-goal within this"),
+      real("baselines.route_follower.turn_in_place_rad", AHEAD_FIELD(route_follower.turn_in_place_rad), "rad", 0.0,
+           3.15, "route follower: rotate without translating above this error"),
+      real("baselines.route_follower.waypoint_reached_m", AHEAD_FIELD(route_follower.waypoint_reached_m), "m", 0.05,
+           10.0, "route follower: advance to the next sub-goal within this"),
       real("baselines.route_follower.stop_distance_m", AHEAD_FIELD(route_follower.stop_distance_m), "m", 0.0, 10.0,
            "route follower: STOP this close to the last sub-goal"),
   };

@@ -33,9 +33,9 @@ struct GuidanceParams {
 
 // Every tunable, grouped by the component that reads it.
 struct Parameters {
-  sim::SimConfig sim;                  // loop period, camera, base limits, crowd, metrics
-  sim::Mp3dWorldParams mp3d;           // Matterport3D worlds
-  double person_radius_m = 0.25;       // shared: simulated people and the controller's model of them
+  sim::SimConfig sim;             // loop period, camera, base limits, crowd, metrics
+  sim::Mp3dWorldParams mp3d;      // Matterport3D worlds
+  double person_radius_m = 0.25;  // shared: simulated people and the controller's model of them
   perception::PerceptionParams perception;
   planning::AnalyticPraParams pra;
   planning::CompilerParams risk_compiler;
@@ -58,11 +58,11 @@ void resolve_shared(Parameters& p);
 enum class ParamType : uint8_t { kReal, kInteger, kBool, kText, kChoice };
 
 struct ParamSpec {
-  std::string name;         // dotted: "perception.tracker.gate_m"
+  std::string name;  // dotted: "perception.tracker.gate_m"
   ParamType type = ParamType::kReal;
-  std::string unit;         // "m", "s", "ms", "m/s", "rad", "" (dimensionless)
-  double min = 0, max = 0;  // kReal / kInteger (inclusive)
-  bool max_is_capacity = false;  // max is a fixed-size buffer's capacity (rt/capacities.hpp)
+  std::string unit;                  // "m", "s", "ms", "m/s", "rad", "" (dimensionless)
+  double min = 0, max = 0;           // kReal / kInteger (inclusive)
+  bool max_is_capacity = false;      // max is a fixed-size buffer's capacity (rt/capacities.hpp)
   std::vector<std::string> choices;  // kChoice
   std::string description;
   // The value as a YAML scalar (numbers in shortest round-trip form).

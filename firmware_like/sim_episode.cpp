@@ -19,9 +19,14 @@
 namespace ahead::firmware {
 
 const std::vector<std::string>& episode_agent_names() {
-  static const std::vector<std::string> names = {"reactive",     "anticipatory",        "ahead",
-                                                 "ahead-no-pra", "ahead-serial",        "ahead-no-cerebellum",
-                                                 "ahead-no-pra-no-cerebellum", "route-follower"};
+  static const std::vector<std::string> names = {"reactive",
+                                                 "anticipatory",
+                                                 "ahead",
+                                                 "ahead-no-pra",
+                                                 "ahead-serial",
+                                                 "ahead-no-cerebellum",
+                                                 "ahead-no-pra-no-cerebellum",
+                                                 "route-follower"};
   return names;
 }
 
@@ -211,7 +216,11 @@ class HierarchicalStage final : public CommandStage {
   HierarchicalStage(const SensorReadings& readings, const perception::PerceptionOutputs& perception,
                     const planning::RiskOutput& risk, planning::HierarchicalController& controller, double dt_s,
                     hal::Base& out)
-      : CommandStage(out), readings_(readings), perception_(perception), risk_(risk), controller_(controller),
+      : CommandStage(out),
+        readings_(readings),
+        perception_(perception),
+        risk_(risk),
+        controller_(controller),
         dt_s_(dt_s) {}
   void run(const rt::TickInfo&) noexcept override {
     const hal::OdometrySample& odometry = readings_.odometry;
@@ -233,15 +242,21 @@ class SamplingStage final : public CommandStage {
   SamplingStage(const SensorReadings& readings, const hal::Mission& mission,
                 const perception::PerceptionOutputs& perception, const planning::SamplingPlanner& planner,
                 const GuidanceParams& guidance, const planning::OfflineBrainParams& brain, hal::Base& out)
-      : CommandStage(out), readings_(readings), mission_(mission), perception_(perception), planner_(planner),
-        guidance_(guidance), brain_(brain) {}
+      : CommandStage(out),
+        readings_(readings),
+        mission_(mission),
+        perception_(perception),
+        planner_(planner),
+        guidance_(guidance),
+        brain_(brain) {}
   void run(const rt::TickInfo&) noexcept override {
     const hal::OdometrySample& odometry = readings_.odometry;
     const hal::Pose2D& pose = odometry.pose;
     command_ = hal::VelocityCommand{};
     command_.stamp_ns = odometry.stamp_ns;
     const auto& route = mission_.route;
-    if (!route.empty() && std::hypot(route.back().x_m - pose.x_m, route.back().y_m - pose.y_m) < guidance_.stop_distance_m) {
+    if (!route.empty() &&
+        std::hypot(route.back().x_m - pose.x_m, route.back().y_m - pose.y_m) < guidance_.stop_distance_m) {
       command_.stop_episode = true;
       return;
     }
@@ -347,8 +362,8 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
     if (error) *error = s.message();
     return s;
   }
-  if (rt::Status s = m.executive.configure(
-          {.period_ns = params.sim.period_ns, .stage_timer = &m.stage_timer, .log = &m.log_ring});
+  if (rt::Status s =
+          m.executive.configure({.period_ns = params.sim.period_ns, .stage_timer = &m.stage_timer, .log = &m.log_ring});
       !s) {
     if (error) *error = std::string("executive: ") + s.message();
     return s;
@@ -414,8 +429,10 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
         if (error) *error = why;
         return {rt::StatusCode::kInvalidArgument, "planner backend"};
       }
-      brain = std::make_unique<planning::LlmBrainPolicy>(*m.backend, params.brain_history_tokens, params.brain.subgoal_reached_m);
-      for (size_t k = 0; k < cerebellum_workers; ++k) cerebellum.push_back(std::make_unique<planning::LlmCerebellumPolicy>(*m.backend));
+      brain = std::make_unique<planning::LlmBrainPolicy>(*m.backend, params.brain_history_tokens,
+                                                         params.brain.subgoal_reached_m);
+      for (size_t k = 0; k < cerebellum_workers; ++k)
+        cerebellum.push_back(std::make_unique<planning::LlmCerebellumPolicy>(*m.backend));
     }
     m.workers.start(timing, m.world.mission(), std::move(brain), std::move(cerebellum));
     planning::ControllerParams controller = params.controller;
@@ -429,8 +446,8 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
                                                         /* -> */ m.world);
   } else if (agent.sampling) {
     m.sampling = std::make_unique<planning::SamplingPlanner>(
-        agent.anticipatory ? planning::PeopleCost::kAnticipatory : planning::PeopleCost::kReactive,
-        params.sampling, m.world.limits());
+        agent.anticipatory ? planning::PeopleCost::kAnticipatory : planning::PeopleCost::kReactive, params.sampling,
+        m.world.limits());
     m.agent_stage = std::make_unique<SamplingStage>(m.readings, m.world.mission(), m.perception->outputs(), *m.sampling,
                                                     params.guidance, params.brain, /* -> */ m.world);
   } else {
@@ -491,7 +508,7 @@ EpisodeOutcome SimEpisode::finish() {
   log_requests(m.log_source, "Brain", out.brain_requests);
   log_requests(m.log_source, "Cerebellum", out.cerebellum_requests);
   for (const HalErrors* e : {m.sense_stage ? &m.sense_stage->hal_errors() : nullptr,
-                              m.agent_stage ? &m.agent_stage->hal_errors() : nullptr}) {
+                             m.agent_stage ? &m.agent_stage->hal_errors() : nullptr}) {
     if (e == nullptr || e->count == 0) continue;
     out.hal_errors += e->count;
     spdlog::warn("{}: {} {} calls failed; the first: {}", m.log_source, e->count, e->first_call, e->first_message);

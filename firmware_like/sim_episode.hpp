@@ -31,12 +31,12 @@ const std::vector<std::string>& episode_agent_names();
 struct AgentSpec {
   std::string name;
   bool perception = false;
-  bool hierarchical = false;   // Brain + Cerebellum + selector (the AHead family)
-  bool pra = true;             // S_k / R_k reach the planners
-  bool cerebellum = true;      // scripts; else the Brain's path runs on the path follower
-  bool serial = false;         // Cerebellum scripts one after another
-  bool sampling = false;       // a baseline: velocity sampling along the route guidance
-  bool anticipatory = false;   // ... with the SOGM as its people cost (else people now)
+  bool hierarchical = false;  // Brain + Cerebellum + selector (the AHead family)
+  bool pra = true;            // S_k / R_k reach the planners
+  bool cerebellum = true;     // scripts; else the Brain's path runs on the path follower
+  bool serial = false;        // Cerebellum scripts one after another
+  bool sampling = false;      // a baseline: velocity sampling along the route guidance
+  bool anticipatory = false;  // ... with the SOGM as its people cost (else people now)
 };
 // false when the name is not an agent.
 bool agent_spec(const std::string& name, AgentSpec& out);
@@ -47,8 +47,8 @@ struct EpisodeOptions {
   // Every tunable (defaults, or loaded with firmware::load_parameters). The set-up resolves
   // the shared values (robot and person radius, limits) itself, so a test may set them here.
   Parameters params;
-  bool perception = false;        // run perception even if the agent does not need it
-  std::string save_map_path;      // write the octree here at the end (.bt)
+  bool perception = false;    // run perception even if the agent does not need it
+  std::string save_map_path;  // write the octree here at the end (.bt)
   // Lockstep (default) makes the mapping thread's results deterministic; real-time
   // timing lets the loop run ahead of it (benches that measure the loop's own time).
   rt::TimingMode worker_timing = rt::TimingMode::kLockstep;
@@ -67,9 +67,9 @@ struct EpisodeOutcome {
   uint64_t ticks = 0;
   uint64_t deadline_misses = 0;
   uint64_t cycle_slips = 0;  // releases skipped by ticks that ran late (paced real time only)
-  double wall_s = 0.0;  // host time the episode took
+  double wall_s = 0.0;       // host time the episode took
   perception::PerceptionCounters perception;
-  planning::ControllerStats planner;  // the hierarchical agents
+  planning::ControllerStats planner;                                  // the hierarchical agents
   planning::PlannerRequestStats brain_requests, cerebellum_requests;  // ... as the workers saw them
   uint64_t hal_errors = 0;  // HAL calls that failed (odometry read, velocity command)
   bool map_saved = true;
@@ -88,12 +88,12 @@ class SimEpisode {
   // counts (planner requests that failed and the first error, HAL errors).
   EpisodeOutcome run();
   rt::Status start();  // fails when set-up did not succeed
-  bool step();  // one tick; false once the episode is over
+  bool step();         // one tick; false once the episode is over
   EpisodeOutcome finish();
 
   const sim::SimWorld& world() const;
-  const perception::Perception* perception() const;  // null when not running
-  const planning::RiskSet* risk() const;             // null when the PRA is not running
+  const perception::Perception* perception() const;            // null when not running
+  const planning::RiskSet* risk() const;                       // null when the PRA is not running
   const planning::HierarchicalController* controller() const;  // null unless an AHead agent
   const rt::Executive& executive() const;
 

@@ -16,7 +16,18 @@
 namespace ahead::firmware {
 
 enum class Task : uint8_t {
-  kSim, kSimCamera, kSense, kPerceptionInput, kScan, kWaypoints, kTracking, kForecast, kMapping, kPra, kAgent, kCount
+  kSim,
+  kSimCamera,
+  kSense,
+  kPerceptionInput,
+  kScan,
+  kWaypoints,
+  kTracking,
+  kForecast,
+  kMapping,
+  kPra,
+  kAgent,
+  kCount
 };
 inline constexpr size_t kTaskCount = static_cast<size_t>(Task::kCount);
 
@@ -24,18 +35,18 @@ inline constexpr size_t kTaskCount = static_cast<size_t>(Task::kCount);
 // with one writer (the panorama in kReadings: sense, or sim_camera in paced real time).
 // A row that reads a datum a later row writes gets the previous tick's.
 enum class Data : uint16_t {
-  kWorld = 1 << 0,        // the simulated HAL: sim::SimWorld behind hal::Sensors and hal::Base
-  kReadings = 1 << 1,     // SensorReadings (sim_episode.cpp): odometry, the newest panorama
-  kFrame = 1 << 2,        // perception::FrameInput: this tick's new frame (if any), odometry, time
-  kScan = 1 << 3,         // perception::ScanOutput: the depth scan, fresh this tick or not
-  kPaths = 1 << 4,        // perception::PathSet: the candidate paths
-  kFreeSpace = 1 << 5,    // perception::LocalGrid: free space of the last fresh scan
-  kDetections = 1 << 6,   // perception::DetectionList
-  kTracks = 1 << 7,       // perception::TrackSet
-  kSogm = 1 << 8,         // perception::Sogm: the forecast
-  kStaticMap = 1 << 9,    // perception::StaticMapOutput: the mapping thread's newest grid
-  kRisk = 1 << 10,        // planning::RiskOutput: S_k, R_k
-  kCommand = 1 << 11,     // hal::VelocityCommand sent to hal::Base
+  kWorld = 1 << 0,       // the simulated HAL: sim::SimWorld behind hal::Sensors and hal::Base
+  kReadings = 1 << 1,    // SensorReadings (sim_episode.cpp): odometry, the newest panorama
+  kFrame = 1 << 2,       // perception::FrameInput: this tick's new frame (if any), odometry, time
+  kScan = 1 << 3,        // perception::ScanOutput: the depth scan, fresh this tick or not
+  kPaths = 1 << 4,       // perception::PathSet: the candidate paths
+  kFreeSpace = 1 << 5,   // perception::LocalGrid: free space of the last fresh scan
+  kDetections = 1 << 6,  // perception::DetectionList
+  kTracks = 1 << 7,      // perception::TrackSet
+  kSogm = 1 << 8,        // perception::Sogm: the forecast
+  kStaticMap = 1 << 9,   // perception::StaticMapOutput: the mapping thread's newest grid
+  kRisk = 1 << 10,       // planning::RiskOutput: S_k, R_k
+  kCommand = 1 << 11,    // hal::VelocityCommand sent to hal::Base
 };
 
 struct DataSet {
@@ -71,38 +82,68 @@ inline constexpr uint32_t kDiv = kPerceptionDivisor, kPhase = kPerceptionPhase;
 // Each row: the task; its stage spec; /* reads */ data; /* writes */ data.
 inline constexpr std::array<TaskRow, kTaskCount> kRows = {{
     // The world steps first, under the command the agent sent last tick.
-    {Task::kSim, {.name = "sim"},
-     /* reads */ kCommand, /* writes */ kWorld},
+    {Task::kSim,
+     {.name = "sim"},
+     /* reads */ kCommand,
+     /* writes */ kWorld},
     // Paced real time only: the simulated camera renders outside the sense budget (a real
     // camera delivers into a buffer); in lockstep the sense stage reads the panorama.
-    {Task::kSimCamera, {.name = "sim_camera"},
-     /* reads */ kWorld, /* writes */ kReadings},
-    {Task::kSense, {.name = "sense", .budget_ns = 500 * us},
-     /* reads */ kWorld, /* writes */ kReadings},
+    {Task::kSimCamera,
+     {.name = "sim_camera"},
+     /* reads */ kWorld,
+     /* writes */ kReadings},
+    {Task::kSense,
+     {.name = "sense", .budget_ns = 500 * us},
+     /* reads */ kWorld,
+     /* writes */ kReadings},
     // The newest frame perception has not processed yet.
-    {Task::kPerceptionInput, {.name = "perception_input", .divisor = kDiv, .phase = kPhase},
-     /* reads */ kReadings, /* writes */ kFrame},
-    {Task::kScan, {.name = "scan", .budget_ns = 2'500 * us, .divisor = kDiv, .phase = kPhase, .grouped = true},
-     /* reads */ kFrame, /* writes */ kScan},
+    {Task::kPerceptionInput,
+     {.name = "perception_input", .divisor = kDiv, .phase = kPhase},
+     /* reads */ kReadings,
+     /* writes */ kFrame},
+    {Task::kScan,
+     {.name = "scan", .budget_ns = 2'500 * us, .divisor = kDiv, .phase = kPhase, .grouped = true},
+     /* reads */ kFrame,
+     /* writes */ kScan},
     {Task::kWaypoints,
-     {.name = "waypoints", .budget_ns = 1'000 * us, .divisor = kDiv, .phase = kPhase,
-      .overrun = OverrunPolicy::kReusePrevious, .grouped = true},
-     /* reads */ kFrame | kScan, /* writes */ kPaths | kFreeSpace},
+     {.name = "waypoints",
+      .budget_ns = 1'000 * us,
+      .divisor = kDiv,
+      .phase = kPhase,
+      .overrun = OverrunPolicy::kReusePrevious,
+      .grouped = true},
+     /* reads */ kFrame | kScan,
+     /* writes */ kPaths | kFreeSpace},
     {Task::kTracking,
-     {.name = "tracking", .budget_ns = 1'000 * us, .divisor = kDiv, .phase = kPhase,
-      .overrun = OverrunPolicy::kReusePrevious, .grouped = true},
-     /* reads */ kFrame | kScan | kStaticMap, /* writes */ kDetections | kTracks},
+     {.name = "tracking",
+      .budget_ns = 1'000 * us,
+      .divisor = kDiv,
+      .phase = kPhase,
+      .overrun = OverrunPolicy::kReusePrevious,
+      .grouped = true},
+     /* reads */ kFrame | kScan | kStaticMap,
+     /* writes */ kDetections | kTracks},
     {Task::kForecast,
-     {.name = "forecast", .budget_ns = 1'500 * us, .divisor = kDiv, .phase = kPhase,
-      .overrun = OverrunPolicy::kReusePrevious, .grouped = true},
-     /* reads */ kFrame | kScan | kStaticMap | kTracks, /* writes */ kSogm},
-    {Task::kMapping, {.name = "mapping", .budget_ns = 300 * us, .divisor = kDiv, .phase = kPhase, .grouped = true},
-     /* reads */ kFrame | kScan, /* writes */ kStaticMap},
-    {Task::kPra, {.name = "pra", .budget_ns = 1'000 * us, .divisor = kDiv, .phase = kPhase},
-     /* reads */ kScan | kPaths | kSogm, /* writes */ kRisk},
+     {.name = "forecast",
+      .budget_ns = 1'500 * us,
+      .divisor = kDiv,
+      .phase = kPhase,
+      .overrun = OverrunPolicy::kReusePrevious,
+      .grouped = true},
+     /* reads */ kFrame | kScan | kStaticMap | kTracks,
+     /* writes */ kSogm},
+    {Task::kMapping,
+     {.name = "mapping", .budget_ns = 300 * us, .divisor = kDiv, .phase = kPhase, .grouped = true},
+     /* reads */ kFrame | kScan,
+     /* writes */ kStaticMap},
+    {Task::kPra,
+     {.name = "pra", .budget_ns = 1'000 * us, .divisor = kDiv, .phase = kPhase},
+     /* reads */ kScan | kPaths | kSogm,
+     /* writes */ kRisk},
     // The AHead agents read all of this; the baselines no risk, the route follower only
     // the readings.
-    {Task::kAgent, {.name = "agent", .budget_ns = 2'000 * us},
+    {Task::kAgent,
+     {.name = "agent", .budget_ns = 2'000 * us},
      /* reads */ kReadings | kScan | kPaths | kFreeSpace | kDetections | kTracks | kSogm | kRisk,
      /* writes */ kCommand},
 }};

@@ -24,8 +24,8 @@ struct CameraSpec {
   double hfov_rad = std::numbers::pi / 2;          // 90 deg
   double view_spacing_rad = std::numbers::pi / 6;  // 30 deg
   double camera_height_m = 1.5;
-  double min_depth_m = 0.1;                        // closer returns read as 0 (no data)
-  double max_depth_m = 10.0;                       // farther returns read as 0 (no data)
+  double min_depth_m = 0.1;   // closer returns read as 0 (no data)
+  double max_depth_m = 10.0;  // farther returns read as 0 (no data)
 
   double focal_px() const { return 0.5 * width_px / std::tan(0.5 * hfov_rad); }
   double center_x_px() const { return 0.5 * width_px; }

@@ -52,9 +52,9 @@ struct Pose2D {
 
 struct VelocityCommand {
   int64_t stamp_ns = 0;
-  double linear_mps = 0.0;      // forward speed
-  double angular_radps = 0.0;   // yaw rate, counter-clockwise positive
-  bool stop_episode = false;    // the agent declares it has arrived (HA-VLN STOP)
+  double linear_mps = 0.0;     // forward speed
+  double angular_radps = 0.0;  // yaw rate, counter-clockwise positive
+  bool stop_episode = false;   // the agent declares it has arrived (HA-VLN STOP)
 };
 
 struct OdometrySample {
@@ -66,7 +66,7 @@ struct OdometrySample {
 
 // What the base can do (the planners and the simulated plant both respect it).
 struct BaseLimits {
-  double radius_m = 0.1;                 // footprint disc (HA-VLN agent radius)
+  double radius_m = 0.1;  // footprint disc (HA-VLN agent radius)
   double max_linear_mps = 0.5;
   double max_reverse_mps = 0.1;
   double max_angular_radps = 1.2;

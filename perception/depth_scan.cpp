@@ -130,14 +130,15 @@ DepthScanStats DepthScan::process(const hal::PanoramaFrame& frame) noexcept {
           const int32_t col = lattice_index(x) - origin.ix, row = lattice_index(y) - origin.iy;
           const bool inside = col >= 0 && row >= 0 && col < n && row < n;
           hits[hit_count++] = {inside ? row * n + col : -1, true,
-                                static_cast<float>(s), static_cast<float>(x), static_cast<float>(y),
-                                static_cast<float>(height)};
+                               static_cast<float>(s),       static_cast<float>(x),
+                               static_cast<float>(y),       static_cast<float>(height)};
         }
       }
       end_run(true);  // a surface still going at the top row has an unknown (tall) top
       // Per column, not per hit: a chain of read-modify-writes on one bin is slow.
       column_free_m_[column] = column_valid ? column_structure_m : 0.0f;
-      structure_range_m_[static_cast<size_t>(bin)] = std::min(structure_range_m_[static_cast<size_t>(bin)], column_structure_m);
+      structure_range_m_[static_cast<size_t>(bin)] =
+          std::min(structure_range_m_[static_cast<size_t>(bin)], column_structure_m);
       if (near_floor_pixels > 0 && blind_pixels >= p.blind_fraction * near_floor_pixels) {
         column_near_m = std::min(column_near_m, static_cast<float>(min_depth));
       }

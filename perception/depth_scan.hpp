@@ -29,14 +29,14 @@ namespace ahead::perception {
 struct DepthScanParams {
   double obstacle_min_height_m = 0.1;  // the obstacle band above the floor
   double obstacle_max_height_m = 1.8;
-  double structure_height_m = 1.9;     // a vertical surface reaching above this is structure
-  double run_tolerance_m = 0.05;       // range jump that ends a vertical surface ...
-  double run_tolerance_per_m = 0.03;   // ... plus this per metre of range (depth noise)
-  double max_range_m = 8.0;            // horizontal range considered
-  double blind_floor_range_m = 3.0;    // rows that see the floor closer than this ...
-  double blind_fraction = 0.25;        // ... and have this share without a return: blind
-  int min_points_per_cell = 2;         // fewer returns in a cell are noise
-  size_t max_map_points = 2048;        // structure points handed to the mapping thread
+  double structure_height_m = 1.9;    // a vertical surface reaching above this is structure
+  double run_tolerance_m = 0.05;      // range jump that ends a vertical surface ...
+  double run_tolerance_per_m = 0.03;  // ... plus this per metre of range (depth noise)
+  double max_range_m = 8.0;           // horizontal range considered
+  double blind_floor_range_m = 3.0;   // rows that see the floor closer than this ...
+  double blind_fraction = 0.25;       // ... and have this share without a return: blind
+  int min_points_per_cell = 2;        // fewer returns in a cell are noise
+  size_t max_map_points = 2048;       // structure points handed to the mapping thread
 };
 
 struct DepthScanStats {

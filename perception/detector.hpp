@@ -14,18 +14,18 @@
 namespace ahead::perception {
 
 struct Detection {
-  Point2 position;     // world frame, estimated centre
+  Point2 position;  // world frame, estimated centre
   double radius_m = 0.25;
   uint16_t cells = 0;
   uint16_t returns = 0;
 };
 
 struct DetectorParams {
-  double surface_bias_m = 0.196;      // pi / 4 * the person radius: axis behind the returns' centroid
+  double surface_bias_m = 0.196;  // pi / 4 * the person radius: axis behind the returns' centroid
   double person_radius_m = 0.25;
-  double max_extent_m = 2.5;          // larger components are not people
+  double max_extent_m = 2.5;  // larger components are not people
   int min_returns = 4;
-  float static_occupied = 0.5f;       // map cells at or above this explain the returns
+  float static_occupied = 0.5f;  // map cells at or above this explain the returns
 };
 
 using DetectionList = rt::FixedVector<Detection, kMaxDetections>;
@@ -39,8 +39,8 @@ class PeopleDetector {
  private:
   static constexpr size_t kN = DepthScan::kBevCells;
   DetectorParams params_;
-  std::array<uint8_t, kN * kN> seed_{};     // candidate cells not explained by the map
-  std::array<uint16_t, kN * kN> stack_{};   // flood-fill stack
+  std::array<uint8_t, kN * kN> seed_{};    // candidate cells not explained by the map
+  std::array<uint16_t, kN * kN> stack_{};  // flood-fill stack
 };
 
 }  // namespace ahead::perception

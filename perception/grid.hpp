@@ -42,7 +42,8 @@ struct GridWindow {
   float& at(size_t col, size_t row) { return cells[row * N + col]; }
   float at(size_t col, size_t row) const { return cells[row * N + col]; }
   Point2 cell_center(size_t col, size_t row) const {
-    return {lattice_center_m(origin.ix + static_cast<int32_t>(col)), lattice_center_m(origin.iy + static_cast<int32_t>(row))};
+    return {lattice_center_m(origin.ix + static_cast<int32_t>(col)),
+            lattice_center_m(origin.iy + static_cast<int32_t>(row))};
   }
 };
 

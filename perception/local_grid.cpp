@@ -183,7 +183,8 @@ void LocalGrid::path_to(double x, double y, Polyline& out) const noexcept {
   // The cell chain goal -> robot, reversed into a scratch of cell ids.
   std::array<uint16_t, kCells> chain;
   size_t n = 0;
-  for (int32_t c = goal; c >= 0 && n < kCells; c = parent_[static_cast<size_t>(c)] == kNone ? -1 : parent_[static_cast<size_t>(c)]) {
+  for (int32_t c = goal; c >= 0 && n < kCells;
+       c = parent_[static_cast<size_t>(c)] == kNone ? -1 : parent_[static_cast<size_t>(c)]) {
     chain[n++] = static_cast<uint16_t>(c);
   }
   std::reverse(chain.begin(), chain.begin() + static_cast<long>(n));

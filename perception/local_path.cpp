@@ -57,7 +57,8 @@ void LocalPlanner::plan(const hal::Pose2D& pose, double speed_mps, const Waypoin
 }
 
 void build_path_set(const LocalPlanner& planner, const hal::Pose2D& pose, double speed_mps, int64_t stamp_ns,
-                    uint64_t frame_sequence, const rt::FixedVector<Waypoint, kMaxPaths>& waypoints, PathSet& out) noexcept {
+                    uint64_t frame_sequence, const rt::FixedVector<Waypoint, kMaxPaths>& waypoints,
+                    PathSet& out) noexcept {
   out.stamp_ns = stamp_ns;
   out.frame_sequence = frame_sequence;
   out.origin = pose;

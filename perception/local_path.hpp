@@ -32,6 +32,7 @@ class LocalPlanner {
 
 // Builds the path set for a frame: one path per waypoint, ids 0..K-1.
 void build_path_set(const LocalPlanner& planner, const hal::Pose2D& pose, double speed_mps, int64_t stamp_ns,
-                    uint64_t frame_sequence, const rt::FixedVector<Waypoint, kMaxPaths>& waypoints, PathSet& out) noexcept;
+                    uint64_t frame_sequence, const rt::FixedVector<Waypoint, kMaxPaths>& waypoints,
+                    PathSet& out) noexcept;
 
 }  // namespace ahead::perception

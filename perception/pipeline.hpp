@@ -37,7 +37,7 @@ struct PerceptionCounters {
   uint64_t empty_frames = 0;
   uint64_t invalid_pixels = 0;
   uint64_t map_updates = 0;
-  uint64_t overruns = 0;        // stage results dropped for running past the budget
+  uint64_t overruns = 0;  // stage results dropped for running past the budget
 };
 
 class Perception {
@@ -45,7 +45,7 @@ class Perception {
   Perception();
   ~Perception();
   void configure(const PerceptionParams& params, const hal::CameraSpec& camera, const hal::BaseLimits& base);
-  void start(rt::TimingMode mode);                 // the mapping thread
+  void start(rt::TimingMode mode);                   // the mapping thread
   bool stop(const std::string& save_map_path = "");  // joins; optionally writes the octree
 
   // The input the perception_input stage writes each tick, before the stages run.
@@ -76,13 +76,13 @@ class Perception {
  private:
   PerceptionParams params_;
   // The hand-offs, each with its writer.
-  FrameInput input_;                                    // perception_input (the composition root)
-  ScanOutput scan_;                                     // scan
-  PathSet paths_;                                       // waypoints
-  DetectionList detections_;                            // tracking
-  TrackSet tracks_;                                     // tracking
+  FrameInput input_;                                       // perception_input (the composition root)
+  ScanOutput scan_;                                        // scan
+  PathSet paths_;                                          // waypoints
+  DetectionList detections_;                               // tracking
+  TrackSet tracks_;                                        // tracking
   std::unique_ptr<Sogm> sogm_ = std::make_unique<Sogm>();  // forecast (~630 KiB)
-  StaticMapOutput static_map_;                          // mapping
+  StaticMapOutput static_map_;                             // mapping
   // The stages, wired: what each reads -> what it writes.
   ScanStage scan_stage_{input_, /* -> */ scan_};
   WaypointStage waypoint_stage_{input_, scan_, /* -> */ paths_};

@@ -51,7 +51,8 @@ void SogmForecaster::forecast(const TrackSet& tracks, const StaticGrid* static_m
       float occupancy = have_map ? static_map->occupancy.at_lattice(ix, iy) : 0.0f;
       if (scan_aligned) {
         const int32_t sc = ix - scan->bev_origin().ix, sr = iy - scan->bev_origin().iy;
-        if (!have_map && sc >= 0 && sr >= 0 && sc < static_cast<int32_t>(Sogm::kN) && sr < static_cast<int32_t>(Sogm::kN) &&
+        if (!have_map && sc >= 0 && sr >= 0 && sc < static_cast<int32_t>(Sogm::kN) &&
+            sr < static_cast<int32_t>(Sogm::kN) &&
             scan->structure_cell(static_cast<size_t>(sc), static_cast<size_t>(sr))) {
           occupancy = params_.structure_occupancy;
         }
@@ -74,7 +75,8 @@ void SogmForecaster::forecast(const TrackSet& tracks, const StaticGrid* static_m
               t.position.y_m + t.velocity_mps.y_m * dt, t.radius_m, sigma2);
       } else {
         const double drift = params_.standing_drift_mps * dt;
-        stamp(out.movable[k], out.origin, t.position.x_m, t.position.y_m, t.radius_m, t.position_var_m2 + drift * drift);
+        stamp(out.movable[k], out.origin, t.position.x_m, t.position.y_m, t.radius_m,
+              t.position_var_m2 + drift * drift);
       }
     }
   }

@@ -58,7 +58,7 @@ struct ForecastParams {
   double standing_drift_mps = 0.05;   // standing people may shift a little
   double cutoff_sigmas = 2.5;         // blob window half-width in spreads
   double max_window_m = 2.0;
-  float structure_occupancy = 1.0f;   // current-frame structure cells, until a map exists
+  float structure_occupancy = 1.0f;  // current-frame structure cells, until a map exists
 };
 
 class SogmForecaster {

@@ -94,8 +94,8 @@ class TrackingStage final : public rt::Stage {
 // is empty) the fresh scan's structure.
 class ForecastStage final : public rt::Stage {
  public:
-  ForecastStage(const FrameInput& in, const ScanOutput& scan, const StaticMapOutput& static_map,
-                const TrackSet& tracks, Sogm& out)
+  ForecastStage(const FrameInput& in, const ScanOutput& scan, const StaticMapOutput& static_map, const TrackSet& tracks,
+                Sogm& out)
       : in_(in), scan_(scan), static_map_(static_map), tracks_(tracks), out_(out) {}
   void configure(const ForecastParams& params);
   void run(const rt::TickInfo& tick) noexcept override;

@@ -51,7 +51,8 @@ void StaticMapper::integrate(const hal::Pose2D& pose, const MapPoint* points, si
       }
     }
   }
-  const octomap::key_type band_lo = tree_->coordToKey(params_.band_min_m), band_hi = tree_->coordToKey(params_.band_max_m);
+  const octomap::key_type band_lo = tree_->coordToKey(params_.band_min_m),
+                          band_hi = tree_->coordToKey(params_.band_max_m);
   for (const octomap::OcTreeKey& k : occupied) {
     const octomap::OcTreeNode* node = tree_->updateNode(k, true, true);
     if (k[2] >= band_lo && k[2] <= band_hi) band_->update(*tree_, k, node);
@@ -82,7 +83,7 @@ void StaticMapper::extract(double center_x_m, double center_y_m, StaticGrid& out
 }
 
 bool StaticMapper::save(const std::string& path) const {
-  std::ofstream out(path, std::ios::binary);  // the stream overload does not print progress
+  std::ofstream out(path, std::ios::binary);          // the stream overload does not print progress
   auto& tree = const_cast<octomap::OcTree&>(*tree_);  // saving is the last use of the map
   tree.updateInnerOccupancy();
   return out && tree.writeBinary(out) && out.good();

@@ -26,9 +26,9 @@ struct MappingParams {
   double band_min_m = 0.1;
   double band_max_m = 1.8;
   double camera_height_m = 1.5;
-  int carve_every = 16;            // carve free space along one ray in this many
+  int carve_every = 16;  // carve free space along one ray in this many
   double max_range_m = 6.0;
-  int64_t period_ns = 500'000'000;  // integrate about 2 Hz
+  int64_t period_ns = 500'000'000;            // integrate about 2 Hz
   int64_t modelled_latency_ns = 300'000'000;  // lockstep: map visible this long after the scan
 };
 

@@ -39,7 +39,8 @@ void PeopleTracker::update(const DetectionList& detections, int64_t now_ns) noex
       if (track_used[t]) continue;
       for (size_t d = 0; d < detections.size(); ++d) {
         if (detection_used[d]) continue;
-        const double dist = std::hypot(filters_[t].x(0) - detections[d].position.x_m, filters_[t].x(1) - detections[d].position.y_m);
+        const double dist =
+            std::hypot(filters_[t].x(0) - detections[d].position.x_m, filters_[t].x(1) - detections[d].position.y_m);
         if (dist < best) {
           best = dist;
           best_t = t;

@@ -13,13 +13,13 @@
 namespace ahead::perception {
 
 struct TrackerParams {
-  double gate_m = 1.0;                 // association distance
+  double gate_m = 1.0;  // association distance
   double measurement_sigma_m = 0.08;
   double acceleration_sigma_mps2 = 1.0;  // process noise (white acceleration)
   double initial_velocity_sigma_mps = 1.0;
   int confirm_hits = 2;
-  double coast_timeout_s = 1.0;        // drop a track not seen for this long
-  double moving_on_mps = 0.3;          // speed hysteresis for moving vs standing
+  double coast_timeout_s = 1.0;  // drop a track not seen for this long
+  double moving_on_mps = 0.3;    // speed hysteresis for moving vs standing
   double moving_off_mps = 0.2;
 };
 

@@ -23,13 +23,13 @@ struct Keypoint {
 
 // A candidate path toward one waypoint (the option D_k the Brain chooses among).
 struct CandidatePath {
-  uint8_t id = 0;                 // index in the path set
-  Point2 waypoint;                // world frame
-  double bearing_rad = 0.0;       // waypoint direction relative to the robot heading
-  double distance_m = 0.0;        // straight-line distance to the waypoint
-  double heat = 0.0;              // predictor score in [0, 1]
-  double free_range_m = 0.0;      // free space seen beyond the robot in that direction
-  double length_m = 0.0;          // path length
+  uint8_t id = 0;             // index in the path set
+  Point2 waypoint;            // world frame
+  double bearing_rad = 0.0;   // waypoint direction relative to the robot heading
+  double distance_m = 0.0;    // straight-line distance to the waypoint
+  double heat = 0.0;          // predictor score in [0, 1]
+  double free_range_m = 0.0;  // free space seen beyond the robot in that direction
+  double length_m = 0.0;      // path length
   std::array<Keypoint, kKeypoints> keypoints{};
   rt::FixedString<63> direction;  // D_k, e.g. "forward-left, 1.8 m, towards an opening"
 };
@@ -48,7 +48,7 @@ struct Track {
   Point2 velocity_mps;
   double position_var_m2 = 0.0;  // isotropic summary of the position covariance
   double velocity_var_m2ps2 = 0.0;
-  double radius_m = 0.25;        // estimated footprint (a group reads as one larger blob)
+  double radius_m = 0.25;  // estimated footprint (a group reads as one larger blob)
   int64_t last_update_ns = 0;
   uint16_t hits = 0;
   bool confirmed = false;

@@ -14,12 +14,14 @@ constexpr int kViewWindowBins = 1;  // +-3 deg
 }  // namespace
 
 double WaypointPredictor::bin_angle_rad(size_t bin) { return hal::wrap_angle(static_cast<double>(bin) * kBinRad); }
-double WaypointPredictor::distance_bin_m(size_t bin) { return kHeatMinDistanceM + static_cast<double>(bin) * kDistanceStepM; }
+double WaypointPredictor::distance_bin_m(size_t bin) {
+  return kHeatMinDistanceM + static_cast<double>(bin) * kDistanceStepM;
+}
 
 void WaypointPredictor::describe(double bearing_rad, double distance_m, double beyond_m, double open_width_deg,
                                  rt::FixedString<63>& out) noexcept {
-  static const char* const kSectors[] = {"forward",      "forward-left", "left",  "back-left",
-                                         "back",         "back-right",   "right", "forward-right"};
+  static const char* const kSectors[] = {"forward", "forward-left", "left",  "back-left",
+                                         "back",    "back-right",   "right", "forward-right"};
   double deg = bearing_rad * 180.0 / std::numbers::pi;
   if (deg < 0) deg += 360.0;
   const size_t sector = static_cast<size_t>(std::lround(deg / 45.0)) % 8;
@@ -43,8 +45,9 @@ size_t WaypointPredictor::predict(const DepthScan& scan, rt::FixedVector<Waypoin
     // narrow view down a corridor counts in full.
     double view = 0.0;
     for (int k = -kViewWindowBins; k <= kViewWindowBins; ++k) {
-      view = std::max<double>(view, range[(i + kHeatAngleBins + static_cast<size_t>(k + static_cast<int>(kHeatAngleBins))) %
-                                          kHeatAngleBins]);
+      view = std::max<double>(
+          view,
+          range[(i + kHeatAngleBins + static_cast<size_t>(k + static_cast<int>(kHeatAngleBins))) % kHeatAngleBins]);
     }
     view = std::min(view, params_.openness_range_m);
     const double ahead = 1.0 - params_.forward_bias * std::abs(bin_angle_rad(i)) / std::numbers::pi;
@@ -92,8 +95,10 @@ size_t WaypointPredictor::predict(const DepthScan& scan, rt::FixedVector<Waypoin
     }
     if (best < params_.min_heat) break;
     for (int di = -window_a; di <= window_a; ++di) {
-      const size_t ii = (best_i + kHeatAngleBins + static_cast<size_t>(di + static_cast<int>(kHeatAngleBins))) % kHeatAngleBins;
-      for (int jj = 0; jj <= std::min(static_cast<int>(best_j) + window_d, static_cast<int>(kHeatDistanceBins) - 1); ++jj) {
+      const size_t ii =
+          (best_i + kHeatAngleBins + static_cast<size_t>(di + static_cast<int>(kHeatAngleBins))) % kHeatAngleBins;
+      for (int jj = 0; jj <= std::min(static_cast<int>(best_j) + window_d, static_cast<int>(kHeatDistanceBins) - 1);
+           ++jj) {
         suppressed_[ii][static_cast<size_t>(jj)] = true;
       }
     }
@@ -114,7 +119,8 @@ size_t WaypointPredictor::predict(const DepthScan& scan, rt::FixedVector<Waypoin
         ++width_bins;
       }
     }
-    describe(w.bearing_rad, w.distance_m, w.free_range_m - w.distance_m, static_cast<double>(width_bins) * 3.0, w.direction);
+    describe(w.bearing_rad, w.distance_m, w.free_range_m - w.distance_m, static_cast<double>(width_bins) * 3.0,
+             w.direction);
     out.push_back(w);
   }
   return out.size();

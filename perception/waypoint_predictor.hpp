@@ -8,8 +8,8 @@
 // with enough clearance, without a long detour (geodesic <= detour_factor * distance +
 // detour_slack_m: it lies "in that direction"). Its heat prefers the preferred waypoint
 // distance, a long free view along the bearing (a way on: corridors, doors, the rest of
-// the room) and some clearance, and, slightly, directions ahead. Waypoints closer than min_distance_m are not proposed, and
-// NMS also suppresses shorter waypoints in the same angular window.
+// the room) and some clearance, and, slightly, directions ahead. Waypoints closer than min_distance_m are not proposed,
+// and NMS also suppresses shorter waypoints in the same angular window.
 #pragma once
 
 #include <array>
@@ -21,19 +21,19 @@
 namespace ahead::perception {
 
 struct WaypointParams {
-  double clearance_m = 0.16;        // least clearance of the robot's way (radius + 6 cm)
-  double open_clearance_m = 0.6;    // clearance at which a place counts as fully open
-  double openness_range_m = 6.0;    // free view along a bearing at which it counts as open
+  double clearance_m = 0.16;      // least clearance of the robot's way (radius + 6 cm)
+  double open_clearance_m = 0.6;  // clearance at which a place counts as fully open
+  double openness_range_m = 6.0;  // free view along a bearing at which it counts as open
   double detour_factor = 1.6;
   double detour_slack_m = 0.6;
-  double snap_radius_m = 0.25;      // a bin's point moves to the best reachable cell this close
+  double snap_radius_m = 0.25;  // a bin's point moves to the best reachable cell this close
   double preferred_distance_m = 2.5;
   double min_distance_m = 1.0;
   double distance_sigma_m = 0.6;
-  double nms_angle_deg = 21.0;      // suppression half-window
+  double nms_angle_deg = 21.0;  // suppression half-window
   double nms_distance_m = 1.25;
-  double min_heat = 0.15;           // weaker peaks are not candidates
-  double forward_bias = 0.15;       // heat loss for a waypoint straight behind
+  double min_heat = 0.15;      // weaker peaks are not candidates
+  double forward_bias = 0.15;  // heat loss for a waypoint straight behind
 };
 
 struct Waypoint {
@@ -42,7 +42,7 @@ struct Waypoint {
   double heat = 0.0;
   double free_range_m = 0.0;  // structure range along the bearing
   rt::FixedString<63> direction;
-  Polyline path;              // world frame, robot -> waypoint, through free space
+  Polyline path;  // world frame, robot -> waypoint, through free space
 };
 
 using HeatMap = std::array<std::array<float, kHeatDistanceBins>, kHeatAngleBins>;

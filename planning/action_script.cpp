@@ -44,7 +44,7 @@ ScriptError validate_primitive(const Primitive& p) noexcept {
   switch (p.action) {
     case Action::kForward:
       return p.value >= A::kForwardMinM - 1e-4f && p.value <= A::kForwardMaxM + 1e-4f ? ScriptError::kNone
-                                                                                       : ScriptError::kValueOutOfRange;
+                                                                                      : ScriptError::kValueOutOfRange;
     case Action::kTurnLeft:
     case Action::kTurnRight: {
       if (p.value < A::kTurnMinDeg - 1e-3f || p.value > A::kTurnMaxDeg + 1e-3f) return ScriptError::kValueOutOfRange;
@@ -53,9 +53,8 @@ ScriptError validate_primitive(const Primitive& p) noexcept {
     }
     case Action::kWait:
       return p.value >= A::kWaitMinS - 1e-4f && p.value <= A::kWaitMaxS + 1e-4f ? ScriptError::kNone
-                                                                                 : ScriptError::kValueOutOfRange;
-    case Action::kStop:
-      return ScriptError::kNone;
+                                                                                : ScriptError::kValueOutOfRange;
+    case Action::kStop: return ScriptError::kNone;
   }
   return ScriptError::kValueOutOfRange;
 }

@@ -69,20 +69,22 @@ void HierarchicalController::poll_workers(int64_t now_ns) noexcept {
   for (size_t k = 0; k < kMaxPaths; ++k) {
     if (!workers_.cerebellum_channel(k).poll(now_ns, ack)) continue;
     visible_cerebellum_[k] = std::max(visible_cerebellum_[k], ack.context_id);
-    if (ack.status == PlannerStatus::kBackendError || ack.status == PlannerStatus::kInvalidAnswer) ++stats_.cerebellum_errors;
+    if (ack.status == PlannerStatus::kBackendError || ack.status == PlannerStatus::kInvalidAnswer)
+      ++stats_.cerebellum_errors;
   }
 }
 
 bool HierarchicalController::decision_due(int64_t now_ns, const hal::OdometrySample& odometry,
-                                          const perception::PerceptionOutputs& perception, const RiskSet* risk) noexcept {
+                                          const perception::PerceptionOutputs& perception,
+                                          const RiskSet* risk) noexcept {
   const hal::Pose2D& pose = odometry.pose;
   if (!decision_pending_ && now_ns - last_context_ns_ >= params_.max_decision_age_ns) {
     decision_pending_ = true;
     pending_reason_ = DecisionReason::kMaxAge;
   }
   const auto& route = mission_.route;
-  if (subgoal_index_ < route.size() &&
-      std::hypot(route[subgoal_index_].x_m - pose.x_m, route[subgoal_index_].y_m - pose.y_m) < params_.subgoal_trigger_m) {
+  if (subgoal_index_ < route.size() && std::hypot(route[subgoal_index_].x_m - pose.x_m,
+                                                  route[subgoal_index_].y_m - pose.y_m) < params_.subgoal_trigger_m) {
     ++subgoal_index_;
     decision_pending_ = true;
     pending_reason_ = DecisionReason::kWaypointReached;
@@ -96,7 +98,8 @@ bool HierarchicalController::decision_due(int64_t now_ns, const hal::OdometrySam
     double best = 1.0;
     size_t same = paths.paths.size();
     for (size_t k = 0; k < paths.paths.size(); ++k) {
-      const double d = std::hypot(paths.paths[k].waypoint.x_m - plan_waypoint_.x_m, paths.paths[k].waypoint.y_m - plan_waypoint_.y_m);
+      const double d = std::hypot(paths.paths[k].waypoint.x_m - plan_waypoint_.x_m,
+                                  paths.paths[k].waypoint.y_m - plan_waypoint_.y_m);
       if (d < best) {
         best = d;
         same = k;
@@ -122,7 +125,8 @@ bool HierarchicalController::decision_due(int64_t now_ns, const hal::OdometrySam
 }
 
 void HierarchicalController::publish_context(int64_t now_ns, const hal::OdometrySample& odometry,
-                                             const perception::PerceptionOutputs& perception, const RiskSet* risk) noexcept {
+                                             const perception::PerceptionOutputs& perception,
+                                             const RiskSet* risk) noexcept {
   const perception::PathSet& paths = perception.paths;
   const size_t slot = (latest_slot_ + 1) % kContextHistory;
   DecisionContext& ctx = contexts_[slot];
@@ -131,8 +135,8 @@ void HierarchicalController::publish_context(int64_t now_ns, const hal::Odometry
   ctx.reason = pending_reason_;
   ctx.pose = odometry.pose;
   ctx.speed_mps = odometry.linear_mps;
-  const bool risk_matches = risk != nullptr && risk->frame_sequence == paths.frame_sequence &&
-                            risk->paths.size() == paths.paths.size();
+  const bool risk_matches =
+      risk != nullptr && risk->frame_sequence == paths.frame_sequence && risk->paths.size() == paths.paths.size();
   ctx.risk_available = params_.risk_available && risk_matches;
   ctx.options.clear();
   for (size_t k = 0; k < paths.paths.size(); ++k) {
@@ -171,9 +175,11 @@ void HierarchicalController::publish_context(int64_t now_ns, const hal::Odometry
   ++stats_.cerebellum_rounds;
 }
 
-bool HierarchicalController::try_select(int64_t now_ns, const hal::OdometrySample& odometry, bool& stop_episode) noexcept {
+bool HierarchicalController::try_select(int64_t now_ns, const hal::OdometrySample& odometry,
+                                        bool& stop_episode) noexcept {
   const BrainDecision d = decision_;
-  if (d.kind == BrainDecision::Kind::kNone || d.context_id <= used_decision_ || d.context_id > visible_brain_) return false;
+  if (d.kind == BrainDecision::Kind::kNone || d.context_id <= used_decision_ || d.context_id > visible_brain_)
+    return false;
   if (d.kind == BrainDecision::Kind::kStop) {
     used_decision_ = d.context_id;
     stop_episode = true;
@@ -195,7 +201,8 @@ bool HierarchicalController::try_select(int64_t now_ns, const hal::OdometrySampl
     if (record.context_id != d.context_id || record.context_id > visible_cerebellum_[d.choice]) {
       // Not there (yet): give the decision up if the slot moved on or its Cerebellum
       // finished this context without a script; else wait for it.
-      if (record.context_id > d.context_id || visible_cerebellum_[d.choice] >= d.context_id) used_decision_ = d.context_id;
+      if (record.context_id > d.context_id || visible_cerebellum_[d.choice] >= d.context_id)
+        used_decision_ = d.context_id;
       return false;
     }
     if (executing()) ++stats_.plan_revisions;
@@ -222,7 +229,8 @@ bool HierarchicalController::try_select(int64_t now_ns, const hal::OdometrySampl
 }
 
 hal::VelocityCommand HierarchicalController::step(int64_t now_ns, double dt_s, const hal::OdometrySample& odometry,
-                                                  const perception::PerceptionOutputs& perception, const RiskSet* risk) noexcept {
+                                                  const perception::PerceptionOutputs& perception,
+                                                  const RiskSet* risk) noexcept {
   poll_workers(now_ns);
   hal::VelocityCommand cmd;
   cmd.stamp_ns = odometry.stamp_ns;

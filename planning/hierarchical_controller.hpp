@@ -31,9 +31,9 @@ struct ControllerParams {
   int64_t max_decision_age_ns = 3'000'000'000;
   int64_t min_decision_interval_ns = 500'000'000;
   double subgoal_trigger_m = 1.0;
-  int64_t max_plan_age_ns = 12'000'000'000;     // an older plan is no longer valid
+  int64_t max_plan_age_ns = 12'000'000'000;         // an older plan is no longer valid
   int64_t fallback_stop_after_ns = 10'000'000'000;  // WAIT this long in fallback, then STOP
-  double switch_angle_rad = std::numbers::pi / 4;  // a new choice this different is a Brain switch
+  double switch_angle_rad = std::numbers::pi / 4;   // a new choice this different is a Brain switch
   bool use_cerebellum = true;
   bool risk_available = true;
   ExecutorParams executor;
@@ -43,18 +43,18 @@ struct ControllerParams {
 
 struct ControllerStats {
   uint64_t contexts = 0;
-  uint64_t cerebellum_rounds = 0;     // contexts the Cerebellum workers got
+  uint64_t cerebellum_rounds = 0;  // contexts the Cerebellum workers got
   uint64_t brain_answers = 0;
-  uint64_t brain_errors = 0;          // backend errors and invalid answers
+  uint64_t brain_errors = 0;  // backend errors and invalid answers
   uint64_t cerebellum_errors = 0;
   uint64_t plans_selected = 0;
-  uint64_t plan_revisions = 0;        // a running plan replaced by a newer one
-  uint64_t plans_blocked = 0;         // abandoned by the executor (the way stayed blocked)
-  uint64_t plans_invalidated = 0;     // dropped for a new high-risk event on them
-  uint64_t fallbacks = 0;             // entries into the safe fallback
+  uint64_t plan_revisions = 0;     // a running plan replaced by a newer one
+  uint64_t plans_blocked = 0;      // abandoned by the executor (the way stayed blocked)
+  uint64_t plans_invalidated = 0;  // dropped for a new high-risk event on them
+  uint64_t fallbacks = 0;          // entries into the safe fallback
   uint64_t fallback_ticks = 0;
-  uint64_t fallback_stops = 0;        // fallbacks that lasted into STOP
-  uint64_t reflex_stops = 0;          // ticks the safety reflex held the robot
+  uint64_t fallback_stops = 0;  // fallbacks that lasted into STOP
+  uint64_t reflex_stops = 0;    // ticks the safety reflex held the robot
   uint64_t brain_switches = 0;
   rt::LatencyHistogram decision_latency;  // context published -> its plan selected
 };
@@ -112,11 +112,11 @@ class HierarchicalController {
   bool decision_pending_ = true;
   size_t subgoal_index_ = 0;
 
-  uint64_t visible_brain_ = 0;                    // newest context whose Brain answer is visible
-  BrainDecision decision_;                        // that answer (read from the word when it became visible)
+  uint64_t visible_brain_ = 0;  // newest context whose Brain answer is visible
+  BrainDecision decision_;      // that answer (read from the word when it became visible)
   std::array<uint64_t, kMaxPaths> visible_cerebellum_{};
-  uint64_t used_decision_ = 0;                    // newest Brain decision turned into a plan
-  uint64_t cerebellum_context_ = 0;               // newest context the Cerebellum workers got
+  uint64_t used_decision_ = 0;       // newest Brain decision turned into a plan
+  uint64_t cerebellum_context_ = 0;  // newest context the Cerebellum workers got
   uint64_t plan_context_ = 0;
   int64_t plan_start_ns_ = 0;
   RiskLevel plan_level_ = RiskLevel::kNone;

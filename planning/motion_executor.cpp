@@ -9,7 +9,8 @@ namespace {
 constexpr double kTurnFirstRad = 0.5;  // a FORWARD target this far off the heading: turn in place first
 }  // namespace
 
-void MotionExecutor::start(const Script& script, const hal::Pose2D& origin, const hal::OdometrySample& odometry) noexcept {
+void MotionExecutor::start(const Script& script, const hal::Pose2D& origin,
+                           const hal::OdometrySample& odometry) noexcept {
   script_ = script;
   index_ = 0;
   active_ = !script.empty();
@@ -20,7 +21,8 @@ void MotionExecutor::start(const Script& script, const hal::Pose2D& origin, cons
       pose.x_m += p.value * std::cos(pose.yaw_rad);
       pose.y_m += p.value * std::sin(pose.yaw_rad);
     } else if (p.action == Action::kTurnLeft || p.action == Action::kTurnRight) {
-      pose.yaw_rad = hal::wrap_angle(pose.yaw_rad + (p.action == Action::kTurnLeft ? 1 : -1) * p.value * std::numbers::pi / 180.0);
+      pose.yaw_rad =
+          hal::wrap_angle(pose.yaw_rad + (p.action == Action::kTurnLeft ? 1 : -1) * p.value * std::numbers::pi / 180.0);
     }
     targets_[i] = pose;
   }
@@ -102,7 +104,7 @@ MotionExecutor::Output MotionExecutor::command(const hal::OdometrySample& odomet
   }
   const Primitive& p = script_[index_];
   if (!hold || p.action == Action::kWait) elapsed_s_ += dt_s;  // a held primitive's clock pauses
-  if (hold) return out;  // zero velocity this tick
+  if (hold) return out;                                        // zero velocity this tick
   const hal::VelocityCommand sp = setpoint(p, odometry.pose);
   out.command.linear_mps = sp.linear_mps;
   out.command.angular_radps = sp.angular_radps;
@@ -137,8 +139,9 @@ hal::VelocityCommand MotionExecutor::setpoint(const Primitive& p, const hal::Pos
       // Slow down for the end of the leg: v^2 = 2 a d.
       const double v_stop = std::sqrt(2.0 * limits_.max_linear_accel_mps2 * distance);
       cmd.linear_mps = std::min({params_.cruise_mps, v_stop + 0.05, limits_.max_linear_mps}) * std::cos(error);
-      cmd.angular_radps = std::clamp(params_.heading_gain * (distance > 0.1 ? error : hal::wrap_angle(t.yaw_rad - pose.yaw_rad)),
-                                     -limits_.max_angular_radps, limits_.max_angular_radps);
+      cmd.angular_radps =
+          std::clamp(params_.heading_gain * (distance > 0.1 ? error : hal::wrap_angle(t.yaw_rad - pose.yaw_rad)),
+                     -limits_.max_angular_radps, limits_.max_angular_radps);
       break;
     }
     case Action::kTurnLeft:

@@ -19,9 +19,9 @@ namespace ahead::planning {
 struct ExecutorParams {
   double cruise_mps = 0.5;
   double turn_radps = 1.0;
-  double heading_gain = 2.0;     // yaw rate per rad of heading error while driving
+  double heading_gain = 2.0;  // yaw rate per rad of heading error while driving
   double turn_tolerance_rad = 0.035;
-  double timeout_factor = 3.0;   // a primitive may take this many times its nominal time
+  double timeout_factor = 3.0;  // a primitive may take this many times its nominal time
   double min_timeout_s = 2.0;
 };
 

@@ -39,7 +39,8 @@ LegProjection project_on_leg(const hal::Mission& mission, size_t i, double x, do
 double route_length_from(const hal::Mission& mission, size_t i) {
   double tail = 0.0;
   for (size_t k = i; k + 1 < mission.route.size(); ++k) {
-    tail += std::hypot(mission.route[k + 1].x_m - mission.route[k].x_m, mission.route[k + 1].y_m - mission.route[k].y_m);
+    tail +=
+        std::hypot(mission.route[k + 1].x_m - mission.route[k].x_m, mission.route[k + 1].y_m - mission.route[k].y_m);
   }
   return tail;
 }
@@ -63,12 +64,14 @@ double OfflineBrain::route_distance_m(const hal::Mission& mission, size_t route_
   return best;
 }
 
-void advance_route_index(const hal::Mission& mission, double x_m, double y_m, double reached_m, size_t& index) noexcept {
+void advance_route_index(const hal::Mission& mission, double x_m, double y_m, double reached_m,
+                         size_t& index) noexcept {
   const auto& route = mission.route;
   if (route.empty()) return;
   // Past every sub-goal reached (within reached_m; never backwards, never past the last) ...
   for (size_t i = index; i < route.size(); ++i) {
-    if (std::hypot(route[i].x_m - x_m, route[i].y_m - y_m) < reached_m) index = std::max(index, std::min(i + 1, route.size() - 1));
+    if (std::hypot(route[i].x_m - x_m, route[i].y_m - y_m) < reached_m)
+      index = std::max(index, std::min(i + 1, route.size() - 1));
   }
   // ... and past the next one when the robot is already on the leg after it.
   while (index + 1 < route.size()) {
@@ -98,7 +101,8 @@ BrainDecision OfflineBrain::decide(const DecisionContext& ctx, const hal::Missio
     double score = remaining - route_distance_m(mission, memory.route_index, end.x_m, end.y_m);
     if (ctx.risk_available) score -= params_.risk_penalty_m[static_cast<size_t>(ctx.options[k].summary.level)];
     const double bearing = std::atan2(path.waypoint.y_m - y, path.waypoint.x_m - x);
-    if (memory.has_previous && std::abs(hal::wrap_angle(bearing - memory.previous_bearing_rad)) < params_.hysteresis_angle_rad) {
+    if (memory.has_previous &&
+        std::abs(hal::wrap_angle(bearing - memory.previous_bearing_rad)) < params_.hysteresis_angle_rad) {
       score += params_.hysteresis_bonus_m;
     }
     if (score > best_score) {
@@ -163,7 +167,8 @@ Script OfflineCerebellum::write(const DecisionContext& ctx, size_t option) const
       }
       double wait = z.until_s - arrive;
       while (wait > 1e-3 && !tl.full()) {
-        const double w = std::clamp(std::ceil(wait / 0.25) * 0.25, double{ActionSpace::kWaitMinS}, double{ActionSpace::kWaitMaxS});
+        const double w =
+            std::clamp(std::ceil(wait / 0.25) * 0.25, double{ActionSpace::kWaitMinS}, double{ActionSpace::kWaitMaxS});
         tl.add(Action::kWait, static_cast<float>(w), w);
         wait -= w;
       }
@@ -180,7 +185,8 @@ Script OfflineCerebellum::write(const DecisionContext& ctx, size_t option) const
       const double turn = hal::wrap_angle(std::atan2(end.y_m - y, end.x_m - x) - heading) * 180.0 / std::numbers::pi;
       if (std::abs(turn) < p.min_turn_deg) return heading;
       const double steps = std::clamp(std::round(std::abs(turn) / ActionSpace::kTurnStepDeg), 1.0, 12.0);
-      return hal::wrap_angle(heading + (turn > 0 ? 1 : -1) * steps * ActionSpace::kTurnStepDeg * std::numbers::pi / 180.0);
+      return hal::wrap_angle(heading +
+                             (turn > 0 ? 1 : -1) * steps * ActionSpace::kTurnStepDeg * std::numbers::pi / 180.0);
     };
     size_t far = l;
     for (size_t m = l + 1; m < kKeypoints; ++m) {
@@ -220,7 +226,8 @@ Script OfflineCerebellum::write(const DecisionContext& ctx, size_t option) const
       if (tl.full()) break;
       // Merge with a preceding FORWARD when the sum stays in range.
       Script& s = tl.script;
-      if (!s.empty() && s.back().action == Action::kForward && s.back().value + step <= ActionSpace::kForwardMaxM + 1e-6) {
+      if (!s.empty() && s.back().action == Action::kForward &&
+          s.back().value + step <= ActionSpace::kForwardMaxM + 1e-6) {
         s.back().value += static_cast<float>(step);
         tl.t_s += step / p.cruise_mps;
       } else {

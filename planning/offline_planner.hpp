@@ -27,7 +27,7 @@ struct OfflineBrainParams {
 
 // The Brain's memory between decisions (kept by its worker).
 struct BrainMemory {
-  size_t route_index = 0;             // the next sub-goal not yet reached
+  size_t route_index = 0;  // the next sub-goal not yet reached
   bool has_previous = false;
   double previous_bearing_rad = 0.0;  // world-frame direction of the previous choice
 };
@@ -51,12 +51,12 @@ class OfflineBrain {
 };
 
 struct OfflineCerebellumParams {
-  double cruise_mps = 0.5;           // the executor's forward speed
-  double turn_radps = 1.0;           // the executor's turn rate
-  double event_margin_s = 0.5;       // enter an event's segment this long after it ends
-  double zone_padding_m = 0.5;       // the segment extends this far before and after (the PRA cylinder)
-  double min_turn_deg = 7.5;         // smaller heading changes are not turned
-  double leg_tolerance_m = 0.07;     // keypoints this close to a straight leg are passed on it
+  double cruise_mps = 0.5;        // the executor's forward speed
+  double turn_radps = 1.0;        // the executor's turn rate
+  double event_margin_s = 0.5;    // enter an event's segment this long after it ends
+  double zone_padding_m = 0.5;    // the segment extends this far before and after (the PRA cylinder)
+  double min_turn_deg = 7.5;      // smaller heading changes are not turned
+  double leg_tolerance_m = 0.07;  // keypoints this close to a straight leg are passed on it
 };
 
 class OfflineCerebellum {

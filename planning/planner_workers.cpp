@@ -107,7 +107,8 @@ void PlannerWorkers::run_brain() {
     ack.status = brain_->decide(*context, d);
     {
       std::lock_guard lock(requests_mutex_);
-      count_request(ack.status, ack.status == PlannerStatus::kOk ? std::string() : brain_->last_error(), brain_requests_);
+      count_request(ack.status, ack.status == PlannerStatus::kOk ? std::string() : brain_->last_error(),
+                    brain_requests_);
     }
     if (ack.status == PlannerStatus::kOk) {
       d.context_id = context->id;
@@ -138,7 +139,8 @@ void PlannerWorkers::run_cerebellum(size_t first, size_t count) {
       ack.status = policy.write(*request, record.script);
       if (ack.status == PlannerStatus::kOk) scripts_.write(k, record);
       std::lock_guard lock(requests_mutex_);
-      count_request(ack.status, ack.status == PlannerStatus::kOk ? std::string() : policy.last_error(), cerebellum_requests_);
+      count_request(ack.status, ack.status == PlannerStatus::kOk ? std::string() : policy.last_error(),
+                    cerebellum_requests_);
     }
     ack.latency_s = seconds_since(t0);
     channel.publish();

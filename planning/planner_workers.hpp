@@ -25,9 +25,9 @@ namespace ahead::planning {
 
 enum class PlannerStatus : uint8_t {
   kOk,
-  kNoOption,        // nothing to plan for (empty option slot)
-  kBackendError,    // the backend failed (timeout, HTTP, refusal, cut-off ...)
-  kInvalidAnswer,   // the answer did not parse or is outside the allowed answers
+  kNoOption,       // nothing to plan for (empty option slot)
+  kBackendError,   // the backend failed (timeout, HTTP, refusal, cut-off ...)
+  kInvalidAnswer,  // the answer did not parse or is outside the allowed answers
 };
 const char* planner_status_name(PlannerStatus status);
 
@@ -41,8 +41,8 @@ struct PlannerAck {
 // its end): how many the policy got, how many failed, and the first failure's detail.
 struct PlannerRequestStats {
   uint64_t requests = 0;
-  uint64_t failures = 0;     // backend errors and invalid answers
-  std::string first_error;   // e.g. "http_error: HTTP 401: {...}"; empty without failures
+  uint64_t failures = 0;    // backend errors and invalid answers
+  std::string first_error;  // e.g. "http_error: HTTP 401: {...}"; empty without failures
 };
 
 // What a Cerebellum worker gets: the context of one option.
@@ -103,9 +103,9 @@ class OfflineCerebellumPolicy final : public CerebellumPolicy {
 
 struct PlannerTiming {
   rt::TimingMode mode = rt::TimingMode::kLockstep;
-  int64_t brain_latency_ns = 1'500'000'000;       // modelled (lockstep); the paper's gpt-4o
-  int64_t cerebellum_latency_ns = 800'000'000;    // modelled (lockstep); gpt-3.5-turbo
-  bool serial = false;                            // one Cerebellum for all paths, in turn
+  int64_t brain_latency_ns = 1'500'000'000;     // modelled (lockstep); the paper's gpt-4o
+  int64_t cerebellum_latency_ns = 800'000'000;  // modelled (lockstep); gpt-3.5-turbo
+  bool serial = false;                          // one Cerebellum for all paths, in turn
 };
 
 class PlannerWorkers {

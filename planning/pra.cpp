@@ -31,7 +31,8 @@ std::array<float, kRiskLevels> level_logits(double peak_risk, const AnalyticPraP
   const double hi[kRiskLevels] = {p.low_at, p.medium_at, p.high_at, 1e9};
   std::array<float, kRiskLevels> z{};
   for (size_t c = 0; c < kRiskLevels; ++c) {
-    const double outside = peak_risk < lo[c] ? lo[c] - peak_risk : (peak_risk >= hi[c] ? peak_risk - hi[c] + 1e-6 : 0.0);
+    const double outside =
+        peak_risk < lo[c] ? lo[c] - peak_risk : (peak_risk >= hi[c] ? peak_risk - hi[c] + 1e-6 : 0.0);
     z[c] = static_cast<float>(-outside / 0.05);
   }
   return z;
@@ -63,8 +64,8 @@ size_t AnalyticPra::associate(const perception::Sogm& sogm, const perception::Pa
                               std::array<PraHeads, kMaxPaths>& heads) noexcept {
   const double r_people = people_cylinder_m(), r_static = static_cylinder_m();
   // Cell area over a person's mass in the SOGM (pi r^2): converts summed cells to persons.
-  const auto cells_per_person = static_cast<float>(kSogmCellM * kSogmCellM /
-                                                   (std::numbers::pi * params_.person_radius_m * params_.person_radius_m));
+  const auto cells_per_person = static_cast<float>(
+      kSogmCellM * kSogmCellM / (std::numbers::pi * params_.person_radius_m * params_.person_radius_m));
   // Forecast steps are at sogm time + step_time; paths start at their own stamp.
   const double path_age_s = static_cast<double>(sogm.stamp_ns - paths.stamp_ns) * 1e-9;
   for (size_t k = 0; k < paths.paths.size(); ++k) {

@@ -27,7 +27,7 @@ class PathRiskAssociator {
 struct AnalyticPraParams {
   double agent_radius_m = 0.1;
   double person_radius_m = 0.25;
-  double margin_m = 0.15;             // cylinder radius = agent + person + margin (people)
+  double margin_m = 0.15;  // cylinder radius = agent + person + margin (people)
   // Static structure: a keypoint counts as in it when a structure cell lies within this
   // (half a lattice cell): the paths already keep their clearance from the same cells,
   // and a wider cylinder would flag every narrow corridor.
@@ -38,7 +38,7 @@ struct AnalyticPraParams {
   double low_at = 0.15;
   double medium_at = 0.35;
   double high_at = 0.6;
-  double source_at = 0.3;             // a source flag is set at this peak aligned occupancy
+  double source_at = 0.3;  // a source flag is set at this peak aligned occupancy
 };
 
 class AnalyticPra final : public PathRiskAssociator {

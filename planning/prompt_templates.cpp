@@ -80,7 +80,8 @@ std::string describe_option(const DecisionContext& ctx, size_t k, const hal::Mis
     const auto& end = o.path.keypoints.back().position;
     const double progress = OfflineBrain::route_distance_m(mission, route_index, ctx.pose.x_m, ctx.pose.y_m) -
                             OfflineBrain::route_distance_m(mission, route_index, end.x_m, end.y_m);
-    text += format(progress >= 0 ? " | ends %.1f m closer to the goal along the route" : " | ends %.1f m farther from the goal along the route",
+    text += format(progress >= 0 ? " | ends %.1f m closer to the goal along the route"
+                                 : " | ends %.1f m farther from the goal along the route",
                    std::abs(progress));
   }
   return text;
@@ -97,9 +98,10 @@ std::string render_brain_prompt(const DecisionContext& ctx, const hal::Mission& 
     const size_t i = std::min(route_index, mission.route.size() - 1);
     const auto& w = mission.route[i];
     const double bearing = hal::wrap_angle(std::atan2(w.y_m - ctx.pose.y_m, w.x_m - ctx.pose.x_m) - ctx.pose.yaw_rad);
-    route = format("next route point %.1f m away at %.0f deg (left positive); ", std::hypot(w.x_m - ctx.pose.x_m, w.y_m - ctx.pose.y_m),
-                   bearing * 180.0 / std::numbers::pi) +
-            format("goal %.1f m along the route", OfflineBrain::route_distance_m(mission, route_index, ctx.pose.x_m, ctx.pose.y_m));
+    route = format("next route point %.1f m away at %.0f deg (left positive); ",
+                   std::hypot(w.x_m - ctx.pose.x_m, w.y_m - ctx.pose.y_m), bearing * 180.0 / std::numbers::pi) +
+            format("goal %.1f m along the route",
+                   OfflineBrain::route_distance_m(mission, route_index, ctx.pose.x_m, ctx.pose.y_m));
   }
   return render_template(brain_template(), {{"instruction", std::string(mission.instruction.view())},
                                             {"route_hint", route},
@@ -115,7 +117,8 @@ std::string render_cerebellum_prompt(const DecisionContext& ctx, size_t k) {
   for (size_t l = 0; l < kKeypoints; ++l) {
     const auto& p = o.path.keypoints[l];
     const double dx = p.position.x_m - ctx.pose.x_m, dy = p.position.y_m - ctx.pose.y_m;
-    keypoints += std::to_string(l + 1) + ": " + format("(%.2f, %.2f) at %.1f s", c * dx + s * dy, -s * dx + c * dy, p.arrival_s) +
+    keypoints += std::to_string(l + 1) + ": " +
+                 format("(%.2f, %.2f) at %.1f s", c * dx + s * dy, -s * dx + c * dy, p.arrival_s) +
                  (l + 1 < kKeypoints ? "\n" : "");
   }
   std::string events;
@@ -123,8 +126,8 @@ std::string render_cerebellum_prompt(const DecisionContext& ctx, size_t k) {
     events = "not available";
   } else {
     for (const RiskEvent& e : o.events) {
-      events += "- event " + std::to_string(e.id) + " [" + risk_level_name(e.level) + "]: " +
-                std::string(e.description.view()) + "\n";
+      events += "- event " + std::to_string(e.id) + " [" + risk_level_name(e.level) +
+                "]: " + std::string(e.description.view()) + "\n";
     }
     if (events.empty()) events = "none\n";
     events.pop_back();

@@ -30,6 +30,7 @@ std::string render_cerebellum_prompt(const DecisionContext& context, size_t opti
 std::string action_space_text();
 // One option as the Brain reads it: "Option 2: forward-left, 1.8 m, towards an opening |
 // risk: high (moving person) | ends 3.2 m closer to the next route point".
-std::string describe_option(const DecisionContext& context, size_t option, const hal::Mission& mission, size_t route_index);
+std::string describe_option(const DecisionContext& context, size_t option, const hal::Mission& mission,
+                            size_t route_index);
 
 }  // namespace ahead::planning

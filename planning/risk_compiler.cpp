@@ -82,7 +82,8 @@ void compile_path_risk(const PraHeads& h, const perception::CandidatePath& path,
     for (size_t j0 = 0; j0 < T; ++j0) {
       if (label[l0][j0] || h.U[l0][j0] < params.seed_at) continue;
       Region& r = regions[region_count++];
-      r = Region{static_cast<uint8_t>(l0), static_cast<uint8_t>(l0), static_cast<uint8_t>(j0), static_cast<uint8_t>(j0)};
+      r = Region{static_cast<uint8_t>(l0), static_cast<uint8_t>(l0), static_cast<uint8_t>(j0),
+                 static_cast<uint8_t>(j0)};
       size_t top = 0;
       stack[top++] = static_cast<uint8_t>(l0);
       stack[top++] = static_cast<uint8_t>(j0);
@@ -143,9 +144,8 @@ void compile_path_risk(const PraHeads& h, const perception::CandidatePath& path,
   std::sort(regions.begin(), regions.begin() + static_cast<long>(relevant), more_severe);
   const size_t kept = std::min(relevant, kMaxEventsPerPath);
   out.dropped_events = static_cast<uint16_t>(relevant - kept);
-  std::sort(regions.begin(), regions.begin() + static_cast<long>(kept), [](const Region& a, const Region& b) {
-    return a.t0 != b.t0 ? a.t0 < b.t0 : a.s0 < b.s0;
-  });
+  std::sort(regions.begin(), regions.begin() + static_cast<long>(kept),
+            [](const Region& a, const Region& b) { return a.t0 != b.t0 ? a.t0 < b.t0 : a.s0 < b.s0; });
   out.events.clear();
   for (size_t i = 0; i < kept; ++i) {
     const Region& r = regions[i];

@@ -19,14 +19,14 @@ enum class ObstacleSource : uint8_t { kStatic = 0, kMovable = 1, kDynamic = 2 };
 inline constexpr size_t kRiskLevels = 4;
 inline constexpr size_t kObstacleSources = 3;
 
-const char* risk_level_name(RiskLevel level);           // "none", "low", "medium", "high"
+const char* risk_level_name(RiskLevel level);             // "none", "low", "medium", "high"
 const char* obstacle_source_name(ObstacleSource source);  // "static", "movable", "dynamic"
 
 // The raw heads of a PRA (analytic or learned) for one path.
 struct PraHeads {
-  std::array<float, kRiskLevels> z_lvl{};        // level logits
-  std::array<float, kObstacleSources> z_obs{};   // obstacle-source logits
-  std::array<float, kKeypoints> u{};             // per-keypoint risk, aligned with the arrival time
+  std::array<float, kRiskLevels> z_lvl{};                     // level logits
+  std::array<float, kObstacleSources> z_obs{};                // obstacle-source logits
+  std::array<float, kKeypoints> u{};                          // per-keypoint risk, aligned with the arrival time
   std::array<std::array<float, kSogmSteps>, kKeypoints> U{};  // per keypoint and forecast step
   // Which source dominates each (keypoint, step) cell of U (for the event types).
   std::array<std::array<ObstacleSource, kSogmSteps>, kKeypoints> U_source{};
@@ -50,7 +50,7 @@ struct RiskEvent {
   float t_start_s = 0.0f, t_end_s = 0.0f;
   uint8_t s_start = 0, s_end = 0;  // keypoint indices, inclusive
   float s_start_m = 0.0f, s_end_m = 0.0f;
-  float peak = 0.0f;               // peak of U inside the event
+  float peak = 0.0f;  // peak of U inside the event
   rt::FixedString<111> description;
 };
 
@@ -63,8 +63,8 @@ struct PathRisk {
 };
 
 struct RiskSet {
-  int64_t stamp_ns = 0;          // forecast time
-  uint64_t frame_sequence = 0;   // the frame the paths came from
+  int64_t stamp_ns = 0;         // forecast time
+  uint64_t frame_sequence = 0;  // the frame the paths came from
   rt::FixedVector<PathRisk, kMaxPaths> paths;
 };
 

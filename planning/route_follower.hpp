@@ -11,10 +11,10 @@ namespace ahead::planning {
 struct RouteFollowerParams {
   double cruise_mps = 0.5;
   double max_angular_radps = 1.2;
-  double heading_gain = 2.0;          // yaw rate per rad of heading error
-  double turn_in_place_rad = 0.8;     // rotate without translating above this error
-  double waypoint_reached_m = 0.6;    // advance to the next sub-goal within this distance
-  double stop_distance_m = 0.4;       // STOP this close to the last sub-goal
+  double heading_gain = 2.0;        // yaw rate per rad of heading error
+  double turn_in_place_rad = 0.8;   // rotate without translating above this error
+  double waypoint_reached_m = 0.6;  // advance to the next sub-goal within this distance
+  double stop_distance_m = 0.4;     // STOP this close to the last sub-goal
 };
 
 class RouteFollower {

@@ -20,8 +20,8 @@ bool SafetyReflex::should_stop(const perception::Sogm& sogm, const perception::T
   if (command.linear_mps < params_.min_speed_mps) return false;
   constexpr auto n = static_cast<int32_t>(perception::Sogm::kN);
   const double people_r = params_.robot_radius_m + params_.person_radius_m;
-  const auto cells_per_person = static_cast<float>(kSogmCellM * kSogmCellM /
-                                                   (std::numbers::pi * params_.person_radius_m * params_.person_radius_m));
+  const auto cells_per_person = static_cast<float>(
+      kSogmCellM * kSogmCellM / (std::numbers::pi * params_.person_radius_m * params_.person_radius_m));
   // Tracked people, who may be walking into the robot: hold unless the robot can still
   // stop short of them. If it keeps the command one more reaction_s and then brakes at
   // brake_mps2, where is it while they keep their velocity, until it stands (plus the
@@ -31,8 +31,8 @@ bool SafetyReflex::should_stop(const perception::Sogm& sogm, const perception::T
   for (int i = 1; i <= 2 * params_.samples; ++i) {
     const double t = until_s * i / (2 * params_.samples);
     const double braking_s = std::clamp(t - params_.reaction_s, 0.0, brake_s);
-    const double travelled_m = v * std::min(t, params_.reaction_s) + v * braking_s -
-                               0.5 * params_.brake_mps2 * braking_s * braking_s;
+    const double travelled_m =
+        v * std::min(t, params_.reaction_s) + v * braking_s - 0.5 * params_.brake_mps2 * braking_s * braking_s;
     const double mid_yaw = pose.yaw_rad + 0.5 * command.angular_radps * std::min(t, params_.reaction_s + brake_s);
     const double x = pose.x_m + travelled_m * std::cos(mid_yaw), y = pose.y_m + travelled_m * std::sin(mid_yaw);
     const double ahead_s = t + static_cast<double>(sogm.stamp_ns - tracks.stamp_ns) * 1e-9;
@@ -81,7 +81,8 @@ bool SafetyReflex::near_contact(const perception::DepthScan& scan, const hal::Po
   const auto& near = scan.near_range_m();
   for (size_t b = 0; b < near.size(); ++b) {
     if (near[b] > relevant) continue;
-    const double a = seen_from.yaw_rad + static_cast<double>(b) * 2.0 * std::numbers::pi / static_cast<double>(near.size());
+    const double a =
+        seen_from.yaw_rad + static_cast<double>(b) * 2.0 * std::numbers::pi / static_cast<double>(near.size());
     const double qx = seen_from.x_m + near[b] * std::cos(a), qy = seen_from.y_m + near[b] * std::sin(a);
     const double now = std::hypot(qx - pose.x_m, qy - pose.y_m);
     for (int i = 1; i <= params_.samples; ++i) {

@@ -11,24 +11,24 @@
 #pragma once
 
 #include "hal/types.hpp"
-#include "perception/sogm.hpp"
 #include "perception/depth_scan.hpp"
 #include "perception/detector.hpp"
+#include "perception/sogm.hpp"
 #include "perception/types.hpp"
 
 namespace ahead::planning {
 
 struct ReflexParams {
   double horizon_s = 0.5;
-  int samples = 4;                 // positions checked along the swept path
+  int samples = 4;  // positions checked along the swept path
   double robot_radius_m = 0.1;
   double person_radius_m = 0.25;
-  double people_threshold = 0.5;   // expected share of a person inside the swept disc
-  double track_margin_m = 0.15;    // kept between the robot and a tracked person
-  double brake_mps2 = 1.0;         // the base's deceleration (BaseLimits::max_linear_accel_mps2)
-  double reaction_s = 0.05;        // the command runs this long before a hold takes effect (a tick)
-  double track_lag_s = 0.15;       // tracked positions are this old (a camera frame + filtering)
-  double min_speed_mps = 0.005;    // slower (turning in place) never sweeps into anyone
+  double people_threshold = 0.5;  // expected share of a person inside the swept disc
+  double track_margin_m = 0.15;   // kept between the robot and a tracked person
+  double brake_mps2 = 1.0;        // the base's deceleration (BaseLimits::max_linear_accel_mps2)
+  double reaction_s = 0.05;       // the command runs this long before a hold takes effect (a tick)
+  double track_lag_s = 0.15;      // tracked positions are this old (a camera frame + filtering)
+  double min_speed_mps = 0.005;   // slower (turning in place) never sweeps into anyone
   // near_contact: a bumper, not a planner — it only stops motion that touches a return
   // of the newest scan within the next few ticks (walls are the paths' business).
   double near_margin_m = 0.02;

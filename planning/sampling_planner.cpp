@@ -19,7 +19,8 @@ hal::VelocityCommand SamplingPlanner::plan(const hal::OdometrySample& odometry, 
   const double w_hi = std::min(limits_.max_angular_radps, w0 + limits_.max_angular_accel_radps2 * p.window_s);
   const double horizon = mode_ == PeopleCost::kAnticipatory ? p.anticipatory_horizon_s : p.horizon_s;
   const double start_goal = std::hypot(guide.x_m - pose.x_m, guide.y_m - pose.y_m);  // once per plan
-  const auto person_share = static_cast<float>(kSogmCellM * kSogmCellM / (std::numbers::pi * p.person_radius_m * p.person_radius_m));
+  const auto person_share =
+      static_cast<float>(kSogmCellM * kSogmCellM / (std::numbers::pi * p.person_radius_m * p.person_radius_m));
   const double footprint_m = p.robot_radius_m + p.person_radius_m, footprint_sq = footprint_m * footprint_m;
   const double sogm_age_s = static_cast<double>(odometry.stamp_ns - sogm.stamp_ns) * 1e-9;
 
@@ -52,11 +53,14 @@ hal::VelocityCommand SamplingPlanner::plan(const hal::OdometrySample& odometry, 
           }
           continue;
         }
-        const size_t step = std::min<size_t>(kSogmSteps - 1, static_cast<size_t>(std::max(0.0, std::round(ahead / kSogmStepS) - 1)));
+        const size_t step =
+            std::min<size_t>(kSogmSteps - 1, static_cast<size_t>(std::max(0.0, std::round(ahead / kSogmStepS) - 1)));
         float mass = 0.0f;
-        for (int32_t iy = perception::lattice_index(y - footprint_m); iy <= perception::lattice_index(y + footprint_m); ++iy) {
+        for (int32_t iy = perception::lattice_index(y - footprint_m); iy <= perception::lattice_index(y + footprint_m);
+             ++iy) {
           const double cy = perception::lattice_center_m(iy) - y;
-          for (int32_t ix = perception::lattice_index(x - footprint_m); ix <= perception::lattice_index(x + footprint_m); ++ix) {
+          for (int32_t ix = perception::lattice_index(x - footprint_m);
+               ix <= perception::lattice_index(x + footprint_m); ++ix) {
             const double cx = perception::lattice_center_m(ix) - x;
             if (cx * cx + cy * cy <= footprint_sq) mass += sogm.people_at_lattice(step, ix, iy);
           }
@@ -69,8 +73,8 @@ hal::VelocityCommand SamplingPlanner::plan(const hal::OdometrySample& odometry, 
       }
       if (collides) continue;
       const double progress = start_goal - std::hypot(guide.x_m - x, guide.y_m - y);
-      const double score = p.goal_weight * progress + p.clearance_weight * std::min(min_clearance, 0.5) + p.speed_weight * v -
-                           p.people_weight * (people_cost + forecast_cost);
+      const double score = p.goal_weight * progress + p.clearance_weight * std::min(min_clearance, 0.5) +
+                           p.speed_weight * v - p.people_weight * (people_cost + forecast_cost);
       if (score > best_score) {
         best_score = score;
         best.linear_mps = v;

@@ -21,20 +21,20 @@ namespace ahead::planning {
 enum class PeopleCost : uint8_t { kReactive, kAnticipatory };
 
 struct SamplingParams {
-  int linear_samples = 7;        // 0 .. max speed
-  int angular_samples = 15;      // -max .. +max yaw rate
-  double window_s = 0.5;         // reachable velocities within this at the accelerations
-  double horizon_s = 2.0;        // simulated ahead (reactive)
+  int linear_samples = 7;    // 0 .. max speed
+  int angular_samples = 15;  // -max .. +max yaw rate
+  double window_s = 0.5;     // reachable velocities within this at the accelerations
+  double horizon_s = 2.0;    // simulated ahead (reactive)
   double anticipatory_horizon_s = 3.0;
   double step_s = 0.1;
-  double goal_weight = 1.0;      // per metre of progress toward the guidance point
-  double clearance_weight = 0.3; // per metre of clearance (capped at 0.5 m)
-  double speed_weight = 0.2;     // per m/s
-  double people_weight = 6.0;    // per person-share (anticipatory) or per unit of proximity (reactive)
-  double inflation_m = 0.45;     // reactive: keep this much more than contact from people
+  double goal_weight = 1.0;       // per metre of progress toward the guidance point
+  double clearance_weight = 0.3;  // per metre of clearance (capped at 0.5 m)
+  double speed_weight = 0.2;      // per m/s
+  double people_weight = 6.0;     // per person-share (anticipatory) or per unit of proximity (reactive)
+  double inflation_m = 0.45;      // reactive: keep this much more than contact from people
   double robot_radius_m = 0.1;
   double person_radius_m = 0.25;
-  double min_clearance_m = 0.12; // closer to structure is a collision
+  double min_clearance_m = 0.12;  // closer to structure is a collision
   // Anticipatory: a sample that enters at least this expected share of a person within
   // this time is rejected like a collision with a person seen now.
   double forecast_collision_share = 0.2;

@@ -27,8 +27,7 @@ int64_t MonotonicClock::sleep_until_ns(int64_t deadline_ns) noexcept {
 
 int64_t SimulatedClock::sleep_until_ns(int64_t deadline_ns) noexcept {
   int64_t now = now_ns_.load(std::memory_order_relaxed);
-  while (now < deadline_ns &&
-         !now_ns_.compare_exchange_weak(now, deadline_ns, std::memory_order_acq_rel)) {
+  while (now < deadline_ns && !now_ns_.compare_exchange_weak(now, deadline_ns, std::memory_order_acq_rel)) {
   }
   return now_ns_.load(std::memory_order_acquire);
 }

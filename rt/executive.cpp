@@ -46,7 +46,8 @@ bool Executive::step() noexcept {
     tick_ += skipped;
     cycle_slips_ += skipped;
     release += static_cast<int64_t>(skipped) * period;
-    if (config_.log) config_.log->push(LogLevel::kWarn, release, "cycle slip: the last tick ran late, {} releases skipped", skipped);
+    if (config_.log)
+      config_.log->push(LogLevel::kWarn, release, "cycle slip: the last tick ran late, {} releases skipped", skipped);
   }
   const int64_t wake = clock_.sleep_until_ns(release);
   wakeup_latency_.record(wake - release);

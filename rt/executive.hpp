@@ -44,7 +44,7 @@ class Stage {
  public:
   virtual ~Stage() = default;
   virtual void run(const TickInfo& tick) noexcept = 0;  // compute into a private result
-  virtual void commit() noexcept {}                      // within budget: publish it
+  virtual void commit() noexcept {}                     // within budget: publish it
   virtual void on_overrun(OverrunPolicy policy) noexcept { (void)policy; }
 };
 
@@ -54,13 +54,13 @@ struct StageSpec {
   uint32_t divisor = 1;        // rate group: every divisor-th tick ...
   uint32_t phase = 0;          // ... on ticks where tick % divisor == phase
   OverrunPolicy overrun = OverrunPolicy::kDropResult;
-  bool grouped = false;        // counted in group_compute() (e.g. the perception stages)
+  bool grouped = false;  // counted in group_compute() (e.g. the perception stages)
 };
 
 struct StageStats {
   uint64_t runs = 0;
-  uint64_t misses = 0;        // runs past the budget (schedule clock)
-  RunningStats time_ns;       // stage time on the measuring clock
+  uint64_t misses = 0;   // runs past the budget (schedule clock)
+  RunningStats time_ns;  // stage time on the measuring clock
   LatencyHistogram time_hist;
 };
 

@@ -11,10 +11,10 @@ namespace ahead::rt {
 
 class LatencyHistogram {
  public:
-  static constexpr int64_t kUnitNs = 1'000;      // bottom resolution: 1 us
-  static constexpr int kLinearBuckets = 64;      // [0, 64) us, 1 us each
-  static constexpr int kSubBuckets = 32;         // per octave above
-  static constexpr int kOctaves = 14;            // 2^6 .. 2^20 us
+  static constexpr int64_t kUnitNs = 1'000;  // bottom resolution: 1 us
+  static constexpr int kLinearBuckets = 64;  // [0, 64) us, 1 us each
+  static constexpr int kSubBuckets = 32;     // per octave above
+  static constexpr int kOctaves = 14;        // 2^6 .. 2^20 us
   static constexpr int kBuckets = kLinearBuckets + kOctaves * kSubBuckets;
   static constexpr int64_t kMaxTrackedNs = (int64_t{1} << 20) * kUnitNs;
 

@@ -51,17 +51,16 @@ class SpscRing {
 
   // Either side; approximate while the other side runs.
   size_t size() const noexcept {
-    return static_cast<size_t>(head_.load(std::memory_order_acquire) -
-                               tail_.load(std::memory_order_acquire));
+    return static_cast<size_t>(head_.load(std::memory_order_acquire) - tail_.load(std::memory_order_acquire));
   }
   uint64_t dropped() const noexcept { return dropped_.load(std::memory_order_relaxed); }
 
  private:
   alignas(kCacheLineBytes) std::atomic<uint64_t> head_{0};  // next slot to write
-  uint64_t cached_tail_ = 0;                                 // producer's view of tail_
+  uint64_t cached_tail_ = 0;                                // producer's view of tail_
   std::atomic<uint64_t> dropped_{0};
   alignas(kCacheLineBytes) std::atomic<uint64_t> tail_{0};  // next slot to read
-  uint64_t cached_head_ = 0;                                 // consumer's view of head_
+  uint64_t cached_head_ = 0;                                // consumer's view of head_
   alignas(kCacheLineBytes) std::array<T, Capacity> slots_{};
 };
 

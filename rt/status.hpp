@@ -15,7 +15,7 @@ enum class StatusCode : uint8_t {
   kCapacity,         // a fixed capacity was exceeded
   kIoError,          // the OS or a device refused (errno in detail)
   kTimeout,
-  kDataError,        // malformed input (file, frame, answer)
+  kDataError,  // malformed input (file, frame, answer)
 };
 
 class [[nodiscard]] Status {

@@ -22,8 +22,7 @@ class TripleBuffer {
   // Writer side: fill write_buffer() in place, then publish() it.
   T& write_buffer() noexcept { return buffers_[back_]; }
   void publish() noexcept {
-    const uint8_t old_middle =
-        middle_.exchange(static_cast<uint8_t>(back_ | kNewData), std::memory_order_acq_rel);
+    const uint8_t old_middle = middle_.exchange(static_cast<uint8_t>(back_ | kNewData), std::memory_order_acq_rel);
     back_ = old_middle & kIndexMask;
     publish_count_.store(publish_count_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
   }

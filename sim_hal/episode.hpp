@@ -14,8 +14,8 @@
 namespace ahead::sim {
 
 struct Episode {
-  std::string id;           // "builtin:corridor_oncoming", "ha-r2r-de:5593_0", ...
-  std::string scan;         // Matterport3D scan id, or the scenario name
+  std::string id;    // "builtin:corridor_oncoming", "ha-r2r-de:5593_0", ...
+  std::string scan;  // Matterport3D scan id, or the scenario name
   std::string instruction;
   hal::Pose2D start;
   Point2 goal_m;

@@ -20,21 +20,21 @@ struct MetricsParams {
   double step_equivalent_s = 0.25;  // one HA-VLN action (0.25 m or 15 deg) per 0.25 s
   double intimate_zone_m = 0.45;
   double personal_zone_m = 1.2;
-  double wait_speed_mps = 0.05;     // slower than this (and not turning) counts as waiting
+  double wait_speed_mps = 0.05;  // slower than this (and not turning) counts as waiting
   double wait_yaw_rate_radps = 0.1;
 };
 
 struct EpisodeMetrics {
-  double NE_m = 0.0;               // final straight-line distance to the goal
-  int collisions = 0;              // all obstacles (HA-VLN's official count)
+  double NE_m = 0.0;   // final straight-line distance to the goal
+  int collisions = 0;  // all obstacles (HA-VLN's official count)
   int collisions_human = 0;
   int collisions_wall = 0;
-  int contacts_human = 0;          // windows with a person touching the robot, whoever moved
-  bool stopped = false;            // the agent called STOP
+  int contacts_human = 0;  // windows with a person touching the robot, whoever moved
+  bool stopped = false;    // the agent called STOP
   bool timed_out = false;
-  bool success = false;            // stopped within success distance and collisions == 0
-  bool success_h = false;          // ... and collisions_human == 0
-  double steps = 0.0;              // HA-VLN step-equivalents (time / 0.25 s)
+  bool success = false;    // stopped within success distance and collisions == 0
+  bool success_h = false;  // ... and collisions_human == 0
+  double steps = 0.0;      // HA-VLN step-equivalents (time / 0.25 s)
   double time_s = 0.0;
   double path_length_m = 0.0;
   double shortest_path_m = 0.0;

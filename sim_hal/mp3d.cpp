@@ -40,7 +40,9 @@ bool contains_any(const std::string& text, std::initializer_list<const char*> wo
 }
 
 // Matterport heading (from +y, positive toward +x) to REP-103 yaw (from +x, CCW).
-double mp3d_heading_to_yaw(double heading_rad) { return std::remainder(std::numbers::pi / 2 - heading_rad, 2 * std::numbers::pi); }
+double mp3d_heading_to_yaw(double heading_rad) {
+  return std::remainder(std::numbers::pi / 2 - heading_rad, 2 * std::numbers::pi);
+}
 
 }  // namespace
 
@@ -50,9 +52,26 @@ ActivityMotion activity_motion(const std::string& description) {
   const size_t colon = text.find(':');
   if (colon != std::string::npos) text = text.substr(colon + 1);  // drop the region
   ActivityMotion m;
-  if (contains_any(text, {"walk", "running", "run ", "pacing", "danc", "vacuum", "jog", "rush", "entering or exiting",
-                          "exploring", "searching", "mopping", "sweeping", "chasing", "carrying", "workout", "exercis",
-                          "cleaning", "greeting a pet", "looking around"})) {
+  if (contains_any(text, {"walk",
+                          "running",
+                          "run ",
+                          "pacing",
+                          "danc",
+                          "vacuum",
+                          "jog",
+                          "rush",
+                          "entering or exiting",
+                          "exploring",
+                          "searching",
+                          "mopping",
+                          "sweeping",
+                          "chasing",
+                          "carrying",
+                          "workout",
+                          "exercis",
+                          "cleaning",
+                          "greeting a pet",
+                          "looking around"})) {
     m.behavior = PersonBehavior::kPatrol;
     if (contains_any(text, {"running", "rush", "quickly", "jog"})) m.speed_factor = 1.4;
     if (contains_any(text, {"pacing", "vacuum", "cleaning", "mopping", "sweeping", "exploring", "searching"})) {
@@ -255,7 +274,8 @@ const Mp3dDataset::Layer& Mp3dDataset::layer(const ScanGraph& graph, int layer_i
   const double pad = params_.disc_radius_m + 0.5;
   auto map = std::make_shared<WorldMap>();
   map->begin(lo - Point2{pad, pad}, hi + Point2{pad, pad}, params_.resolution_m);
-  for (int vp : layer.viewpoints) map->add_free_disc(graph.viewpoints[static_cast<size_t>(vp)].position_m, params_.disc_radius_m);
+  for (int vp : layer.viewpoints)
+    map->add_free_disc(graph.viewpoints[static_cast<size_t>(vp)].position_m, params_.disc_radius_m);
 
   const size_t n = layer.viewpoints.size();
   std::vector<std::vector<std::pair<int, double>>> adjacency(n);
@@ -306,7 +326,8 @@ double Mp3dDataset::graph_distance_m(const Layer& layer, int from_vp, int to_vp)
   // Follow next hops from -> to along the layer graph.
   const WalkGraph& walk = *layer.graph;
   const auto node = [&](int vp) {
-    return static_cast<size_t>(std::find(layer.viewpoints.begin(), layer.viewpoints.end(), vp) - layer.viewpoints.begin());
+    return static_cast<size_t>(std::find(layer.viewpoints.begin(), layer.viewpoints.end(), vp) -
+                               layer.viewpoints.begin());
   };
   size_t u = node(from_vp);
   const size_t target = node(to_vp);
@@ -354,7 +375,8 @@ BuildOutcome Mp3dDataset::build_episode(const EpisodeRecord& record, const std::
   e.instruction = record.instructions.front();
   const Point2 start = graph->viewpoints[static_cast<size_t>(path.front())].position_m;
   e.start = {start.x_m, start.y_m, mp3d_heading_to_yaw(record.heading_rad)};
-  for (size_t i = 1; i < path.size(); ++i) e.route.push_back(graph->viewpoints[static_cast<size_t>(path[i])].position_m);
+  for (size_t i = 1; i < path.size(); ++i)
+    e.route.push_back(graph->viewpoints[static_cast<size_t>(path[i])].position_m);
   e.goal_m = e.route.back();
   e.shortest_path_m = graph_distance_m(world, path.front(), path.back());
   if (e.shortest_path_m < 0) e.shortest_path_m = record.distance_m;
@@ -367,7 +389,8 @@ BuildOutcome Mp3dDataset::build_episode(const EpisodeRecord& record, const std::
   if (auto it = humans_.find(record.scan); it != humans_.end()) {
     for (const AnnotatedHuman& h : it->second) {
       const auto vp_it = graph->index.find(h.viewpoint);
-      if (vp_it == graph->index.end() || graph->viewpoints[static_cast<size_t>(vp_it->second)].layer != layer_id) continue;
+      if (vp_it == graph->index.end() || graph->viewpoints[static_cast<size_t>(vp_it->second)].layer != layer_id)
+        continue;
       const Point2 anchor = graph->viewpoints[static_cast<size_t>(vp_it->second)].position_m;
       const ActivityMotion motion = activity_motion(h.description);
       const double yaw = std::numbers::pi / 2 - h.heading_deg * std::numbers::pi / 180.0;

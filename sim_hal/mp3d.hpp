@@ -23,11 +23,12 @@ namespace ahead::sim {
 
 struct Mp3dWorldParams {
   double resolution_m = 0.05;
-  double disc_radius_m = 1.0;       // free disc around each viewpoint
-  double corridor_width_m = 1.0;    // free corridor along each navigable edge
-  double layer_gap_m = 0.5;         // floor-height jump that separates two floors
+  double disc_radius_m = 1.0;     // free disc around each viewpoint
+  double corridor_width_m = 1.0;  // free corridor along each navigable edge
+  double layer_gap_m = 0.5;       // floor-height jump that separates two floors
   double ceiling_height_m = 2.5;
-  double crowd_density_per_m2 = 0.02;  // background walkers per m^2 of free space (~10 people per episode with the annotated ones)
+  double crowd_density_per_m2 =
+      0.02;  // background walkers per m^2 of free space (~10 people per episode with the annotated ones)
 };
 
 enum class EpisodeFormat { kHaR2rDe, kR2r };
@@ -40,7 +41,7 @@ struct EpisodeRecord {
   std::vector<std::string> path;  // viewpoint ids
   double heading_rad = 0.0;       // Matterport convention: from +y, positive toward +x
   std::vector<std::string> instructions;
-  double distance_m = -1.0;       // path length from the file (absent in R2R test)
+  double distance_m = -1.0;  // path length from the file (absent in R2R test)
 };
 
 // Reads a whole episode file; false with a one-line error naming the file otherwise.
@@ -79,7 +80,8 @@ class Mp3dDataset {
   // Loads (and caches) a scan's connectivity graph.
   [[nodiscard]] bool scan_graph(const std::string& scan, const ScanGraph*& out, std::string& error);
   // Builds the episode of one record (instruction 0). kExcluded: message says why.
-  BuildOutcome build_episode(const EpisodeRecord& record, const std::string& source, Episode& out, std::string& message);
+  BuildOutcome build_episode(const EpisodeRecord& record, const std::string& source, Episode& out,
+                             std::string& message);
 
   const std::string& data_dir() const { return data_dir_; }
   std::string connectivity_path(const std::string& scan) const;

@@ -92,8 +92,8 @@ Point2 Crowd::current_target(size_t i, double time_s, bool& walking) noexcept {
   switch (spec.behavior) {
     case PersonBehavior::kStanding:
       walking = false;
-      return a.anchor_m + params_.idle_sway_m * Point2{std::sin(0.6 * time_s + a.sway_phase),
-                                                     std::cos(0.4 * time_s + a.sway_phase)};
+      return a.anchor_m +
+             params_.idle_sway_m * Point2{std::sin(0.6 * time_s + a.sway_phase), std::cos(0.4 * time_s + a.sway_phase)};
     case PersonBehavior::kPatrol:
       if (spec.waypoints.empty()) {
         walking = false;
@@ -106,8 +106,7 @@ Point2 Crowd::current_target(size_t i, double time_s, bool& walking) noexcept {
         return a.finished && !spec.waypoints.empty() ? spec.waypoints.back() : spec.start_m;
       }
       return spec.waypoints[a.waypoint];
-    case PersonBehavior::kWalker:
-      return a.goal_m;
+    case PersonBehavior::kWalker: return a.goal_m;
   }
   return states_[i].position_m;
 }
@@ -118,8 +117,7 @@ void Crowd::advance_target(size_t i, double time_s) noexcept {
   a.best_goal_distance_m = 1e9;
   a.last_progress_time_s = time_s;
   switch (spec.behavior) {
-    case PersonBehavior::kStanding:
-      break;
+    case PersonBehavior::kStanding: break;
     case PersonBehavior::kPatrol: {
       const size_t n = spec.waypoints.size();
       if (n < 2) break;
@@ -197,7 +195,8 @@ void Crowd::step(double dt_s, double time_s, const Point2& robot_position_m, dou
     // (the sidestep breaks the symmetry of a head-on meeting).
     const Point2 from_robot = s.position_m - robot_position_m;
     const double robot_gap = norm(from_robot) - s.radius_m - robot_radius_m;
-    if (p.see_robot || robot_gap < kFeltContactM) repel(robot_position_m, robot_radius_m, p.person_strength_mps2, p.person_range_m);
+    if (p.see_robot || robot_gap < kFeltContactM)
+      repel(robot_position_m, robot_radius_m, p.person_strength_mps2, p.person_range_m);
     if (robot_gap < kFeltContactM && dot(heading, from_robot) < 0.0) {
       force += p.person_strength_mps2 * Point2{heading.y_m, -heading.x_m};
     }
@@ -227,8 +226,7 @@ void Crowd::step(double dt_s, double time_s, const Point2& robot_position_m, dou
     // into it slides around it (where the walls leave room), like along a wall.
     const double contact = s.radius_m + robot_radius_m;
     const double robot_distance_next = norm(next - robot_position_m);
-    s.blocked_by_robot =
-        robot_distance_next < contact && robot_distance_next < norm(s.position_m - robot_position_m);
+    s.blocked_by_robot = robot_distance_next < contact && robot_distance_next < norm(s.position_m - robot_position_m);
     if (s.blocked_by_robot) {
       const Point2 away = s.position_m - robot_position_m;
       const Point2 normal = norm(away) > 1e-9 ? normalized(away) : Point2{1.0, 0.0};

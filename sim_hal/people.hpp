@@ -75,14 +75,14 @@ struct CrowdParams {
   double speed_std_mps = 0.2;
   double speed_min_mps = 0.5;
   double speed_max_mps = 1.8;
-  bool see_robot = false;       // people avoid the robot (social force) when true
-  double relaxation_s = 0.5;    // tau: time to reach the desired velocity
+  bool see_robot = false;     // people avoid the robot (social force) when true
+  double relaxation_s = 0.5;  // tau: time to reach the desired velocity
   double person_strength_mps2 = 2.1;
   double person_range_m = 0.3;
-  double anisotropy = 0.35;     // lambda: weight of interactions behind a person
+  double anisotropy = 0.35;  // lambda: weight of interactions behind a person
   double wall_strength_mps2 = 6.0;
   double wall_range_m = 0.1;
-  double idle_sway_m = 0.08;    // amplitude of a standing person's idle motion
+  double idle_sway_m = 0.08;  // amplitude of a standing person's idle motion
   double waypoint_reached_m = 0.3;
   double stuck_timeout_s = 6.0;  // a walker with no progress this long picks a new goal
 };
@@ -90,8 +90,8 @@ struct CrowdParams {
 class Crowd {
  public:
   // Set-up (allocates). graph may be null when no spec uses graph goals.
-  void configure(const CrowdParams& params, const WorldMap& map, const WalkGraph* graph,
-                 std::vector<Region> regions, const std::vector<PersonSpec>& specs, uint64_t seed);
+  void configure(const CrowdParams& params, const WorldMap& map, const WalkGraph* graph, std::vector<Region> regions,
+                 const std::vector<PersonSpec>& specs, uint64_t seed);
   // Advances everyone by dt_s (allocation-free).
   void step(double dt_s, double time_s, const Point2& robot_position_m, double robot_radius_m) noexcept;
 
@@ -102,16 +102,16 @@ class Crowd {
  private:
   struct Agent {
     double preferred_speed_mps = 1.2;
-    size_t waypoint = 0;       // index into the spec's waypoints / the current walker path
-    int direction = 1;         // patrol direction through the waypoints
-    uint16_t node = 0;         // walker: node just left or reached
-    uint16_t goal_node = 0;    // walker: goal node
+    size_t waypoint = 0;     // index into the spec's waypoints / the current walker path
+    int direction = 1;       // patrol direction through the waypoints
+    uint16_t node = 0;       // walker: node just left or reached
+    uint16_t goal_node = 0;  // walker: goal node
     Point2 goal_m;
     Point2 anchor_m;
     double sway_phase = 0.0;
     double last_progress_time_s = 0.0;
     double best_goal_distance_m = 1e9;
-    bool finished = false;     // scripted, not looping, last waypoint reached
+    bool finished = false;  // scripted, not looping, last waypoint reached
     rt::Rng rng;
   };
   Point2 current_target(size_t i, double time_s, bool& walking) noexcept;

@@ -8,7 +8,7 @@ namespace ahead::sim {
 
 cv::Vec3b person_color(uint16_t id) {
   // Saturated warm colours, distinct from the grey walls and the brown floor.
-  static const cv::Vec3b palette[] = {{40, 40, 220}, {40, 160, 240}, {200, 40, 200}, {40, 200, 60},
+  static const cv::Vec3b palette[] = {{40, 40, 220},  {40, 160, 240}, {200, 40, 200}, {40, 200, 60},
                                       {220, 120, 40}, {120, 40, 220}, {40, 220, 200}, {160, 60, 120}};
   return palette[id % (sizeof(palette) / sizeof(palette[0]))];
 }

@@ -16,8 +16,8 @@
 namespace ahead::sim {
 
 struct DepthNoise {
-  double stddev_per_m = 0.0;   // Gaussian noise sigma = stddev_per_m * depth
-  double dropout_prob = 0.0;   // a pixel reads 0 (no return) with this probability
+  double stddev_per_m = 0.0;  // Gaussian noise sigma = stddev_per_m * depth
+  double dropout_prob = 0.0;  // a pixel reads 0 (no return) with this probability
 };
 
 // What the renderer hit at a pixel (for ground-truth tests and benches).
@@ -26,16 +26,16 @@ enum class Surface : uint8_t { kNone, kWall, kFloor, kCeiling, kPerson };
 class PanoramaRenderer {
  public:
   void configure(const hal::CameraSpec& camera, const DepthNoise& noise = {});
-  void render(const WorldMap& map, std::span<const PersonState> people, const hal::Pose2D& pose, hal::PanoramaFrame& frame,
-              rt::Rng& rng) noexcept;
+  void render(const WorldMap& map, std::span<const PersonState> people, const hal::Pose2D& pose,
+              hal::PanoramaFrame& frame, rt::Rng& rng) noexcept;
   const hal::CameraSpec& camera() const { return camera_; }
 
  private:
   hal::CameraSpec camera_;
   DepthNoise noise_;
-  std::vector<double> column_offset_rad_;     // azimuth of column c relative to the view axis
-  std::vector<double> column_depth_scale_;    // z-depth = horizontal range * scale
-  std::vector<double> pixel_tan_elevation_;   // [c * height + r]
+  std::vector<double> column_offset_rad_;    // azimuth of column c relative to the view axis
+  std::vector<double> column_depth_scale_;   // z-depth = horizontal range * scale
+  std::vector<double> pixel_tan_elevation_;  // [c * height + r]
 };
 
 // Colours of the flat shading (BGR), exposed for tests of what was hit.

@@ -97,14 +97,16 @@ struct Builder {
   }
 };
 
-// Paper Figure 1: a 0.65 m corridor (too narrow for a person and the robot side by side) between two rooms; a pedestrian comes the other way
-// and will be inside the corridor when the robot reaches it. Right behaviour: wait at
+// Paper Figure 1: a 0.65 m corridor (too narrow for a person and the robot side by side) between two rooms; a
+// pedestrian comes the other way and will be inside the corridor when the robot reaches it. Right behaviour: wait at
 // the entrance (beside the pedestrian's exit line), then pass.
 Episode corridor_oncoming() {
   return Builder("corridor_oncoming",
                  "Go through the narrow corridor ahead into the far room and stop in its middle. "
                  "Someone may be coming the other way.")
-      .room(0, -2.5, 4, 2.5).room(4, -0.325, 10, 0.325).room(10, -2.5, 14, 2.5)
+      .room(0, -2.5, 4, 2.5)
+      .room(4, -0.325, 10, 0.325)
+      .room(10, -2.5, 14, 2.5)
       .start(2.5, -1.0, std::atan2(1.0, 1.5))
       .route({Point2{4.0, 0.0}, Point2{10.0, 0.0}, Point2{12.5, 0.0}})
       .scripted({Point2{13.0, 1.5}, Point2{10.0, 0.0}, Point2{4.0, 0.0}, Point2{1.0, 1.5}}, 0.0, 1.2, false,
@@ -114,7 +116,9 @@ Episode corridor_oncoming() {
 
 Episode empty_corridor() {
   return Builder("empty_corridor", "Go through the corridor ahead into the far room and stop in its middle.")
-      .room(0, -2.5, 4, 2.5).room(4, -0.325, 10, 0.325).room(10, -2.5, 14, 2.5)
+      .room(0, -2.5, 4, 2.5)
+      .room(4, -0.325, 10, 0.325)
+      .room(10, -2.5, 14, 2.5)
       .start(2.5, -1.0, std::atan2(1.0, 1.5))
       .route({Point2{4.0, 0.0}, Point2{10.0, 0.0}, Point2{12.5, 0.0}})
       .build();
@@ -122,15 +126,20 @@ Episode empty_corridor() {
 
 // Two rooms joined by a 0.9 m door; three people come through it toward the robot.
 Episode doorway() {
-  return Builder("doorway", "Walk through the door into the next room and stop near its far side. "
-                            "People are coming through the door.")
-      .room(0, -3, 5, 3).room(5, -0.45, 5.2, 0.45).room(5.2, -3, 10, 3)
+  return Builder("doorway",
+                 "Walk through the door into the next room and stop near its far side. "
+                 "People are coming through the door.")
+      .room(0, -3, 5, 3)
+      .room(5, -0.45, 5.2, 0.45)
+      .room(5.2, -3, 10, 3)
       .start(1.5, -1.0, 0.3)
       .route({Point2{5.1, 0.0}, Point2{8.5, 0.5}})
-      .scripted({Point2{8.5, 1.5}, Point2{5.6, 0.0}, Point2{4.6, 0.0}, Point2{2.0, 2.2}}, 0.0, 1.1, false, "person through door")
+      .scripted({Point2{8.5, 1.5}, Point2{5.6, 0.0}, Point2{4.6, 0.0}, Point2{2.0, 2.2}}, 0.0, 1.1, false,
+                "person through door")
       .scripted({Point2{9.0, -1.5}, Point2{5.6, 0.0}, Point2{4.6, 0.0}, Point2{2.5, -2.5}}, 3.0, 1.2, false,
                 "person through door")
-      .scripted({Point2{8.0, 2.5}, Point2{5.6, 0.0}, Point2{4.6, 0.0}, Point2{1.0, 2.5}}, 6.0, 1.0, false, "person through door")
+      .scripted({Point2{8.0, 2.5}, Point2{5.6, 0.0}, Point2{4.6, 0.0}, Point2{1.0, 2.5}}, 6.0, 1.0, false,
+                "person through door")
       .build();
 }
 
@@ -149,7 +158,8 @@ Episode crossing_flow() {
 
 // A slow walker ahead in a 2 m corridor, same direction.
 Episode overtaking() {
-  return Builder("overtaking", "Follow the corridor to its far end and stop there; pass the slow walker ahead politely.")
+  return Builder("overtaking",
+                 "Follow the corridor to its far end and stop there; pass the slow walker ahead politely.")
       .room(0, -1, 16, 1)
       .start(1.0, 0.0, 0.0)
       .route({Point2{15.0, 0.0}})
@@ -159,12 +169,15 @@ Episode overtaking() {
 
 // A group of four standing on the straight line to the goal in a lobby.
 Episode standing_group() {
-  return Builder("standing_group", "Cross the lobby to the far side and stop; go around the group chatting in the middle.")
+  return Builder("standing_group",
+                 "Cross the lobby to the far side and stop; go around the group chatting in the middle.")
       .room(0, -4, 10, 4)
       .start(1.0, 0.0, 0.0)
       .route({Point2{9.0, 0.0}})
-      .standing(5.0, 0.05, "group member").standing(4.6, 0.5, "group member")
-      .standing(4.6, -0.45, "group member").standing(5.4, 0.55, "group member")
+      .standing(5.0, 0.05, "group member")
+      .standing(4.6, 0.5, "group member")
+      .standing(4.6, -0.45, "group member")
+      .standing(5.4, 0.55, "group member")
       .build();
 }
 
@@ -191,11 +204,14 @@ Episode dense_lobby() {
 }
 
 const std::map<std::string, std::function<Episode()>>& factories() {
-  static const std::map<std::string, std::function<Episode()>> f = {
-      {"corridor_oncoming", corridor_oncoming}, {"doorway", doorway},
-      {"crossing_flow", crossing_flow},         {"overtaking", overtaking},
-      {"standing_group", standing_group},       {"circle_crossing", circle_crossing},
-      {"dense_lobby", dense_lobby},             {"empty_corridor", empty_corridor}};
+  static const std::map<std::string, std::function<Episode()>> f = {{"corridor_oncoming", corridor_oncoming},
+                                                                    {"doorway", doorway},
+                                                                    {"crossing_flow", crossing_flow},
+                                                                    {"overtaking", overtaking},
+                                                                    {"standing_group", standing_group},
+                                                                    {"circle_crossing", circle_crossing},
+                                                                    {"dense_lobby", dense_lobby},
+                                                                    {"empty_corridor", empty_corridor}};
   return f;
 }
 

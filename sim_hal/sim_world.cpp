@@ -68,7 +68,8 @@ rt::Status SimWorld::configure(const SimConfig& config, const Episode& episode, 
   rt::Rng setup_rng(rt::derive_seed(seed, 1));
   std::vector<PersonSpec> specs = episode_.people;
   add_background_crowd(specs, setup_rng);
-  crowd_.configure(config.crowd, *episode_.map, episode_.graph.get(), episode_.regions, specs, rt::derive_seed(seed, 2));
+  crowd_.configure(config.crowd, *episode_.map, episode_.graph.get(), episode_.regions, specs,
+                   rt::derive_seed(seed, 2));
   plant_.configure(config.base, episode.start);
   renderer_.configure(config.camera, config.depth_noise);
   noise_rng_.reseed(rt::derive_seed(seed, 3));
@@ -81,12 +82,14 @@ rt::Status SimWorld::configure(const SimConfig& config, const Episode& episode, 
     for (const Point2& w : episode.route) mission_.route.push_back({w.x_m, w.y_m});
   }
 
-  const size_t max_steps = static_cast<size_t>(config.episode_limit_s * 1e9 / static_cast<double>(config.period_ns)) + 8;
+  const size_t max_steps =
+      static_cast<size_t>(config.episode_limit_s * 1e9 / static_cast<double>(config.period_ns)) + 8;
   trace_ = EpisodeTrace{};
   trace_.robot.reserve(max_steps);
   trace_.collisions.reserve(max_steps);
   trace_.people.assign(specs.size(), {});
-  for (auto& trail : trace_.people) trail.reserve(static_cast<size_t>(config.episode_limit_s / config.trail_sample_s) + 8);
+  for (auto& trail : trace_.people)
+    trail.reserve(static_cast<size_t>(config.episode_limit_s / config.trail_sample_s) + 8);
   trace_.robot.push_back(plant_.pose());
   next_trail_sample_s_ = 0.0;
   return rt::Status::ok();

@@ -23,16 +23,16 @@
 namespace ahead::sim {
 
 struct SimConfig {
-  int64_t period_ns = 50'000'000;         // lockstep step = control period (20 Hz)
-  int64_t camera_period_ns = 100'000'000; // a new panorama every 100 ms (10 Hz)
-  double episode_limit_s = 125.0;         // 500 HA-VLN steps of 0.25 s
+  int64_t period_ns = 50'000'000;          // lockstep step = control period (20 Hz)
+  int64_t camera_period_ns = 100'000'000;  // a new panorama every 100 ms (10 Hz)
+  double episode_limit_s = 125.0;          // 500 HA-VLN steps of 0.25 s
   hal::CameraSpec camera;
   DepthNoise depth_noise;
   hal::BaseLimits base;
   CrowdParams crowd;
   MetricsParams metrics;
-  bool route_hint = true;                 // agents get the route through the Mission
-  double trail_sample_s = 0.5;            // people trails in the trace
+  bool route_hint = true;       // agents get the route through the Mission
+  double trail_sample_s = 0.5;  // people trails in the trace
 };
 
 // What happened, for pictures and debugging (reserved at configure, filled per step).
@@ -41,9 +41,9 @@ struct EpisodeTrace {
     Point2 position_m;
     bool human = false;
   };
-  std::vector<hal::Pose2D> robot;             // one per step
-  std::vector<std::vector<Point2>> people;    // per person, sampled every trail_sample_s
-  std::vector<Collision> collisions;          // one per blocked step
+  std::vector<hal::Pose2D> robot;           // one per step
+  std::vector<std::vector<Point2>> people;  // per person, sampled every trail_sample_s
+  std::vector<Collision> collisions;        // one per blocked step
 };
 
 class SimWorld final : public hal::Sensors, public hal::Base, public hal::MissionSource {

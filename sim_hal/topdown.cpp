@@ -15,7 +15,8 @@ struct Canvas {
   Point2 origin_m;
   double scale = 40.0;  // px per m
   cv::Point px(const Point2& p) const {
-    return {static_cast<int>((p.x_m - origin_m.x_m) * scale), image.rows - 1 - static_cast<int>((p.y_m - origin_m.y_m) * scale)};
+    return {static_cast<int>((p.x_m - origin_m.x_m) * scale),
+            image.rows - 1 - static_cast<int>((p.y_m - origin_m.y_m) * scale)};
   }
 };
 
@@ -36,7 +37,7 @@ Canvas base_canvas(const WorldMap& map, const TopdownStyle& style) {
 }
 
 cv::Scalar trail_color(size_t i) {
-  static const cv::Scalar palette[] = {{40, 40, 220}, {40, 140, 240}, {200, 40, 200}, {40, 170, 60},
+  static const cv::Scalar palette[] = {{40, 40, 220},  {40, 140, 240}, {200, 40, 200}, {40, 170, 60},
                                        {220, 120, 40}, {120, 40, 220}, {30, 180, 180}, {160, 60, 120}};
   return palette[i % 8];
 }
@@ -70,7 +71,8 @@ bool write_episode_png(const std::string& path, const SimWorld& world, const std
   draw_static(c, world, style);
   for (size_t i = 0; i < trace.people.size(); ++i) {
     const auto& trail = trace.people[i];
-    for (size_t k = 1; k < trail.size(); ++k) cv::line(c.image, c.px(trail[k - 1]), c.px(trail[k]), trail_color(i), 1, cv::LINE_AA);
+    for (size_t k = 1; k < trail.size(); ++k)
+      cv::line(c.image, c.px(trail[k - 1]), c.px(trail[k]), trail_color(i), 1, cv::LINE_AA);
   }
   for (const PersonState& p : world.people()) {
     cv::circle(c.image, c.px(p.position_m), std::max(2, static_cast<int>(p.radius_m * c.scale)), trail_color(p.id), -1,
@@ -82,8 +84,9 @@ bool write_episode_png(const std::string& path, const SimWorld& world, const std
                    cv::MARKER_TILTED_CROSS, 10, 2);
   }
   const hal::Pose2D end = world.robot_pose();
-  cv::circle(c.image, c.px(Point2{end.x_m, end.y_m}), std::max(3, static_cast<int>(world.config().base.radius_m * c.scale)),
-             cv::Scalar(200, 80, 0), -1, cv::LINE_AA);
+  cv::circle(c.image, c.px(Point2{end.x_m, end.y_m}),
+             std::max(3, static_cast<int>(world.config().base.radius_m * c.scale)), cv::Scalar(200, 80, 0), -1,
+             cv::LINE_AA);
   cv::putText(c.image, title, cv::Point(8, 20), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
   try {
     if (!cv::imwrite(path, c.image)) {
@@ -108,7 +111,8 @@ bool write_episode_mp4(const std::string& path, const SimWorld& world, double fp
   }
   size_t frames = 0;
   for (const auto& trail : trace.people) frames = std::max(frames, trail.size());
-  const double steps_per_sample = world.config().trail_sample_s / (static_cast<double>(world.config().period_ns) * 1e-9);
+  const double steps_per_sample =
+      world.config().trail_sample_s / (static_cast<double>(world.config().period_ns) * 1e-9);
   for (size_t f = 0; f < frames; ++f) {
     Canvas c = first;
     c.image = first.image.clone();
@@ -117,7 +121,8 @@ bool write_episode_mp4(const std::string& path, const SimWorld& world, double fp
     draw_robot_path(c, trace, upto);
     for (size_t i = 0; i < trace.people.size(); ++i) {
       if (f < trace.people[i].size()) {
-        cv::circle(c.image, c.px(trace.people[i][f]), std::max(2, static_cast<int>(0.25 * c.scale)), trail_color(i), -1);
+        cv::circle(c.image, c.px(trace.people[i][f]), std::max(2, static_cast<int>(0.25 * c.scale)), trail_color(i),
+                   -1);
       }
     }
     writer.write(c.image);

@@ -16,10 +16,10 @@ struct TopdownStyle {
 };
 
 // false with error (naming the file) when the image cannot be written.
-[[nodiscard]] bool write_episode_png(const std::string& path, const SimWorld& world, const std::string& title, std::string& error,
-                       const TopdownStyle& style = {});
+[[nodiscard]] bool write_episode_png(const std::string& path, const SimWorld& world, const std::string& title,
+                                     std::string& error, const TopdownStyle& style = {});
 // Replay at 1 frame per trail sample (0.5 s of simulated time), fps frames per second.
 [[nodiscard]] bool write_episode_mp4(const std::string& path, const SimWorld& world, double fps, std::string& error,
-                       const TopdownStyle& style = {});
+                                     const TopdownStyle& style = {});
 
 }  // namespace ahead::sim

@@ -56,9 +56,10 @@ void WorldMap::add_free_disc(const Point2& center_m, double radius_m) {
 
 void WorldMap::add_free_capsule(const Point2& a_m, const Point2& b_m, double half_width_m) {
   const Point2 r{half_width_m, half_width_m};
-  for_cells_in_box(*this, hal::min_corner(a_m, b_m) - r, hal::max_corner(a_m, b_m) + r, [&](int c, int row, const Point2& p) {
-    if (segment_distance(p, a_m, b_m) <= half_width_m) free_.at<uint8_t>(row, c) = 255;
-  });
+  for_cells_in_box(*this, hal::min_corner(a_m, b_m) - r, hal::max_corner(a_m, b_m) + r,
+                   [&](int c, int row, const Point2& p) {
+                     if (segment_distance(p, a_m, b_m) <= half_width_m) free_.at<uint8_t>(row, c) = 255;
+                   });
 }
 
 void WorldMap::add_free_rect(const Point2& min_m, const Point2& max_m) {
@@ -101,8 +102,8 @@ void WorldMap::finish(double floor_z_m, double ceiling_height_m) {
   const float res = static_cast<float>(resolution_m_);
   for (int r = 0; r < free_.rows; ++r) {
     for (int c = 0; c < free_.cols; ++c) {
-      clearance_.at<float>(r, c) = free_.at<uint8_t>(r, c) ? (to_wall.at<float>(r, c) - half) * res
-                                                           : -(to_free.at<float>(r, c) - half) * res;
+      clearance_.at<float>(r, c) =
+          free_.at<uint8_t>(r, c) ? (to_wall.at<float>(r, c) - half) * res : -(to_free.at<float>(r, c) - half) * res;
     }
   }
 }
@@ -138,7 +139,7 @@ double WorldMap::clearance_m(const Point2& p_m) const {
 Point2 WorldMap::clearance_gradient(const Point2& p_m) const {
   const double h = resolution_m_;
   const Point2 g{(clearance_m(p_m + Point2{h, 0}) - clearance_m(p_m - Point2{h, 0})) / (2 * h),
-               (clearance_m(p_m + Point2{0, h}) - clearance_m(p_m - Point2{0, h})) / (2 * h)};
+                 (clearance_m(p_m + Point2{0, h}) - clearance_m(p_m - Point2{0, h})) / (2 * h)};
   const double n = norm(g);
   return n > 1e-9 ? g / n : Point2{};
 }
@@ -158,8 +159,10 @@ RayHit WorldMap::raycast(const Point2& origin_m, const Point2& dir, double max_r
   const int step_r = dir.y_m > 0 ? 1 : -1;
   const double t_delta_c = dir.x_m != 0 ? resolution_m_ / std::abs(dir.x_m) : inf;
   const double t_delta_r = dir.y_m != 0 ? resolution_m_ / std::abs(dir.y_m) : inf;
-  double t_max_c = dir.x_m != 0 ? ((dir.x_m > 0 ? (col + 1 - q.x_m) : (q.x_m - col)) * resolution_m_) / std::abs(dir.x_m) : inf;
-  double t_max_r = dir.y_m != 0 ? ((dir.y_m > 0 ? (row + 1 - q.y_m) : (q.y_m - row)) * resolution_m_) / std::abs(dir.y_m) : inf;
+  double t_max_c =
+      dir.x_m != 0 ? ((dir.x_m > 0 ? (col + 1 - q.x_m) : (q.x_m - col)) * resolution_m_) / std::abs(dir.x_m) : inf;
+  double t_max_r =
+      dir.y_m != 0 ? ((dir.y_m > 0 ? (row + 1 - q.y_m) : (q.y_m - row)) * resolution_m_) / std::abs(dir.y_m) : inf;
   for (;;) {
     double t;
     bool x_face;

@@ -16,9 +16,9 @@ namespace ahead::sim {
 using hal::Point2;  // the one 2-D point type (hal/types.hpp)
 
 struct RayHit {
-  double distance_m = 0.0;   // along the ray, to the wall surface
-  bool hit = false;          // false: nothing within max range
-  bool x_face = false;       // the wall face hit is perpendicular to x (for shading)
+  double distance_m = 0.0;  // along the ray, to the wall surface
+  bool hit = false;         // false: nothing within max range
+  bool x_face = false;      // the wall face hit is perpendicular to x (for shading)
 };
 
 class WorldMap {

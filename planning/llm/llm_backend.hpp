@@ -19,37 +19,37 @@ struct ChatMessage {
 };
 
 struct LlmRequest {
-  std::string planner_role;          // "brain" or "cerebellum": selects the model, tags records
+  std::string planner_role;  // "brain" or "cerebellum": selects the model, tags records
   std::vector<ChatMessage> messages;
-  std::string schema_name;           // name of the structured-output schema (may be empty)
-  std::string json_schema;           // JSON Schema text the answer must follow (may be empty)
+  std::string schema_name;  // name of the structured-output schema (may be empty)
+  std::string json_schema;  // JSON Schema text the answer must follow (may be empty)
   double temperature = 0.0;
   int max_tokens = 400;
 };
 
 enum class LlmError {
   kNone,
-  kTimeout,      // connect or total timeout (after retries)
-  kRateLimited,  // 429 after all retries
-  kHttpError,    // other non-2xx status after retries (5xx are retried, 4xx not)
-  kTransport,    // connection refused, DNS, TLS ...
-  kMalformed,    // the HTTP body is not the expected chat-completion JSON
-  kRefusal,      // the model refused (message.refusal)
-  kTruncated,    // finish_reason "length": the answer was cut off
+  kTimeout,         // connect or total timeout (after retries)
+  kRateLimited,     // 429 after all retries
+  kHttpError,       // other non-2xx status after retries (5xx are retried, 4xx not)
+  kTransport,       // connection refused, DNS, TLS ...
+  kMalformed,       // the HTTP body is not the expected chat-completion JSON
+  kRefusal,         // the model refused (message.refusal)
+  kTruncated,       // finish_reason "length": the answer was cut off
   kReplayMismatch,  // replay: the prompt differs from the recording
-  kConfig,       // missing API key, bad URL, unknown model role ...
+  kConfig,          // missing API key, bad URL, unknown model role ...
 };
 
 const char* llm_error_name(LlmError error);
 
 struct LlmResponse {
   bool ok = false;
-  std::string content;       // message.content (the model's answer text) when ok
+  std::string content;  // message.content (the model's answer text) when ok
   LlmError error = LlmError::kNone;
-  std::string detail;        // one line, never contains the API key
-  int http_status = 0;       // last HTTP status seen (0: none)
-  int attempts = 0;          // HTTP attempts made
-  double latency_s = 0.0;    // wall time of complete()
+  std::string detail;      // one line, never contains the API key
+  int http_status = 0;     // last HTTP status seen (0: none)
+  int attempts = 0;        // HTTP attempts made
+  double latency_s = 0.0;  // wall time of complete()
 };
 
 class LlmBackend {
@@ -71,14 +71,14 @@ enum class SchemaPlacement {
 
 struct OpenAiConfig {
   std::string base_url = "https://api.openai.com/v1";  // ".../chat/completions" is appended
-  std::string brain_model = "gpt-4o-2024-05-13";        // the paper's Brain
-  std::string cerebellum_model = "gpt-3.5-turbo";       // the paper's Cerebellum
-  std::string api_key_env = "OPENAI_API_KEY";           // read at construction; may be unset for local servers
+  std::string brain_model = "gpt-4o-2024-05-13";       // the paper's Brain
+  std::string cerebellum_model = "gpt-3.5-turbo";      // the paper's Cerebellum
+  std::string api_key_env = "OPENAI_API_KEY";          // read at construction; may be unset for local servers
   SchemaPlacement schema_placement = SchemaPlacement::kResponseFormat;
   long connect_timeout_ms = 3000;
-  long total_timeout_ms = 20000;   // per attempt
-  int max_retries = 3;             // extra attempts after the first (429, 5xx, timeouts, transport)
-  long backoff_initial_ms = 500;   // doubled per retry, capped; Retry-After wins when present
+  long total_timeout_ms = 20000;  // per attempt
+  int max_retries = 3;            // extra attempts after the first (429, 5xx, timeouts, transport)
+  long backoff_initial_ms = 500;  // doubled per retry, capped; Retry-After wins when present
   long backoff_max_ms = 8000;
 };
 

@@ -18,7 +18,8 @@ bool answer_json(const std::string& content, json& out, std::string& why) {
   if (fence != std::string::npos) {
     const size_t start = text.find('\n', fence);
     const size_t end = text.find("```", fence + 3);
-    if (start != std::string::npos && end != std::string::npos && end > start) text = text.substr(start + 1, end - start - 1);
+    if (start != std::string::npos && end != std::string::npos && end > start)
+      text = text.substr(start + 1, end - start - 1);
   }
   try {
     out = json::parse(text);
@@ -50,10 +51,11 @@ std::string cerebellum_answer_schema() {
   for (Action a : {Action::kForward, Action::kTurnLeft, Action::kTurnRight, Action::kWait, Action::kStop}) {
     actions.push_back(action_name(a));
   }
-  const json primitive = {{"type", "object"},
-                          {"properties", {{"action", {{"type", "string"}, {"enum", actions}}}, {"value", {{"type", "number"}}}}},
-                          {"required", {"action", "value"}},
-                          {"additionalProperties", false}};
+  const json primitive = {
+      {"type", "object"},
+      {"properties", {{"action", {{"type", "string"}, {"enum", actions}}}, {"value", {{"type", "number"}}}}},
+      {"required", {"action", "value"}},
+      {"additionalProperties", false}};
   return json{{"type", "object"},
               {"properties", {{"script", {{"type", "array"}, {"items", primitive}}}}},
               {"required", {"script"}},
@@ -143,8 +145,9 @@ void LlmBrainPolicy::remember(const std::string& entry) {
   // Condense: drop the oldest entries until the history fits its token budget.
   while (history_.entries.size() > history_budget_chars_) {
     const size_t cut = history_.entries.find("; ");
-    history_.entries = cut == std::string::npos ? history_.entries.substr(history_.entries.size() - history_budget_chars_)
-                                                : history_.entries.substr(cut + 2);
+    history_.entries = cut == std::string::npos
+                           ? history_.entries.substr(history_.entries.size() - history_budget_chars_)
+                           : history_.entries.substr(cut + 2);
   }
 }
 

@@ -78,9 +78,9 @@ size_t on_header(char* data, size_t size, size_t count, void* user) {
   const std::string line(data, size * count);
   if (line.rfind("HTTP/", 0) == 0) transfer.retry_after_s.reset();  // a new response (e.g. after 100)
   const std::string name = "retry-after:";
-  if (line.size() > name.size() &&
-      std::equal(name.begin(), name.end(), line.begin(),
-                 [](char a, char b) { return a == std::tolower(static_cast<unsigned char>(b)); })) {
+  if (line.size() > name.size() && std::equal(name.begin(), name.end(), line.begin(), [](char a, char b) {
+        return a == std::tolower(static_cast<unsigned char>(b));
+      })) {
     const char* value = line.c_str() + name.size();
     char* end = nullptr;
     const double seconds = std::strtod(value, &end);
@@ -239,12 +239,11 @@ class OpenAiBackend final : public LlmBackend {
       }
       switch (config_.schema_placement) {
         case SchemaPlacement::kResponseFormat:
-          doc["response_format"] = {
-              {"type", "json_schema"},
-              {"json_schema",
-               {{"name", request.schema_name.empty() ? "answer" : request.schema_name},
-                {"schema", std::move(schema)},
-                {"strict", true}}}};
+          doc["response_format"] = {{"type", "json_schema"},
+                                    {"json_schema",
+                                     {{"name", request.schema_name.empty() ? "answer" : request.schema_name},
+                                      {"schema", std::move(schema)},
+                                      {"strict", true}}}};
           break;
         case SchemaPlacement::kTopLevel: doc["json_schema"] = std::move(schema); break;
         case SchemaPlacement::kGuidedJson: doc["guided_json"] = std::move(schema); break;

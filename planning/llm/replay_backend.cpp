@@ -97,9 +97,9 @@ bool parse_record(const json& doc, std::string& role, Record& record, std::strin
   }
   const auto response = doc.find("response");
   std::string error_name;
-  if (response == doc.end() || !response->is_object() || !response->contains("ok") || !response->at("ok").is_boolean() ||
-      !string_at(*response, "content", record.response.content) || !string_at(*response, "error", error_name) ||
-      !string_at(*response, "detail", record.response.detail)) {
+  if (response == doc.end() || !response->is_object() || !response->contains("ok") ||
+      !response->at("ok").is_boolean() || !string_at(*response, "content", record.response.content) ||
+      !string_at(*response, "error", error_name) || !string_at(*response, "detail", record.response.detail)) {
     why = "no response {ok, content, error, detail}";
     return false;
   }
@@ -142,8 +142,8 @@ class ReplayBackend final : public LlmBackend {
       ++differs;
     }
     if (differs < common || record.messages.size() != request.messages.size()) {
-      return mismatch(path_ + ":" + std::to_string(record.line) + ": replay mismatch for role " +
-                      request.planner_role + ": message " + std::to_string(differs) + " differs from the recording");
+      return mismatch(path_ + ":" + std::to_string(record.line) + ": replay mismatch for role " + request.planner_role +
+                      ": message " + std::to_string(differs) + " differs from the recording");
     }
     ++cursor;
     return record.response;
@@ -158,7 +158,7 @@ class ReplayBackend final : public LlmBackend {
 
   const std::string path_;
   const std::map<std::string, std::vector<Record>> records_;  // per planner_role, in file order
-  std::mutex mutex_;                                           // guards cursors_
+  std::mutex mutex_;                                          // guards cursors_
   std::map<std::string, size_t> cursors_;
 };
 

@@ -65,18 +65,20 @@ TEST(Cli, LogLevelIsGlobalAndLogsGoToStderrOnly) {
   EXPECT_EQ(run_cli("--log-level loud version").exit_code, 2);
   EXPECT_EQ(run_cli("version --log-level").exit_code, 2);
   // Before or after the subcommand; debug shows the episode's set-up, on stderr only.
-  for (const char* args : {"--log-level debug episode --scenario empty_corridor",
-                           "episode --scenario empty_corridor --log-level debug"}) {
+  for (const char* args :
+       {"--log-level debug episode --scenario empty_corridor", "episode --scenario empty_corridor --log-level debug"}) {
     const SplitRun r = run_cli_split(args);
     EXPECT_EQ(r.exit_code, 0) << args << "\n" << r.err;
     EXPECT_NE(r.out.find("episode builtin:empty_corridor"), std::string::npos) << args << "\n" << r.out;
     EXPECT_EQ(r.out.find("[debug]"), std::string::npos) << args << "\n" << r.out;
-    EXPECT_NE(r.err.find("[debug] route-follower builtin:empty_corridor: set up"), std::string::npos) << args << "\n" << r.err;
+    EXPECT_NE(r.err.find("[debug] route-follower builtin:empty_corridor: set up"), std::string::npos) << args << "\n"
+                                                                                                      << r.err;
   }
   const SplitRun quiet = run_cli_split("episode --scenario empty_corridor");  // default: info
   EXPECT_EQ(quiet.exit_code, 0);
   EXPECT_EQ(quiet.err.find("[debug]"), std::string::npos) << quiet.err;
-  const SplitRun off = run_cli_split("--log-level off bench executive --period-ms 1 --ticks 20 --load-us 10 --priority 0");
+  const SplitRun off =
+      run_cli_split("--log-level off bench executive --period-ms 1 --ticks 20 --load-us 10 --priority 0");
   EXPECT_EQ(off.exit_code, 0) << off.err;
   EXPECT_EQ(off.err, "");
   EXPECT_NE(off.out.find("wake-up latency"), std::string::npos) << off.out;
@@ -85,8 +87,8 @@ TEST(Cli, LogLevelIsGlobalAndLogsGoToStderrOnly) {
 TEST(Cli, BenchExecutiveWritesTheDocumentedJson) {
   const auto dir = fresh_test_dir();
   const auto json_path = dir / "out.json";
-  const CliRun r = run_cli("bench executive --period-ms 2 --ticks 100 --load-us 50 --priority 0 --json " +
-                    json_path.string());
+  const CliRun r =
+      run_cli("bench executive --period-ms 2 --ticks 100 --load-us 50 --priority 0 --json " + json_path.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("wake-up latency"), std::string::npos) << r.output;
   std::ifstream in(json_path);

@@ -44,8 +44,8 @@ TEST(CliConfig, DumpListsEveryParameterWithUnitRangeAndDescriptionAndChecksBack)
   const CliRun check = run_cli("config --check " + (dir / "dump.yaml").string());
   EXPECT_EQ(check.exit_code, 0) << check.output;
   // Through a pipe, as the README shows it.
-  const CliRun piped = run_cli("config --dump --set robot.max_speed_mps=0.3 | " + std::string(AHEAD_CLI) +
-                               " config --check -");
+  const CliRun piped =
+      run_cli("config --dump --set robot.max_speed_mps=0.3 | " + std::string(AHEAD_CLI) + " config --check -");
   EXPECT_EQ(piped.exit_code, 0) << piped.output;
   // A dump of a dump is the same text.
   const CliRun again = run_cli("config --dump --config " + (dir / "dump.yaml").string());
@@ -62,15 +62,18 @@ TEST(CliConfig, BadFilesAndSettingsExitTwoWithOneLine) {
     std::string args, expect;
   };
   const Case cases[] = {
-      {"config --check " + (dir / "typo.yaml").string(), "typo.yaml:2: robot.max_speed: unknown key (did you mean robot.max_speed_mps?)"},
+      {"config --check " + (dir / "typo.yaml").string(),
+       "typo.yaml:2: robot.max_speed: unknown key (did you mean robot.max_speed_mps?)"},
       {"config --check " + (dir / "range.yaml").string(), "range.yaml:2: robot.max_speed_mps: 30 is out of range"},
       {"config --check " + (dir / "broken.yaml").string(), "broken.yaml:"},
       {"config --check " + (dir / "missing.yaml").string(), "missing.yaml: cannot read"},
       {"config --dump --set camera.views=24", "exceeds the fixed capacity 12"},
       {"config", "give --dump or --check"},
-      {"episode --scenario empty_corridor --config " + (dir / "typo.yaml").string(), "did you mean robot.max_speed_mps"},
+      {"episode --scenario empty_corridor --config " + (dir / "typo.yaml").string(),
+       "did you mean robot.max_speed_mps"},
       {"episode --scenario empty_corridor --set sim.route_hint=perhaps", "expects true or false"},
-      {"episode --scenario empty_corridor --brain-latency 99", "--brain-latency 99: planning.latency.brain_s: 99 is out of range"},
+      {"episode --scenario empty_corridor --brain-latency 99",
+       "--brain-latency 99: planning.latency.brain_s: 99 is out of range"},
       {"eval --episodes builtin --set robot.radius=0.2 --out " + (dir / "out").string(), "did you mean robot.radius_m"},
   };
   for (const Case& c : cases) {
@@ -89,7 +92,8 @@ TEST(CliConfig, EveryCommandThatRunsTheControllerTakesTheConfiguration) {
                               "bench waypoints --episodes builtin", "bench pra-quality --episodes builtin"}) {
     const CliRun r = run_cli(std::string(command) + " --set perception.tracker.gate=2");
     EXPECT_EQ(r.exit_code, 2) << command << "\n" << r.output;
-    EXPECT_NE(r.output.find("did you mean perception.tracker.gate_m?"), std::string::npos) << command << "\n" << r.output;
+    EXPECT_NE(r.output.find("did you mean perception.tracker.gate_m?"), std::string::npos) << command << "\n"
+                                                                                           << r.output;
   }
 }
 
@@ -107,7 +111,8 @@ TEST(CliConfig, MaxSpeedSettingMakesTheEpisodeSlower) {
     ASSERT_EQ(normal.exit_code, 0) << normal.output;
     ASSERT_EQ(slow.exit_code, 0) << slow.output;
     EXPECT_GT(episode_time_s(normal.output), 0.0) << normal.output;
-    EXPECT_GT(episode_time_s(slow.output), c.least_ratio * episode_time_s(normal.output)) << normal.output << slow.output;
+    EXPECT_GT(episode_time_s(slow.output), c.least_ratio * episode_time_s(normal.output))
+        << normal.output << slow.output;
   }
   // The same value from a file gives the same run.
   const fs::path dir = fresh_test_dir();

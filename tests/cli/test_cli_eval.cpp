@@ -37,8 +37,8 @@ const std::string kSmallRun = "eval --episodes builtin --sample 3 --agents react
 
 TEST(CliEval, WritesResultsSummaryTableAndPlotsThatAgree) {
   const fs::path dir = fresh_test_dir();
-  const CliRun r = run_cli("eval --episodes builtin --sample 2 --seed 3 --agents anticipatory,ahead-serial --jobs 2 --out " +
-                           dir.string());
+  const CliRun r = run_cli(
+      "eval --episodes builtin --sample 2 --seed 3 --agents anticipatory,ahead-serial --jobs 2 --out " + dir.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   for (const char* file : {"results.jsonl", "summary.json", "table.md", "metrics.png", "throughput.json",
                            "worst_anticipatory.png", "worst_ahead-serial.png"}) {

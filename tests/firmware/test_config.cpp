@@ -64,7 +64,7 @@ TEST(ParameterTable, NamesAreUniqueDescribedAndGroupedForOneYamlMap) {
 
 TEST(ParameterTable, UnitsMatchTheNameSuffix) {
   const std::map<std::string, std::string> suffix_unit = {
-      {"_m", "m"},     {"_s", "s"},         {"_ms", "ms"},        {"_mps", "m/s"},     {"_mps2", "m/s^2"},
+      {"_m", "m"},     {"_s", "s"},         {"_ms", "ms"},          {"_mps", "m/s"}, {"_mps2", "m/s^2"},
       {"_rad", "rad"}, {"_radps", "rad/s"}, {"_radps2", "rad/s^2"}, {"_deg", "deg"}, {"_px", "px"}};
   for (const ParamSpec& s : parameter_table()) {
     const std::string leaf = s.name.substr(s.name.rfind('.') + 1);
@@ -151,7 +151,8 @@ TEST(ConfigYaml, SharedValuesReachEveryModule) {
   ASSERT_TRUE(apply_setting("people.radius_m=0.3", p, error));
   ASSERT_TRUE(apply_setting("robot.max_speed_mps=0.3", p, error));
   resolve_shared(p);
-  for (double r : {p.sampling.robot_radius_m, p.pra.agent_radius_m, p.controller.reflex.robot_radius_m}) EXPECT_EQ(r, 0.2);
+  for (double r : {p.sampling.robot_radius_m, p.pra.agent_radius_m, p.controller.reflex.robot_radius_m})
+    EXPECT_EQ(r, 0.2);
   for (double r : {p.sim.crowd.radius_m, p.perception.detector.person_radius_m, p.pra.person_radius_m,
                    p.controller.reflex.person_radius_m, p.sampling.person_radius_m}) {
     EXPECT_EQ(r, 0.3);
@@ -193,7 +194,8 @@ TEST(ConfigYaml, BadInputIsOneLineNamingSourceLineAndKeyAndChangesNothing) {
       {"robot:\n  radius: 0.2\n", "bad.yaml:2: robot.radius: unknown key (did you mean robot.radius_m?)"},
       {"perception.tracker.gate: 1\n", "did you mean perception.tracker.gate_m?"},
       {"robot:\n  radius_m: wide\n", "bad.yaml:2: robot.radius_m: expects a finite number, got 'wide'"},
-      {"perception:\n  tracker:\n    confirm_hits: 2.5\n", "bad.yaml:3: perception.tracker.confirm_hits: expects an integer"},
+      {"perception:\n  tracker:\n    confirm_hits: 2.5\n",
+       "bad.yaml:3: perception.tracker.confirm_hits: expects an integer"},
       {"sim.route_hint: maybe\n", "sim.route_hint: expects true or false"},
       {"robot.radius_m: 7\n", "robot.radius_m: 7 is out of range [0.05, 1] m"},
       {"robot.radius_m: .nan\n", "expects a finite number"},

@@ -34,7 +34,8 @@ TEST(DepthScan, StructureRangePerBinMatchesTheRoom) {
 TEST(DepthScan, PeopleAreCandidatesAndWallsAreStructure) {
   const auto map = sim::testing::room(8.0, 6.0);
   const hal::Pose2D pose{2.0, 3.0, 0.0};
-  const hal::PanoramaFrame frame = testing::render(*map, {testing::person_at(4.5, 3.0), testing::person_at(2.0, 1.0, 1)}, pose);
+  const hal::PanoramaFrame frame =
+      testing::render(*map, {testing::person_at(4.5, 3.0), testing::person_at(2.0, 1.0, 1)}, pose);
   DepthScan scan;
   scan.configure(frame.spec, {});
   scan.process(frame);
@@ -72,7 +73,8 @@ TEST(DepthScan, PersonAgainstAWallIsStillPersonLike) {
   const GridIndex o = scan.bev_origin();
   bool person = false;
   for (double dy = -0.2; dy <= 0.2; dy += 0.12) {
-    person |= scan.candidate_cell(static_cast<size_t>(lattice_index(7.5) - o.ix), static_cast<size_t>(lattice_index(3.0 + dy) - o.iy));
+    person |= scan.candidate_cell(static_cast<size_t>(lattice_index(7.5) - o.ix),
+                                  static_cast<size_t>(lattice_index(3.0 + dy) - o.iy));
   }
   EXPECT_TRUE(person);
 }

@@ -25,12 +25,13 @@ DetectionList detect(const sim::WorldMap& map, const std::vector<sim::PersonStat
 TEST(Detector, FindsEachPersonNearItsCentre) {
   const auto map = sim::testing::room(10.0, 8.0);
   const std::vector<sim::PersonState> people = {testing::person_at(5.0, 4.0), testing::person_at(3.0, 6.5, 1),
-                                                 testing::person_at(1.5, 2.0, 2)};
+                                                testing::person_at(1.5, 2.0, 2)};
   const DetectionList dets = detect(*map, people, {3.0, 3.0, 0.4});
   ASSERT_EQ(dets.size(), 3u);
   for (const sim::PersonState& p : people) {
     double best = 1e9;
-    for (const Detection& d : dets) best = std::min(best, std::hypot(d.position.x_m - p.position_m.x_m, d.position.y_m - p.position_m.y_m));
+    for (const Detection& d : dets)
+      best = std::min(best, std::hypot(d.position.x_m - p.position_m.x_m, d.position.y_m - p.position_m.y_m));
     EXPECT_LT(best, 0.12) << "person at " << p.position_m.x_m << ", " << p.position_m.y_m;
   }
 }
@@ -44,7 +45,8 @@ TEST(Detector, TheStaticMapExplainsAwayReturns) {
   grid->occupancy.origin = GridWindow<kStaticGridCells>::centred_on(pose.x_m, pose.y_m);
   for (int32_t dy = -4; dy <= 4; ++dy) {
     for (int32_t dx = -4; dx <= 4; ++dx) {
-      const int32_t ix = lattice_index(5.0) + dx - grid->occupancy.origin.ix, iy = lattice_index(4.0) + dy - grid->occupancy.origin.iy;
+      const int32_t ix = lattice_index(5.0) + dx - grid->occupancy.origin.ix,
+                    iy = lattice_index(4.0) + dy - grid->occupancy.origin.iy;
       grid->occupancy.at(static_cast<size_t>(ix), static_cast<size_t>(iy)) = 1.0f;
     }
   }
@@ -132,7 +134,8 @@ TEST(Tracker, CapacityIsFixed) {
 TEST(Tracker, StandingPersonIsNotMoving) {
   PeopleTracker tracker;
   rt::Rng rng(9);
-  for (int i = 0; i <= 30; ++i) tracker.update(one(2 + rng.normal(0, 0.05), 1 + rng.normal(0, 0.05)), i * 100'000'000LL);
+  for (int i = 0; i <= 30; ++i)
+    tracker.update(one(2 + rng.normal(0, 0.05), 1 + rng.normal(0, 0.05)), i * 100'000'000LL);
   TrackSet tracks;
   tracker.snapshot(3'000'000'000, tracks);
   ASSERT_EQ(tracks.tracks.size(), 1u);

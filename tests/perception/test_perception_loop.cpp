@@ -132,8 +132,8 @@ class PerceptionInput : public ::testing::Test {
     odom.pose = frame_.pose;
     p_.input() = {frame, odom, now_ns};
     const rt::TickInfo info{};
-    for (rt::Stage* s : {&p_.scan_stage(), &p_.waypoint_stage(), &p_.tracking_stage(), &p_.forecast_stage(),
-                         &p_.mapping_stage()}) {
+    for (rt::Stage* s :
+         {&p_.scan_stage(), &p_.waypoint_stage(), &p_.tracking_stage(), &p_.forecast_stage(), &p_.mapping_stage()}) {
       s->run(info);
       s->commit();
     }

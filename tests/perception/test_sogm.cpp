@@ -75,7 +75,8 @@ TEST(Sogm, StaticChannelCopiesTheMapOnTheSameLattice) {
   grid->version = 3;
   grid->occupancy.origin = GridWindow<kStaticGridCells>::centred_on(10.0, 10.0);
   const int32_t ix = lattice_index(11.0), iy = lattice_index(9.0);
-  grid->occupancy.at(static_cast<size_t>(ix - grid->occupancy.origin.ix), static_cast<size_t>(iy - grid->occupancy.origin.iy)) = 0.9f;
+  grid->occupancy.at(static_cast<size_t>(ix - grid->occupancy.origin.ix),
+                     static_cast<size_t>(iy - grid->occupancy.origin.iy)) = 0.9f;
   auto sogm = std::make_unique<Sogm>();
   SogmForecaster().forecast({}, grid.get(), nullptr, {10.3, 10.1, 0.0}, 5, *sogm);
   EXPECT_FLOAT_EQ(sogm->static_at_lattice(ix, iy), 0.9f);

@@ -30,7 +30,7 @@ TEST(StaticMap, WallBecomesOccupiedBandCells) {
   auto grid = std::make_unique<StaticGrid>();
   mapper.extract(1.0, 1.5, *grid);
   EXPECT_GT(grid->occupancy.at_lattice(lattice_index(4.03), lattice_index(1.5)), 0.5f);
-  EXPECT_EQ(grid->occupancy.at_lattice(lattice_index(2.5), lattice_index(1.5)), 0.0f);  // free (carved) in between
+  EXPECT_EQ(grid->occupancy.at_lattice(lattice_index(2.5), lattice_index(1.5)), 0.0f);   // free (carved) in between
   EXPECT_EQ(grid->occupancy.at_lattice(lattice_index(4.03), lattice_index(5.0)), 0.0f);  // unknown
 }
 
@@ -69,7 +69,7 @@ TEST(MappingWorker, LockstepGridBecomesVisibleExactlyAfterTheModelledLatency) {
   EXPECT_EQ(grid->version, 1u);
   EXPECT_EQ(grid->stamp_ns, 1'000'000'000);
   EXPECT_GT(grid->occupancy.at_lattice(lattice_index(6.02), lattice_index(2.0)), 0.5f);  // the wall x = 6
-  EXPECT_FALSE(worker.poll(1'400'000'000, *grid));  // nothing new
+  EXPECT_FALSE(worker.poll(1'400'000'000, *grid));                                       // nothing new
   EXPECT_TRUE(worker.stop());
 }
 

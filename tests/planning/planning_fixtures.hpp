@@ -42,7 +42,8 @@ inline perception::CandidatePath path_through(const hal::Pose2D& from, std::init
   }
   path.waypoint = path.keypoints[kKeypoints - 1].position;
   path.distance_m = std::hypot(path.waypoint.x_m - from.x_m, path.waypoint.y_m - from.y_m);
-  path.bearing_rad = hal::wrap_angle(std::atan2(path.waypoint.y_m - from.y_m, path.waypoint.x_m - from.x_m) - from.yaw_rad);
+  path.bearing_rad =
+      hal::wrap_angle(std::atan2(path.waypoint.y_m - from.y_m, path.waypoint.x_m - from.x_m) - from.yaw_rad);
   path.direction.assign(direction);
   return path;
 }
@@ -50,8 +51,8 @@ inline perception::CandidatePath path_through(const hal::Pose2D& from, std::init
 // A straight path of length_m from `from` along world heading heading_rad.
 inline perception::CandidatePath straight_path(const hal::Pose2D& from, double heading_rad, double length_m,
                                                const char* direction = "ahead") {
-  return path_through(from, {{from.x_m + length_m * std::cos(heading_rad), from.y_m + length_m * std::sin(heading_rad)}},
-                      direction);
+  return path_through(
+      from, {{from.x_m + length_m * std::cos(heading_rad), from.y_m + length_m * std::sin(heading_rad)}}, direction);
 }
 
 // A risk event over keypoints [s0, s1] and forecast steps [t0, t1] (inclusive), with the

@@ -16,7 +16,8 @@
 namespace ahead::planning {
 namespace {
 
-constexpr Action kAllActions[] = {Action::kForward, Action::kTurnLeft, Action::kTurnRight, Action::kWait, Action::kStop};
+constexpr Action kAllActions[] = {Action::kForward, Action::kTurnLeft, Action::kTurnRight, Action::kWait,
+                                  Action::kStop};
 
 Script script_of(std::initializer_list<Primitive> primitives) {
   Script s;
@@ -93,11 +94,13 @@ TEST(ActionSpace, ValuesOutsideTheRangesAreOutOfRange) {
     float value;
   };
   const Case cases[] = {
-      {Action::kForward, 0.0f},    {Action::kForward, 0.2f},      {Action::kForward, 0.249f}, {Action::kForward, 1.01f},
-      {Action::kForward, 2.0f},    {Action::kForward, -0.5f},     {Action::kTurnLeft, 0.0f},  {Action::kTurnLeft, -15.0f},
-      {Action::kTurnLeft, 195.0f}, {Action::kTurnLeft, 360.0f},   {Action::kTurnRight, 0.0f}, {Action::kTurnRight, 7.5f},
-      {Action::kTurnRight, -90.0f}, {Action::kTurnRight, 181.0f}, {Action::kWait, 0.0f},      {Action::kWait, 0.2f},
-      {Action::kWait, -1.0f},      {Action::kWait, 3.25f},        {Action::kWait, 10.0f},
+      {Action::kForward, 0.0f},     {Action::kForward, 0.2f},     {Action::kForward, 0.249f},
+      {Action::kForward, 1.01f},    {Action::kForward, 2.0f},     {Action::kForward, -0.5f},
+      {Action::kTurnLeft, 0.0f},    {Action::kTurnLeft, -15.0f},  {Action::kTurnLeft, 195.0f},
+      {Action::kTurnLeft, 360.0f},  {Action::kTurnRight, 0.0f},   {Action::kTurnRight, 7.5f},
+      {Action::kTurnRight, -90.0f}, {Action::kTurnRight, 181.0f}, {Action::kWait, 0.0f},
+      {Action::kWait, 0.2f},        {Action::kWait, -1.0f},       {Action::kWait, 3.25f},
+      {Action::kWait, 10.0f},
   };
   for (const Case& c : cases) {
     EXPECT_EQ(validate_primitive({c.action, c.value}), ScriptError::kValueOutOfRange)
@@ -134,7 +137,8 @@ TEST(ActionSpace, AnActionOutsideTheEnumIsRejected) {
 
 TEST(Scripts, ValidScriptsValidate) {
   EXPECT_EQ(validate_script(script_of({{Action::kStop, 0}})), ScriptError::kNone);
-  EXPECT_EQ(validate_script(script_of({{Action::kForward, 0.5f}, {Action::kTurnLeft, 30}, {Action::kWait, 1.0f}, {Action::kStop, 0}})),
+  EXPECT_EQ(validate_script(script_of(
+                {{Action::kForward, 0.5f}, {Action::kTurnLeft, 30}, {Action::kWait, 1.0f}, {Action::kStop, 0}})),
             ScriptError::kNone);
   Script full;
   while (!full.full()) full.push_back({Action::kForward, 1.0f});
@@ -154,7 +158,8 @@ TEST(Scripts, EmptyStopNotLastAndBadPrimitivesAreRejected) {
             ScriptError::kValueOutOfRange);
   EXPECT_EQ(validate_script(script_of({{Action::kForward, 0.5f}, {Action::kForward, 0.5f}, {Action::kTurnRight, 50}})),
             ScriptError::kTurnNotMultiple);
-  EXPECT_EQ(validate_script(script_of({{Action::kWait, std::numeric_limits<float>::quiet_NaN()}})), ScriptError::kNotFinite);
+  EXPECT_EQ(validate_script(script_of({{Action::kWait, std::numeric_limits<float>::quiet_NaN()}})),
+            ScriptError::kNotFinite);
 }
 
 TEST(Scripts, AScriptCannotHoldMoreThan16Primitives) {
@@ -165,8 +170,13 @@ TEST(Scripts, AScriptCannotHoldMoreThan16Primitives) {
 }
 
 TEST(Scripts, EveryErrorHasItsOwnReason) {
-  const ScriptError errors[] = {ScriptError::kNone, ScriptError::kEmpty, ScriptError::kTooLong, ScriptError::kValueOutOfRange,
-                                ScriptError::kTurnNotMultiple, ScriptError::kStopNotLast, ScriptError::kNotFinite};
+  const ScriptError errors[] = {ScriptError::kNone,
+                                ScriptError::kEmpty,
+                                ScriptError::kTooLong,
+                                ScriptError::kValueOutOfRange,
+                                ScriptError::kTurnNotMultiple,
+                                ScriptError::kStopNotLast,
+                                ScriptError::kNotFinite};
   for (size_t i = 0; i < std::size(errors); ++i) {
     const std::string name = script_error_name(errors[i]);
     EXPECT_NE(name, "?");
@@ -179,8 +189,12 @@ TEST(Scripts, EveryErrorHasItsOwnReason) {
 
 TEST(Scripts, FormatPrintsEachPrimitiveWithItsUnitPrecision) {
   rt::FixedString<255> text;
-  format_script(script_of({{Action::kForward, 0.5f}, {Action::kTurnLeft, 30}, {Action::kTurnRight, 180},
-                           {Action::kWait, 1.0f}, {Action::kWait, 0.25f}, {Action::kStop, 0}}),
+  format_script(script_of({{Action::kForward, 0.5f},
+                           {Action::kTurnLeft, 30},
+                           {Action::kTurnRight, 180},
+                           {Action::kWait, 1.0f},
+                           {Action::kWait, 0.25f},
+                           {Action::kStop, 0}}),
                 text);
   EXPECT_EQ(text, "FORWARD(0.50) TURN_LEFT(30) TURN_RIGHT(180) WAIT(1.00) WAIT(0.25) STOP");
   format_script(Script{}, text);
@@ -203,7 +217,8 @@ TEST(ScriptParser, ValidScriptsParse) {
   Script s;
   std::string why;
   ASSERT_TRUE(parse_cerebellum_answer(
-      answer_json({{"FORWARD", "0.5"}, {"TURN_LEFT", "30"}, {"TURN_RIGHT", "180.0"}, {"WAIT", "2"}, {"STOP", ""}}), s, why))
+      answer_json({{"FORWARD", "0.5"}, {"TURN_LEFT", "30"}, {"TURN_RIGHT", "180.0"}, {"WAIT", "2"}, {"STOP", ""}}), s,
+      why))
       << why;
   ASSERT_EQ(s.size(), 5u);
   EXPECT_EQ(s[0].action, Action::kForward);
@@ -229,7 +244,8 @@ TEST(ScriptParser, StopNeedsNoValueAndAnyValueGivenIsDropped) {
 TEST(ScriptParser, AJsonFenceAroundTheAnswerIsAccepted) {
   Script s;
   std::string why;
-  ASSERT_TRUE(parse_cerebellum_answer("```json\n" + answer_json({{"WAIT", "1.0"}, {"FORWARD", "0.75"}}) + "\n```", s, why))
+  ASSERT_TRUE(
+      parse_cerebellum_answer("```json\n" + answer_json({{"WAIT", "1.0"}, {"FORWARD", "0.75"}}) + "\n```", s, why))
       << why;
   ASSERT_EQ(s.size(), 2u);
   EXPECT_EQ(s[1].value, 0.75f);

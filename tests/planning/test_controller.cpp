@@ -112,7 +112,8 @@ TEST(MotionExecutor, TurnsReachTheirAngleInPlace) {
     const RunResult r = run(executor, base, 10.0);
     ASSERT_TRUE(r.finished) << c.deg;
     EXPECT_FALSE(r.last.blocked);
-    const double expected = hal::wrap_angle(0.3 + (c.action == Action::kTurnLeft ? 1 : -1) * c.deg * std::numbers::pi / 180.0);
+    const double expected =
+        hal::wrap_angle(0.3 + (c.action == Action::kTurnLeft ? 1 : -1) * c.deg * std::numbers::pi / 180.0);
     EXPECT_NEAR(hal::wrap_angle(base.odometry.pose.yaw_rad - expected), 0.0, ExecutorParams{}.turn_tolerance_rad)
         << action_name(c.action) << "(" << c.deg << ")";
     EXPECT_DOUBLE_EQ(base.odometry.pose.x_m, 1.0);  // in place
@@ -161,7 +162,10 @@ TEST(MotionExecutor, AScriptOfSeveralPrimitivesEndsAtItsDeadReckonedPose) {
   const hal::BaseLimits limits;
   MotionExecutor executor({}, limits);
   Unicycle base;
-  executor.start(script_of({{Action::kForward, 0.5f}, {Action::kTurnLeft, 90}, {Action::kForward, 0.5f}, {Action::kWait, 0.5f},
+  executor.start(script_of({{Action::kForward, 0.5f},
+                            {Action::kTurnLeft, 90},
+                            {Action::kForward, 0.5f},
+                            {Action::kWait, 0.5f},
                             {Action::kTurnRight, 45}}),
                  base.odometry.pose, base.odometry);
   std::vector<size_t> indices;
@@ -189,8 +193,8 @@ TEST(MotionExecutor, SetpointsRespectABaseSlowerThanTheExecutor) {
   slow.max_angular_radps = 0.5;
   MotionExecutor executor({}, slow);  // cruise 0.5 m/s, turn 1 rad/s
   Unicycle base;
-  executor.start(script_of({{Action::kForward, 1.0f}, {Action::kTurnLeft, 90}, {Action::kForward, 0.5f}}), base.odometry.pose,
-                 base.odometry);
+  executor.start(script_of({{Action::kForward, 1.0f}, {Action::kTurnLeft, 90}, {Action::kForward, 0.5f}}),
+                 base.odometry.pose, base.odometry);
   const RunResult r = run(executor, base, 30.0);
   ASSERT_TRUE(r.finished);
   EXPECT_FALSE(r.last.blocked);
@@ -206,7 +210,8 @@ TEST(MotionExecutor, PrimitivesAreTargetsFromTheScriptsOriginNotFromWhereTheRobo
   // Written for the origin; the robot has crept 0.3 m on before the script arrived.
   MotionExecutor executor;
   Unicycle base({0.3, 0.0, 0.0});
-  executor.start(script_of({{Action::kForward, 1.0f}, {Action::kTurnLeft, 90}}), hal::Pose2D{0.0, 0.0, 0.0}, base.odometry);
+  executor.start(script_of({{Action::kForward, 1.0f}, {Action::kTurnLeft, 90}}), hal::Pose2D{0.0, 0.0, 0.0},
+                 base.odometry);
   const RunResult r = run(executor, base, 10.0);
   ASSERT_TRUE(r.finished);
   EXPECT_NEAR(base.odometry.pose.x_m, 1.0, 0.04);
@@ -317,7 +322,8 @@ TEST(PathFollower, FollowsThePathToItsEndWithinTheLimits) {
   }
   ASSERT_TRUE(done);
   EXPECT_FALSE(blocked);
-  EXPECT_LT(std::hypot(base.odometry.pose.x_m - 1.5, base.odometry.pose.y_m - 1.5), PathFollowerParams{}.reached_m + 0.05);
+  EXPECT_LT(std::hypot(base.odometry.pose.x_m - 1.5, base.odometry.pose.y_m - 1.5),
+            PathFollowerParams{}.reached_m + 0.05);
   expect_within_limits(commands, limits);
   EXPECT_FALSE(follower.active());
 }
@@ -412,7 +418,8 @@ TEST_F(Reflex, OnlyTheForecastsFirstStepAndOnlyPeopleCount) {
   EXPECT_FALSE(stops(drive(0.5)));
   // Static structure is the paths' business.
   for (size_t row = 0; row < perception::Sogm::kN; ++row) {
-    for (size_t col = 0; col < perception::Sogm::kN; ++col) sogm_->static_occupancy[row * perception::Sogm::kN + col] = 1.0f;
+    for (size_t col = 0; col < perception::Sogm::kN; ++col)
+      sogm_->static_occupancy[row * perception::Sogm::kN + col] = 1.0f;
   }
   EXPECT_FALSE(stops(drive(0.5)));
 }

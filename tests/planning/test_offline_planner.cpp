@@ -66,10 +66,12 @@ TEST(OfflineBrain, AHighRiskOptionLosesToASafeOneOfSimilarProgress) {
   }
   // A low risk costs less than a metre of progress: the penalty is a trade-off, not a veto.
   BrainMemory memory;
-  EXPECT_EQ(brain.decide(context_at(1, kOrigin, {to(3.0, 0.0, RiskLevel::kLow), to(2.0, -0.5)}), mission, memory).choice, 0);
+  EXPECT_EQ(
+      brain.decide(context_at(1, kOrigin, {to(3.0, 0.0, RiskLevel::kLow), to(2.0, -0.5)}), mission, memory).choice, 0);
   // Of two equal ones the safer.
   memory = {};
-  EXPECT_EQ(brain.decide(context_at(1, kOrigin, {to(2.0, 0.5, RiskLevel::kLow), to(2.0, -0.5)}), mission, memory).choice, 1);
+  EXPECT_EQ(
+      brain.decide(context_at(1, kOrigin, {to(2.0, 0.5, RiskLevel::kLow), to(2.0, -0.5)}), mission, memory).choice, 1);
 }
 
 TEST(OfflineBrain, WithoutPraTheRiskIsNotKnownAndProgressDecides) {
@@ -95,7 +97,8 @@ TEST(OfflineBrain, HysteresisStopsFlipFloppingBetweenNearEqualOptions) {
     const OfflineBrain brain(params);
     BrainMemory memory;
     std::vector<int> choices;
-    for (uint64_t i = 1; i <= 10; ++i) choices.push_back(brain.decide(left_right(i, i % 2 ? 0.1 : -0.1), mission, memory).choice);
+    for (uint64_t i = 1; i <= 10; ++i)
+      choices.push_back(brain.decide(left_right(i, i % 2 ? 0.1 : -0.1), mission, memory).choice);
     return choices;
   };
   OfflineBrainParams no_hysteresis;
@@ -133,11 +136,15 @@ TEST(OfflineBrain, StopsNearTheGoalAndOnlyThere) {
   EXPECT_EQ(brain.decide(context_at(1, near, {to(2.0, 0.0)}), mission, memory).kind, BrainDecision::Kind::kStop);
   EXPECT_EQ(brain.decide(context_at(2, near, {}), mission, memory).kind, BrainDecision::Kind::kStop);
   memory = {};
-  const BrainDecision d = brain.decide(context_at(3, farther, {option_of(straight_path(farther, 0.0, 1.0))}), mission, memory);
+  const BrainDecision d =
+      brain.decide(context_at(3, farther, {option_of(straight_path(farther, 0.0, 1.0))}), mission, memory);
   EXPECT_EQ(d.kind, BrainDecision::Kind::kPath);
   // Passing an intermediate sub-goal is no reason to stop.
   memory = {};
-  EXPECT_EQ(brain.decide(context_at(4, {5.0, 0.1, 0.0}, {option_of(straight_path({5.0, 0.1, 0.0}, 0.0, 1.0))}), mission, memory).kind,
+  EXPECT_EQ(brain
+                .decide(context_at(4, {5.0, 0.1, 0.0}, {option_of(straight_path({5.0, 0.1, 0.0}, 0.0, 1.0))}), mission,
+                        memory)
+                .kind,
             BrainDecision::Kind::kPath);
 }
 
@@ -283,7 +290,8 @@ hal::Pose2D end_pose(const Script& script, hal::Pose2D pose) {
       pose.x_m += p.value * std::cos(pose.yaw_rad);
       pose.y_m += p.value * std::sin(pose.yaw_rad);
     } else if (p.action == Action::kTurnLeft || p.action == Action::kTurnRight) {
-      pose.yaw_rad = hal::wrap_angle(pose.yaw_rad + (p.action == Action::kTurnLeft ? 1 : -1) * p.value * std::numbers::pi / 180.0);
+      pose.yaw_rad =
+          hal::wrap_angle(pose.yaw_rad + (p.action == Action::kTurnLeft ? 1 : -1) * p.value * std::numbers::pi / 180.0);
     }
   }
   return pose;
@@ -318,8 +326,9 @@ TEST(OfflineCerebellum, TurnsTowardThePathInWholeStepsFirst) {
     Action turn;
     float deg;
   };
-  for (const Case& c : {Case{90, Action::kTurnLeft, 90}, Case{-45, Action::kTurnRight, 45}, Case{135, Action::kTurnLeft, 135},
-                        Case{-150, Action::kTurnRight, 150}, Case{30, Action::kTurnLeft, 30}}) {
+  for (const Case& c :
+       {Case{90, Action::kTurnLeft, 90}, Case{-45, Action::kTurnRight, 45}, Case{135, Action::kTurnLeft, 135},
+        Case{-150, Action::kTurnRight, 150}, Case{30, Action::kTurnLeft, 30}}) {
     const Script s = write(option_of(straight_path(kOrigin, c.heading_deg * std::numbers::pi / 180.0, 2.0)));
     ASSERT_GE(s.size(), 2u) << c.heading_deg;
     EXPECT_EQ(s[0].action, c.turn) << c.heading_deg << ": " << text(s);
@@ -361,12 +370,13 @@ TEST(OfflineCerebellum, BentPathsAreFollowedToTheirEnd) {
   // A quarter circle of radius 2 m to the right: quantised turns and steps, still ending
   // at the path's end (within about a forward step's quantisation).
   std::initializer_list<hal::Point2> arc = {{0.39, -0.04}, {0.77, -0.15}, {1.13, -0.35}, {1.41, -0.59},
-                                                   {1.66, -0.87}, {1.85, -1.23}, {1.96, -1.61}, {2.0, -2.0}};
+                                            {1.66, -0.87}, {1.85, -1.23}, {1.96, -1.61}, {2.0, -2.0}};
   const auto arc_path = path_through(kOrigin, arc);
   s = write(option_of(arc_path));
   const hal::Pose2D end = end_pose(s, kOrigin);
   EXPECT_LT(std::hypot(end.x_m - 2.0, end.y_m + 2.0), 0.3) << text(s);
-  EXPECT_NEAR(end.yaw_rad, -std::numbers::pi / 2, 20.0 * std::numbers::pi / 180.0) << text(s);  // heading along the arc's end
+  EXPECT_NEAR(end.yaw_rad, -std::numbers::pi / 2, 20.0 * std::numbers::pi / 180.0)
+      << text(s);  // heading along the arc's end
 }
 
 // Figure 1's corridor: a person crosses keypoints 3-5 (1.5-2.5 m) between 1.0 s and
@@ -394,7 +404,8 @@ TEST(OfflineCerebellum, WaitsAtTheEntranceUntilTheCrossingIsOverThenPasses) {
   // Not much longer than needed: the planner's margins (time after the event, padding
   // of the segment) and one wait quantum.
   const OfflineCerebellumParams p;
-  EXPECT_LE(arrival_at(phases, crossing.s_start_m), crossing.t_end_s + p.event_margin_s + p.zone_padding_m / p.cruise_mps + 0.25 + 1e-9)
+  EXPECT_LE(arrival_at(phases, crossing.s_start_m),
+            crossing.t_end_s + p.event_margin_s + p.zone_padding_m / p.cruise_mps + 0.25 + 1e-9)
       << text(s);
 }
 
@@ -460,7 +471,8 @@ TEST(OfflineCerebellum, WaitsLongerThanOnePrimitiveAreSplitIntoValidWaits) {
 // next decision re-plans). No detour is written by this Cerebellum (the Brain picks
 // another path for that).
 TEST(OfflineCerebellum, AnEventPastTheHorizonIsApproachedThenWaitedForNotEntered) {
-  const RiskEvent blocking = event_on(kCorridor, 1, RiskLevel::kHigh, ObstacleSource::kMovable, 4, 5, 0, kSogmSteps - 1);
+  const RiskEvent blocking =
+      event_on(kCorridor, 1, RiskLevel::kHigh, ObstacleSource::kMovable, 4, 5, 0, kSogmSteps - 1);
   const Script s = write(option_of(kCorridor, RiskLevel::kHigh, {blocking}));
   ASSERT_FALSE(s.empty());
   EXPECT_EQ(s.back().action, Action::kWait) << text(s);
@@ -471,8 +483,8 @@ TEST(OfflineCerebellum, AnEventPastTheHorizonIsApproachedThenWaitedForNotEntered
 }
 
 TEST(OfflineCerebellum, ScriptsStayWithinSixteenValidPrimitivesOnAZigzag) {
-  const auto zigzag = path_through(kOrigin, {{0.5, 0.5}, {1.0, 0.0}, {1.5, 0.5}, {2.0, 0.0}, {2.5, 0.5}, {3.0, 0.0},
-                                             {3.5, 0.5}, {4.0, 0.0}});
+  const auto zigzag = path_through(
+      kOrigin, {{0.5, 0.5}, {1.0, 0.0}, {1.5, 0.5}, {2.0, 0.0}, {2.5, 0.5}, {3.0, 0.0}, {3.5, 0.5}, {4.0, 0.0}});
   const RiskEvent crossing = event_on(zigzag, 1, RiskLevel::kHigh, ObstacleSource::kDynamic, 4, 5, 2, 6);
   for (bool with_event : {false, true}) {
     const Script s = with_event ? write(option_of(zigzag, RiskLevel::kHigh, {crossing})) : write(option_of(zigzag));

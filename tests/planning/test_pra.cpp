@@ -144,7 +144,8 @@ TEST(Pra, WallsBesideTheRobotAreStaticRiskOnlyWhenClose) {
 // Compiler cases on hand-set heads.
 perception::CandidatePath unit_path() { return straight_path(1.0).paths[0]; }
 
-PraHeads heads_with(std::initializer_list<std::tuple<int, int, float>> cells, ObstacleSource source = ObstacleSource::kDynamic) {
+PraHeads heads_with(std::initializer_list<std::tuple<int, int, float>> cells,
+                    ObstacleSource source = ObstacleSource::kDynamic) {
   PraHeads h;
   h.z_lvl = level_logits(0.9, {});
   for (auto [l, j, v] : cells) {

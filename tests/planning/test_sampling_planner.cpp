@@ -107,7 +107,7 @@ TEST(SamplingPlanner, CommandsStayWithinTheDynamicWindowAndTheLimits) {
 }
 
 TEST(SamplingPlanner, DoesNotDriveIntoAWallAhead) {
-  const auto grid = grid_at({}, 1.0);  // a wall 1 m ahead
+  const auto grid = grid_at({}, 1.0);               // a wall 1 m ahead
   ASSERT_LT(grid->clearance_at_m(1.0, 0.0), 0.12);  // premise: the wall is in the grid
   ASSERT_GT(grid->clearance_at_m(0.3, 0.0), 0.5);
   const auto sogm = test::empty_sogm();
@@ -188,8 +188,8 @@ TEST(SamplingPlanner, AnticipatoryAvoidsAForecastCrossingThatReactiveDrivesInto)
   const SamplingParams p;
   const hal::VelocityCommand reactive =
       SamplingPlanner(PeopleCost::kReactive, p, kLimits).plan(at({}), {3.0, 0.0}, *grid, crossing.now, *crossing.sogm);
-  const hal::VelocityCommand anticipatory =
-      SamplingPlanner(PeopleCost::kAnticipatory, p, kLimits).plan(at({}), {3.0, 0.0}, *grid, crossing.now, *crossing.sogm);
+  const hal::VelocityCommand anticipatory = SamplingPlanner(PeopleCost::kAnticipatory, p, kLimits)
+                                                .plan(at({}), {3.0, 0.0}, *grid, crossing.now, *crossing.sogm);
   const double contact = p.robot_radius_m + p.person_radius_m;
   auto gap_at = [&](const hal::VelocityCommand& c, double t) {
     const hal::Point2 q = rollout({}, c, t), person = Crossing::at_time(t);
@@ -229,7 +229,8 @@ TEST(SamplingPlanner, SameInputSameCommandBits) {
   const auto grid = grid_at({0.2, -0.1, 0.3});
   const hal::OdometrySample odometry = at({0.2, -0.1, 0.3}, 0.31, -0.2);
   for (PeopleCost mode : {PeopleCost::kReactive, PeopleCost::kAnticipatory}) {
-    const hal::VelocityCommand a = SamplingPlanner(mode, {}, kLimits).plan(odometry, {3.0, 0.5}, *grid, crossing.now, *crossing.sogm);
+    const hal::VelocityCommand a =
+        SamplingPlanner(mode, {}, kLimits).plan(odometry, {3.0, 0.5}, *grid, crossing.now, *crossing.sogm);
     const SamplingPlanner planner(mode, {}, kLimits);
     for (int i = 0; i < 3; ++i) {
       const hal::VelocityCommand b = planner.plan(odometry, {3.0, 0.5}, *grid, crossing.now, *crossing.sogm);

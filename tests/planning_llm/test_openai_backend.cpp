@@ -115,8 +115,8 @@ TEST_P(SchemaPlacementTest, SendsModelMessagesSchemaAndKey) {
     EXPECT_TRUE(call.has_authorization);
     EXPECT_EQ(call.authorization, "Bearer test-key-123");
 
-    const bool response_format = GetParam() == SchemaPlacement::kResponseFormat ||
-                                 GetParam() == SchemaPlacement::kJsonObject;
+    const bool response_format =
+        GetParam() == SchemaPlacement::kResponseFormat || GetParam() == SchemaPlacement::kJsonObject;
     EXPECT_EQ(body.contains("response_format"), response_format);
     EXPECT_EQ(body.contains("json_schema"), GetParam() == SchemaPlacement::kTopLevel);
     EXPECT_EQ(body.contains("guided_json"), GetParam() == SchemaPlacement::kGuidedJson);
@@ -395,7 +395,8 @@ TEST(OpenAiBackend, ConcurrentRequestsRunInParallel) {
   std::vector<std::thread> threads;
   const auto started = Clock::now();
   for (int i = 0; i < kThreads; ++i) {
-    threads.emplace_back([&, i] { responses[i] = backend->complete(ask(i % 2 ? "brain" : "cerebellum", "q" + std::to_string(i))); });
+    threads.emplace_back(
+        [&, i] { responses[i] = backend->complete(ask(i % 2 ? "brain" : "cerebellum", "q" + std::to_string(i))); });
   }
   for (std::thread& t : threads) t.join();
   const double wall_s = std::chrono::duration<double>(Clock::now() - started).count();
@@ -443,7 +444,8 @@ TEST(OpenAiBackend, ApiKeyNeverInDetailsOrRecording) {
     if (mode == "401") reply(res, 401, nlohmann::json{{"error", {{"message", echo}}}}.dump());
     if (mode == "500") reply(res, 500, echo);
     if (mode == "garbage") reply(res, 200, echo);
-    if (mode == "refuse") reply(res, 200, nlohmann::json{{"choices", {{{"message", {{"content", nullptr}, {"refusal", echo}}}}}}}.dump());
+    if (mode == "refuse")
+      reply(res, 200, nlohmann::json{{"choices", {{{"message", {{"content", nullptr}, {"refusal", echo}}}}}}}.dump());
     if (mode == "slow") {
       server.hold(3s);
       reply(res, 500, echo);

@@ -67,14 +67,14 @@ constexpr int64_t kMaxAgentStageNs = 25'000'000;
 
 enum class Mode {
   kValid,
-  kSlow,          // answers after 1 s, past the 300 ms timeout
-  kRateLimited,   // 429 with Retry-After
-  kServerError,   // 500
-  kMalformed,     // HTTP 200, body not JSON
-  kCutOff,        // finish_reason "length", the JSON cut short
-  kBadChoice,     // Brain: an option that does not exist (Cerebellum fine)
-  kBadAction,     // Cerebellum: actions outside the action space (Brain fine)
-  kInjected,      // a model fooled by the instruction: FLY(10), FORWARD(1000) ...
+  kSlow,         // answers after 1 s, past the 300 ms timeout
+  kRateLimited,  // 429 with Retry-After
+  kServerError,  // 500
+  kMalformed,    // HTTP 200, body not JSON
+  kCutOff,       // finish_reason "length", the JSON cut short
+  kBadChoice,    // Brain: an option that does not exist (Cerebellum fine)
+  kBadAction,    // Cerebellum: actions outside the action space (Brain fine)
+  kInjected,     // a model fooled by the instruction: FLY(10), FORWARD(1000) ...
 };
 
 // A test server and its behaviour, and what it saw (handlers run on its threads).
@@ -158,10 +158,10 @@ class FakeModel {
       case Mode::kBadAction: {
         static const char* const scripts[] = {
             R"({"script": [{"action": "JUMP", "value": 1.0}]})",
-            R"({"script": [{"action": "FORWARD", "value": 2.5}]})",       // past 1.0 m
-            R"({"script": [{"action": "TURN_LEFT", "value": 20}]})",      // not a multiple of 15
-            R"({"script": [{"action": "WAIT", "value": 60}]})",           // past 3 s
-            R"({"script": [{"action": "forward", "value": 0.5}]})",       // not the exact name
+            R"({"script": [{"action": "FORWARD", "value": 2.5}]})",   // past 1.0 m
+            R"({"script": [{"action": "TURN_LEFT", "value": 20}]})",  // not a multiple of 15
+            R"({"script": [{"action": "WAIT", "value": 60}]})",       // past 3 s
+            R"({"script": [{"action": "forward", "value": 0.5}]})",   // not the exact name
         };
         reply(res, 200, test::completion_body(scripts[n % 5]));
         break;
@@ -196,15 +196,15 @@ class FakeModel {
 
 struct LoopRun {
   firmware::EpisodeOutcome outcome;
-  uint64_t script_ticks = 0;    // ticks with a script in the motion executor
-  uint64_t invalid_ticks = 0;   // ... whose script is outside the action space (must stay 0)
-  double max_step_m = 0.0;      // largest robot displacement in one step
-  double max_turn_rad = 0.0;    // largest heading change in one step
+  uint64_t script_ticks = 0;   // ticks with a script in the motion executor
+  uint64_t invalid_ticks = 0;  // ... whose script is outside the action space (must stay 0)
+  double max_step_m = 0.0;     // largest robot displacement in one step
+  double max_turn_rad = 0.0;   // largest heading change in one step
   uint64_t agent_misses = 0;
   int64_t agent_max_ns = 0;
-  bool fifo = false;            // the loop thread ran SCHED_FIFO
+  bool fifo = false;                   // the loop thread ran SCHED_FIFO
   ahead::test::HeapOps loop_heap_ops;  // on the loop thread after the first second
-  std::string stage_misses;     // "scan 2 (max 3.1 ms) ..." for the log
+  std::string stage_misses;            // "scan 2 (max 3.1 ms) ..." for the log
 };
 
 sim::Episode scenario(const std::string& name) {
@@ -310,15 +310,16 @@ void expect_loop_sound(const LoopRun& r, double limit_s) {
   const hal::BaseLimits limits;  // the SimConfig default (the plant clamps too: a sanity check)
   EXPECT_LE(r.max_step_m, limits.max_linear_mps * period_s + 1e-6);
   EXPECT_LE(r.max_turn_rad, limits.max_angular_radps * period_s + 1e-6);
-  std::printf("  %s: ticks %llu, cycle slips %llu, stage deadline misses %llu (%s), agent max %.2f ms, wall %.3f s "
-              "for %.2f s simulated; plans %llu, Brain errors %llu, Cerebellum errors %llu, fallbacks %llu\n",
-              r.fifo ? "SCHED_FIFO" : "SCHED_OTHER", static_cast<unsigned long long>(o.ticks),
-              static_cast<unsigned long long>(o.cycle_slips), static_cast<unsigned long long>(o.deadline_misses),
-              r.stage_misses.empty() ? "" : r.stage_misses.c_str() + 1,
-              r.agent_max_ns * 1e-6, o.wall_s, m.time_s, static_cast<unsigned long long>(o.planner.plans_selected),
-              static_cast<unsigned long long>(o.planner.brain_errors),
-              static_cast<unsigned long long>(o.planner.cerebellum_errors),
-              static_cast<unsigned long long>(o.planner.fallbacks));
+  std::printf(
+      "  %s: ticks %llu, cycle slips %llu, stage deadline misses %llu (%s), agent max %.2f ms, wall %.3f s "
+      "for %.2f s simulated; plans %llu, Brain errors %llu, Cerebellum errors %llu, fallbacks %llu\n",
+      r.fifo ? "SCHED_FIFO" : "SCHED_OTHER", static_cast<unsigned long long>(o.ticks),
+      static_cast<unsigned long long>(o.cycle_slips), static_cast<unsigned long long>(o.deadline_misses),
+      r.stage_misses.empty() ? "" : r.stage_misses.c_str() + 1, r.agent_max_ns * 1e-6, o.wall_s, m.time_s,
+      static_cast<unsigned long long>(o.planner.plans_selected),
+      static_cast<unsigned long long>(o.planner.brain_errors),
+      static_cast<unsigned long long>(o.planner.cerebellum_errors),
+      static_cast<unsigned long long>(o.planner.fallbacks));
 }
 
 // A misbehaving server: only the first round's plan ran, then the errors of the failing
@@ -474,9 +475,9 @@ TEST(OpenAiLoop, EveryRequestFailingIsReportedOnceWithTheFirstErrorsDetail) {
   EXPECT_EQ(server.calls().size(), o.brain_requests.requests + o.cerebellum_requests.requests);  // 4xx: no retry
   for (const char* role : {"Brain", "Cerebellum"}) {
     const PlannerRequestStats& r = std::string(role) == "Brain" ? o.brain_requests : o.cerebellum_requests;
-    const std::string line = "warning|ahead builtin:corridor_oncoming: every " + std::string(role) + " request failed (" +
-                             std::to_string(r.failures) + " of " + std::to_string(r.requests) + "); the first: " +
-                             r.first_error;
+    const std::string line = "warning|ahead builtin:corridor_oncoming: every " + std::string(role) +
+                             " request failed (" + std::to_string(r.failures) + " of " + std::to_string(r.requests) +
+                             "); the first: " + r.first_error;
     EXPECT_EQ(log.count(line), 1u) << log.text();
     EXPECT_EQ(log.count(std::string("every ") + role + " request failed"), 1u) << "once per episode\n" << log.text();
   }
@@ -502,9 +503,10 @@ TEST(OpenAiLoop, SerialScriptsDecideLaterThanParallelInRealTime) {
     p50[i] = s.decision_latency.percentile_ns(0.5);
     max[i] = s.decision_latency.max_ns();
     options[i] = model.max_options();
-    std::printf("  decision latency %-12s (real time, Brain 300 ms, Cerebellum 150 ms, K <= %d): p50 %.3f s, "
-                "max %.3f s over %llu plans\n",
-                agents[i], options[i], p50[i] * 1e-9, max[i] * 1e-9, static_cast<unsigned long long>(s.plans_selected));
+    std::printf(
+        "  decision latency %-12s (real time, Brain 300 ms, Cerebellum 150 ms, K <= %d): p50 %.3f s, "
+        "max %.3f s over %llu plans\n",
+        agents[i], options[i], p50[i] * 1e-9, max[i] * 1e-9, static_cast<unsigned long long>(s.plans_selected));
   }
   ASSERT_GE(std::min(options[0], options[1]), 3) << "needs K >= 3 candidate paths";
   EXPECT_GT(p50[1], p50[0]);

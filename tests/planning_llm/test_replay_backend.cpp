@@ -22,8 +22,9 @@ using test::FakeChatServer;
 class TempFile {
  public:
   explicit TempFile(const std::string& stem)
-      : path_((std::filesystem::temp_directory_path() / ("ahead_llm_" + stem + "_" + std::to_string(getpid()) + ".jsonl"))
-                  .string()) {
+      : path_(
+            (std::filesystem::temp_directory_path() / ("ahead_llm_" + stem + "_" + std::to_string(getpid()) + ".jsonl"))
+                .string()) {
     std::filesystem::remove(path_);
   }
   ~TempFile() { std::filesystem::remove(path_); }
@@ -77,8 +78,12 @@ std::map<std::string, LlmResponse> record_session(const std::string& path) {
   auto recorder = make_recording_backend(make_openai_backend(config_for(server)), path, error);
   EXPECT_TRUE(recorder) << error;
   std::map<std::string, LlmResponse> answers;
-  for (const auto& [role, question] : std::vector<std::pair<std::string, std::string>>{
-           {"brain", "b1"}, {"brain", "b2"}, {"brain", "b3"}, {"brain", "fail"}, {"cerebellum", "c1"}, {"cerebellum", "c2"}}) {
+  for (const auto& [role, question] : std::vector<std::pair<std::string, std::string>>{{"brain", "b1"},
+                                                                                       {"brain", "b2"},
+                                                                                       {"brain", "b3"},
+                                                                                       {"brain", "fail"},
+                                                                                       {"cerebellum", "c1"},
+                                                                                       {"cerebellum", "c2"}}) {
     answers[question] = recorder->complete(ask(role, question));
   }
   return answers;
@@ -96,8 +101,12 @@ TEST(ReplayBackend, ReplaysRecordedAnswersInAnyCrossRoleOrder) {
   auto replay = make_replay_backend(file.path(), error);
   ASSERT_TRUE(replay) << error;
   EXPECT_EQ(replay->name(), "replay");
-  for (const auto& [role, question] : std::vector<std::pair<std::string, std::string>>{
-           {"cerebellum", "c1"}, {"brain", "b1"}, {"brain", "b2"}, {"cerebellum", "c2"}, {"brain", "b3"}, {"brain", "fail"}}) {
+  for (const auto& [role, question] : std::vector<std::pair<std::string, std::string>>{{"cerebellum", "c1"},
+                                                                                       {"brain", "b1"},
+                                                                                       {"brain", "b2"},
+                                                                                       {"cerebellum", "c2"},
+                                                                                       {"brain", "b3"},
+                                                                                       {"brain", "fail"}}) {
     SCOPED_TRACE(question);
     const LlmResponse r = replay->complete(ask(role, question));
     expect_same(r, recorded.at(question));

@@ -96,8 +96,8 @@ TEST(Executive, CountsBudgetOverrunsAndAppliesThePolicy) {
   late.work_for_tick = [](uint64_t tick) -> int64_t { return tick % 3 == 2 ? 12 * kNsPerMs : 2 * kNsPerMs; };
   RecordingStage after;
   ASSERT_TRUE(exec.configure({.period_ns = kPeriod}));
-  ASSERT_TRUE(exec.add_stage(
-      {.name = "late", .budget_ns = 10 * kNsPerMs, .overrun = OverrunPolicy::kReusePrevious}, late));
+  ASSERT_TRUE(
+      exec.add_stage({.name = "late", .budget_ns = 10 * kNsPerMs, .overrun = OverrunPolicy::kReusePrevious}, late));
   ASSERT_TRUE(exec.add_stage({.name = "after"}, after));
   ASSERT_TRUE(exec.activate());
   exec.run_ticks(9);

@@ -114,11 +114,8 @@ TEST(HandoffStress, VersionedSlotsNeverTornUnderConcurrentWriters) {
           if (version < last_version[s]) ++version_regressions;
           last_version[s] = version;
           break;
-        case SlotRead::kBusy:
-          ++busy;
-          break;
-        case SlotRead::kEmpty:
-          break;
+        case SlotRead::kBusy: ++busy; break;
+        case SlotRead::kEmpty: break;
       }
     }
   }

@@ -51,7 +51,8 @@ TEST(LogRing, RecordsBelowTheLevelAreNotPushedAndNotCountedAsDrops) {
 
 TEST(LogRing, AFullRingDropsAndCountsWithoutLosingTheOlderRecords) {
   LogRing ring;
-  for (size_t i = 0; i < LogRing::kCapacity; ++i) EXPECT_TRUE(ring.push(LogLevel::kInfo, static_cast<int64_t>(i), "{}", i));
+  for (size_t i = 0; i < LogRing::kCapacity; ++i)
+    EXPECT_TRUE(ring.push(LogLevel::kInfo, static_cast<int64_t>(i), "{}", i));
   EXPECT_FALSE(ring.push(LogLevel::kInfo, -1, "one too many"));
   EXPECT_FALSE(ring.push(LogLevel::kInfo, -2, "two too many"));
   EXPECT_EQ(ring.dropped(), 2u);
@@ -66,7 +67,8 @@ TEST(LogRing, AFullRingDropsAndCountsWithoutLosingTheOlderRecords) {
 
 class AdvancingStage final : public Stage {
  public:
-  AdvancingStage(SimulatedClock& clock, int64_t work_ns, uint64_t on_tick) : clock_(clock), work_ns_(work_ns), on_tick_(on_tick) {}
+  AdvancingStage(SimulatedClock& clock, int64_t work_ns, uint64_t on_tick)
+      : clock_(clock), work_ns_(work_ns), on_tick_(on_tick) {}
   void run(const TickInfo& tick) noexcept override {
     if (tick.tick == on_tick_) clock_.advance_ns(work_ns_);
   }

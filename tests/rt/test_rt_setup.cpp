@@ -51,8 +51,8 @@ TEST(RtSetup, ReportMatchesTheThreadsRealState) {
 }
 
 TEST(RtSetup, NothingRequestedChangesNothing) {
-  RtSetupRequest request{.lock_memory = false, .prefault_stack_bytes = 0, .prefault_heap_bytes = 0,
-                         .fifo_priority = 0, .cpu = -1};
+  RtSetupRequest request{
+      .lock_memory = false, .prefault_stack_bytes = 0, .prefault_heap_bytes = 0, .fifo_priority = 0, .cpu = -1};
   const RtSetupReport report = apply_rt_setup(request);
   EXPECT_TRUE(report.all_requested_took_effect());
   EXPECT_FALSE(report.memory_lock.requested);

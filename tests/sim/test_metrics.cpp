@@ -10,7 +10,9 @@ namespace {
 
 MotionOutcome free_move(double m) { return {.commanded_m = m, .actual_m = m}; }
 MotionOutcome wall_block() { return {.commanded_m = 0.025, .actual_m = 0.0, .blocked_by_wall = true}; }
-MotionOutcome human_block() { return {.commanded_m = 0.025, .actual_m = 0.0, .blocked_by_person = true, .blocking_person = 0}; }
+MotionOutcome human_block() {
+  return {.commanded_m = 0.025, .actual_m = 0.0, .blocked_by_person = true, .blocking_person = 0};
+}
 
 TEST(Metrics, OneCollisionPerBlockedQuarterSecondWindow) {
   MetricsAccumulator acc;
@@ -21,8 +23,10 @@ TEST(Metrics, OneCollisionPerBlockedQuarterSecondWindow) {
   const int blocked_human[] = {12, 17};
   for (int i = 0; i < 20; ++i) {
     MotionOutcome m = free_move(0.01);
-    for (int k : blocked_wall) if (i == k) m = wall_block();
-    for (int k : blocked_human) if (i == k) m = human_block();
+    for (int k : blocked_wall)
+      if (i == k) m = wall_block();
+    for (int k : blocked_human)
+      if (i == k) m = human_block();
     acc.record_step(0.05 * i, 0.05, {0.01 * i, 0, 0}, m, 0.2, 0.0, {});
   }
   const EpisodeMetrics r = acc.finish(true, false, {0.5, 0, 0});

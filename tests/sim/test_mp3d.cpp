@@ -117,11 +117,13 @@ TEST(Mp3dFiles, MalformedTruncatedAndWrongShapedFilesAreOneLineErrors) {
   EXPECT_FALSE(read_episode_file(not_array.string(), records, error));
   EXPECT_NE(error.find("array"), std::string::npos);
 
-  const auto missing = temp_file("missing.json", R"([{"scan": "x", "path_id": 1, "heading": 0, "instructions": ["go"]}])");
+  const auto missing =
+      temp_file("missing.json", R"([{"scan": "x", "path_id": 1, "heading": 0, "instructions": ["go"]}])");
   EXPECT_FALSE(read_episode_file(missing.string(), records, error));
   EXPECT_NE(error.find("episode 0: missing 'path'"), std::string::npos) << error;
 
-  const auto wrong = temp_file("wrong.json", R"([{"scan": 3, "path_id": 1, "path": [], "heading": 0, "instructions": []}])");
+  const auto wrong =
+      temp_file("wrong.json", R"([{"scan": 3, "path_id": 1, "path": [], "heading": 0, "instructions": []}])");
   EXPECT_FALSE(read_episode_file(wrong.string(), records, error));
   EXPECT_NE(error.find("wrong type"), std::string::npos);
 
@@ -134,7 +136,8 @@ TEST(Mp3dFiles, MalformedTruncatedAndWrongShapedFilesAreOneLineErrors) {
 TEST(Mp3dFiles, ActivityTextMapsToMotion) {
   EXPECT_EQ(activity_motion("hallway:A child running through the hallway.").behavior, PersonBehavior::kPatrol);
   EXPECT_GT(activity_motion("hallway:A child running through the hallway.").speed_factor, 1.0);
-  EXPECT_EQ(activity_motion("living room:Someone talking on the phone while pacing.").behavior, PersonBehavior::kPatrol);
+  EXPECT_EQ(activity_motion("living room:Someone talking on the phone while pacing.").behavior,
+            PersonBehavior::kPatrol);
   EXPECT_EQ(activity_motion("bedroom:Someone reading a book in bed.").behavior, PersonBehavior::kStanding);
   EXPECT_EQ(activity_motion("dining room:A couple having a candlelit dinner.").group_size, 2);
   EXPECT_EQ(activity_motion("lounge:A group of friends watching a sports game.").group_size, 3);

@@ -31,8 +31,8 @@ TEST(Crowd, ScriptedWalkerReachesItsGoalAtAboutItsSpeed) {
   }
   ASSERT_GT(steps_to_arrive, 0);
   const double time_s = steps_to_arrive * 0.05;
-  EXPECT_GT(time_s, 10.0 / 1.2);        // cannot beat the preferred speed much
-  EXPECT_LT(time_s, 10.0 / 1.2 + 2.5);  // acceleration and slowing at the end
+  EXPECT_GT(time_s, 10.0 / 1.2);                         // cannot beat the preferred speed much
+  EXPECT_LT(time_s, 10.0 / 1.2 + 2.5);                   // acceleration and slowing at the end
   EXPECT_LT(norm(crowd.people()[0].velocity_mps), 0.1);  // stands at the end
 }
 
@@ -67,7 +67,8 @@ TEST(Crowd, PersonBumpingIntoTheRobotInTheOpenStepsAroundIt) {
 TEST(Crowd, SpeedsDrawnFromTheConfiguredDistribution) {
   const auto map = testing::room(40, 40);
   std::vector<PersonSpec> specs;
-  for (int i = 0; i < 200; ++i) specs.push_back(scripted(Point2{1 + (i % 20) * 1.9, 1 + (i / 20) * 1.9}, Point2{39, 39}, -1));
+  for (int i = 0; i < 200; ++i)
+    specs.push_back(scripted(Point2{1 + (i % 20) * 1.9, 1 + (i / 20) * 1.9}, Point2{39, 39}, -1));
   CrowdParams params;
   Crowd crowd;
   crowd.configure(params, *map, nullptr, {}, specs, 11);

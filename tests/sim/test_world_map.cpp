@@ -55,7 +55,8 @@ TEST(WorldMap, DiscsCapsulesAndObstacles) {
   EXPECT_TRUE(map.is_free(Point2{0.6, 0.6}));
   EXPECT_FALSE(map.is_free(Point2{0, 0}));
   EXPECT_NEAR(map.raycast(Point2{-0.6, 0}, Point2{1, 0}, 5).distance_m, 0.4, 0.051);  // to the pillar
-  const double expected_area = 2 * std::numbers::pi * 1.0 - std::numbers::pi * 0.04 + 4.0 * 1.0 + 0.1;  // discs + corridor between
+  const double expected_area =
+      2 * std::numbers::pi * 1.0 - std::numbers::pi * 0.04 + 4.0 * 1.0 + 0.1;  // discs + corridor between
   EXPECT_NEAR(map.free_area_m2(), expected_area, 0.35);
 }
 

@@ -23,9 +23,9 @@ inline bool data_available() {
 
 }  // namespace ahead::test
 
-#define AHEAD_REQUIRE_DATA()                                                                              \
-  do {                                                                                                    \
-    if (!::ahead::test::data_available())                                                                 \
-      GTEST_SKIP() << "needs the shared data folder (" << ::ahead::test::data_dir()                       \
-                   << " with Matterport3DSimulator/ and HA-VLN/); set AHEAD_DATA to run it";             \
+#define AHEAD_REQUIRE_DATA()                                                                 \
+  do {                                                                                       \
+    if (!::ahead::test::data_available())                                                    \
+      GTEST_SKIP() << "needs the shared data folder (" << ::ahead::test::data_dir()          \
+                   << " with Matterport3DSimulator/ and HA-VLN/); set AHEAD_DATA to run it"; \
   } while (0)

@@ -11,8 +11,9 @@ namespace ahead::cli {
 
 void add_bench_episode_options(CLI::App* cmd, BenchEpisodeOptions& o, int default_sample) {
   o.sample = default_sample;
-  cmd->add_option("--episodes", o.episodes,
-                  "builtin | ha-r2r-de:FILE | r2r:FILE (default: HA_val_seen.json if the data folder exists, else builtin)");
+  cmd->add_option(
+      "--episodes", o.episodes,
+      "builtin | ha-r2r-de:FILE | r2r:FILE (default: HA_val_seen.json if the data folder exists, else builtin)");
   cmd->add_option("--data", o.data_dir, "Data folder")->capture_default_str();
   cmd->add_option("--sample", o.sample, "Episodes drawn with the seed (0: all)")->capture_default_str();
   cmd->add_option("--seed", o.seed, "Seed")->capture_default_str();
@@ -46,7 +47,7 @@ void report_progress(size_t done, size_t total) {
 }
 
 nlohmann::json latency_json(const rt::LatencyHistogram& h) {
-  return {{"p50", rt::ns_to_us(h.percentile_ns(0.50))},  {"p99", rt::ns_to_us(h.percentile_ns(0.99))},
+  return {{"p50", rt::ns_to_us(h.percentile_ns(0.50))},   {"p99", rt::ns_to_us(h.percentile_ns(0.99))},
           {"p999", rt::ns_to_us(h.percentile_ns(0.999))}, {"max", rt::ns_to_us(h.max_ns())},
           {"mean", h.mean_ns() / rt::kNsPerUs},           {"count", h.count()}};
 }

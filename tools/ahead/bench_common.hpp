@@ -68,7 +68,8 @@ std::vector<bool> people_in_sight(const sim::SimWorld& world, double max_range_m
 // Calls cell(index) with the row-major index of every cell of the N x N lattice window at
 // origin whose centre lies inside the disc (a person's true footprint).
 template <size_t N, typename F>
-void for_each_cell_in_disc(const perception::GridIndex& origin, const hal::Point2& centre_m, double radius_m, F&& cell) {
+void for_each_cell_in_disc(const perception::GridIndex& origin, const hal::Point2& centre_m, double radius_m,
+                           F&& cell) {
   constexpr auto n = static_cast<int32_t>(N);
   for (int32_t row = perception::lattice_index(centre_m.y_m - radius_m) - origin.iy;
        row <= perception::lattice_index(centre_m.y_m + radius_m) - origin.iy; ++row) {

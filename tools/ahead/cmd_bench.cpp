@@ -2,12 +2,12 @@
 // periodic executive on the real clock.
 #include <algorithm>
 #include <cstdio>
-#include <vector>
 #include <memory>
 #include <string>
+#include <vector>
 
-#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
+#include <nlohmann/json.hpp>
 
 #include "firmware_like/executive_bench.hpp"
 #include "planning/route_follower.hpp"
@@ -107,7 +107,8 @@ int run_bench_executive(const ExecutiveOptions& o) {
           {"cpu_affinity", rt_step_json(r.rt_setup.cpu_affinity)},
           {"all_took_effect", r.rt_setup.all_requested_took_effect()}}},
         {"kernel",
-         {{"release", r.kernel.release.c_str()}, {"version", r.kernel.version.c_str()},
+         {{"release", r.kernel.release.c_str()},
+          {"version", r.kernel.version.c_str()},
           {"preempt_rt", r.kernel.preempt_rt}}},
     };
     std::string error;
@@ -156,7 +157,8 @@ int run_bench_sim(const SimBenchOptions& o) {
   {
     sim::SimWorld probe;
     for (size_t i = 0; i < set.episodes.size(); ++i) {
-      if (rt::Status s = probe.configure(config, set.episodes[i], 1); !s) return fail_sim(set.episodes[i].id + ": " + s.message());
+      if (rt::Status s = probe.configure(config, set.episodes[i], 1); !s)
+        return fail_sim(set.episodes[i].id + ": " + s.message());
       areas.push_back(set.episodes[i].map->free_area_m2());
       people.push_back(static_cast<double>(probe.people().size()));
       if (people.back() > people[heaviest]) heaviest = i;
@@ -197,7 +199,8 @@ int run_bench_sim(const SimBenchOptions& o) {
   for (int64_t i = 0; i < steps; ++i) {
     if (world.done()) {  // restart to keep the people count constant
       simulated_s += world.time_s();
-      if (rt::Status s = world.configure(config, episode, 3 + static_cast<uint64_t>(i)); !s) return fail_sim(s.message());
+      if (rt::Status s = world.configure(config, episode, 3 + static_cast<uint64_t>(i)); !s)
+        return fail_sim(s.message());
       follower.reset(world.mission());
     }
     const int64_t t0 = rt::monotonic_now_ns();
@@ -220,9 +223,10 @@ int run_bench_sim(const SimBenchOptions& o) {
               o.episodes.c_str(), episode.id.c_str(), world.people().size(), episode.map->free_area_m2(),
               config.camera.views, config.camera.width_px, config.camera.height_px,
               1e9 / static_cast<double>(config.camera_period_ns));
-  std::printf("  episodes: %d records, %zu loaded, %d excluded; free area mean %.0f m^2 (median %.0f); "
-              "people per episode mean %.1f (median %.0f)\n",
-              set.records, set.episodes.size(), set.excluded, mean(areas), median(areas), mean(people), median(people));
+  std::printf(
+      "  episodes: %d records, %zu loaded, %d excluded; free area mean %.0f m^2 (median %.0f); "
+      "people per episode mean %.1f (median %.0f)\n",
+      set.records, set.episodes.size(), set.excluded, mean(areas), median(areas), mean(people), median(people));
   std::printf("\n  %-22s %9s %9s %9s %9s %9s   (us)\n", "", "p50", "p99", "p99.9", "max", "count");
   print_latency_row("panorama render", render_time);
   print_latency_row("world step (no render)", step_time);
@@ -272,11 +276,14 @@ void add_bench_commands(CLI::App& app, int& exit_code) {
   exec->callback([options, &exit_code] { exit_code = run_bench_executive(*options); });
 
   auto sim_options = std::make_shared<SimBenchOptions>();
-  CLI::App* simb = bench->add_subcommand("sim", "Panorama render time, world step time and simulated seconds per wall second");
+  CLI::App* simb =
+      bench->add_subcommand("sim", "Panorama render time, world step time and simulated seconds per wall second");
   simb->add_option("--episodes", sim_options->episodes, "builtin | ha-r2r-de:FILE | r2r:FILE")->capture_default_str();
   simb->add_option("--data", sim_options->data_dir, "Data folder")->capture_default_str();
   simb->add_option("--index", sim_options->index, "Only this record (default: all; the most populated is benched)");
-  simb->add_option("--renders", sim_options->renders, "Panoramas to time")->capture_default_str()->check(CLI::PositiveNumber);
+  simb->add_option("--renders", sim_options->renders, "Panoramas to time")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   simb->add_option("--sim-seconds", sim_options->sim_seconds, "Simulated seconds to time")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);

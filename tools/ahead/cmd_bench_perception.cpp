@@ -18,8 +18,8 @@
 #include "rt/clock.hpp"
 #include "rt/latency_histogram.hpp"
 #include "sim_hal/sim_world.hpp"
-#include "tools/ahead/commands.hpp"
 #include "tools/ahead/bench_common.hpp"
+#include "tools/ahead/commands.hpp"
 #include "tools/ahead/output.hpp"
 
 namespace ahead::cli {
@@ -65,8 +65,9 @@ int run_bench_perception(const BenchEpisodeOptions& o) {
     wall_s += out.wall_s;
     report_progress(e + 1, set.episodes.size());
   }
-  std::printf("AHead perception bench: %s, %zu episodes, %llu frames, one core (simulated clock, monotonic stage timer)\n",
-              set.spec.c_str(), set.episodes.size(), static_cast<unsigned long long>(frames));
+  std::printf(
+      "AHead perception bench: %s, %zu episodes, %llu frames, one core (simulated clock, monotonic stage timer)\n",
+      set.spec.c_str(), set.episodes.size(), static_cast<unsigned long long>(frames));
   std::printf("  loop thread: SCHED_FIFO %s, mlockall %s, pinned to CPU %d %s\n",
               rt_report.fifo_scheduling.took_effect ? "yes" : "no", rt_report.memory_lock.took_effect ? "yes" : "no",
               rt_request.cpu, rt_report.cpu_affinity.took_effect ? "yes" : "no");
@@ -77,8 +78,11 @@ int run_bench_perception(const BenchEpisodeOptions& o) {
               rt::ns_to_us(group.max_ns()), group.max_ns() <= 6'000'000 ? "within" : "OVER");
   std::printf("  %.0f simulated s in %.1f s wall (%.0fx real time, sim + perception + route follower)\n", sim_s, wall_s,
               wall_s > 0 ? sim_s / wall_s : 0.0);
-  nlohmann::json j = {{"episodes", set.episodes.size()}, {"frames", frames}, {"invalid_pixels", invalid},
-                      {"deadline_misses", misses},     {"sim_s_per_wall_s", wall_s > 0 ? sim_s / wall_s : 0.0},
+  nlohmann::json j = {{"episodes", set.episodes.size()},
+                      {"frames", frames},
+                      {"invalid_pixels", invalid},
+                      {"deadline_misses", misses},
+                      {"sim_s_per_wall_s", wall_s > 0 ? sim_s / wall_s : 0.0},
                       {"perception_per_tick_us", latency_json(group)}};
   for (size_t i = 0; i < stages.size(); ++i) j["stages_us"][stages[i]] = latency_json(hist[i]);
   return write_bench_json(o.json_path, "perception", j);
@@ -121,7 +125,8 @@ struct ForecastTotals {
   uint64_t trajectories = 0, trajectories48 = 0;
 };
 
-void evaluate_episode(const sim::Episode& episode, uint64_t seed, const firmware::Parameters& params, ForecastTotals& totals) {
+void evaluate_episode(const sim::Episode& episode, uint64_t seed, const firmware::Parameters& params,
+                      ForecastTotals& totals) {
   struct Snapshot {
     size_t tick;
     std::unique_ptr<perception::Sogm> sogm;
@@ -135,8 +140,11 @@ void evaluate_episode(const sim::Episode& episode, uint64_t seed, const firmware
     // Right after a perception update (the perception phase), every 0.5 s.
     const size_t snapshot_every = recorded.tick_after(0, 0.5);
     if (tick % snapshot_every != firmware::kPerceptionPhase || tick <= 20) return;
-    Snapshot s{tick, std::make_unique<perception::Sogm>(run.perception()->sogm()), run.perception()->tracks(),
-               people_in_sight(run.world()), {}};
+    Snapshot s{tick,
+               std::make_unique<perception::Sogm>(run.perception()->sogm()),
+               run.perception()->tracks(),
+               people_in_sight(run.world()),
+               {}};
     for (const sim::PersonState& p : run.world().people()) s.velocity.push_back(p.velocity_mps);
     snapshots.push_back(std::move(s));
   };
@@ -246,17 +254,29 @@ int run_bench_forecast(const BenchEpisodeOptions& o) {
   const double vap1 = totals.visible_1s.average_precision(), vap2 = totals.visible_2s.average_precision();
   std::printf("\n  AP at 1 s %.3f, at 2 s %.3f (all people in the window)\n", ap1, ap2);
   std::printf("  AP at 1 s %.3f, at 2 s %.3f (people in line of sight at forecast time)\n", vap1, vap2);
-  std::printf("  tracks (constant velocity): ADE %.2f m, FDE %.2f m at 4.0 s, FDE %.2f m at 4.8 s over %llu trajectories\n",
-              ade, fde, fde48, static_cast<unsigned long long>(totals.trajectories));
-  const double oracle_ade = totals.trajectories ? totals.oracle_ade_sum / static_cast<double>(totals.trajectories) : 0.0;
-  const double oracle_fde = totals.trajectories ? totals.oracle_fde_sum / static_cast<double>(totals.trajectories) : 0.0;
+  std::printf(
+      "  tracks (constant velocity): ADE %.2f m, FDE %.2f m at 4.0 s, FDE %.2f m at 4.8 s over %llu trajectories\n",
+      ade, fde, fde48, static_cast<unsigned long long>(totals.trajectories));
+  const double oracle_ade =
+      totals.trajectories ? totals.oracle_ade_sum / static_cast<double>(totals.trajectories) : 0.0;
+  const double oracle_fde =
+      totals.trajectories ? totals.oracle_fde_sum / static_cast<double>(totals.trajectories) : 0.0;
   std::printf("  same people, constant velocity from the true position and velocity: ADE %.2f m, FDE %.2f m at 4.0 s\n",
               oracle_ade, oracle_fde);
   std::printf("  (reference, constant velocity on ETH/UCY: ADE 0.39 m, FDE 0.83 m at 4.8 s)\n");
   return write_bench_json(o.json_path, "forecast",
-                     {{"episodes", set.episodes.size()}, {"iou_per_step", iou}, {"ap_1s", ap1}, {"ap_2s", ap2}, {"ap_visible_1s", vap1}, {"ap_visible_2s", vap2},
-                      {"ade_m", ade}, {"fde_4s_m", fde}, {"fde_4_8s_m", fde48}, {"trajectories", totals.trajectories},
-                      {"oracle_cv_ade_m", oracle_ade}, {"oracle_cv_fde_4s_m", oracle_fde}});
+                          {{"episodes", set.episodes.size()},
+                           {"iou_per_step", iou},
+                           {"ap_1s", ap1},
+                           {"ap_2s", ap2},
+                           {"ap_visible_1s", vap1},
+                           {"ap_visible_2s", vap2},
+                           {"ade_m", ade},
+                           {"fde_4s_m", fde},
+                           {"fde_4_8s_m", fde48},
+                           {"trajectories", totals.trajectories},
+                           {"oracle_cv_ade_m", oracle_ade},
+                           {"oracle_cv_fde_4s_m", oracle_fde}});
 }
 
 // --- bench waypoints -----------------------------------------------------------------
@@ -317,30 +337,40 @@ int run_bench_waypoints(const BenchEpisodeOptions& o) {
   const double point_recall = decisions ? static_cast<double>(covered_point) / static_cast<double>(decisions) : 0.0;
   std::printf("AHead waypoint bench: %s, %zu episodes, %llu decision points (each route viewpoint toward the next)\n",
               set.spec.c_str(), set.episodes.size(), static_cast<unsigned long long>(decisions));
-  std::printf("  candidate recall, direction (a candidate ahead within 1 m of the ray toward the next viewpoint): %.3f\n", recall);
-  std::printf("  candidate recall, point (a candidate within 1 m of the point min(d, 3 m) toward it): %.3f\n", point_recall);
+  std::printf(
+      "  candidate recall, direction (a candidate ahead within 1 m of the ray toward the next viewpoint): %.3f\n",
+      recall);
+  std::printf("  candidate recall, point (a candidate within 1 m of the point min(d, 3 m) toward it): %.3f\n",
+              point_recall);
   std::printf("  candidates per decision: %.2f (K <= %zu)\n",
               decisions ? static_cast<double>(candidates) / static_cast<double>(decisions) : 0.0, kMaxPaths);
   return write_bench_json(o.json_path, "waypoints",
-                     {{"episodes", set.episodes.size()}, {"decisions", decisions}, {"candidate_recall", recall}, {"candidate_recall_point", point_recall},
-                      {"candidates_per_decision", decisions ? static_cast<double>(candidates) / static_cast<double>(decisions) : 0.0}});
+                          {{"episodes", set.episodes.size()},
+                           {"decisions", decisions},
+                           {"candidate_recall", recall},
+                           {"candidate_recall_point", point_recall},
+                           {"candidates_per_decision",
+                            decisions ? static_cast<double>(candidates) / static_cast<double>(decisions) : 0.0}});
 }
 
 }  // namespace
 
 void add_perception_bench_commands(CLI::App& bench, int& exit_code) {
   auto p = std::make_shared<BenchEpisodeOptions>();
-  CLI::App* perception = bench.add_subcommand("perception", "Per-stage latency of perception in the loop (p50/p99/p99.9/max)");
+  CLI::App* perception =
+      bench.add_subcommand("perception", "Per-stage latency of perception in the loop (p50/p99/p99.9/max)");
   add_bench_episode_options(perception, *p, 20);
   perception->callback([p, &exit_code] { exit_code = run_bench_perception(*p); });
 
   auto f = std::make_shared<BenchEpisodeOptions>();
-  CLI::App* forecast = bench.add_subcommand("forecast", "SOGM IoU/AP and track ADE/FDE against the simulator's true future");
+  CLI::App* forecast =
+      bench.add_subcommand("forecast", "SOGM IoU/AP and track ADE/FDE against the simulator's true future");
   add_bench_episode_options(forecast, *f, 40);
   forecast->callback([f, &exit_code] { exit_code = run_bench_forecast(*f); });
 
   auto w = std::make_shared<BenchEpisodeOptions>();
-  CLI::App* waypoints = bench.add_subcommand("waypoints", "Candidate recall of the waypoint predictor along the routes");
+  CLI::App* waypoints =
+      bench.add_subcommand("waypoints", "Candidate recall of the waypoint predictor along the routes");
   add_bench_episode_options(waypoints, *w, 0);
   waypoints->callback([w, &exit_code] { exit_code = run_bench_waypoints(*w); });
 }

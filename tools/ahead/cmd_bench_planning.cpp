@@ -68,42 +68,45 @@ int run_bench_pra(const PraBenchOptions& o) {
   rt::RtSetupReport setup;
   std::thread measured([&] {
     setup = rt::apply_rt_setup(request);
-  constexpr int kWarmupCalls = 200;  // first touches of code and data, not timed
-  for (int i = 0; i < o.iterations + kWarmupCalls; ++i) {
-    if (i % 100 == 0) {  // a new crowd: 32 moving people within 4 m (the capacity, the worst case)
-      perception::TrackSet tracks;
-      for (size_t t = 0; t < kMaxTracks; ++t) {
-        perception::Track track;
-        track.position = {rng.uniform(-1.0, 4.0), rng.uniform(-3.0, 3.0)};
-        track.velocity_mps = {rng.uniform(-1.2, 1.2), rng.uniform(-1.2, 1.2)};
-        track.position_var_m2 = 0.01;
-        track.velocity_var_m2ps2 = 0.04;
-        track.moving = true;
-        track.confirmed = true;
-        tracks.tracks.push_back(track);
+    constexpr int kWarmupCalls = 200;  // first touches of code and data, not timed
+    for (int i = 0; i < o.iterations + kWarmupCalls; ++i) {
+      if (i % 100 == 0) {  // a new crowd: 32 moving people within 4 m (the capacity, the worst case)
+        perception::TrackSet tracks;
+        for (size_t t = 0; t < kMaxTracks; ++t) {
+          perception::Track track;
+          track.position = {rng.uniform(-1.0, 4.0), rng.uniform(-3.0, 3.0)};
+          track.velocity_mps = {rng.uniform(-1.2, 1.2), rng.uniform(-1.2, 1.2)};
+          track.position_var_m2 = 0.01;
+          track.velocity_var_m2ps2 = 0.04;
+          track.moving = true;
+          track.confirmed = true;
+          tracks.tracks.push_back(track);
+        }
+        forecaster.forecast(tracks, nullptr, nullptr, {0, 0, 0}, 0, *sogm);
       }
-      forecaster.forecast(tracks, nullptr, nullptr, {0, 0, 0}, 0, *sogm);
+      const int64_t t0 = rt::monotonic_now_ns();
+      planning::associate_and_compile(pra, *sogm, paths, pra.params(), params.risk_compiler, scratch, *risk);
+      if (i >= kWarmupCalls) time.record(rt::monotonic_now_ns() - t0);
+      for (const auto& p : risk->paths) events += p.events.size();
     }
-    const int64_t t0 = rt::monotonic_now_ns();
-    planning::associate_and_compile(pra, *sogm, paths, pra.params(), params.risk_compiler, scratch, *risk);
-    if (i >= kWarmupCalls) time.record(rt::monotonic_now_ns() - t0);
-    for (const auto& p : risk->paths) events += p.events.size();
-  }
     rt::release_rt_setup(setup);
   });
   measured.join();
-  std::printf("AHead PRA bench: analytic PRA + compiler, K = %zu paths x L = %zu keypoints x T = %zu steps, "
-              "%zu moving people, %d calls, one core\n",
-              kMaxPaths, kKeypoints, kSogmSteps, kMaxTracks, o.iterations);
-  std::printf("  thread: SCHED_FIFO %s, mlockall %s, pinned to CPU %d %s\n", setup.fifo_scheduling.took_effect ? "yes" : "no",
-              setup.memory_lock.took_effect ? "yes" : "no", request.cpu, setup.cpu_affinity.took_effect ? "yes" : "no");
+  std::printf(
+      "AHead PRA bench: analytic PRA + compiler, K = %zu paths x L = %zu keypoints x T = %zu steps, "
+      "%zu moving people, %d calls, one core\n",
+      kMaxPaths, kKeypoints, kSogmSteps, kMaxTracks, o.iterations);
+  std::printf("  thread: SCHED_FIFO %s, mlockall %s, pinned to CPU %d %s\n",
+              setup.fifo_scheduling.took_effect ? "yes" : "no", setup.memory_lock.took_effect ? "yes" : "no",
+              request.cpu, setup.cpu_affinity.took_effect ? "yes" : "no");
   std::printf("\n  %-22s %9s %9s %9s %9s %9s   (us)\n", "", "p50", "p99", "p99.9", "max", "count");
   print_latency_row("pra + compile", time);
-  std::printf("\n  budget <= 1000 us per tick: worst case %.0f us (%s); %.1f events per call\n", rt::ns_to_us(time.max_ns()),
-              time.max_ns() <= 1'000'000 ? "within" : "OVER", static_cast<double>(events) / o.iterations);
-  return write_bench_json(o.json_path, "pra",
-                          {{"calls", o.iterations}, {"paths", kMaxPaths}, {"people", kMaxTracks},
-                           {"pra_us", latency_json(time)}});
+  std::printf("\n  budget <= 1000 us per tick: worst case %.0f us (%s); %.1f events per call\n",
+              rt::ns_to_us(time.max_ns()), time.max_ns() <= 1'000'000 ? "within" : "OVER",
+              static_cast<double>(events) / o.iterations);
+  return write_bench_json(
+      o.json_path, "pra",
+      {{"calls", o.iterations}, {"paths", kMaxPaths}, {"people", kMaxTracks}, {"pra_us", latency_json(time)}});
 }
 
 // --- bench pra-quality -------------------------------------------------------------
@@ -111,15 +114,16 @@ int run_bench_pra(const PraBenchOptions& o) {
 struct QualityTotals {
   uint64_t paths = 0, level_correct = 0;
   std::array<std::array<uint64_t, planning::kRiskLevels>, planning::kRiskLevels> confusion{};  // [true][predicted]
-  uint64_t events = 0, events_correct = 0;        // predicted people events
-  uint64_t true_events = 0, true_events_found = 0;  // events of the oracle
+  uint64_t events = 0, events_correct = 0;                // predicted people events
+  uint64_t true_events = 0, true_events_found = 0;        // events of the oracle
   uint64_t visible_paths = 0, visible_level_correct = 0;  // oracle of the people in sight at sample time
   uint64_t visible_events = 0, visible_events_found = 0;
 };
 
 bool intervals_meet(int a0, int a1, int b0, int b1) { return a0 <= b1 && b0 <= a1; }
 
-void evaluate_pra(const sim::Episode& episode, uint64_t seed, const firmware::Parameters& params, QualityTotals& totals) {
+void evaluate_pra(const sim::Episode& episode, uint64_t seed, const firmware::Parameters& params,
+                  QualityTotals& totals) {
   struct Sample {
     size_t tick;
     perception::PathSet paths;
@@ -146,13 +150,14 @@ void evaluate_pra(const sim::Episode& episode, uint64_t seed, const firmware::Pa
   auto oracle_sogm = std::make_unique<perception::Sogm>();
   planning::RiskSet oracle, visible_oracle;
   auto people_events_found = [](const planning::PathRisk& predicted, const planning::PathRisk& truth_risk,
-                                 uint64_t& total, uint64_t& found) {
+                                uint64_t& total, uint64_t& found) {
     for (const planning::RiskEvent& t : truth_risk.events) {
       if (t.source == planning::ObstacleSource::kStatic) continue;
       ++total;
       bool hit = false;
       for (const planning::RiskEvent& e : predicted.events) {
-        hit |= e.source != planning::ObstacleSource::kStatic && intervals_meet(e.s_start, e.s_end, t.s_start, t.s_end) &&
+        hit |= e.source != planning::ObstacleSource::kStatic &&
+               intervals_meet(e.s_start, e.s_end, t.s_start, t.s_end) &&
                intervals_meet(e.t_start, e.t_end, t.t_start, t.t_end);
       }
       found += hit;
@@ -197,7 +202,8 @@ void evaluate_pra(const sim::Episode& episode, uint64_t seed, const firmware::Pa
           for (int j = e.t_start; j <= e.t_end && !correct; ++j) {
             const size_t future = recorded.tick_after(s.tick, perception::Sogm::step_time_s(static_cast<size_t>(j)));
             const auto& kp = path.keypoints[static_cast<size_t>(l)].position;
-            for (const hal::Point2& p : truth[future]) correct |= std::hypot(p.x_m - kp.x_m, p.y_m - kp.y_m) <= cylinder;
+            for (const hal::Point2& p : truth[future])
+              correct |= std::hypot(p.x_m - kp.x_m, p.y_m - kp.y_m) <= cylinder;
           }
         }
         totals.events_correct += correct;
@@ -225,16 +231,21 @@ int run_bench_pra_quality(const BenchEpisodeOptions& o) {
   const double accuracy = ratio(totals.level_correct, totals.paths);
   const double visible_recall = ratio(totals.visible_events_found, totals.visible_events);
   const double visible_accuracy = ratio(totals.visible_level_correct, totals.visible_paths);
-  std::printf("AHead PRA quality: %s, %zu episodes, %llu path samples (one per path, every 1 s of the route follower's run)\n",
-              set.spec.c_str(), set.episodes.size(), static_cast<unsigned long long>(totals.paths));
+  std::printf(
+      "AHead PRA quality: %s, %zu episodes, %llu path samples (one per path, every 1 s of the route follower's run)\n",
+      set.spec.c_str(), set.episodes.size(), static_cast<unsigned long long>(totals.paths));
   std::printf("  oracle: the same PRA and compiler on the true future occupancy of the people\n");
-  std::printf("  people events: precision %.3f (%llu events; correct = a true person in the cylinder within the window)\n",
-              precision, static_cast<unsigned long long>(totals.events));
-  std::printf("                 recall %.3f (%llu oracle events; found = a predicted event meeting it in keypoints and steps)\n",
-              recall, static_cast<unsigned long long>(totals.true_events));
-  std::printf("  against the people in sight at the sample (what perception could know): recall %.3f (%llu oracle events), "
-              "level accuracy %.3f\n",
-              visible_recall, static_cast<unsigned long long>(totals.visible_events), visible_accuracy);
+  std::printf(
+      "  people events: precision %.3f (%llu events; correct = a true person in the cylinder within the window)\n",
+      precision, static_cast<unsigned long long>(totals.events));
+  std::printf(
+      "                 recall %.3f (%llu oracle events; found = a predicted event meeting it in keypoints and "
+      "steps)\n",
+      recall, static_cast<unsigned long long>(totals.true_events));
+  std::printf(
+      "  against the people in sight at the sample (what perception could know): recall %.3f (%llu oracle events), "
+      "level accuracy %.3f\n",
+      visible_recall, static_cast<unsigned long long>(totals.visible_events), visible_accuracy);
   std::printf("  level accuracy %.3f; confusion (rows: oracle none/low/medium/high, columns: predicted)\n", accuracy);
   nlohmann::json confusion = nlohmann::json::array();
   for (size_t t = 0; t < planning::kRiskLevels; ++t) {
@@ -248,17 +259,24 @@ int run_bench_pra_quality(const BenchEpisodeOptions& o) {
     std::printf("\n");
   }
   return write_bench_json(o.json_path, "pra-quality",
-                          {{"episodes", set.episodes.size()}, {"path_samples", totals.paths},
-                           {"event_precision", precision}, {"event_recall", recall}, {"level_accuracy", accuracy},
-                           {"event_recall_in_sight", visible_recall}, {"level_accuracy_in_sight", visible_accuracy},
-                           {"events", totals.events}, {"oracle_events", totals.true_events}, {"level_confusion", confusion}});
+                          {{"episodes", set.episodes.size()},
+                           {"path_samples", totals.paths},
+                           {"event_precision", precision},
+                           {"event_recall", recall},
+                           {"level_accuracy", accuracy},
+                           {"event_recall_in_sight", visible_recall},
+                           {"level_accuracy_in_sight", visible_accuracy},
+                           {"events", totals.events},
+                           {"oracle_events", totals.true_events},
+                           {"level_confusion", confusion}});
 }
 
 }  // namespace
 
 void add_planning_bench_commands(CLI::App& bench, int& exit_code) {
   auto p = std::make_shared<PraBenchOptions>();
-  CLI::App* pra = bench.add_subcommand("pra", "Worst-case cost of the analytic PRA + compiler for K = 5 (32 moving people)");
+  CLI::App* pra =
+      bench.add_subcommand("pra", "Worst-case cost of the analytic PRA + compiler for K = 5 (32 moving people)");
   pra->add_option("--iterations", p->iterations, "Calls to time")->capture_default_str()->check(CLI::PositiveNumber);
   pra->add_option("--seed", p->seed, "Seed")->capture_default_str();
   pra->add_option("--json", p->json_path, "Also write the results as JSON");

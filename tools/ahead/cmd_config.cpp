@@ -54,10 +54,13 @@ int run_config_command(const ConfigCommandOptions& o) {
 
 void add_config_command(CLI::App& app, int& exit_code) {
   auto o = std::make_shared<ConfigCommandOptions>();
-  CLI::App* cmd = app.add_subcommand("config", "Print the effective configuration (--dump) or validate files (--check)");
-  cmd->add_flag("--dump", o->dump, "Print every parameter as YAML, with unit, range and description (a valid config file)");
+  CLI::App* cmd =
+      app.add_subcommand("config", "Print the effective configuration (--dump) or validate files (--check)");
+  cmd->add_flag("--dump", o->dump,
+                "Print every parameter as YAML, with unit, range and description (a valid config file)");
   cmd->add_flag("--no-comments", o->no_comments, "--dump: values only");
-  cmd->add_option("--check", o->check, "Validate configuration files (\"-\": standard input); exit 2 on the first error")
+  cmd->add_option("--check", o->check,
+                  "Validate configuration files (\"-\": standard input); exit 2 on the first error")
       ->take_all();
   add_config_options(cmd, o->config);
   cmd->callback([o, &exit_code] { exit_code = run_config_command(*o); });

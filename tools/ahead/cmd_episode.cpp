@@ -8,9 +8,9 @@
 #include "sim_hal/scenarios.hpp"
 #include "sim_hal/topdown.hpp"
 #include "tools/ahead/commands.hpp"
+#include "tools/ahead/config_options.hpp"
 #include "tools/ahead/episode_source.hpp"
 #include "tools/ahead/output.hpp"
-#include "tools/ahead/config_options.hpp"
 #include "tools/ahead/report.hpp"
 
 namespace ahead::cli {
@@ -45,12 +45,14 @@ int run_episode_command(const EpisodeCliOptions& o) {
     for (const auto& s : sim::builtin_scenarios()) std::printf("%-18s %s\n", s.name.c_str(), s.summary.c_str());
     return kExitOk;
   }
-  if (o.scenario.empty() == o.episodes.empty()) return fail_input("give exactly one of --scenario NAME or --episodes SPEC");
+  if (o.scenario.empty() == o.episodes.empty())
+    return fail_input("give exactly one of --scenario NAME or --episodes SPEC");
   if (!o.episodes.empty() && o.index < 0) return fail_input("--episodes needs --index I (the record in the file)");
   for (const std::string& path : {o.render_png, o.video_mp4, o.json_path, o.save_map}) {
     if (path.empty()) continue;
     const auto parent = std::filesystem::absolute(path).parent_path();
-    if (!std::filesystem::is_directory(parent)) return fail_input("output folder " + parent.string() + " does not exist");
+    if (!std::filesystem::is_directory(parent))
+      return fail_input("output folder " + parent.string() + " does not exist");
   }
 
   std::string error;
@@ -66,8 +68,8 @@ int run_episode_command(const EpisodeCliOptions& o) {
     EpisodeSet set;
     if (!load_episode_set(o.episodes, o.data_dir, o.index, set, error, options.params.mp3d)) return fail_input(error);
     if (set.episodes.empty()) {
-      return fail_input(set.file + ": " + (set.exclusion_reasons.empty() ? "no such episode" : set.exclusion_reasons[0]) +
-                        " (excluded)");
+      return fail_input(set.file + ": " +
+                        (set.exclusion_reasons.empty() ? "no such episode" : set.exclusion_reasons[0]) + " (excluded)");
     }
     episode = std::move(set.episodes.front());
   }
@@ -80,19 +82,22 @@ int run_episode_command(const EpisodeCliOptions& o) {
   options.paced_real_time = o.real_time;
   firmware::SimEpisode run;
   std::string why;
-  if (rt::Status s = run.setup(episode, options, &why); !s) return fail_input("set-up failed: " + (why.empty() ? s.message() : why));
+  if (rt::Status s = run.setup(episode, options, &why); !s)
+    return fail_input("set-up failed: " + (why.empty() ? s.message() : why));
   const firmware::EpisodeOutcome outcome = run.run();
   const sim::EpisodeMetrics& m = outcome.metrics;
 
   std::printf("episode %s (%s), agent %s, seed %llu, %zu people\n", episode.id.c_str(), episode.scan.c_str(),
               o.agent.c_str(), static_cast<unsigned long long>(o.seed), run.world().people().size());
-  std::printf("  %s after %.1f s (%.0f steps): NE %.2f m, collisions %d (human %d, wall %d), success %s (human-only %s)\n",
-              m.stopped ? "STOP" : "time limit", m.time_s, m.steps, m.NE_m, m.collisions, m.collisions_human,
-              m.collisions_wall, m.success ? "yes" : "no", m.success_h ? "yes" : "no");
-  std::printf("  path %.1f m (shortest %.1f m), SPL %.2f, min distance to a person %.2f m, intimate %.1f %%, "
-              "personal %.1f %%, waiting %.1f s\n",
-              m.path_length_m, m.shortest_path_m, m.SPL, std::isfinite(m.min_human_dist_m) ? m.min_human_dist_m : -1.0,
-              100 * m.intimate_frac, 100 * m.personal_frac, m.wait_time_s);
+  std::printf(
+      "  %s after %.1f s (%.0f steps): NE %.2f m, collisions %d (human %d, wall %d), success %s (human-only %s)\n",
+      m.stopped ? "STOP" : "time limit", m.time_s, m.steps, m.NE_m, m.collisions, m.collisions_human, m.collisions_wall,
+      m.success ? "yes" : "no", m.success_h ? "yes" : "no");
+  std::printf(
+      "  path %.1f m (shortest %.1f m), SPL %.2f, min distance to a person %.2f m, intimate %.1f %%, "
+      "personal %.1f %%, waiting %.1f s\n",
+      m.path_length_m, m.shortest_path_m, m.SPL, std::isfinite(m.min_human_dist_m) ? m.min_human_dist_m : -1.0,
+      100 * m.intimate_frac, 100 * m.personal_frac, m.wait_time_s);
   std::printf("  %llu ticks in %.3f s wall (%.0fx real time)\n", static_cast<unsigned long long>(outcome.ticks),
               outcome.wall_s, outcome.wall_s > 0 ? m.time_s / outcome.wall_s : 0.0);
   if (o.real_time) {
@@ -102,21 +107,24 @@ int run_episode_command(const EpisodeCliOptions& o) {
   }
   if (const perception::Perception* p = run.perception()) {
     const perception::PerceptionCounters& c = outcome.perception;
-    std::printf("  perception: %llu frames (%llu missing, %llu stale, %llu empty), %llu map updates, %zu tracks at the end\n",
-                static_cast<unsigned long long>(c.frames), static_cast<unsigned long long>(c.missing_frames),
-                static_cast<unsigned long long>(c.stale_frames), static_cast<unsigned long long>(c.empty_frames),
-                static_cast<unsigned long long>(c.map_updates), p->tracks().tracks.size());
+    std::printf(
+        "  perception: %llu frames (%llu missing, %llu stale, %llu empty), %llu map updates, %zu tracks at the end\n",
+        static_cast<unsigned long long>(c.frames), static_cast<unsigned long long>(c.missing_frames),
+        static_cast<unsigned long long>(c.stale_frames), static_cast<unsigned long long>(c.empty_frames),
+        static_cast<unsigned long long>(c.map_updates), p->tracks().tracks.size());
   }
   if (!run.world().episode().id.empty() && outcome.planner.contexts > 0) {
     const planning::ControllerStats& p = outcome.planner;
-    std::printf("  planner: %llu contexts, %llu plans (%llu revised, %llu blocked, %llu invalidated), %llu fallbacks, "
-                "%llu reflex stops, %llu Brain switches, %llu Brain / %llu Cerebellum errors, decision latency p50 %.2f s max %.2f s\n",
-                static_cast<unsigned long long>(p.contexts), static_cast<unsigned long long>(p.plans_selected),
-                static_cast<unsigned long long>(p.plan_revisions), static_cast<unsigned long long>(p.plans_blocked),
-                static_cast<unsigned long long>(p.plans_invalidated), static_cast<unsigned long long>(p.fallbacks),
-                static_cast<unsigned long long>(p.reflex_stops), static_cast<unsigned long long>(p.brain_switches),
-                static_cast<unsigned long long>(p.brain_errors), static_cast<unsigned long long>(p.cerebellum_errors),
-                p.decision_latency.percentile_ns(0.5) * 1e-9, p.decision_latency.max_ns() * 1e-9);
+    std::printf(
+        "  planner: %llu contexts, %llu plans (%llu revised, %llu blocked, %llu invalidated), %llu fallbacks, "
+        "%llu reflex stops, %llu Brain switches, %llu Brain / %llu Cerebellum errors, decision latency p50 %.2f s max "
+        "%.2f s\n",
+        static_cast<unsigned long long>(p.contexts), static_cast<unsigned long long>(p.plans_selected),
+        static_cast<unsigned long long>(p.plan_revisions), static_cast<unsigned long long>(p.plans_blocked),
+        static_cast<unsigned long long>(p.plans_invalidated), static_cast<unsigned long long>(p.fallbacks),
+        static_cast<unsigned long long>(p.reflex_stops), static_cast<unsigned long long>(p.brain_switches),
+        static_cast<unsigned long long>(p.brain_errors), static_cast<unsigned long long>(p.cerebellum_errors),
+        p.decision_latency.percentile_ns(0.5) * 1e-9, p.decision_latency.max_ns() * 1e-9);
   }
   if (!outcome.map_saved) {
     std::fprintf(stderr, "ahead episode: cannot write the map to %s\n", o.save_map.c_str());
@@ -165,7 +173,9 @@ void add_episode_command(CLI::App& app, int& exit_code) {
   cmd->add_option("--episodes", o->episodes, "Episode file: ha-r2r-de:FILE or r2r:FILE (with --index)");
   cmd->add_option("--index", o->index, "Record index in the episode file");
   cmd->add_option("--data", o->data_dir, "Data folder (Matterport3DSimulator/, HA-VLN/)")->capture_default_str();
-  cmd->add_option("--agent", o->agent, "Agent")->capture_default_str()->check(CLI::IsMember(firmware::episode_agent_names()));
+  cmd->add_option("--agent", o->agent, "Agent")
+      ->capture_default_str()
+      ->check(CLI::IsMember(firmware::episode_agent_names()));
   cmd->add_option("--seed", o->seed, "Seed (people, noise)")->capture_default_str();
   cmd->add_option("--render", o->render_png, "Write a top-down picture (PNG)");
   cmd->add_option("--video", o->video_mp4, "Write a top-down replay (MP4)");
@@ -177,7 +187,8 @@ void add_episode_command(CLI::App& app, int& exit_code) {
   cmd->add_flag("--real-time", o->real_time,
                 "Pace the loop in real time (monotonic clock, absolute deadlines; planners at their real latencies, "
                 "the modelled ones unused): simulated time == wall time, not deterministic");
-  cmd->add_option("--save-map", o->save_map, "Write the static map (OctoMap binary .bt) at the end; implies --perception");
+  cmd->add_option("--save-map", o->save_map,
+                  "Write the static map (OctoMap binary .bt) at the end; implies --perception");
   add_config_options(cmd, o->config);
   add_planner_options(cmd, o->config);
   cmd->callback([o, &exit_code] { exit_code = run_episode_command(*o); });

@@ -20,16 +20,16 @@
 
 #include <spdlog/spdlog.h>
 
+#include "firmware_like/config.hpp"
 #include "firmware_like/sim_episode.hpp"
 #include "rt/clock.hpp"
 #include "rt/random.hpp"
 #include "sim_hal/topdown.hpp"
 #include "tools/ahead/commands.hpp"
+#include "tools/ahead/config_options.hpp"
 #include "tools/ahead/episode_source.hpp"
 #include "tools/ahead/eval_report.hpp"
 #include "tools/ahead/output.hpp"
-#include "firmware_like/config.hpp"
-#include "tools/ahead/config_options.hpp"
 #include "tools/ahead/report.hpp"
 
 namespace ahead::cli {
@@ -154,7 +154,8 @@ nlohmann::json run_task(const sim::Episode& episode, size_t episode_index, const
   const planning::ControllerStats& p = out.planner;
   const double minutes = out.metrics.time_s / 60.0;
   j["fallbacks"] = p.fallbacks;
-  j["fallback_time_s"] = static_cast<double>(p.fallback_ticks) * static_cast<double>(options.params.sim.period_ns) * 1e-9;
+  j["fallback_time_s"] =
+      static_cast<double>(p.fallback_ticks) * static_cast<double>(options.params.sim.period_ns) * 1e-9;
   j["reflex_stops"] = p.reflex_stops;
   j["brain_switches"] = p.brain_switches;
   j["switches_per_min"] = minutes > 0 ? static_cast<double>(p.brain_switches) / minutes : 0.0;
@@ -188,7 +189,8 @@ int run_eval(const EvalOptions& o) {
   std::string error;
   if (!parse_agents(o.agents, agents, error)) return fail(error);
   int shard_index = 0, shard_count = 1;
-  if (!parse_shard(o.shard, shard_index, shard_count)) return fail("--shard '" + o.shard + "': expected I/N with 0 <= I < N");
+  if (!parse_shard(o.shard, shard_index, shard_count))
+    return fail("--shard '" + o.shard + "': expected I/N with 0 <= I < N");
   if (o.jobs < 1) return fail("--jobs must be at least 1");
   if (o.sample < 0) return fail("--sample must be >= 0");
   firmware::EpisodeOptions base;
@@ -222,7 +224,8 @@ int run_eval(const EvalOptions& o) {
   for (int j = 0; j < std::min<int>(o.jobs, static_cast<int>(tasks.size())); ++j) {
     pool.emplace_back([&] {
       for (size_t i = next++; i < tasks.size(); i = next++) {
-        records[i] = run_task(set.episodes[tasks[i].episode], tasks[i].episode, tasks[i].agent, base, sim_s[i], wall_s[i]);
+        records[i] =
+            run_task(set.episodes[tasks[i].episode], tasks[i].episode, tasks[i].agent, base, sim_s[i], wall_s[i]);
         progress.done_one();
       }
     });
@@ -230,8 +233,9 @@ int run_eval(const EvalOptions& o) {
   for (auto& t : pool) t.join();
   const double elapsed_s = rt::ns_to_s(rt::monotonic_now_ns() - wall0);
   for (const nlohmann::json& r : records) {
-    if (r.contains("error")) return fail(r["agent"].get<std::string>() + " on " + r["episode"].get<std::string>() + ": " +
-                                         r["error"].get<std::string>());
+    if (r.contains("error"))
+      return fail(r["agent"].get<std::string>() + " on " + r["episode"].get<std::string>() + ": " +
+                  r["error"].get<std::string>());
   }
 
   std::string lines;
@@ -239,20 +243,20 @@ int run_eval(const EvalOptions& o) {
   if (!write_file_atomically(o.out_dir + "/results.jsonl", lines, error)) return fail(error);
   // The effective configuration beside the results; its digest identifies it in the summary.
   if (!write_file_atomically(o.out_dir + "/config.yaml", firmware::dump_config(base.params), error)) return fail(error);
-  const nlohmann::json config = {{"episodes", o.episodes},
-                                 {"file", set.file},
-                                 {"sample", o.sample},
-                                 {"seed", o.seed},
-                                 {"agents", agents},
-                                 {"backend", base.params.backend},
-                                 {"shard", o.shard},
-                                 {"loaded", set.episodes.size()},
-                                 {"excluded", set.excluded},
-                                 {"records", set.records},
-                                 {"brain_latency_s", static_cast<double>(base.params.planner_timing.brain_latency_ns) / 1e9},
-                                 {"cerebellum_latency_s",
-                                  static_cast<double>(base.params.planner_timing.cerebellum_latency_ns) / 1e9},
-                                 {"config_digest", firmware::config_digest(base.params)}};
+  const nlohmann::json config = {
+      {"episodes", o.episodes},
+      {"file", set.file},
+      {"sample", o.sample},
+      {"seed", o.seed},
+      {"agents", agents},
+      {"backend", base.params.backend},
+      {"shard", o.shard},
+      {"loaded", set.episodes.size()},
+      {"excluded", set.excluded},
+      {"records", set.records},
+      {"brain_latency_s", static_cast<double>(base.params.planner_timing.brain_latency_ns) / 1e9},
+      {"cerebellum_latency_s", static_cast<double>(base.params.planner_timing.cerebellum_latency_ns) / 1e9},
+      {"config_digest", firmware::config_digest(base.params)}};
   if (!write_eval_reports(o.out_dir, records, agents, config, error)) return fail(error);
   // Throughput depends on the host: its own file, so summary.json stays byte-identical.
   double total_sim = 0, total_wall = 0;
@@ -260,11 +264,12 @@ int run_eval(const EvalOptions& o) {
     total_sim += sim_s[i];
     total_wall += wall_s[i];
   }
-  const nlohmann::json throughput = {{"sim_s_per_wall_s", elapsed_s > 0 ? total_sim / elapsed_s : 0.0},
-                                     {"sim_s_per_core_s", total_wall > 0 ? total_sim / total_wall : 0.0},
-                                     {"episodes_per_min", elapsed_s > 0 ? 60.0 * static_cast<double>(tasks.size()) / elapsed_s : 0.0},
-                                     {"wall_s", elapsed_s},
-                                     {"jobs", o.jobs}};
+  const nlohmann::json throughput = {
+      {"sim_s_per_wall_s", elapsed_s > 0 ? total_sim / elapsed_s : 0.0},
+      {"sim_s_per_core_s", total_wall > 0 ? total_sim / total_wall : 0.0},
+      {"episodes_per_min", elapsed_s > 0 ? 60.0 * static_cast<double>(tasks.size()) / elapsed_s : 0.0},
+      {"wall_s", elapsed_s},
+      {"jobs", o.jobs}};
   if (!write_json_file(o.out_dir + "/throughput.json", throughput, error)) return fail(error);
 
   // Pictures of each agent's worst episode (re-run: the runs are deterministic).
@@ -296,8 +301,9 @@ int run_eval(const EvalOptions& o) {
   std::printf("throughput: %.0f simulated s per wall s (%.0fx real time per core), %.1f episodes/min, %.1f s wall\n",
               throughput["sim_s_per_wall_s"].get<double>(), throughput["sim_s_per_core_s"].get<double>(),
               throughput["episodes_per_min"].get<double>(), elapsed_s);
-  std::printf("written: %s/{results.jsonl, summary.json, config.yaml, table.md, metrics.png, throughput.json, worst_*.png}\n",
-              o.out_dir.c_str());
+  std::printf(
+      "written: %s/{results.jsonl, summary.json, config.yaml, table.md, metrics.png, throughput.json, worst_*.png}\n",
+      o.out_dir.c_str());
   return kExitOk;
 }
 
@@ -330,7 +336,10 @@ int run_merge(const MergeOptions& o) {
       if (!r.contains("agent") || !r.contains("episode") || !r.contains("episode_index")) {
         return fail_merge("" + path + ":" + std::to_string(n) + ": not an eval record");
       }
-      if (!seen.insert(std::pair<std::string, std::string>(r["agent"].get<std::string>(), r["episode"].get<std::string>())).second) continue;  // shards overlap: keep one
+      if (!seen.insert(
+                   std::pair<std::string, std::string>(r["agent"].get<std::string>(), r["episode"].get<std::string>()))
+               .second)
+        continue;  // shards overlap: keep one
       records.push_back(std::move(r));
     }
     // Shards of one run share everything but the shard.
@@ -351,7 +360,7 @@ int run_merge(const MergeOptions& o) {
                         "; compare their config.yaml)");
     } else if (shard_config != config) {
       return fail_merge("" + dir + " is from a different run (config differs: " + shard_config.dump() + " vs " +
-                  config.dump() + ")");
+                        config.dump() + ")");
     }
   }
   // The order one unsharded run writes: by episode, then agents in the order they ran.
@@ -359,7 +368,7 @@ int run_merge(const MergeOptions& o) {
   const size_t expected = config.value("loaded", size_t{0}) * agents.size();
   if (records.size() != expected) {
     return fail_merge("" + std::to_string(records.size()) + " runs, the run has " + std::to_string(expected) +
-                " (a shard missing?)");
+                      " (a shard missing?)");
   }
   std::sort(records.begin(), records.end(), [&](const nlohmann::json& a, const nlohmann::json& b) {
     const auto ia = a["episode_index"].get<size_t>(), ib = b["episode_index"].get<size_t>();
@@ -389,10 +398,12 @@ int run_merge(const MergeOptions& o) {
 
 void add_eval_commands(CLI::App& app, int& exit_code) {
   auto o = std::make_shared<EvalOptions>();
-  CLI::App* eval = app.add_subcommand("eval", "AHead vs the reactive and anticipatory baselines and the paper's ablations");
+  CLI::App* eval =
+      app.add_subcommand("eval", "AHead vs the reactive and anticipatory baselines and the paper's ablations");
   eval->add_option("--episodes", o->episodes, "builtin | ha-r2r-de:FILE | r2r:FILE")->capture_default_str();
   eval->add_option("--data", o->data_dir, "Data folder")->capture_default_str();
-  eval->add_option("--sample", o->sample, "Draw N episodes with the seed (0: all; the paper uses 216)")->capture_default_str();
+  eval->add_option("--sample", o->sample, "Draw N episodes with the seed (0: all; the paper uses 216)")
+      ->capture_default_str();
   eval->add_option("--seed", o->seed, "Seed (sampling, people, noise)")->capture_default_str();
   eval->add_option("--agents", o->agents, "Comma-separated agents, or all")->capture_default_str();
   eval->add_option("--jobs", o->jobs, "Episodes run in parallel")->capture_default_str();

@@ -5,9 +5,11 @@
 namespace ahead::cli {
 
 void add_config_options(CLI::App* cmd, ConfigCliOptions& o) {
-  cmd->add_option("--config", o.files, "Configuration file (YAML; repeatable, later files win; see `ahead config --dump`)")
+  cmd->add_option("--config", o.files,
+                  "Configuration file (YAML; repeatable, later files win; see `ahead config --dump`)")
       ->take_all();
-  cmd->add_option("--set", o.settings, "Set one parameter, e.g. --set robot.max_speed_mps=0.3 (repeatable; wins over --config)")
+  cmd->add_option("--set", o.settings,
+                  "Set one parameter, e.g. --set robot.max_speed_mps=0.3 (repeatable; wins over --config)")
       ->take_all();
 }
 
@@ -16,12 +18,16 @@ void add_planner_options(CLI::App* cmd, ConfigCliOptions& o) {
   cmd->add_option("--record", o.record_path, "openai: also record every prompt and answer to this JSONL (replayable)");
   cmd->add_option("--llm-url", o.llm_url, "openai: base URL of an OpenAI-compatible server (planning.llm.base_url)");
   cmd->add_option("--brain-model", o.brain_model, "openai: model of the Brain (planning.llm.brain_model)");
-  cmd->add_option("--cerebellum-model", o.cerebellum_model, "openai: model of the Cerebellum (planning.llm.cerebellum_model)");
-  cmd->add_option("--api-key-env", o.api_key_env, "openai: environment variable holding the API key (planning.llm.api_key_env)");
-  cmd->add_option("--schema-placement", o.schema_placement,
-                  "openai: where the JSON schema goes: response_format (OpenAI), top_level (llama.cpp), guided_json (vLLM), "
-                  "json_object (Ollama), none (planning.llm.schema_placement)");
-  cmd->add_option("--brain-latency", o.brain_latency_s, "Modelled Brain latency on the simulated clock, s (planning.latency.brain_s)");
+  cmd->add_option("--cerebellum-model", o.cerebellum_model,
+                  "openai: model of the Cerebellum (planning.llm.cerebellum_model)");
+  cmd->add_option("--api-key-env", o.api_key_env,
+                  "openai: environment variable holding the API key (planning.llm.api_key_env)");
+  cmd->add_option(
+      "--schema-placement", o.schema_placement,
+      "openai: where the JSON schema goes: response_format (OpenAI), top_level (llama.cpp), guided_json (vLLM), "
+      "json_object (Ollama), none (planning.llm.schema_placement)");
+  cmd->add_option("--brain-latency", o.brain_latency_s,
+                  "Modelled Brain latency on the simulated clock, s (planning.latency.brain_s)");
   cmd->add_option("--cerebellum-latency", o.cerebellum_latency_s,
                   "Modelled Cerebellum latency on the simulated clock, s (planning.latency.cerebellum_s)");
 }

@@ -1,7 +1,7 @@
 #include "tools/ahead/episode_source.hpp"
 
-#include <cstdlib>
 #include <algorithm>
+#include <cstdlib>
 #include <filesystem>
 
 #include "rt/random.hpp"
@@ -34,7 +34,8 @@ bool load_episode_set(const std::string& spec, const std::string& data_dir, int 
       out.episodes.push_back(std::move(e));
     }
     if (only_index >= out.records) {
-      error = "builtin: index " + std::to_string(only_index) + " out of range (0.." + std::to_string(out.records - 1) + ")";
+      error =
+          "builtin: index " + std::to_string(only_index) + " out of range (0.." + std::to_string(out.records - 1) + ")";
       return false;
     }
     return true;
@@ -75,17 +76,13 @@ bool load_episode_set(const std::string& spec, const std::string& data_dir, int 
     sim::Episode e;
     std::string message;
     switch (dataset.build_episode(record, out.file, e, message)) {
-      case sim::BuildOutcome::kOk:
-        out.episodes.push_back(std::move(e));
-        break;
+      case sim::BuildOutcome::kOk: out.episodes.push_back(std::move(e)); break;
       case sim::BuildOutcome::kExcluded:
         ++out.excluded;
         out.exclusion_reasons.push_back("episode " + std::to_string(record.index) + " (path_id " +
                                         std::to_string(record.path_id) + "): " + message);
         break;
-      case sim::BuildOutcome::kError:
-        error = message;
-        return false;
+      case sim::BuildOutcome::kError: error = message; return false;
     }
   }
   return true;

@@ -11,22 +11,22 @@
 
 namespace ahead::cli {
 
-std::string default_data_dir();  // $AHEAD_DATA or the compiled-in shared folder
+std::string default_data_dir();                    // $AHEAD_DATA or the compiled-in shared folder
 bool data_available(const std::string& data_dir);  // the folder has the connectivity graphs
 
 struct EpisodeSet {
-  std::string spec;                   // as given
-  std::string file;                   // resolved episode file ("" for builtin)
-  std::vector<sim::Episode> episodes; // loaded and built, in file order
-  int excluded = 0;                   // records left out (multi-floor, ...)
+  std::string spec;                            // as given
+  std::string file;                            // resolved episode file ("" for builtin)
+  std::vector<sim::Episode> episodes;          // loaded and built, in file order
+  int excluded = 0;                            // records left out (multi-floor, ...)
   std::vector<std::string> exclusion_reasons;  // one per excluded record
-  int records = 0;                    // records in the file (or scenarios)
+  int records = 0;                             // records in the file (or scenarios)
 };
 
 // Loads every episode of the spec, or only `only_index` (file record index) if >= 0.
 // false with a one-line error (naming the file) on bad input.
-[[nodiscard]] bool load_episode_set(const std::string& spec, const std::string& data_dir, int only_index, EpisodeSet& out,
-                      std::string& error, const sim::Mp3dWorldParams& world = {});
+[[nodiscard]] bool load_episode_set(const std::string& spec, const std::string& data_dir, int only_index,
+                                    EpisodeSet& out, std::string& error, const sim::Mp3dWorldParams& world = {});
 
 // Keeps n episodes drawn with the seed (a seeded shuffle, then file order restored);
 // all of them when n <= 0 or n >= the number loaded.

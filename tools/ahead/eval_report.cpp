@@ -13,8 +13,12 @@
 namespace ahead::cli {
 
 const std::vector<std::string>& eval_agents() {
-  static const std::vector<std::string> agents = {"reactive",     "anticipatory",        "ahead",
-                                                  "ahead-no-pra", "ahead-serial",        "ahead-no-cerebellum",
+  static const std::vector<std::string> agents = {"reactive",
+                                                  "anticipatory",
+                                                  "ahead",
+                                                  "ahead-no-pra",
+                                                  "ahead-serial",
+                                                  "ahead-no-cerebellum",
                                                   "ahead-no-pra-no-cerebellum"};
   return agents;
 }
@@ -74,20 +78,23 @@ nlohmann::json summarize(const std::vector<nlohmann::json>& records, const std::
 
 std::string render_table(const nlohmann::json& s, const std::vector<std::string>& agents, const std::string& title) {
   std::string t = "### " + title + "\n\n";
-  t += "| Agent | NE ↓ | TCR ↓ | CR ↓ | SR ↑ | TCR_h ↓ | CR_h ↓ | SR_h ↑ | SPL ↑ | min dist (m) ↑ | intimate ↓ | personal ↓ "
+  t += "| Agent | NE ↓ | TCR ↓ | CR ↓ | SR ↑ | TCR_h ↓ | CR_h ↓ | SR_h ↑ | SPL ↑ | min dist (m) ↑ | intimate ↓ | "
+       "personal ↓ "
        "| switches/min | fallbacks | episodes |\n";
   t += "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   char row[512];
   for (const std::string& agent : agents) {
     if (!s.contains(agent)) continue;
     const nlohmann::json& a = s[agent];
-    const std::string dist = a["min_human_dist"].is_null() ? "-" : std::to_string(a["min_human_dist"].get<double>()).substr(0, 4);
-    std::snprintf(row, sizeof row,
-                  "| %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %s | %.3f | %.3f | %.1f | %.2f | %d |\n",
-                  agent.c_str(), a["NE"].get<double>(), a["TCR"].get<double>(), a["CR"].get<double>(), a["SR"].get<double>(),
-                  a["TCR_h"].get<double>(), a["CR_h"].get<double>(), a["SR_h"].get<double>(), a["SPL"].get<double>(),
-                  dist.c_str(), a["intimate_frac"].get<double>(), a["personal_frac"].get<double>(),
-                  a["switches_per_min"].get<double>(), a["fallbacks"].get<double>(), a["episodes"].get<int>());
+    const std::string dist =
+        a["min_human_dist"].is_null() ? "-" : std::to_string(a["min_human_dist"].get<double>()).substr(0, 4);
+    std::snprintf(
+        row, sizeof row,
+        "| %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %s | %.3f | %.3f | %.1f | %.2f | %d |\n",
+        agent.c_str(), a["NE"].get<double>(), a["TCR"].get<double>(), a["CR"].get<double>(), a["SR"].get<double>(),
+        a["TCR_h"].get<double>(), a["CR_h"].get<double>(), a["SR_h"].get<double>(), a["SPL"].get<double>(),
+        dist.c_str(), a["intimate_frac"].get<double>(), a["personal_frac"].get<double>(),
+        a["switches_per_min"].get<double>(), a["fallbacks"].get<double>(), a["episodes"].get<int>());
     t += row;
   }
   return t;
@@ -99,15 +106,16 @@ bool write_metric_plots(const std::string& path, const nlohmann::json& s, const 
     const char* key;
     const char* label;
   };
-  const Metric metrics[] = {{"SR", "SR (up)"},     {"CR", "CR (down)"},     {"TCR", "TCR (down)"},
+  const Metric metrics[] = {{"SR", "SR (up)"},     {"CR", "CR (down)"},   {"TCR", "TCR (down)"},
                             {"NE", "NE m (down)"}, {"SR_h", "SR_h (up)"}, {"SPL", "SPL (up)"}};
   std::vector<std::string> present;
   for (const std::string& a : agents) {
     if (s.contains(a)) present.push_back(a);
   }
-  const int panel_w = 420, panel_h = 260, cols = 3, rows = 2, legend_h = 28 * ((static_cast<int>(present.size()) + 3) / 4);
+  const int panel_w = 420, panel_h = 260, cols = 3, rows = 2,
+            legend_h = 28 * ((static_cast<int>(present.size()) + 3) / 4);
   cv::Mat image(panel_h * rows + legend_h, panel_w * cols, CV_8UC3, cv::Scalar(255, 255, 255));
-  const cv::Scalar colors[] = {{180, 120, 60}, {60, 160, 220}, {40, 40, 200}, {90, 90, 200},
+  const cv::Scalar colors[] = {{180, 120, 60}, {60, 160, 220}, {40, 40, 200},   {90, 90, 200},
                                {120, 60, 180}, {60, 180, 120}, {140, 140, 140}, {30, 100, 30}};
   for (int m = 0; m < 6; ++m) {
     const int x0 = (m % cols) * panel_w, y0 = (m / cols) * panel_h;
@@ -128,7 +136,8 @@ bool write_metric_plots(const std::string& path, const nlohmann::json& s, const 
   }
   // Legend: the bars' colours, in the table's order.
   for (size_t i = 0; i < present.size(); ++i) {
-    const int x = 20 + static_cast<int>(i % 4) * (panel_w * cols / 4), y = panel_h * rows + 8 + static_cast<int>(i / 4) * 28;
+    const int x = 20 + static_cast<int>(i % 4) * (panel_w * cols / 4),
+              y = panel_h * rows + 8 + static_cast<int>(i / 4) * 28;
     cv::rectangle(image, {x, y}, {x + 14, y + 14}, colors[i % 8], cv::FILLED);
     cv::putText(image, present[i], {x + 20, y + 12}, cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0}, 1, cv::LINE_AA);
   }
@@ -146,7 +155,8 @@ bool write_eval_reports(const std::string& dir, const std::vector<nlohmann::json
   const nlohmann::json summary = {{"config", config}, {"agents", agents_summary}};
   if (!write_json_file(dir + "/summary.json", summary, error)) return false;
   std::string title = "AHead eval: " + config.value("episodes", std::string("?"));
-  if (config.contains("sample") && config["sample"].get<int>() > 0) title += ", sample " + std::to_string(config["sample"].get<int>());
+  if (config.contains("sample") && config["sample"].get<int>() > 0)
+    title += ", sample " + std::to_string(config["sample"].get<int>());
   title += ", seed " + std::to_string(config.value("seed", 0ULL));
   if (!write_file_atomically(dir + "/table.md", render_table(agents_summary, agents, title), error)) return false;
   return write_metric_plots(dir + "/metrics.png", agents_summary, agents, error);

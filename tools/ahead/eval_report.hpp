@@ -20,9 +20,10 @@ std::string render_table(const nlohmann::json& agents_summary, const std::vector
                          const std::string& title);
 // Bars per metric across agents (PNG); false with error when it cannot be written.
 [[nodiscard]] bool write_metric_plots(const std::string& path, const nlohmann::json& agents_summary,
-                        const std::vector<std::string>& agents, std::string& error);
+                                      const std::vector<std::string>& agents, std::string& error);
 // Writes summary.json, table.md and metrics.png into dir.
 [[nodiscard]] bool write_eval_reports(const std::string& dir, const std::vector<nlohmann::json>& records,
-                        const std::vector<std::string>& agents, const nlohmann::json& config, std::string& error);
+                                      const std::vector<std::string>& agents, const nlohmann::json& config,
+                                      std::string& error);
 
 }  // namespace ahead::cli

@@ -4,9 +4,9 @@
 #include <map>
 #include <string>
 
-#include <CLI/CLI.hpp>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
 
 #include "ahead/version.hpp"
 #include "tools/ahead/commands.hpp"

@@ -15,7 +15,7 @@ namespace ahead::cli {
 
 // Exit codes of every subcommand.
 inline constexpr int kExitOk = 0;
-inline constexpr int kExitFailure = 1;    // the run itself failed
-inline constexpr int kExitBadInput = 2;   // bad arguments, files or configuration
+inline constexpr int kExitFailure = 1;   // the run itself failed
+inline constexpr int kExitBadInput = 2;  // bad arguments, files or configuration
 
 }  // namespace ahead::cli
