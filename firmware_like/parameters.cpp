@@ -137,10 +137,10 @@ std::string validate_backend(const std::string& v) {
 }
 
 // A member path cannot be parenthesised: p.(a.b) is not C++.
-#define AHEAD_FIELD(path)        \
-  +[](Parameters & p) -> auto& { \
-    return p.path;               \
-  }  // NOLINT(bugprone-macro-parentheses)
+// clang-format off
+// NOLINTNEXTLINE(bugprone-macro-parentheses)
+#define AHEAD_FIELD(path) +[](Parameters& p) -> auto& { return p.path; }
+// clang-format on
 
 std::vector<ParamSpec> make_table() {
   constexpr double kBig = 1e6;
