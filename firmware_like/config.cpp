@@ -319,6 +319,12 @@ bool check_consistency(const Parameters& p, std::string& error) {
       return false;
     }
   }
+  for (size_t i = 0; i < kTaskCount; ++i) {
+    if (p.stage_budget_ns[i] > p.sim.period_ns) {
+      error = std::string("loop.budget_ms.") + task_spec(static_cast<Task>(i)).name + " must not exceed loop.period_s";
+      return false;
+    }
+  }
   return true;
 }
 

@@ -87,6 +87,24 @@ ParamSpec count(std::string name, Ref<T> ref, double min, size_t capacity, std::
   return s;
 }
 
+// An int64 nanosecond field, written in milliseconds.
+ParamSpec milliseconds(std::string name, Ref<int64_t> ref, double min_ms, double max_ms, std::string description) {
+  ParamSpec s = spec(std::move(name), ParamType::kReal, "ms", min_ms, max_ms, std::move(description));
+  s.format = [ref](const Parameters& p) {
+    return shortest(static_cast<double>(ref(const_cast<Parameters&>(p))) / 1e6);
+  };
+  s.set_number = [ref](Parameters& p, double v) { ref(p) = std::llround(v * 1e6); };
+  return s;
+}
+
+// A stage's compute budget (task_table.hpp), written in milliseconds.
+template <Task task>
+ParamSpec stage_budget(const std::string& stage) {
+  constexpr Ref<int64_t> ref = [](Parameters& p) -> int64_t& { return p.stage_budget_ns[static_cast<size_t>(task)]; };
+  return milliseconds("loop.budget_ms." + stage, ref, 0.01, 200.0,
+                      "compute budget of the " + stage + " stage; past it the stage's overrun policy applies");
+}
+
 // An int64 nanosecond field, written in seconds.
 ParamSpec seconds(std::string name, Ref<int64_t> ref, double min_s, double max_s, std::string description) {
   ParamSpec s = spec(std::move(name), ParamType::kReal, "s", min_s, max_s, std::move(description));
@@ -149,6 +167,14 @@ std::vector<ParamSpec> make_table() {
       // The loop and the robot base: shared by every module that needs them.
       seconds("loop.period_s", AHEAD_FIELD(sim.period_ns), 0.01, 0.2,
               "control period (the simulator's lockstep step); perception runs every 2nd tick"),
+      stage_budget<Task::kSense>("sense"),
+      stage_budget<Task::kScan>("scan"),
+      stage_budget<Task::kWaypoints>("waypoints"),
+      stage_budget<Task::kTracking>("tracking"),
+      stage_budget<Task::kForecast>("forecast"),
+      stage_budget<Task::kMapping>("mapping"),
+      stage_budget<Task::kPra>("pra"),
+      stage_budget<Task::kAgent>("agent"),
       real("robot.radius_m", AHEAD_FIELD(sim.base.radius_m), "m", 0.05, 1.0,
            "footprint disc (HA-VLN agent radius); shared by the PRA, the reflex, the baselines and the metrics"),
       real("robot.max_speed_mps", AHEAD_FIELD(sim.base.max_linear_mps), "m/s", 0.05, 3.0,

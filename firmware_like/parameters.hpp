@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "firmware_like/task_table.hpp"
 #include "perception/pipeline.hpp"
 #include "planning/hierarchical_controller.hpp"
 #include "planning/llm/llm_backend.hpp"
@@ -33,8 +34,9 @@ struct GuidanceParams {
 
 // Every tunable, grouped by the component that reads it.
 struct Parameters {
-  sim::SimConfig sim;             // loop period, camera, base limits, crowd, metrics
-  sim::Mp3dWorldParams mp3d;      // Matterport3D worlds
+  sim::SimConfig sim;                                      // loop period, camera, base limits, crowd, metrics
+  StageBudgets stage_budget_ns = default_stage_budgets();  // per task (task_table.hpp)
+  sim::Mp3dWorldParams mp3d;                               // Matterport3D worlds
   double person_radius_m = 0.25;  // shared: simulated people and the controller's model of them
   perception::PerceptionParams perception;
   planning::AnalyticPraParams pra;

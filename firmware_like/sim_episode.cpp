@@ -456,7 +456,7 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
     m.agent_stage = std::make_unique<RouteFollowerStage>(m.readings, m.route_follower, /* -> */ m.world);
   }
   stages[Task::kAgent] = m.agent_stage.get();
-  if (rt::Status s = stages.register_with(m.executive); !s) {
+  if (rt::Status s = stages.register_with(m.executive, params.stage_budget_ns); !s) {
     if (error) *error = std::string("stage table: ") + s.message();
     return s;
   }

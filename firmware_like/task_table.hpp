@@ -169,15 +169,28 @@ static_assert(reads_and_writes_match(), "a datum read but never written, or writ
 
 inline const rt::StageSpec& task_spec(Task task) { return table::kRows[static_cast<size_t>(task)].spec; }
 
+// Each task's compute budget (0: none), the table's by default; the parameter table makes
+// the budgeted ones settable (loop.budget_ms.<stage>).
+using StageBudgets = std::array<int64_t, kTaskCount>;
+constexpr StageBudgets default_stage_budgets() {
+  StageBudgets budgets{};
+  for (size_t i = 0; i < kTaskCount; ++i) budgets[i] = table::kRows[i].spec.budget_ns;
+  return budgets;
+}
+
 // The stage object that runs each task in one composition (null: not running there).
 class TaskStages {
  public:
   rt::Stage*& operator[](Task task) { return stages_[static_cast<size_t>(task)]; }
-  // Adds the stages that run to the executive, in the table's order, each with its row's spec.
-  rt::Status register_with(rt::Executive& executive) const noexcept {
+  // Adds the stages that run to the executive, in the table's order, each with its row's
+  // spec and its budget.
+  rt::Status register_with(rt::Executive& executive,
+                           const StageBudgets& budgets_ns = default_stage_budgets()) const noexcept {
     for (size_t i = 0; i < kTaskCount; ++i) {
       if (stages_[i] == nullptr) continue;
-      if (rt::Status s = executive.add_stage(table::kRows[i].spec, *stages_[i]); !s) return s;
+      rt::StageSpec spec = table::kRows[i].spec;
+      spec.budget_ns = budgets_ns[i];
+      if (rt::Status s = executive.add_stage(spec, *stages_[i]); !s) return s;
     }
     return rt::Status::ok();
   }

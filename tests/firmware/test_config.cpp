@@ -9,6 +9,8 @@
 
 #include "firmware_like/config.hpp"
 #include "firmware_like/parameters.hpp"
+#include "firmware_like/sim_episode.hpp"
+#include "sim_hal/scenarios.hpp"
 
 namespace ahead::firmware {
 namespace {
@@ -263,6 +265,38 @@ TEST(ConfigYaml, PrecedenceFilesThenFlagsThenSettings) {
   sources.settings.clear();
   ASSERT_TRUE(load_parameters(sources, out, error)) << error;
   EXPECT_EQ(out.planner_timing.brain_latency_ns, 2'000'000'000);
+}
+
+TEST(ConfigYaml, StageBudgetsComeFromTheTableAndReachTheExecutive) {
+  ConfigSources sources;
+  sources.settings = {"loop.budget_ms.scan=1.5"};
+  Parameters p;
+  std::string error;
+  ASSERT_TRUE(load_parameters(sources, p, error)) << error;
+  EXPECT_EQ(p.stage_budget_ns[static_cast<size_t>(Task::kScan)], 1'500'000);
+  EXPECT_EQ(p.stage_budget_ns[static_cast<size_t>(Task::kAgent)], task_spec(Task::kAgent).budget_ns);
+  sim::Episode episode;
+  ASSERT_TRUE(sim::make_builtin_scenario("empty_corridor", episode, error)) << error;
+  SimEpisode run;
+  EpisodeOptions options;
+  options.agent = "reactive";
+  options.params = p;
+  ASSERT_TRUE(run.setup(episode, options, &error)) << error;
+  bool found = false;
+  for (size_t i = 0; i < run.executive().stage_count(); ++i) {
+    const rt::StageSpec& spec = run.executive().stage_spec(i);
+    if (std::string(spec.name) == "scan") {
+      found = true;
+      EXPECT_EQ(spec.budget_ns, 1'500'000);
+    }
+    if (std::string(spec.name) == "agent") {
+      EXPECT_EQ(spec.budget_ns, task_spec(Task::kAgent).budget_ns);
+    }
+  }
+  EXPECT_TRUE(found);
+  sources.settings = {"loop.budget_ms.agent=60"};
+  EXPECT_FALSE(load_parameters(sources, p, error));
+  EXPECT_NE(error.find("loop.budget_ms.agent must not exceed loop.period_s"), std::string::npos) << error;
 }
 
 TEST(ConfigYaml, ClosestParameterSuggestsTheIntendedKey) {
