@@ -18,9 +18,8 @@ const std::map<std::string, spdlog::level::level_enum> kLogLevels = {
     {"trace", spdlog::level::trace}, {"debug", spdlog::level::debug}, {"info", spdlog::level::info},
     {"warn", spdlog::level::warn},   {"error", spdlog::level::err},   {"off", spdlog::level::off}};
 
-}  // namespace
-
-int main(int argc, char** argv) {
+// The command line; what escapes it is caught in main().
+int run_ahead(int argc, char** argv) {
   spdlog::set_default_logger(spdlog::stderr_color_mt("ahead"));
   spdlog::set_pattern("%^[%l]%$ %v");
   spdlog::set_level(spdlog::level::info);
@@ -50,9 +49,19 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     const int code = app.exit(e);
     return code == 0 ? 0 : ahead::cli::kExitBadInput;
-  } catch (const std::exception& e) {  // a bug or exhausted memory: one line, not std::terminate
-    std::fprintf(stderr, "ahead: fatal: %s\n", e.what());
-    return ahead::cli::kExitFailure;
   }
   return exit_code;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run_ahead(argc, argv);
+  } catch (const std::exception& e) {  // a bug or exhausted memory: one line, not std::terminate
+    std::fprintf(stderr, "ahead: fatal: %s\n", e.what());
+  } catch (...) {
+    std::fprintf(stderr, "ahead: fatal: unknown exception\n");
+  }
+  return ahead::cli::kExitFailure;
 }
