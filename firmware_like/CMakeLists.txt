@@ -7,6 +7,7 @@ find_package(spdlog REQUIRED)
 add_library(ahead_firmware
   config.cpp
   executive_bench.cpp
+  failsafe.cpp
   log_drain.cpp
   parameters.cpp
   sim_episode.cpp)

@@ -312,6 +312,10 @@ bool check_consistency(const Parameters& p, std::string& error) {
       {"camera.min_depth_m", p.sim.camera.min_depth_m, "camera.max_depth_m", p.sim.camera.max_depth_m},
       {"loop.period_s", static_cast<double>(p.sim.period_ns), "sim.camera_period_s",
        static_cast<double>(p.sim.camera_period_ns)},
+      {"loop.tick_deadline_ms", static_cast<double>(p.tick_deadline_ns), "loop.period_s",
+       static_cast<double>(p.sim.period_ns)},
+      {"sim.camera_period_s", static_cast<double>(p.sim.camera_period_ns), "safety.max_scan_age_ms",
+       static_cast<double>(p.failsafe.max_scan_age_ns)},
   };
   for (const Order& o : orders) {
     if (o.low > o.high) {

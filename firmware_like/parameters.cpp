@@ -26,6 +26,11 @@ void resolve_shared(Parameters& p) {
   p.controller.reflex.brake_mps2 = base.max_linear_accel_mps2;
   p.controller.reflex.reaction_s = static_cast<double>(p.sim.period_ns) / 1e9;
   p.route_follower.max_angular_radps = base.max_angular_radps;
+  // The supervisor ramps down at the base's decelerations, and calls the planner stuck
+  // once a request is older than any answer it would still execute.
+  p.failsafe.decel_mps2 = base.max_linear_accel_mps2;
+  p.failsafe.angular_decel_radps2 = base.max_angular_accel_radps2;
+  p.failsafe.max_request_age_ns = p.controller.max_answer_age_ns;
 
   // Scripts are planned (Cerebellum) and paths timed (PRA arrival times) at the speed and
   // turn rate the executor really drives.
@@ -175,6 +180,9 @@ std::vector<ParamSpec> make_table() {
       stage_budget<Task::kMapping>("mapping"),
       stage_budget<Task::kPra>("pra"),
       stage_budget<Task::kAgent>("agent"),
+      milliseconds("loop.tick_deadline_ms", AHEAD_FIELD(tick_deadline_ns), 1.0, 200.0,
+                   "a command ready later than this after the tick's release is late (held one tick, then ramped "
+                   "down); at most loop.period_s"),
       real("robot.radius_m", AHEAD_FIELD(sim.base.radius_m), "m", 0.05, 1.0,
            "footprint disc (HA-VLN agent radius); shared by the PRA, the reflex, the baselines and the metrics"),
       real("robot.max_speed_mps", AHEAD_FIELD(sim.base.max_linear_mps), "m/s", 0.05, 3.0,
@@ -185,8 +193,24 @@ std::vector<ParamSpec> make_table() {
            "linear acceleration and braking limit (the reflex brakes at this)"),
       real("robot.max_angular_accel_radps2", AHEAD_FIELD(sim.base.max_angular_accel_radps2), "rad/s^2", 0.1, 40.0,
            "yaw acceleration limit"),
+      milliseconds("robot.command_timeout_ms", AHEAD_FIELD(sim.command_timeout_ns), 10.0, 10000.0,
+                   "the base's own watchdog: no valid command this long and it stops by itself (lost-contact "
+                   "fault, latched)"),
       real("people.radius_m", AHEAD_FIELD(person_radius_m), "m", 0.1, 0.6,
            "a person's footprint: the simulated people's and the one detector, PRA, reflex and baselines assume"),
+
+      // The failsafe supervisor (firmware_like/failsafe.hpp): NOMINAL -> DEGRADED -> SAFE_STOP.
+      milliseconds("safety.max_odometry_age_ms", AHEAD_FIELD(failsafe.max_odometry_age_ns), 1.0, 10000.0,
+                   "older odometry (against the tick's release) degrades the loop; the reflex fails closed"),
+      milliseconds("safety.max_scan_age_ms", AHEAD_FIELD(failsafe.max_scan_age_ns), 1.0, 10000.0,
+                   "no usable scan this long (frozen camera, unusable frames) degrades the loop; at least "
+                   "sim.camera_period_s"),
+      count("safety.overruns_to_degraded", AHEAD_FIELD(failsafe.overruns_to_degraded), 1, 1000,
+            "late agent commands in a row that degrade the loop"),
+      seconds("safety.degraded_timeout_s", AHEAD_FIELD(failsafe.degraded_timeout_ns), 0.05, 600.0,
+              "a stale input or repeated overruns lasting this long: SAFE_STOP (latched)"),
+      seconds("safety.recover_after_s", AHEAD_FIELD(failsafe.recover_after_ns), 0.0, 600.0,
+              "DEGRADED returns to NOMINAL after every cause has been clear this long"),
 
       // The panoramic RGB-D camera (HAL camera spec).
       count("camera.views", AHEAD_FIELD(sim.camera.views), 1, hal::CameraSpec::kMaxViews, "views of the panorama"),
@@ -382,13 +406,16 @@ std::vector<ParamSpec> make_table() {
 
       // The hierarchical controller (selector, fallback, executor, reflex, path follower).
       seconds("planning.controller.max_decision_age_s", AHEAD_FIELD(controller.max_decision_age_ns), 0.1, 600.0,
-              "a Brain decision for an older context is not executed"),
+              "a new decision is due at least this often"),
+      seconds("planning.controller.max_answer_age_s", AHEAD_FIELD(controller.max_answer_age_ns), 0.1, 600.0,
+              "a Brain answer or script for a context older than this is never executed; a planner request in "
+              "flight longer than this degrades the loop"),
       seconds("planning.controller.min_decision_interval_s", AHEAD_FIELD(controller.min_decision_interval_ns), 0.0,
               60.0, "least time between two published decision contexts"),
       real("planning.controller.subgoal_trigger_m", AHEAD_FIELD(controller.subgoal_trigger_m), "m", 0.0, 10.0,
            "a new decision is due this close to the plan's end"),
       seconds("planning.controller.max_plan_age_s", AHEAD_FIELD(controller.max_plan_age_ns), 0.5, 600.0,
-              "an older plan is no longer valid"),
+              "a plan older than this (from its context's stamp) is no longer valid"),
       seconds("planning.controller.fallback_stop_after_s", AHEAD_FIELD(controller.fallback_stop_after_ns), 0.5, 600.0,
               "WAIT this long in fallback, then STOP"),
       real("planning.controller.switch_angle_rad", AHEAD_FIELD(controller.switch_angle_rad), "rad", 0.0, 3.15,
@@ -489,6 +516,8 @@ std::vector<ParamSpec> make_table() {
               "openai: connection timeout"),
       integer("planning.llm.total_timeout_ms", AHEAD_FIELD(openai.total_timeout_ms), "ms", 1, 600000,
               "openai: timeout of one attempt"),
+      integer("planning.llm.request_deadline_ms", AHEAD_FIELD(openai.request_deadline_ms), "ms", 1, 600000,
+              "openai: one request's deadline across all its attempts and backoff"),
       integer("planning.llm.max_retries", AHEAD_FIELD(openai.max_retries), "", 0, 20,
               "openai: extra attempts after the first (429, 5xx, timeouts, transport)"),
       integer("planning.llm.backoff_initial_ms", AHEAD_FIELD(openai.backoff_initial_ms), "ms", 0, 600000,

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "firmware_like/failsafe.hpp"
 #include "firmware_like/task_table.hpp"
 #include "perception/pipeline.hpp"
 #include "planning/hierarchical_controller.hpp"
@@ -36,8 +37,10 @@ struct GuidanceParams {
 struct Parameters {
   sim::SimConfig sim;                                      // loop period, camera, base limits, crowd, metrics
   StageBudgets stage_budget_ns = default_stage_budgets();  // per task (task_table.hpp)
-  sim::Mp3dWorldParams mp3d;                               // Matterport3D worlds
-  double person_radius_m = 0.25;  // shared: simulated people and the controller's model of them
+  int64_t tick_deadline_ns = 40'000'000;  // a command computed later than this after the release is late
+  FailsafeParams failsafe;                // the supervisor (failsafe.hpp)
+  sim::Mp3dWorldParams mp3d;              // Matterport3D worlds
+  double person_radius_m = 0.25;          // shared: simulated people and the controller's model of them
   perception::PerceptionParams perception;
   planning::AnalyticPraParams pra;
   planning::CompilerParams risk_compiler;

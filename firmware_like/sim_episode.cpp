@@ -8,6 +8,7 @@
 #include <spdlog/spdlog.h>
 
 #include "firmware_like/log_drain.hpp"
+#include "firmware_like/supervisor_stage.hpp"
 #include "firmware_like/task_table.hpp"
 #include "hal/sensors.hpp"
 #include "planning/llm/llm_policies.hpp"
@@ -51,33 +52,47 @@ bool agent_spec(const std::string& name, AgentSpec& out) {
 
 namespace {
 
-// The executive's clock. Lockstep (default): the simulated clock. Paced: CLOCK_MONOTONIC
-// (absolute clock_nanosleep) on the episode's time line, which reads 0 until the loop
-// first waits for a release and wall time since then, so tick stamps start at 0 as in
-// lockstep (perception compares them with the world's frame stamps) and the first tick
-// is released on time. Loop thread only.
+// The executive's clock, on the episode's time line. That line starts at one period:
+// the world steps before the loop senses, so the first tick (released at one period)
+// reads the world at its release time and every input's age is judged against the
+// release. Lockstep (default): the simulated clock. Paced: CLOCK_MONOTONIC (absolute
+// clock_nanosleep); it reads the start until the loop first waits for a release and
+// then the start plus wall time since then, so the first tick is released on time.
+// Loop thread only.
 class EpisodeClock final : public rt::Clock {
  public:
-  void set_paced(bool paced) noexcept {
+  void configure(bool paced, int64_t start_ns) noexcept {
     paced_ = paced;
+    start_ns_ = start_ns;
     origin_ns_ = -1;
+    simulated_.reset_ns(start_ns);
   }
   int64_t now_ns() const noexcept override {
     if (!paced_) return simulated_.now_ns();
-    return origin_ns_ < 0 ? 0 : rt::monotonic_now_ns() - origin_ns_;
+    return origin_ns_ < 0 ? start_ns_ : start_ns_ + rt::monotonic_now_ns() - origin_ns_;
   }
   int64_t sleep_until_ns(int64_t deadline_ns) noexcept override {
     if (!paced_) return simulated_.sleep_until_ns(deadline_ns);
     if (origin_ns_ < 0) origin_ns_ = rt::monotonic_now_ns();  // the episode's time starts now
-    return monotonic_.sleep_until_ns(deadline_ns + origin_ns_) - origin_ns_;
+    return monotonic_.sleep_until_ns(deadline_ns - start_ns_ + origin_ns_) - origin_ns_ + start_ns_;
   }
   bool is_real_time() const noexcept override { return paced_; }
+  // Fault injection (stage-overrun): time a stage spends computing; lockstep moves the
+  // simulated clock, paced real time really waits.
+  void spend_ns(int64_t delta_ns) noexcept {
+    if (!paced_) {
+      simulated_.advance_ns(delta_ns);
+    } else {
+      monotonic_.sleep_until_ns(rt::monotonic_now_ns() + delta_ns);
+    }
+  }
 
  private:
   rt::SimulatedClock simulated_;
   rt::MonotonicClock monotonic_;
   bool paced_ = false;
-  int64_t origin_ns_ = -1;  // paced: CLOCK_MONOTONIC at the episode's time 0 (-1: not yet)
+  int64_t start_ns_ = 0;
+  int64_t origin_ns_ = -1;  // paced: CLOCK_MONOTONIC at the episode's start (-1: not yet)
 };
 
 // The world: advances the simulation by one period at the start of each tick, and by
@@ -95,25 +110,11 @@ class SimStepStage final : public rt::Stage {
   uint64_t next_tick_ = 0;
 };
 
-// HAL calls of a stage that failed: counted, the first one's call and (static) message
-// kept for the report at the end of the episode (logged once, with the count).
-struct HalErrors {
-  uint64_t count = 0;
-  const char* first_call = nullptr;
-  const char* first_message = nullptr;
-  void note(const char* call, const rt::Status& status) noexcept {
-    if (status) return;
-    if (count++ == 0) {
-      first_call = call;
-      first_message = status.message();
-    }
-  }
-};
-
 // sense, sim_camera -> perception_input, agents: this tick's readings of the HAL. The
 // panorama is double-buffered so perception always sees a complete frame.
 struct SensorReadings {
   hal::OdometrySample odometry;
+  hal::BaseStatus base_status;
   std::array<hal::PanoramaFrame, 2> frames;
   int newest = 0;
 
@@ -128,8 +129,8 @@ struct SensorReadings {
   }
 };
 
-// Reads the HAL: odometry every tick, and the newest panorama when the camera has one
-// (unless the sim_camera stage reads it).
+// Reads the HAL: odometry and the base's status every tick, and the newest panorama when
+// the camera has one (unless the sim_camera stage reads it).
 class SenseStage final : public rt::Stage {
  public:
   SenseStage(hal::Sensors& sensors, hal::Base& base, bool capture_panorama, SensorReadings& out)
@@ -137,6 +138,7 @@ class SenseStage final : public rt::Stage {
   void run(const rt::TickInfo&) noexcept override {
     // On failure the previous sample stays (its stamp tells the consumers its age).
     hal_errors_.note("read_odometry", base_.read_odometry(out_.odometry));
+    hal_errors_.note("read_status", base_.read_status(out_.base_status));
     if (capture_panorama_) out_.capture(sensors_);
   }
   const HalErrors& hal_errors() const { return hal_errors_; }
@@ -179,60 +181,75 @@ class PerceptionInputStage final : public rt::Stage {
   uint64_t last_sequence_ = 0;
 };
 
-// An agent stage: run() computes command_; within budget it goes to the base (what the
-// stage writes), past the budget the base gets a stop instead. A refused command is counted.
+// An agent stage: compute() fills command_, which goes to the supervisor as this tick's
+// proposal, on time unless the stage ran past its budget. Fault injection
+// (stage-overrun) makes every run spend extra time on the schedule clock.
 class CommandStage : public rt::Stage {
  public:
-  explicit CommandStage(hal::Base& out) : base_(out) {}
-  void commit() noexcept override { hal_errors_.note("send_velocity", base_.send_velocity(command_)); }
-  void on_overrun(rt::OverrunPolicy) noexcept override {
-    hal_errors_.note("send_velocity", base_.send_velocity(hal::VelocityCommand{}));
+  explicit CommandStage(AgentProposal& out) : out_(out) {}
+  void run(const rt::TickInfo& tick) noexcept final {
+    compute(tick);
+    if (overrun_clock_ != nullptr) overrun_clock_->spend_ns(overrun_ns_);
   }
-  const HalErrors& hal_errors() const { return hal_errors_; }
+  void commit() noexcept override { out_ = {command_, true}; }
+  void on_overrun(rt::OverrunPolicy) noexcept override { out_ = {command_, false}; }
+  void inject_overrun(EpisodeClock& clock, int64_t extra_ns) noexcept {
+    overrun_clock_ = &clock;
+    overrun_ns_ = extra_ns;
+  }
 
  protected:
+  virtual void compute(const rt::TickInfo& tick) noexcept = 0;
   hal::VelocityCommand command_;
 
  private:
-  hal::Base& base_;
-  HalErrors hal_errors_;
+  AgentProposal& out_;
+  EpisodeClock* overrun_clock_ = nullptr;
+  int64_t overrun_ns_ = 0;
 };
 
 // The route follower: route hint in, velocity command out.
 class RouteFollowerStage final : public CommandStage {
  public:
-  RouteFollowerStage(const SensorReadings& readings, planning::RouteFollower& agent, hal::Base& out)
+  RouteFollowerStage(const SensorReadings& readings, planning::RouteFollower& agent, AgentProposal& out)
       : CommandStage(out), readings_(readings), agent_(agent) {}
-  void run(const rt::TickInfo&) noexcept override { command_ = agent_.step(readings_.odometry); }
 
  private:
+  void compute(const rt::TickInfo&) noexcept override { command_ = agent_.step(readings_.odometry); }
   const SensorReadings& readings_;
   planning::RouteFollower& agent_;
 };
 
-// The AHead family: the hierarchical controller (publish contexts, select, execute).
+// The AHead family: the hierarchical controller (publish contexts, select, execute), on
+// the tick's release time; the reflex fails closed when odometry or the scan is stale.
 class HierarchicalStage final : public CommandStage {
  public:
   HierarchicalStage(const SensorReadings& readings, const perception::PerceptionOutputs& perception,
                     const planning::RiskOutput& risk, planning::HierarchicalController& controller, double dt_s,
-                    hal::Base& out)
+                    const FailsafeParams& freshness, AgentProposal& out)
       : CommandStage(out),
         readings_(readings),
         perception_(perception),
         risk_(risk),
         controller_(controller),
-        dt_s_(dt_s) {}
-  void run(const rt::TickInfo&) noexcept override {
-    const hal::OdometrySample& odometry = readings_.odometry;
-    command_ = controller_.step(odometry.stamp_ns, dt_s_, odometry, perception_, &risk_.newest());
-  }
+        dt_s_(dt_s),
+        freshness_(freshness) {}
 
  private:
+  void compute(const rt::TickInfo& tick) noexcept override {
+    const hal::OdometrySample& odometry = readings_.odometry;
+    const int64_t now = tick.release_ns;
+    const bool fresh = now - odometry.stamp_ns <= freshness_.max_odometry_age_ns &&
+                       now - perception_.scan.stamp_ns <= freshness_.max_scan_age_ns;
+    command_ = controller_.step(now, dt_s_, odometry, perception_, &risk_.newest(), fresh);
+  }
+
   const SensorReadings& readings_;
   const perception::PerceptionOutputs perception_;
   const planning::RiskOutput& risk_;
   planning::HierarchicalController& controller_;
   double dt_s_;
+  FailsafeParams freshness_;
 };
 
 // The baselines: route guidance from the shared candidate paths (the offline Brain's
@@ -241,7 +258,7 @@ class SamplingStage final : public CommandStage {
  public:
   SamplingStage(const SensorReadings& readings, const hal::Mission& mission,
                 const perception::PerceptionOutputs& perception, const planning::SamplingPlanner& planner,
-                const GuidanceParams& guidance, const planning::OfflineBrainParams& brain, hal::Base& out)
+                const GuidanceParams& guidance, const planning::OfflineBrainParams& brain, AgentProposal& out)
       : CommandStage(out),
         readings_(readings),
         mission_(mission),
@@ -249,7 +266,9 @@ class SamplingStage final : public CommandStage {
         planner_(planner),
         guidance_(guidance),
         brain_(brain) {}
-  void run(const rt::TickInfo&) noexcept override {
+
+ private:
+  void compute(const rt::TickInfo&) noexcept override {
     const hal::OdometrySample& odometry = readings_.odometry;
     const hal::Pose2D& pose = odometry.pose;
     command_ = hal::VelocityCommand{};
@@ -292,7 +311,6 @@ class SamplingStage final : public CommandStage {
     command_ = planner_.plan(odometry, guide, perception_.free_space, perception_.detections, perception_.sogm);
   }
 
- private:
   const SensorReadings& readings_;
   const hal::Mission& mission_;
   const perception::PerceptionOutputs perception_;
@@ -321,6 +339,8 @@ struct SimEpisode::Impl {
   std::unique_ptr<PerceptionInputStage> perception_input_stage;
   std::unique_ptr<planning::PraStage> pra_stage;
   std::unique_ptr<CommandStage> agent_stage;
+  AgentProposal proposal;  // agent -> supervisor
+  std::unique_ptr<SupervisorStage> supervisor_stage;
   std::unique_ptr<planning::LlmBackend> backend;  // before the workers: they use it
   planning::PlannerWorkers workers;
   std::unique_ptr<planning::HierarchicalController> controller;
@@ -331,10 +351,26 @@ struct SimEpisode::Impl {
   rt::LogRing log_ring;  // the loop's log (executive, controller), drained by log_drain
   LogDrain log_drain;
   std::string log_source;  // "<agent> <episode id>": the prefix of this episode's log lines
+  // Fault injections the loop applies (threads, stages), in time order, and the next due.
+  std::vector<sim::FaultInjection> loop_faults;
+  size_t next_loop_fault = 0;
+  bool started = false, finished = false;
+  // Every exit path: zero to the base, then disable it (idempotent). What was sent last
+  // and whether the base took the disable, for the report.
+  hal::VelocityCommand final_command;
+  bool base_disabled = false;
+  void stop_base() noexcept {
+    if (base_disabled) return;
+    (void)world.send_velocity(hal::VelocityCommand{});
+    final_command = hal::VelocityCommand{};
+    base_disabled = static_cast<bool>(world.disable());
+  }
+  void apply_loop_fault(const sim::FaultInjection& fault) noexcept;
 };
 
 SimEpisode::SimEpisode() : impl_(std::make_unique<Impl>()) {}
 SimEpisode::~SimEpisode() {
+  if (impl_->started) impl_->stop_base();  // a run that never reached finish() (an exception)
   impl_->workers.stop();
   if (impl_->perception) impl_->perception->stop();
 }
@@ -344,6 +380,9 @@ const perception::Perception* SimEpisode::perception() const { return impl_->per
 const planning::RiskSet* SimEpisode::risk() const { return impl_->pra_stage ? &impl_->risk.newest() : nullptr; }
 const planning::HierarchicalController* SimEpisode::controller() const { return impl_->controller.get(); }
 const rt::Executive& SimEpisode::executive() const { return impl_->executive; }
+FailsafeState SimEpisode::failsafe_state() const {
+  return impl_->supervisor_stage ? impl_->supervisor_stage->supervisor().state() : FailsafeState::kNominal;
+}
 
 rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& options, std::string* error) {
   AgentSpec agent;
@@ -357,11 +396,34 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
   const Parameters& params = m.options.params;
   m.log_source = options.agent + " " + episode.id;
   if (options.paced_real_time) m.options.worker_timing = rt::TimingMode::kRealTime;
-  m.clock.set_paced(options.paced_real_time);
+  m.clock.configure(options.paced_real_time, params.sim.period_ns);
+  if (options.faults.size() > sim::kMaxFaultInjections) {
+    if (error) *error = "at most " + std::to_string(sim::kMaxFaultInjections) + " fault injections";
+    return {rt::StatusCode::kInvalidArgument, "fault injections"};
+  }
+  for (const sim::FaultInjection& f : options.faults) {
+    const bool needs_planner = f.kind == sim::FaultKind::kLlmHang;
+    const bool needs_worker = f.kind == sim::FaultKind::kWorkerThrow;
+    if ((needs_planner && !agent.hierarchical) || (needs_worker && !agent.hierarchical && !agent.perception)) {
+      if (error) {
+        *error = std::string("fault ") + sim::fault_kind_name(f.kind) + ": agent " + options.agent + " has no " +
+                 (needs_planner ? "planner (an ahead agent has)" : "worker thread (agents with perception have)");
+      }
+      return {rt::StatusCode::kInvalidArgument, "fault injection"};
+    }
+  }
   if (rt::Status s = m.world.configure(params.sim, episode, options.seed); !s) {
     if (error) *error = s.message();
     return s;
   }
+  m.world.schedule_faults(options.faults.data(), options.faults.size());
+  m.loop_faults.clear();
+  for (const sim::FaultInjection& f : options.faults) {
+    if (!sim::is_hal_fault(f.kind)) m.loop_faults.push_back(f);
+  }
+  std::stable_sort(m.loop_faults.begin(), m.loop_faults.end(),
+                   [](const sim::FaultInjection& a, const sim::FaultInjection& b) { return a.at_ns < b.at_ns; });
+  m.next_loop_fault = 0;
   if (rt::Status s =
           m.executive.configure({.period_ns = params.sim.period_ns, .stage_timer = &m.stage_timer, .log = &m.log_ring});
       !s) {
@@ -443,19 +505,30 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
     m.controller->set_log(&m.log_ring);
     m.agent_stage = std::make_unique<HierarchicalStage>(m.readings, m.perception->outputs(), m.risk, *m.controller,
                                                         static_cast<double>(params.sim.period_ns) * 1e-9,
-                                                        /* -> */ m.world);
+                                                        params.failsafe, /* -> */ m.proposal);
   } else if (agent.sampling) {
     m.sampling = std::make_unique<planning::SamplingPlanner>(
         agent.anticipatory ? planning::PeopleCost::kAnticipatory : planning::PeopleCost::kReactive, params.sampling,
         m.world.limits());
     m.agent_stage = std::make_unique<SamplingStage>(m.readings, m.world.mission(), m.perception->outputs(), *m.sampling,
-                                                    params.guidance, params.brain, /* -> */ m.world);
+                                                    params.guidance, params.brain, /* -> */ m.proposal);
   } else {
     m.route_follower = planning::RouteFollower(params.route_follower);
     m.route_follower.reset(m.world.mission());
-    m.agent_stage = std::make_unique<RouteFollowerStage>(m.readings, m.route_follower, /* -> */ m.world);
+    m.agent_stage = std::make_unique<RouteFollowerStage>(m.readings, m.route_follower, /* -> */ m.proposal);
   }
   stages[Task::kAgent] = m.agent_stage.get();
+  SupervisorSources sources;
+  sources.odometry = &m.readings.odometry;
+  sources.base_status = &m.readings.base_status;
+  if (agent.perception) sources.scan = &m.perception->outputs().scan;
+  if (agent.hierarchical) sources.planners = &m.workers;
+  if (m.perception) sources.mapping = &m.perception->mapping_worker();
+  m.supervisor_stage =
+      std::make_unique<SupervisorStage>(m.clock, params.failsafe, m.world.limits(), params.sim.period_ns,
+                                        params.tick_deadline_ns, sources, m.proposal, /* -> */ m.world);
+  for (const sim::FaultInjection& f : options.faults) m.supervisor_stage->watch_fault(f);
+  stages[Task::kSupervisor] = m.supervisor_stage.get();
   if (rt::Status s = stages.register_with(m.executive, params.stage_budget_ns); !s) {
     if (error) *error = std::string("stage table: ") + s.message();
     return s;
@@ -483,16 +556,53 @@ void log_requests(const std::string& source, const char* role, const planning::P
 
 rt::Status SimEpisode::start() {
   Impl& m = *impl_;
+  if (!m.supervisor_stage) return {rt::StatusCode::kInvalidArgument, "start() before a successful setup()"};
   m.wall_start_ns = rt::monotonic_now_ns();
   m.log_drain.start(m.log_ring, m.log_source);  // before the RT setup: the drain stays SCHED_OTHER
+  if (rt::Status s = m.world.enable(); !s) return s;
+  m.started = true;
   return m.executive.activate(m.options.rt_setup, &m.rt_report);
 }
 
-bool SimEpisode::step() { return !impl_->world.done() && impl_->executive.step(); }
+void SimEpisode::Impl::apply_loop_fault(const sim::FaultInjection& fault) noexcept {
+  switch (fault.kind) {
+    case sim::FaultKind::kWorkerThrow:
+      if (controller) {
+        workers.inject_throw();
+      } else if (perception) {
+        perception->mapping_worker().inject_throw();
+      }
+      break;
+    case sim::FaultKind::kLlmHang: workers.inject_hang(); break;
+    case sim::FaultKind::kStageOverrun: {
+      const int64_t budget = options.params.stage_budget_ns[static_cast<size_t>(Task::kAgent)];
+      agent_stage->inject_overrun(clock, budget + budget / 2 + 1);  // 1.5 budgets, every tick
+      break;
+    }
+    default: break;  // the simulated HAL's own
+  }
+}
+
+bool SimEpisode::step() {
+  Impl& m = *impl_;
+  if (m.world.done() || (m.options.interrupt != nullptr && m.options.interrupt->load() != 0)) return false;
+  // Loop faults start before the first tick released at or after their time.
+  while (m.next_loop_fault < m.loop_faults.size() &&
+         m.loop_faults[m.next_loop_fault].at_ns <= m.executive.next_release_ns()) {
+    m.apply_loop_fault(m.loop_faults[m.next_loop_fault++]);
+  }
+  return m.executive.step();
+}
 
 EpisodeOutcome SimEpisode::finish() {
   Impl& m = *impl_;
   EpisodeOutcome out;
+  // Every way out of the loop: zero, disable, then the threads (their stop is bounded).
+  m.stop_base();
+  m.finished = true;
+  out.interrupted = m.options.interrupt != nullptr && m.options.interrupt->load() != 0 && !m.world.done();
+  out.final_command = m.final_command;
+  out.base_disabled = m.base_disabled;
   if (rt::Status s = m.executive.deactivate(); !s) spdlog::warn("{}: finish(): {}", m.log_source, s.message());
   out.wall_s = rt::ns_to_s(rt::monotonic_now_ns() - m.wall_start_ns);
   out.ticks = m.executive.ticks_run();
@@ -503,12 +613,24 @@ EpisodeOutcome SimEpisode::finish() {
   m.workers.stop();
   m.log_drain.stop();
   if (m.controller) out.planner = m.controller->stats();
+  out.failsafe = m.supervisor_stage->supervisor().stats();
+  for (size_t i = 0; i < m.supervisor_stage->fault_count(); ++i) out.faults.push_back(m.supervisor_stage->fault(i));
+  if (!m.workers.healthy()) spdlog::error("{}: {}", m.log_source, m.workers.fault());
+  if (m.perception && !m.perception->mapping_worker().healthy()) {
+    spdlog::error("{}: {}", m.log_source, m.perception->mapping_worker().fault());
+  }
+  if (out.failsafe.transitions > 0) {
+    const FailsafeTransition& first = out.failsafe.log[0];
+    spdlog::warn("{}: failsafe: {} transitions, the first at {:.2f} s: {} -> {} ({})", m.log_source,
+                 out.failsafe.transitions, rt::ns_to_s(first.t_ns), failsafe_state_name(first.from),
+                 failsafe_state_name(first.to), failsafe_reason_name(first.reason));
+  }
   out.brain_requests = m.workers.brain_requests();
   out.cerebellum_requests = m.workers.cerebellum_requests();
   log_requests(m.log_source, "Brain", out.brain_requests);
   log_requests(m.log_source, "Cerebellum", out.cerebellum_requests);
   for (const HalErrors* e : {m.sense_stage ? &m.sense_stage->hal_errors() : nullptr,
-                             m.agent_stage ? &m.agent_stage->hal_errors() : nullptr}) {
+                             m.supervisor_stage ? &m.supervisor_stage->hal_errors() : nullptr}) {
     if (e == nullptr || e->count == 0) continue;
     out.hal_errors += e->count;
     spdlog::warn("{}: {} {} calls failed; the first: {}", m.log_source, e->count, e->first_call, e->first_message);

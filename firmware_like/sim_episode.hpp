@@ -1,15 +1,20 @@
 // Composition root for one simulated episode: wires the simulated HAL (SimWorld) to the
 // periodic executive on a simulated clock (lockstep) or, paced, on the monotonic clock
 // (EpisodeOptions::paced_real_time), perception and an agent. Per tick:
-// sim step -> sense (odometry, newest panorama) -> perception (at the camera rate:
-// scan, waypoints and paths, tracking, forecast, mapping hand-off) -> agent -> base.
+// sim step -> sense (odometry, base status, newest panorama) -> perception (at the camera
+// rate: scan, waypoints and paths, tracking, forecast, mapping hand-off) -> agent ->
+// failsafe supervisor -> base. Every exit (the end, an interrupt, an exception through
+// the destructor) sends zero and disables the base.
 #pragma once
 
+#include <atomic>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "firmware_like/failsafe.hpp"
 #include "firmware_like/parameters.hpp"
+#include "firmware_like/supervisor_stage.hpp"
 #include "perception/pipeline.hpp"
 #include "planning/hierarchical_controller.hpp"
 #include "planning/llm/llm_backend.hpp"
@@ -59,7 +64,10 @@ struct EpisodeOptions {
   // host allows, bit-identical for a seed.
   bool paced_real_time = false;
   const rt::RtSetupRequest* rt_setup = nullptr;  // RT setup of the loop thread at start()
-  std::string record_path;  // openai backend: also record every exchange to this JSONL (replayable)
+  std::string record_path;                  // openai backend: also record every exchange to this JSONL (replayable)
+  std::vector<sim::FaultInjection> faults;  // --inject (sim_hal/faults.hpp)
+  // Set (e.g. by a signal handler) to end the episode at the next tick; null: none.
+  const std::atomic<int>* interrupt = nullptr;
 };
 
 struct EpisodeOutcome {
@@ -73,7 +81,12 @@ struct EpisodeOutcome {
   planning::PlannerRequestStats brain_requests, cerebellum_requests;  // ... as the workers saw them
   uint64_t hal_errors = 0;  // HAL calls that failed (odometry read, velocity command)
   bool map_saved = true;
-  rt::RtSetupReport rt_setup;  // what start() achieved (when a setup was requested)
+  rt::RtSetupReport rt_setup;          // what start() achieved (when a setup was requested)
+  FailsafeStats failsafe;              // the supervisor's transitions and counts
+  std::vector<FaultRecord> faults;     // per injected fault: when noticed, when zero was commanded
+  bool interrupted = false;            // ended by EpisodeOptions::interrupt
+  hal::VelocityCommand final_command;  // the last command sent (every exit sends zero)
+  bool base_disabled = false;          // ... and then disabled the base
 };
 
 class SimEpisode {
@@ -96,6 +109,7 @@ class SimEpisode {
   const planning::RiskSet* risk() const;                       // null when the PRA is not running
   const planning::HierarchicalController* controller() const;  // null unless an AHead agent
   const rt::Executive& executive() const;
+  FailsafeState failsafe_state() const;  // the supervisor's, after the last tick
 
  private:
   struct Impl;

@@ -27,6 +27,7 @@ enum class Task : uint8_t {
   kMapping,
   kPra,
   kAgent,
+  kSupervisor,
   kCount
 };
 inline constexpr size_t kTaskCount = static_cast<size_t>(Task::kCount);
@@ -36,7 +37,7 @@ inline constexpr size_t kTaskCount = static_cast<size_t>(Task::kCount);
 // A row that reads a datum a later row writes gets the previous tick's.
 enum class Data : uint16_t {
   kWorld = 1 << 0,       // the simulated HAL: sim::SimWorld behind hal::Sensors and hal::Base
-  kReadings = 1 << 1,    // SensorReadings (sim_episode.cpp): odometry, the newest panorama
+  kReadings = 1 << 1,    // SensorReadings (sim_episode.cpp): odometry, base status, the newest panorama
   kFrame = 1 << 2,       // perception::FrameInput: this tick's new frame (if any), odometry, time
   kScan = 1 << 3,        // perception::ScanOutput: the depth scan, fresh this tick or not
   kPaths = 1 << 4,       // perception::PathSet: the candidate paths
@@ -46,7 +47,8 @@ enum class Data : uint16_t {
   kSogm = 1 << 8,        // perception::Sogm: the forecast
   kStaticMap = 1 << 9,   // perception::StaticMapOutput: the mapping thread's newest grid
   kRisk = 1 << 10,       // planning::RiskOutput: S_k, R_k
-  kCommand = 1 << 11,    // hal::VelocityCommand sent to hal::Base
+  kProposal = 1 << 11,   // AgentProposal (supervisor_stage.hpp): the agent's command, on time or not
+  kCommand = 1 << 12,    // hal::VelocityCommand sent to hal::Base (the supervisor's last word)
 };
 
 struct DataSet {
@@ -145,6 +147,13 @@ inline constexpr std::array<TaskRow, kTaskCount> kRows = {{
     {Task::kAgent,
      {.name = "agent", .budget_ns = 2'000 * us},
      /* reads */ kReadings | kScan | kPaths | kFreeSpace | kDetections | kTracks | kSogm | kRisk,
+     /* writes */ kProposal},
+    // The failsafe supervisor has the last word on what the base gets; it always runs (no
+    // budget) and judges the agent's command late past the agent's budget or the tick's
+    // deadline (loop.tick_deadline_ms).
+    {Task::kSupervisor,
+     {.name = "supervisor"},
+     /* reads */ kReadings | kScan | kProposal,
      /* writes */ kCommand},
 }};
 

@@ -27,8 +27,9 @@ struct FrameInput {
 
 // scan -> waypoints, tracking, forecast, mapping, PRA, agents.
 struct ScanOutput {
-  DepthScan depth;     // of the last fresh frame
-  bool fresh = false;  // depth is from this tick's frame (else later stages keep their results)
+  DepthScan depth;       // of the last fresh frame
+  bool fresh = false;    // depth is from this tick's frame (else later stages keep their results)
+  int64_t stamp_ns = 0;  // that frame's capture time (its age tells whether perception is blind)
 };
 
 // mapping -> tracking and forecast (of the next perception tick): the newest static map

@@ -1,6 +1,8 @@
 #include "perception/mapping_worker.hpp"
 
 #include <algorithm>
+#include <exception>
+#include <stdexcept>
 
 namespace ahead::perception {
 
@@ -12,6 +14,8 @@ void MappingWorker::start(const MappingParams& params, rt::TimingMode mode) {
   stop_.store(false);
   last_submit_ns_ = INT64_MIN / 2;
   version_ = 0;
+  inject_throw_.store(false);
+  fault_.clear();
   thread_ = std::thread([this] { run(); });
   running_ = true;
 }
@@ -40,7 +44,23 @@ bool MappingWorker::maybe_submit(const DepthScan& scan, int64_t now_ns) noexcept
 }
 
 void MappingWorker::run() {
+  try {
+    loop();
+    return;
+  } catch (const std::exception& e) {
+    try {
+      fault_ = std::string("mapping worker died: ") + e.what();
+    } catch (...) {
+    }
+  } catch (...) {
+    fault_ = "mapping worker died: unknown exception";
+  }
+  channel_.close(nullptr);  // no grid for the scan in flight: the loop keeps the last one
+}
+
+void MappingWorker::loop() {
   while (const MappingRequest* request = channel_.wait_for_request(stop_)) {
+    if (inject_throw_.exchange(false)) throw std::runtime_error("injected fault (worker-throw)");
     mapper_.integrate(request->pose, request->points.data(), request->count);
     StaticGrid& grid = channel_.result_buffer();
     mapper_.extract(request->pose.x_m, request->pose.y_m, grid);

@@ -38,16 +38,24 @@ class MappingWorker {
   // A new grid, if one is visible at now_ns.
   bool poll(int64_t now_ns, StaticGrid& out) noexcept { return channel_.poll(now_ns, out); }
   uint64_t jobs() const { return channel_.submitted(); }
+  // Loop side, wait-free: false once the thread died (an exception caught at its barrier;
+  // the channel is closed, the last grid stays). fault(): why (non-RT, after stop()).
+  bool healthy() const noexcept { return channel_.worker_alive(); }  // lockstep: deterministically
+  const std::string& fault() const { return fault_; }
+  void inject_throw() noexcept { inject_throw_.store(true, std::memory_order_release); }  // fault injection
   uint64_t refused() const { return channel_.refused(); }
 
  private:
   void run();
+  void loop();
 
   MappingParams params_;
   StaticMapper mapper_;
   rt::WorkerChannel<MappingRequest, StaticGrid> channel_;
   std::thread thread_;
   std::atomic<bool> stop_{false};
+  std::atomic<bool> inject_throw_{false};
+  std::string fault_;  // written by the dying thread, read after the join
   int64_t last_submit_ns_ = INT64_MIN / 2;
   uint64_t version_ = 0;
   bool running_ = false;

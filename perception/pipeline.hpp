@@ -56,6 +56,9 @@ class Perception {
   rt::Stage& tracking_stage() { return tracking_stage_; }
   rt::Stage& forecast_stage() { return forecast_stage_; }
   rt::Stage& mapping_stage() { return mapping_stage_; }
+  // The mapping thread (health, fault injection).
+  MappingWorker& mapping_worker() { return mapping_stage_.worker(); }
+  const MappingWorker& mapping_worker() const { return mapping_stage_.worker(); }
   // What the PRA and the agents read.
   PerceptionOutputs outputs() const {
     return {scan_, paths_, waypoint_stage_.free_space(), detections_, tracks_, *sogm_};

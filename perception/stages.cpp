@@ -5,6 +5,7 @@ namespace ahead::perception {
 void ScanStage::configure(const hal::CameraSpec& camera, const DepthScanParams& params, int64_t stale_after_ns) {
   out_.depth.configure(camera, params);
   out_.fresh = false;
+  out_.stamp_ns = 0;
   stale_after_ns_ = stale_after_ns;
   counters_ = Counters{};
 }
@@ -27,6 +28,7 @@ void ScanStage::run(const rt::TickInfo&) noexcept {
   }
   ++counters_.frames;
   out_.fresh = true;
+  out_.stamp_ns = in_.frame->stamp_ns;
 }
 
 void ScanStage::on_overrun(rt::OverrunPolicy) noexcept {

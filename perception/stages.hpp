@@ -122,6 +122,8 @@ class MappingStage final : public rt::Stage {
   bool stop(const std::string& save_map_path) { return mapping_.stop(save_map_path); }
   void run(const rt::TickInfo& tick) noexcept override;
   uint64_t map_updates() const { return map_updates_; }
+  MappingWorker& worker() { return mapping_; }
+  const MappingWorker& worker() const { return mapping_; }
 
  private:
   const FrameInput& in_;

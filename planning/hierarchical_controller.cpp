@@ -190,6 +190,16 @@ bool HierarchicalController::try_select(int64_t now_ns, const hal::OdometrySampl
     used_decision_ = d.context_id;
     return false;
   }
+  if (now_ns - ctx->stamp_ns > params_.max_answer_age_ns) {  // too old to execute
+    used_decision_ = d.context_id;
+    ++stats_.stale_answers;
+    if (log_) {
+      log_->push(rt::LogLevel::kInfo, now_ns, "rejected a Brain answer {:.1f} s after its context (limit {:.1f} s)",
+                 static_cast<double>(now_ns - ctx->stamp_ns) * 1e-9,
+                 static_cast<double>(params_.max_answer_age_ns) * 1e-9);
+    }
+    return false;
+  }
   const PathOption& option = ctx->options[d.choice];
   if (params_.use_cerebellum) {
     if (d.context_id > cerebellum_context_) {  // the Cerebellum was still busy: no scripts will come
@@ -214,7 +224,7 @@ bool HierarchicalController::try_select(int64_t now_ns, const hal::OdometrySampl
     follower_.start(option.path);
   }
   used_decision_ = plan_context_ = d.context_id;
-  plan_start_ns_ = now_ns;
+  plan_start_ns_ = ctx->stamp_ns;  // a plan's age counts from what it was planned on
   plan_level_ = option.summary.level;
   plan_waypoint_ = option.path.waypoint;
   const double bearing = std::atan2(option.path.waypoint.y_m - ctx->pose.y_m, option.path.waypoint.x_m - ctx->pose.x_m);
@@ -229,11 +239,12 @@ bool HierarchicalController::try_select(int64_t now_ns, const hal::OdometrySampl
 }
 
 hal::VelocityCommand HierarchicalController::step(int64_t now_ns, double dt_s, const hal::OdometrySample& odometry,
-                                                  const perception::PerceptionOutputs& perception,
-                                                  const RiskSet* risk) noexcept {
+                                                  const perception::PerceptionOutputs& perception, const RiskSet* risk,
+                                                  bool inputs_fresh) noexcept {
+  inputs_fresh_ = inputs_fresh;
   poll_workers(now_ns);
   hal::VelocityCommand cmd;
-  cmd.stamp_ns = odometry.stamp_ns;
+  cmd.stamp_ns = now_ns;
   // Select before publishing: a new context restarts the Cerebellum workers, whose
   // writes must not race with reading the scripts of the previous one.
   bool stop_episode = false;

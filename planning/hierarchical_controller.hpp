@@ -31,7 +31,8 @@ struct ControllerParams {
   int64_t max_decision_age_ns = 3'000'000'000;
   int64_t min_decision_interval_ns = 500'000'000;
   double subgoal_trigger_m = 1.0;
-  int64_t max_plan_age_ns = 12'000'000'000;         // an older plan is no longer valid
+  int64_t max_plan_age_ns = 12'000'000'000;         // a plan older than this (from its context's stamp) is dropped
+  int64_t max_answer_age_ns = 5'000'000'000;        // an answer for an older context is never executed
   int64_t fallback_stop_after_ns = 10'000'000'000;  // WAIT this long in fallback, then STOP
   double switch_angle_rad = std::numbers::pi / 4;   // a new choice this different is a Brain switch
   bool use_cerebellum = true;
@@ -53,8 +54,10 @@ struct ControllerStats {
   uint64_t plans_invalidated = 0;  // dropped for a new high-risk event on them
   uint64_t fallbacks = 0;          // entries into the safe fallback
   uint64_t fallback_ticks = 0;
-  uint64_t fallback_stops = 0;  // fallbacks that lasted into STOP
-  uint64_t reflex_stops = 0;    // ticks the safety reflex held the robot
+  uint64_t fallback_stops = 0;      // fallbacks that lasted into STOP
+  uint64_t reflex_stops = 0;        // ticks the safety reflex held the robot
+  uint64_t stale_inputs_ticks = 0;  // ... of them because its inputs were stale (it fails closed)
+  uint64_t stale_answers = 0;       // Brain answers rejected: their context older than max_answer_age_ns
   uint64_t brain_switches = 0;
   rt::LatencyHistogram decision_latency;  // context published -> its plan selected
 };
@@ -65,9 +68,12 @@ class HierarchicalController {
   void reset(const hal::Mission& mission) noexcept;  // a new episode (set-up time)
   // Fallback and safety-reflex events are logged here (the loop's ring; null: counted only).
   void set_log(rt::LogRing* log) noexcept { log_ = log; }
-  // One tick: everything above. risk may be null (no PRA running).
+  // One tick: everything above. now_ns: the tick's release time (never a sensor's stamp).
+  // risk may be null (no PRA running). inputs_fresh false (odometry or perception stale):
+  // the reflex fails closed and holds the robot.
   hal::VelocityCommand step(int64_t now_ns, double dt_s, const hal::OdometrySample& odometry,
-                            const perception::PerceptionOutputs& perception, const RiskSet* risk) noexcept;
+                            const perception::PerceptionOutputs& perception, const RiskSet* risk,
+                            bool inputs_fresh = true) noexcept;
 
   const ControllerStats& stats() const { return stats_; }
   bool executing() const { return executor_.active() || follower_.active(); }
@@ -82,7 +88,11 @@ class HierarchicalController {
   void poll_workers(int64_t now_ns) noexcept;
   bool try_select(int64_t now_ns, const hal::OdometrySample& odometry, bool& stop_episode) noexcept;
   bool reflex_hold(const perception::PerceptionOutputs& perception, const hal::Pose2D& pose,
-                   const hal::VelocityCommand& command) const noexcept {
+                   const hal::VelocityCommand& command) noexcept {
+    if (!inputs_fresh_) {  // fail closed: what the reflex would judge against is out of date
+      ++stats_.stale_inputs_ticks;
+      return true;
+    }
     return reflex_.should_stop(perception.sogm, perception.tracks, perception.detections, pose, command) ||
            reflex_.near_contact(perception.scan.depth, pose, command);
   }
@@ -126,6 +136,7 @@ class HierarchicalController {
   bool in_fallback_ = false;
   int64_t fallback_since_ns_ = 0;
   bool reflex_holding_ = false;  // for logging the start of a hold only
+  bool inputs_fresh_ = true;     // this tick's
   int64_t last_risk_stamp_ = 0;
 };
 

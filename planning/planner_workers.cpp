@@ -1,6 +1,9 @@
 #include "planning/planner_workers.hpp"
 
+#include <algorithm>
 #include <chrono>
+#include <exception>
+#include <stdexcept>
 
 namespace ahead::planning {
 
@@ -55,9 +58,12 @@ void PlannerWorkers::start(const PlannerTiming& timing, const hal::Mission& miss
   cerebellum_ = std::move(cerebellum_policies);
   decision_.clear();
   stop_.store(false);
+  inject_throw_.store(false);
+  inject_hang_.store(false);
   {
     std::lock_guard lock(requests_mutex_);
     brain_requests_ = cerebellum_requests_ = PlannerRequestStats{};
+    fault_.clear();
   }
   brain_channel_.configure(timing.mode, timing.brain_latency_ns);
   for (size_t k = 0; k < kMaxPaths; ++k) {
@@ -76,10 +82,75 @@ void PlannerWorkers::start(const PlannerTiming& timing, const hal::Mission& miss
 void PlannerWorkers::stop() {
   if (threads_.empty()) return;
   stop_.store(true, std::memory_order_release);
+  stop_.notify_all();  // an injected hang waits on it
+  if (brain_) brain_->abort();
+  for (auto& policy : cerebellum_) policy->abort();
   brain_channel_.wake();
   for (auto& c : cerebellum_channels_) c.wake();
   for (auto& t : threads_) t.join();
   threads_.clear();
+}
+
+bool PlannerWorkers::healthy() const noexcept {
+  if (!brain_channel_.worker_alive()) return false;
+  for (const auto& c : cerebellum_channels_) {
+    if (!c.worker_alive()) return false;
+  }
+  return true;
+}
+
+std::string PlannerWorkers::fault() const {
+  std::lock_guard lock(requests_mutex_);
+  return fault_;
+}
+
+int64_t PlannerWorkers::oldest_request_age_ns(int64_t now_ns) const noexcept {
+  int64_t age = 0;
+  auto consider = [&](const auto& channel) {
+    if (channel.busy()) age = std::max(age, now_ns - channel.submitted_ns());
+  };
+  consider(brain_channel_);
+  for (const auto& c : cerebellum_channels_) consider(c);
+  return age;
+}
+
+void PlannerWorkers::inject_hang() noexcept {
+  inject_hang_.store(true, std::memory_order_release);
+  if (timing_.mode != rt::TimingMode::kLockstep) return;
+  brain_channel_.hang();
+  for (auto& c : cerebellum_channels_) c.hang();
+}
+
+void PlannerWorkers::maybe_inject() {
+  if (inject_hang_.load(std::memory_order_acquire) && timing_.mode == rt::TimingMode::kRealTime) {
+    while (!stop_.load(std::memory_order_acquire)) stop_.wait(false, std::memory_order_acquire);
+  }
+}
+
+template <class Body, class Channel>
+void PlannerWorkers::contain(const char* role, Body body, Channel* channels, size_t count,
+                             PlannerRequestStats& stats) noexcept {
+  std::string what;
+  try {
+    body();
+    return;
+  } catch (const std::exception& e) {
+    what = e.what();
+  } catch (...) {
+    what = "unknown exception";
+  }
+  for (size_t k = 0; k < count; ++k) {
+    PlannerAck failed = channels[k].result_buffer();  // its context id (written before the policy ran)
+    failed.status = PlannerStatus::kBackendError;
+    channels[k].close(&failed);  // used only for the request the thread was on
+  }
+  try {
+    std::lock_guard lock(requests_mutex_);
+    const std::string detail = std::string(role) + " worker died: " + what;
+    count_request(PlannerStatus::kBackendError, detail, stats);
+    if (fault_.empty()) fault_ = detail;
+  } catch (...) {  // out of memory even here: the health flag is what counts
+  }
 }
 
 PlannerRequestStats PlannerWorkers::brain_requests() const {
@@ -99,11 +170,19 @@ void PlannerWorkers::count_request(PlannerStatus status, const std::string& deta
 }
 
 void PlannerWorkers::run_brain() {
+  contain(
+      "Brain", [this] { brain_loop(); }, &brain_channel_, 1, brain_requests_);
+}
+
+void PlannerWorkers::brain_loop() {
   while (const DecisionContext* context = brain_channel_.wait_for_request(stop_)) {
     const auto t0 = std::chrono::steady_clock::now();
     BrainDecision d;
     PlannerAck& ack = brain_channel_.result_buffer();
     ack.context_id = context->id;
+    if (inject_throw_.exchange(false)) throw std::runtime_error("injected fault (worker-throw)");
+    maybe_inject();
+    if (stop_.load(std::memory_order_acquire)) return;
     ack.status = brain_->decide(*context, d);
     {
       std::lock_guard lock(requests_mutex_);
@@ -120,6 +199,12 @@ void PlannerWorkers::run_brain() {
 }
 
 void PlannerWorkers::run_cerebellum(size_t first, size_t count) {
+  contain(
+      "Cerebellum", [this, first, count] { cerebellum_loop(first, count); }, &cerebellum_channels_[first], count,
+      cerebellum_requests_);
+}
+
+void PlannerWorkers::cerebellum_loop(size_t first, size_t count) {
   CerebellumPolicy& policy = *cerebellum_[first % cerebellum_.size()];
   // Serial mode serves the channels in order, path 0 first; parallel mode one channel.
   for (size_t k = first;; k = first + (k - first + 1) % count) {
@@ -136,6 +221,8 @@ void PlannerWorkers::run_cerebellum(size_t first, size_t count) {
       record.context_id = request->context_id;
       record.path_index = request->option_index;
       record.path = request->option.path;
+      maybe_inject();
+      if (stop_.load(std::memory_order_acquire)) return;
       ack.status = policy.write(*request, record.script);
       if (ack.status == PlannerStatus::kOk) scripts_.write(k, record);
       std::lock_guard lock(requests_mutex_);

@@ -68,6 +68,8 @@ class BrainPolicy {
   virtual PlannerStatus decide(const DecisionContext& context, BrainDecision& out) = 0;
   // One line on the last failed decide() (empty: only the status is known).
   virtual std::string last_error() const { return {}; }
+  // Shutdown: make a decide() in progress return soon (abort its transfers). Any thread.
+  virtual void abort() noexcept {}
 };
 
 class CerebellumPolicy {
@@ -77,6 +79,7 @@ class CerebellumPolicy {
   virtual PlannerStatus write(const CerebellumRequest& request, Script& out) = 0;
   // One line on the last failed write() (empty: only the status is known).
   virtual std::string last_error() const { return {}; }
+  virtual void abort() noexcept {}  // as BrainPolicy::abort()
 };
 
 // Offline (deterministic) policies.
@@ -118,7 +121,24 @@ class PlannerWorkers {
   // (kMaxPaths in parallel mode, 1 in serial mode) since a policy may keep state.
   void start(const PlannerTiming& timing, const hal::Mission& mission, std::unique_ptr<BrainPolicy> brain,
              std::vector<std::unique_ptr<CerebellumPolicy>> cerebellum_policies);
+  // Bounded: aborts the policies' transfers in flight (and any injected hang), then joins.
   void stop();
+
+  // Health (loop side, wait-free): false once a worker thread died. Every thread body
+  // catches everything: the request in flight is answered kBackendError, the thread's
+  // channels are closed, and the thread ends (its policy's state is not to be trusted).
+  // Lockstep: from the tick its failed answer was due (rt::WorkerChannel::worker_alive).
+  bool healthy() const noexcept;
+  // Non-RT: what killed the first worker that died ("" while healthy).
+  std::string fault() const;
+  // Age of the oldest request in flight at now_ns (0: none).
+  int64_t oldest_request_age_ns(int64_t now_ns) const noexcept;
+
+  // Fault injection (loop side). throw_next: the Brain worker's next request throws
+  // inside its thread. hang: requests from now on never come back (lockstep: their
+  // answers never become visible; real time: the threads block until stop()).
+  void inject_throw() noexcept { inject_throw_.store(true, std::memory_order_release); }
+  void inject_hang() noexcept;
 
   // Loop side.
   BrainChannel& brain_channel() { return brain_channel_; }
@@ -132,7 +152,14 @@ class PlannerWorkers {
 
  private:
   void run_brain();
+  void brain_loop();
   void run_cerebellum(size_t first, size_t count);
+  void cerebellum_loop(size_t first, size_t count);
+  // Runs a thread body behind the exception barrier; on an exception the channels
+  // [first, first + count) of role close with a kBackendError answer.
+  template <class Body, class Channel>
+  void contain(const char* role, Body body, Channel* channels, size_t count, PlannerRequestStats& stats) noexcept;
+  void maybe_inject();  // worker side: blocks while an injected hang lasts (real time)
   static void count_request(PlannerStatus status, const std::string& detail, PlannerRequestStats& stats);
 
   PlannerTiming timing_;
@@ -144,6 +171,9 @@ class PlannerWorkers {
   ScriptPool scripts_;
   std::vector<std::thread> threads_;
   std::atomic<bool> stop_{false};
+  std::atomic<bool> inject_throw_{false};
+  std::atomic<bool> inject_hang_{false};
+  std::string fault_;                  // under requests_mutex_
   mutable std::mutex requests_mutex_;  // worker threads only (the loop never takes it)
   PlannerRequestStats brain_requests_, cerebellum_requests_;
 };

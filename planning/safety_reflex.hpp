@@ -28,7 +28,7 @@ struct ReflexParams {
   double brake_mps2 = 1.0;        // the base's deceleration (BaseLimits::max_linear_accel_mps2)
   double reaction_s = 0.05;       // the command runs this long before a hold takes effect (a tick)
   double track_lag_s = 0.15;      // tracked positions are this old (a camera frame + filtering)
-  double min_speed_mps = 0.005;   // slower (turning in place) never sweeps into anyone
+  double min_speed_mps = 0.005;   // slower, either way (turning in place), never sweeps into anyone
   // near_contact: a bumper, not a planner — it only stops motion that touches a return
   // of the newest scan within the next few ticks (walls are the paths' business).
   double near_margin_m = 0.02;

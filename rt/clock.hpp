@@ -35,8 +35,9 @@ class SimulatedClock final : public Clock {
   int64_t now_ns() const noexcept override { return now_ns_.load(std::memory_order_acquire); }
   int64_t sleep_until_ns(int64_t deadline_ns) noexcept override;
   bool is_real_time() const noexcept override { return false; }
-  // Models time spent computing (tests of overrun handling).
+  // Models time spent computing (tests of overrun handling, fault injection).
   void advance_ns(int64_t delta_ns) noexcept;
+  void reset_ns(int64_t now_ns) noexcept { now_ns_.store(now_ns, std::memory_order_release); }  // set-up time
 
  private:
   std::atomic<int64_t> now_ns_;

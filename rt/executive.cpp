@@ -78,9 +78,11 @@ bool Executive::step() noexcept {
     if (entry.spec.budget_ns > 0 && sched_end - sched_start > entry.spec.budget_ns) {
       ++stats.misses;
       entry.stage->on_overrun(entry.spec.overrun);
-      if (config_.log) {
-        config_.log->push(LogLevel::kWarn, release, "stage {} over budget: {:.3f} ms > {:.3f} ms, {}", entry.spec.name,
-                          static_cast<double>(sched_end - sched_start) * 1e-6,
+      // Logged at the 1st, 2nd, 4th, 8th ... miss of a stage, so a stage that overruns on
+      // every tick does not flood the log (the count says how many there were).
+      if (config_.log && (stats.misses & (stats.misses - 1)) == 0) {
+        config_.log->push(LogLevel::kWarn, release, "stage {} over budget ({} misses): {:.3f} ms > {:.3f} ms, {}",
+                          entry.spec.name, stats.misses, static_cast<double>(sched_end - sched_start) * 1e-6,
                           static_cast<double>(entry.spec.budget_ns) * 1e-6,
                           entry.spec.overrun == OverrunPolicy::kDropResult ? "result dropped" : "previous result kept");
       }

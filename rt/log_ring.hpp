@@ -1,6 +1,6 @@
 // LogRing: how the real-time loop logs without logging (DESIGN.md section 5). The loop
 // thread never formats or writes a line: it pushes a fixed-size record (level, a static
-// fmt-style format, up to four arguments, the tick time) into an SpscRing, and a non-RT
+// fmt-style format, up to five arguments, the tick time) into an SpscRing, and a non-RT
 // thread drains and formats it (firmware_like/log_drain.hpp). push() is wait-free and
 // allocation-free; a full ring drops the record and counts the drop. One producer
 // thread (the loop), one consumer (the drain).
@@ -47,7 +47,7 @@ constexpr LogArg to_log_arg(T value) noexcept {
   return a;
 }
 
-inline constexpr size_t kMaxLogArgs = 4;
+inline constexpr size_t kMaxLogArgs = 5;
 
 struct LogRecord {
   int64_t tick_ns = 0;      // the tick's release time (schedule clock)

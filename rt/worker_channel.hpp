@@ -9,6 +9,8 @@
 //
 // Ownership passes through one atomic state word: the request belongs to the worker
 // from kRequested to kDone, the result to the loop from kDone until the next submit.
+// A worker that dies close()s its channel, so the loop never waits for it (lockstep
+// included) and submits nothing more; hang() models a worker that never answers.
 #pragma once
 
 #include <atomic>
@@ -24,11 +26,15 @@ enum class TimingMode : uint8_t { kRealTime, kLockstep };
 template <typename Request, typename Result>
 class WorkerChannel {
   static_assert(std::is_trivially_copyable_v<Request> && std::is_trivially_copyable_v<Result>);
-  enum State : uint32_t { kIdle, kRequested, kWorking, kDone };
+  enum State : uint32_t { kIdle, kRequested, kWorking, kDone, kClosed };
   static_assert(std::atomic<uint32_t>::is_always_lock_free);
 
  public:
+  // Set-up time (no worker running): also reopens a closed channel.
   void configure(TimingMode mode, int64_t modelled_latency_ns, int64_t worker_poll_ns = 1'000'000) {
+    state_.store(kIdle);
+    closed_.store(false);
+    hung_ = dead_seen_ = in_flight_ = false;
     mode_ = mode;
     latency_ns_ = modelled_latency_ns;
     poll_ns_ = worker_poll_ns;
@@ -37,26 +43,41 @@ class WorkerChannel {
   // Loop side ---------------------------------------------------------------------
   // The request buffer to fill before submit() (only while !busy()).
   Request& request_buffer() noexcept { return request_; }
+  // Busy while a request is in flight, and for good once closed.
   bool busy() const noexcept { return state_.load(std::memory_order_acquire) != kIdle; }
   // Hands request_buffer() to the worker; false (counted) while a request is in flight.
   bool submit(int64_t now_ns) noexcept {
-    if (state_.load(std::memory_order_acquire) != kIdle) {
+    uint32_t idle = kIdle;
+    submitted_ns_ = now_ns;  // the worker does not read it
+    if (!state_.compare_exchange_strong(idle, kRequested)) {
       ++refused_;
       return false;
     }
-    submitted_ns_ = now_ns;
-    state_.store(kRequested, std::memory_order_release);
+    if (closed_.load()) {  // closed meanwhile (seq_cst: close() sets the flag before its exchange)
+      state_.store(kClosed);
+      ++refused_;
+      return false;
+    }
     ++submitted_;
+    in_flight_ = true;
     if (mode_ == TimingMode::kLockstep) wake();  // lockstep is not real time: a futex wake is fine
     return true;
   }
   // The result visible at now_ns, if a new one is: true and out filled.
   bool poll(int64_t now_ns, Result& out) noexcept {
     uint32_t s = state_.load(std::memory_order_acquire);
-    if (s == kIdle) return false;
+    if (s == kIdle || hung_) return false;
+    if (s == kClosed) {  // died; with a request in flight, seen dead when its answer was due
+      if (in_flight_ && (mode_ == TimingMode::kRealTime || now_ns >= submitted_ns_ + latency_ns_)) dead_seen_ = true;
+      return false;
+    }
     if (mode_ == TimingMode::kLockstep) {
       if (now_ns < submitted_ns_ + latency_ns_) return false;
-      while (s != kDone) {  // the worker is late in wall time: the simulation waits
+      while (s != kDone) {   // the worker is late in wall time: the simulation waits
+        if (s == kClosed) {  // ... unless it died: seen now, at the modelled time
+          dead_seen_ = true;
+          return false;
+        }
         state_.wait(s, std::memory_order_acquire);
         s = state_.load(std::memory_order_acquire);
       }
@@ -64,9 +85,22 @@ class WorkerChannel {
       return false;
     }
     out = result_;
-    state_.store(kIdle, std::memory_order_release);
+    in_flight_ = false;
+    state_.store(kIdle);
+    if (closed_.load()) {  // its last answer (a submit() in between sees the flag and gives up)
+      state_.store(kClosed);
+      dead_seen_ = true;
+    }
     return true;
   }
+  // Loop side: false once the worker is known dead. Real time: as soon as it closed the
+  // channel. Lockstep: when poll() met the closed channel where the request's answer was
+  // due, so the moment is the same on every run.
+  bool worker_alive() const noexcept {
+    return mode_ == TimingMode::kLockstep ? !dead_seen_ : !closed_.load(std::memory_order_acquire);
+  }
+  // From now on no result becomes visible (fault injection: a hung worker). Loop side.
+  void hang() noexcept { hung_ = true; }
   int64_t submitted_ns() const noexcept { return submitted_ns_; }
   uint64_t submitted() const noexcept { return submitted_; }
   uint64_t refused() const noexcept { return refused_; }
@@ -96,6 +130,21 @@ class WorkerChannel {
     state_.store(kDone, std::memory_order_release);
     state_.notify_all();
   }
+  // The worker is gone (it died): a request in flight is answered with failure if given
+  // (else never), and nothing more is accepted. Worker side, from the dying thread.
+  void close(const Result* failure) noexcept {
+    closed_.store(true);
+    uint32_t s = state_.load();
+    for (;;) {
+      // A request this worker was on gets the failure; a result not yet taken stays for
+      // the loop (poll() then closes); anything else closes now.
+      const bool answer = s == kWorking && failure != nullptr;
+      if (answer) result_ = *failure;  // the worker owns the result while kWorking
+      const uint32_t next = answer || s == kDone ? kDone : kClosed;
+      if (state_.compare_exchange_weak(s, next)) break;
+    }
+    state_.notify_all();
+  }
   // Wakes a worker blocked in wait_for_request (after setting its stop flag).
   void wake() noexcept {
     wakeups_.fetch_add(1, std::memory_order_acq_rel);
@@ -105,6 +154,10 @@ class WorkerChannel {
  private:
   std::atomic<uint32_t> state_{kIdle};
   std::atomic<uint32_t> wakeups_{0};
+  std::atomic<bool> closed_{false};
+  bool hung_ = false;       // loop side only
+  bool dead_seen_ = false;  // loop side only
+  bool in_flight_ = false;  // loop side: submitted, answer not taken yet
   TimingMode mode_ = TimingMode::kRealTime;
   int64_t latency_ns_ = 0;
   int64_t poll_ns_ = 1'000'000;

@@ -1,9 +1,10 @@
 # ahead_sim_hal: the simulated HAL: worlds (built-in scenarios, Matterport3D), people,
-# RGB-D panorama renderer, base plant, HA-VLN metrics, top-down pictures.
+# RGB-D panorama renderer, base plant, HA-VLN metrics, top-down pictures, fault injection.
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
 find_package(nlohmann_json 3 REQUIRED)
 add_library(ahead_sim_hal
   base_plant.cpp
+  faults.cpp
   metrics.cpp
   mp3d.cpp
   people.cpp

@@ -39,6 +39,8 @@ class BasePlant {
   const hal::Pose2D& pose() const { return pose_; }
   double linear_mps() const { return linear_mps_; }
   double angular_radps() const { return angular_radps_; }
+  double command_linear_mps() const { return command_linear_mps_; }  // the setpoint (after its limits)
+  double command_angular_radps() const { return command_angular_radps_; }
   const hal::BaseLimits& limits() const { return limits_; }
 
  private:

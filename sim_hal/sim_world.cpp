@@ -64,6 +64,11 @@ rt::Status SimWorld::configure(const SimConfig& config, const Episode& episode, 
   last_frame_ns_ = -1;
   frame_sequence_ = 0;
   done_ = stopped_ = finished_metrics_ = false;
+  enabled_ = estop_ = false;
+  fault_bits_ = 0;
+  last_command_ns_ = 0;
+  fault_count_ = 0;
+  odometry_frozen_ = camera_frozen_ = camera_nan_ = false;
 
   rt::Rng setup_rng(rt::derive_seed(seed, 1));
   std::vector<PersonSpec> specs = episode_.people;
@@ -129,9 +134,50 @@ void SimWorld::advance(double dt_s, const DiscreteAction* discrete) noexcept {
   if (time_s() >= config_.episode_limit_s - 1e-9) done_ = true;
 }
 
+void SimWorld::schedule_faults(const FaultInjection* faults, size_t count) noexcept {
+  fault_count_ = 0;
+  for (size_t i = 0; i < count && fault_count_ < faults_.size(); ++i) {
+    if (is_hal_fault(faults[i].kind)) faults_[fault_count_++] = faults[i];
+  }
+  start_due_faults();
+}
+
+void SimWorld::start_due_faults() noexcept {
+  for (size_t i = 0; i < fault_count_; ++i) {
+    const FaultInjection& f = faults_[i];
+    if (f.at_ns > time_ns_) continue;
+    switch (f.kind) {
+      case FaultKind::kOdometryFreeze:
+        if (!odometry_frozen_) (void)read_odometry(frozen_odometry_);  // the last sample it will give
+        odometry_frozen_ = true;
+        break;
+      case FaultKind::kCameraFreeze: camera_frozen_ = true; break;
+      case FaultKind::kCameraNan: camera_nan_ = true; break;
+      case FaultKind::kBaseEstop: estop_ = true; break;
+      default: break;
+    }
+  }
+}
+
+hal::BaseState SimWorld::base_state() const noexcept {
+  if (estop_) return hal::BaseState::kEStop;
+  if (fault_bits_ != 0) return hal::BaseState::kFault;
+  return enabled_ ? hal::BaseState::kEnabled : hal::BaseState::kDisabled;
+}
+
+void SimWorld::watch_base() noexcept {
+  if (base_state() == hal::BaseState::kEnabled && time_ns_ - last_command_ns_ >= config_.command_timeout_ns) {
+    fault_bits_ |= hal::kBaseFaultLostContact;  // latched, as the real firmware does
+  }
+  // Not enabled (disabled, e-stop, fault): the base ramps to zero at its own deceleration.
+  if (base_state() != hal::BaseState::kEnabled) plant_.set_command(0.0, 0.0);
+}
+
 void SimWorld::step() noexcept {
   if (done_) return;
+  watch_base();
   advance(static_cast<double>(config_.period_ns) * 1e-9, nullptr);
+  start_due_faults();  // at the new time, before anything reads the HAL
 }
 
 void SimWorld::apply_discrete_action(DiscreteAction action) noexcept {
@@ -163,10 +209,33 @@ rt::Status SimWorld::read_panorama(hal::PanoramaFrame& frame) noexcept {
       frame.depth_m[0].rows != config_.camera.height_px) {
     return {rt::StatusCode::kInvalidArgument, "frame not allocated for this camera"};
   }
+  if (camera_frozen_) return {rt::StatusCode::kUnavailable, "no new panorama (camera frozen)"};
   renderer_.render(*episode_.map, crowd_.people(), plant_.pose(), frame, noise_rng_);
+  if (camera_nan_) {
+    for (int v = 0; v < frame.spec.views; ++v) frame.depth_m[static_cast<size_t>(v)].setTo(std::nanf(""));
+  }
   last_frame_ns_ = due;
   frame.stamp_ns = time_ns_;
   frame.sequence = ++frame_sequence_;
+  return rt::Status::ok();
+}
+
+rt::Status SimWorld::enable() noexcept {
+  if (estop_) return {rt::StatusCode::kUnavailable, "e-stop engaged"};
+  if (fault_bits_ != 0) return {rt::StatusCode::kUnavailable, "latched fault: clear_faults() first"};
+  enabled_ = true;
+  last_command_ns_ = time_ns_;  // the command timeout counts from here
+  return rt::Status::ok();
+}
+
+rt::Status SimWorld::disable() noexcept {
+  plant_.set_command(0.0, 0.0);
+  enabled_ = false;
+  return rt::Status::ok();
+}
+
+rt::Status SimWorld::clear_faults() noexcept {
+  fault_bits_ = 0;
   return rt::Status::ok();
 }
 
@@ -175,16 +244,34 @@ rt::Status SimWorld::send_velocity(const hal::VelocityCommand& command) noexcept
     plant_.set_command(0.0, 0.0);
     return {rt::StatusCode::kInvalidArgument, "non-finite velocity command (base stopped)"};
   }
-  if (command.stop_episode) {
+  if (command.stop_episode) {  // HA-VLN STOP: zero, and the episode ends (in any state)
     plant_.set_command(0.0, 0.0);
     if (!done_) stopped_ = done_ = true;
     return rt::Status::ok();
   }
+  switch (base_state()) {
+    case hal::BaseState::kEnabled: break;
+    case hal::BaseState::kDisabled: return {rt::StatusCode::kUnavailable, "base not enabled"};
+    case hal::BaseState::kEStop: return {rt::StatusCode::kUnavailable, "base in e-stop"};
+    case hal::BaseState::kFault: return {rt::StatusCode::kUnavailable, "base in fault"};
+  }
   plant_.set_command(command.linear_mps, command.angular_radps);
+  last_command_ns_ = time_ns_;
+  return rt::Status::ok();
+}
+
+rt::Status SimWorld::read_status(hal::BaseStatus& out) noexcept {
+  out.stamp_ns = time_ns_;
+  out.state = base_state();
+  out.fault_bits = fault_bits_;
   return rt::Status::ok();
 }
 
 rt::Status SimWorld::read_odometry(hal::OdometrySample& out) noexcept {
+  if (odometry_frozen_) {
+    out = frozen_odometry_;
+    return rt::Status::ok();  // a frozen driver still answers: only the stamp tells
+  }
   out.stamp_ns = time_ns_;
   out.pose = plant_.pose();
   out.linear_mps = plant_.linear_mps();

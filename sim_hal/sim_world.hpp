@@ -5,6 +5,7 @@
 // metrics, trace) is available to tools and tests, never through the hal interfaces.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -16,6 +17,7 @@
 #include "rt/status.hpp"
 #include "sim_hal/base_plant.hpp"
 #include "sim_hal/episode.hpp"
+#include "sim_hal/faults.hpp"
 #include "sim_hal/metrics.hpp"
 #include "sim_hal/people.hpp"
 #include "sim_hal/renderer.hpp"
@@ -29,6 +31,7 @@ struct SimConfig {
   hal::CameraSpec camera;
   DepthNoise depth_noise;
   hal::BaseLimits base;
+  int64_t command_timeout_ns = 500'000'000;  // the base's own watchdog (hal/base.hpp)
   CrowdParams crowd;
   MetricsParams metrics;
   bool route_hint = true;       // agents get the route through the Mission
@@ -58,6 +61,10 @@ class SimWorld final : public hal::Sensors, public hal::Base, public hal::Missio
   enum class DiscreteAction : uint8_t { kStop, kForward, kTurnLeft, kTurnRight };
   void apply_discrete_action(DiscreteAction action) noexcept;
 
+  // Fault injection: the simulated HAL's kinds (sim_hal/faults.hpp) of the list start at
+  // their times; the others are ignored here. Set-up time, after configure().
+  void schedule_faults(const FaultInjection* faults, size_t count) noexcept;
+
   // Benches only: moves the robot (stopped) to a pose without simulating the way there.
   void teleport_robot(const hal::Pose2D& pose) noexcept { plant_.configure(config_.base, pose); }
 
@@ -78,14 +85,25 @@ class SimWorld final : public hal::Sensors, public hal::Base, public hal::Missio
   rt::Status read_panorama(hal::PanoramaFrame& frame) noexcept override;
   // hal::Base
   const hal::BaseLimits& limits() const noexcept override { return config_.base; }
+  rt::Status enable() noexcept override;
+  rt::Status disable() noexcept override;
+  rt::Status clear_faults() noexcept override;
+  int64_t command_timeout_ns() const noexcept override { return config_.command_timeout_ns; }
   rt::Status send_velocity(const hal::VelocityCommand& command) noexcept override;
   rt::Status read_odometry(hal::OdometrySample& out) noexcept override;
+  rt::Status read_status(hal::BaseStatus& out) noexcept override;
+  hal::BaseState base_state() const noexcept;
+  // The setpoint the plant follows now (zero while not enabled): what reached the motors.
+  double commanded_linear_mps() const noexcept { return plant_.command_linear_mps(); }
+  double commanded_angular_radps() const noexcept { return plant_.command_angular_radps(); }
   // hal::MissionSource
   const hal::Mission& mission() const noexcept override { return mission_; }
 
  private:
   void advance(double dt_s, const DiscreteAction* discrete) noexcept;
   void add_background_crowd(std::vector<PersonSpec>& specs, rt::Rng& rng) const;
+  void start_due_faults() noexcept;
+  void watch_base() noexcept;  // the base firmware's part of a step: state and command timeout
 
   SimConfig config_;
   Episode episode_;
@@ -104,6 +122,17 @@ class SimWorld final : public hal::Sensors, public hal::Base, public hal::Missio
   bool finished_metrics_ = false;
   EpisodeMetrics final_metrics_;
   double next_trail_sample_s_ = 0.0;
+
+  // The base's own state (hal/base.hpp contract).
+  bool enabled_ = false;
+  bool estop_ = false;
+  uint16_t fault_bits_ = 0;
+  int64_t last_command_ns_ = 0;  // last valid motion command (or enable())
+  // Injected faults: scheduled, and those started.
+  std::array<FaultInjection, kMaxFaultInjections> faults_{};
+  size_t fault_count_ = 0;
+  bool odometry_frozen_ = false, camera_frozen_ = false, camera_nan_ = false;
+  hal::OdometrySample frozen_odometry_;
 };
 
 }  // namespace ahead::sim

@@ -31,6 +31,7 @@ class LlmBrainPolicy final : public BrainPolicy {
   // "<llm error>: <detail>" or "invalid answer: <why>"; on the worker thread after
   // decide(), or after the workers stopped.
   std::string last_error() const override;
+  void abort() noexcept override { backend_.abort(); }
 
  private:
   void remember(const std::string& entry);
@@ -49,6 +50,7 @@ class LlmCerebellumPolicy final : public CerebellumPolicy {
   explicit LlmCerebellumPolicy(LlmBackend& backend) : backend_(backend) {}
   PlannerStatus write(const CerebellumRequest& request, Script& out) override;
   std::string last_error() const override;  // as LlmBrainPolicy's
+  void abort() noexcept override { backend_.abort(); }
 
  private:
   LlmBackend& backend_;

@@ -40,8 +40,9 @@ struct Transfer {
   std::optional<double> retry_after_s;  // from the latest response's headers
   char curl_error[CURL_ERROR_SIZE] = {};
   int attempts = 0;
-  int http_status = 0;    // the last status any attempt got
-  Clock::time_point due;  // when a scheduled retry starts
+  int http_status = 0;         // the last status any attempt got
+  Clock::time_point due;       // when a scheduled retry starts
+  Clock::time_point deadline;  // the request's, across all attempts
   std::promise<LlmResponse> done;
 };
 
@@ -166,11 +167,7 @@ class OpenAiBackend final : public LlmBackend {
   }
 
   ~OpenAiBackend() override {
-    {
-      std::lock_guard lock(mutex_);
-      stopping_ = true;
-      if (multi_ != nullptr) curl_multi_wakeup(multi_);
-    }
+    abort();
     if (io_thread_.joinable()) io_thread_.join();
     if (multi_ != nullptr) curl_multi_cleanup(multi_);
     curl_slist_free_all(headers_);
@@ -185,6 +182,12 @@ class OpenAiBackend final : public LlmBackend {
   }
 
   std::string name() const override { return "openai"; }
+
+  void abort() noexcept override {
+    std::lock_guard lock(mutex_);
+    stopping_ = true;
+    if (multi_ != nullptr) curl_multi_wakeup(multi_);
+  }
 
  private:
   LlmResponse perform(const LlmRequest& request) {
@@ -208,10 +211,11 @@ class OpenAiBackend final : public LlmBackend {
     curl_easy_setopt(easy.get(), CURLOPT_TIMEOUT_MS, config_.total_timeout_ms);
     curl_easy_setopt(easy.get(), CURLOPT_NOSIGNAL, 1L);  // timeouts without SIGALRM: we are multi-threaded
     curl_easy_setopt(easy.get(), CURLOPT_PRIVATE, &transfer);
+    transfer.deadline = Clock::now() + std::chrono::milliseconds(config_.request_deadline_ms);
     std::future<LlmResponse> done = transfer.done.get_future();
     {
       std::lock_guard lock(mutex_);
-      if (stopping_) return failure(LlmError::kTransport, "backend is shutting down");
+      if (stopping_) return failure(LlmError::kTransport, "aborted: backend is shutting down");
       incoming_.push_back(&transfer);
       curl_multi_wakeup(multi_);
     }
@@ -256,7 +260,21 @@ class OpenAiBackend final : public LlmBackend {
   }
 
   // The I/O thread ---------------------------------------------------------------
+  // Behind an exception barrier: whatever escapes fails every transfer (the callers get an
+  // error, never a hang) and the backend refuses new requests.
   void run() {
+    try {
+      loop();
+    } catch (const std::exception& e) {
+      spdlog::error("openai: the I/O thread failed: {}", e.what());
+    } catch (...) {
+      spdlog::error("openai: the I/O thread failed");
+    }
+    abort();
+    fail_all_on_shutdown();
+  }
+
+  void loop() {
     for (;;) {
       std::vector<Transfer*> fresh;
       {
@@ -275,7 +293,6 @@ class OpenAiBackend final : public LlmBackend {
       // curl_multi_poll also returns at curl's own next timeout and on curl_multi_wakeup.
       curl_multi_poll(multi_, nullptr, 0, poll_timeout_ms(), nullptr);
     }
-    fail_all_on_shutdown();
   }
 
   void start_attempt(Transfer& t) {
@@ -283,6 +300,10 @@ class OpenAiBackend final : public LlmBackend {
     t.retry_after_s.reset();
     t.curl_error[0] = '\0';
     ++t.attempts;
+    // This attempt may take what is left of the request's deadline, at most its own timeout.
+    const long left_ms =
+        static_cast<long>(std::chrono::ceil<std::chrono::milliseconds>(t.deadline - Clock::now()).count());
+    curl_easy_setopt(t.easy, CURLOPT_TIMEOUT_MS, std::max(1L, std::min(config_.total_timeout_ms, left_ms)));
     if (curl_multi_add_handle(multi_, t.easy) != CURLM_OK) {
       finish(t, failure(LlmError::kTransport, "curl_multi_add_handle failed"));
       return;
@@ -320,13 +341,18 @@ class OpenAiBackend final : public LlmBackend {
     std::erase(active_, t);
     if (status != 0) t->http_status = static_cast<int>(status);
     AttemptOutcome outcome = classify(code, static_cast<int>(status), *t);
-    if (outcome.retryable && t->attempts <= config_.max_retries) {
-      const std::chrono::milliseconds delay = retry_delay(*t);
+    const std::chrono::milliseconds delay = retry_delay(*t);
+    const bool in_time = Clock::now() + delay < t->deadline;
+    if (outcome.retryable && t->attempts <= config_.max_retries && in_time) {
       spdlog::debug("openai: attempt {} failed ({}), retrying in {} ms", t->attempts, redact(outcome.response.detail),
                     delay.count());
       t->due = Clock::now() + delay;
       waiting_.push_back(t);
       return;
+    }
+    if (outcome.retryable && !in_time) {
+      outcome.response.detail = "request deadline (" + std::to_string(config_.request_deadline_ms) +
+                                " ms) reached: " + outcome.response.detail;
     }
     if (!outcome.response.ok && t->attempts > 1) {
       outcome.response.detail = "after " + std::to_string(t->attempts) + " attempts: " + outcome.response.detail;
@@ -366,7 +392,8 @@ class OpenAiBackend final : public LlmBackend {
       all.insert(all.end(), incoming_.begin(), incoming_.end());
       incoming_.clear();
     }
-    for (Transfer* t : all) finish(*t, failure(LlmError::kTransport, "backend shut down with the request in flight"));
+    for (Transfer* t : all)
+      finish(*t, failure(LlmError::kTransport, "aborted: backend shut down with the request in flight"));
   }
 
   // The key is only ever put into the Authorization header, but an error body may echo it.

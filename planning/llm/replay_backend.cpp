@@ -38,6 +38,7 @@ class RecordingBackend final : public LlmBackend {
  public:
   RecordingBackend(std::unique_ptr<LlmBackend> inner, std::ofstream file)
       : inner_(std::move(inner)), file_(std::move(file)) {}
+  void abort() noexcept override { inner_->abort(); }
 
   LlmResponse complete(const LlmRequest& request) override {
     LlmResponse response = inner_->complete(request);

@@ -12,3 +12,9 @@ ahead_add_test(log_drain_tests
   SOURCES test_log_drain.cpp
   LIBS ahead_firmware spdlog::spdlog
   LABELS unit)
+
+# Every fault kind in the closed loop: threads die and hang here, so TSan reruns it.
+ahead_add_test(failsafe_tests
+  SOURCES test_failsafe.cpp $<TARGET_OBJECTS:ahead_test_support>
+  LIBS ahead_firmware ahead_sim_hal
+  LABELS tsan)

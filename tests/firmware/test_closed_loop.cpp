@@ -64,10 +64,11 @@ TEST(TaskTable, EveryStageIsRegisteredFromTheTableInItsOrder) {
   std::vector<Task> expected = {kSim, kSense};
   expected.insert(expected.end(), perception.begin(), perception.end());
   expected.push_back(kAgent);
+  expected.push_back(kSupervisor);  // the last word on every command
   EXPECT_EQ(registered_tasks("ahead", false), expected);
   expected.insert(expected.begin() + 1, kSimCamera);  // paced real time: the camera renders in its own stage
   EXPECT_EQ(registered_tasks("reactive", true), expected);
-  EXPECT_EQ(registered_tasks("route-follower", false), (std::vector<Task>{kSim, kSense, kAgent}));
+  EXPECT_EQ(registered_tasks("route-follower", false), (std::vector<Task>{kSim, kSense, kAgent, kSupervisor}));
 }
 
 // Figure 1: a person comes down a corridor too narrow to pass each other in.

@@ -413,6 +413,27 @@ TEST_F(Reflex, StandingStillOrTurningInPlaceNeverHolds) {
   EXPECT_TRUE(stops(drive(0.1)));
 }
 
+// The executor may back up (small negative speeds): reverse motion is judged like forward.
+TEST_F(Reflex, BackingIntoSomeoneHolds) {
+  test::stamp_person(*sogm_, 0, -0.4, 0.0);  // right behind
+  EXPECT_TRUE(stops(drive(-0.3)));
+  EXPECT_FALSE(stops(drive(0.3)));  // driving away
+  sogm_ = test::empty_sogm();
+  perception::Track t;  // a tracked person behind
+  t.position = {-0.45, 0.0};
+  t.radius_m = 0.25;
+  t.confirmed = true;
+  tracks_.tracks.push_back(t);
+  EXPECT_TRUE(stops(drive(-0.1)));
+  EXPECT_FALSE(stops(drive(0.3)));  // driving away from them
+  tracks_.tracks.clear();
+  perception::Detection d;  // seen in the newest frame, behind
+  d.position = {-0.4, 0.0};
+  d.radius_m = 0.25;
+  detections_.push_back(d);
+  EXPECT_TRUE(stops(drive(-0.1)));
+}
+
 TEST_F(Reflex, OnlyTheForecastsFirstStepAndOnlyPeopleCount) {
   for (size_t step = 1; step < kSogmSteps; ++step) test::stamp_person(*sogm_, step, 0.4, 0.0);
   EXPECT_FALSE(stops(drive(0.5)));

@@ -10,3 +10,10 @@ ahead_add_test(llm_loop_tests
   SOURCES fake_chat_server.cpp test_openai_loop.cpp $<TARGET_OBJECTS:ahead_test_support>
   LIBS ahead_firmware PkgConfig::HTTPLIB nlohmann_json::nlohmann_json spdlog::spdlog Threads::Threads
   LABELS integration)
+# Bounded shutdown of the binary (SIGTERM / SIGINT with an LLM request in flight).
+ahead_add_test(shutdown_tests
+  SOURCES fake_chat_server.cpp test_shutdown.cpp
+  LIBS PkgConfig::HTTPLIB nlohmann_json::nlohmann_json Threads::Threads
+  LABELS integration)
+target_compile_definitions(shutdown_tests PRIVATE AHEAD_CLI="$<TARGET_FILE:ahead>")
+add_dependencies(shutdown_tests ahead)

@@ -428,6 +428,60 @@ TEST(OpenAiBackend, DestructionEndsInFlightRequests) {
   EXPECT_EQ(r.attempts, 1);
 }
 
+TEST(OpenAiBackend, AbortEndsInFlightRequestsAndRefusesNewOnes) {
+  FakeChatServer server;
+  server.on_chat([&server](const ChatCall&, httplib::Response& res) {
+    server.hold(5s);
+    reply(res, 200, test::completion_body("too late"));
+  });
+  auto backend = make_openai_backend(config_for(server));
+  LlmResponse r;
+  std::thread caller([&r, b = backend.get()] { r = b->complete(ask("brain", "q")); });
+  while (server.calls().empty()) std::this_thread::sleep_for(1ms);
+  const auto started = Clock::now();
+  backend->abort();
+  caller.join();
+  EXPECT_LT(std::chrono::duration<double>(Clock::now() - started).count(), 0.5);
+  EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.error, LlmError::kTransport);
+  EXPECT_NE(r.detail.find("aborted"), std::string::npos) << r.detail;
+  const LlmResponse later = backend->complete(ask("brain", "q"));  // at once, nothing sent
+  EXPECT_EQ(later.error, LlmError::kTransport);
+  EXPECT_EQ(server.calls().size(), 1u);
+}
+
+TEST(OpenAiBackend, OneDeadlineAcrossAllRetries) {
+  FakeChatServer server;
+  server.on_chat([](const ChatCall&, httplib::Response& res) { reply(res, 503, R"({"error":"busy"})"); });
+  OpenAiConfig config = config_for(server);
+  config.max_retries = 100;
+  config.backoff_initial_ms = 100;
+  config.backoff_max_ms = 100;
+  config.request_deadline_ms = 600;
+  auto backend = make_openai_backend(config);
+  const LlmResponse r = backend->complete(ask("brain", "q"));
+  EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.error, LlmError::kHttpError);
+  EXPECT_NE(r.detail.find("request deadline (600 ms)"), std::string::npos) << r.detail;
+  // About 600 ms of 100 ms backoffs, never 100 retries; no retry starts past the deadline.
+  EXPECT_LT(r.latency_s, 0.6 + 0.3);
+  EXPECT_GE(r.attempts, 3);
+  EXPECT_LE(r.attempts, 7);
+
+  // A slow attempt is cut at the deadline too, not at its own (longer) timeout.
+  FakeChatServer slow;
+  slow.on_chat([&slow](const ChatCall&, httplib::Response& res) {
+    slow.hold(5s);
+    reply(res, 200, test::completion_body("too late"));
+  });
+  config = config_for(slow);
+  config.total_timeout_ms = 3000;
+  config.request_deadline_ms = 400;
+  const LlmResponse cut = make_openai_backend(config)->complete(ask("brain", "q"));
+  EXPECT_EQ(cut.error, LlmError::kTimeout) << cut.detail;
+  EXPECT_LT(cut.latency_s, 0.4 + 0.3);
+}
+
 // The API key ------------------------------------------------------------------------
 TEST(OpenAiBackend, ApiKeyNeverInDetailsOrRecording) {
   const std::string key = "sk-AHEAD-SECRET-7f3a9c";

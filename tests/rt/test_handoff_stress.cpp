@@ -217,3 +217,77 @@ TEST(HandoffStress, WorkerChannelStopsPromptlyWhateverTheWorkerIsDoing) {
 
 }  // namespace
 }  // namespace ahead::rt
+
+namespace ahead::rt {
+namespace {
+
+// A worker that dies on its n-th request: it closes the channel with a failure result.
+void dying_worker(WorkerChannel<Job, Job>& channel, const std::atomic<bool>& stop, uint64_t die_on) {
+  uint64_t served = 0;
+  while (const Job* job = channel.wait_for_request(stop)) {
+    if (++served == die_on) {
+      const Job failed{0};
+      channel.close(&failed);
+      return;
+    }
+    channel.result_buffer().value = job->value + 1;
+    channel.publish();
+  }
+}
+
+TEST(HandoffStress, AWorkerThatDiesNeverBlocksTheLoopAndIsSeenDeadAtItsModelledTime) {
+  for (const TimingMode mode : {TimingMode::kLockstep, TimingMode::kRealTime}) {
+    for (int round = 0; round < 50; ++round) {
+      WorkerChannel<Job, Job> channel;
+      channel.configure(mode, 30, 10'000);
+      std::atomic<bool> stop{false};
+      const uint64_t die_on = 1 + static_cast<uint64_t>(round % 5);
+      std::thread worker([&] { dying_worker(channel, stop, die_on); });
+      uint64_t answers = 0, failures = 0;
+      int64_t seen_dead_at = -1, last_submit = -1;
+      Job out{};
+      const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(200);
+      for (int64_t now = 0; std::chrono::steady_clock::now() < end && now < 100'000; now += 10) {
+        if (!channel.busy()) {
+          channel.request_buffer().value = static_cast<uint64_t>(now) + 7;
+          if (channel.submit(now)) last_submit = now;
+        }
+        if (channel.poll(now, out)) (out.value == 0 ? failures : answers) += 1;
+        if (!channel.worker_alive() && seen_dead_at < 0) seen_dead_at = now;
+        if (mode == TimingMode::kRealTime) std::this_thread::sleep_for(std::chrono::microseconds(50));
+      }
+      stop.store(true);
+      channel.wake();
+      worker.join();  // it returned by itself
+      EXPECT_EQ(answers, die_on - 1);
+      EXPECT_EQ(failures, 1u);      // the request it died on got the failure
+      EXPECT_TRUE(channel.busy());  // closed: nothing more is accepted
+      EXPECT_FALSE(channel.submit(0));
+      ASSERT_GE(seen_dead_at, 0);
+      // Lockstep: dead from exactly the tick its failed answer was due.
+      if (mode == TimingMode::kLockstep) {
+        EXPECT_EQ(seen_dead_at, last_submit + 30);
+      }
+    }
+  }
+}
+
+TEST(HandoffStress, AHungChannelNeverAnswers) {
+  WorkerChannel<Job, Job> channel;
+  channel.configure(TimingMode::kLockstep, 30);
+  std::atomic<bool> stop{false};
+  std::thread worker([&] { echo_worker(channel, stop); });
+  Job out{};
+  channel.submit(0);
+  ASSERT_TRUE(channel.poll(30, out));
+  channel.submit(40);
+  channel.hang();
+  for (int64_t now = 40; now < 10'000; now += 10) EXPECT_FALSE(channel.poll(now, out));
+  EXPECT_TRUE(channel.busy());
+  stop.store(true);
+  channel.wake();
+  worker.join();
+}
+
+}  // namespace
+}  // namespace ahead::rt

@@ -96,11 +96,12 @@ TEST(LogRing, TheExecutiveLogsOverrunsAndCycleSlipsAtTheTickTime) {
   EXPECT_EQ(r.level, LogLevel::kWarn);
   EXPECT_EQ(r.tick_ns, kPeriod);  // tick 1's release
   EXPECT_NE(std::string(r.format).find("over budget"), std::string::npos);
-  ASSERT_EQ(r.arg_count, 4);
+  ASSERT_EQ(r.arg_count, 5);
   EXPECT_STREQ(r.args[0].s, "slow");
-  EXPECT_DOUBLE_EQ(r.args[1].d, 125.0);  // ms
-  EXPECT_DOUBLE_EQ(r.args[2].d, 10.0);
-  EXPECT_STREQ(r.args[3].s, "result dropped");
+  EXPECT_EQ(r.args[1].i, 1);             // the stage's first miss
+  EXPECT_DOUBLE_EQ(r.args[2].d, 125.0);  // ms
+  EXPECT_DOUBLE_EQ(r.args[3].d, 10.0);
+  EXPECT_STREQ(r.args[4].s, "result dropped");
   ASSERT_TRUE(ring.pop(r));
   EXPECT_NE(std::string(r.format).find("cycle slip"), std::string::npos);
   EXPECT_EQ(r.tick_ns, 4 * kPeriod);  // the release the loop resumed at

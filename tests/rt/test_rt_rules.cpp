@@ -213,8 +213,11 @@ TEST(RtRules, LoggingFromTheLoopAllocatesNothing) {
   EXPECT_GE(misses, 40u);  // about every 10th tick: the executive's overrun records were pushed too
   EXPECT_EQ(ops.allocations, 0u);
   EXPECT_EQ(ops.frees, 0u);
-  // Every record arrived or was counted as dropped (plus a cycle-slip record per late tick).
-  EXPECT_GE(drained.load() + log.dropped(), ticks + misses);
+  // Every record arrived or was counted as dropped: the stage's, and the executive's at
+  // the 1st, 2nd, 4th ... miss (plus a cycle-slip record per late tick).
+  uint64_t overrun_records = 0;
+  for (uint64_t m = 1; m <= misses; m *= 2) ++overrun_records;
+  EXPECT_GE(drained.load() + log.dropped(), ticks + overrun_records);
 }
 
 TEST(RtRules, CounterCatchesAnAllocatingStage) {

@@ -67,6 +67,7 @@ TEST(SimWorld, DrivingIntoAWallForOneSecondCountsFourCollisions) {
   const Episode e = testing::room_episode(4, 4, {3.85, 2.0, 0.0}, Point2{1, 2});
   SimWorld world;
   ASSERT_TRUE(world.configure({}, e, 1));
+  ASSERT_TRUE(world.enable());
   for (int i = 0; i < 20; ++i) {  // 1 s at 20 Hz, always pushing into the wall x = 4
     EXPECT_TRUE(world.send_velocity({.linear_mps = 0.3}));
     world.step();
@@ -141,8 +142,9 @@ TEST(SimWorld, RejectsNonFiniteCommandsAndStopsTheBase) {
   const Episode e = testing::room_episode(6, 6, {1.0, 3.0, 0.0}, Point2{2.0, 3.0});
   SimWorld world;
   ASSERT_TRUE(world.configure({}, e, 1));
+  ASSERT_TRUE(world.enable());
   EXPECT_TRUE(world.send_velocity({.linear_mps = 0.4}));
-  for (int i = 0; i < 10; ++i) world.step();
+  for (int i = 0; i < 9; ++i) world.step();  // within the command timeout
   EXPECT_FALSE(world.send_velocity({.linear_mps = std::nan("")}));
   for (int i = 0; i < 20; ++i) world.step();
   hal::OdometrySample odom;

@@ -193,6 +193,7 @@ int run_bench_sim(const SimBenchOptions& o) {
   if (rt::Status s = world.configure(config, episode, 2); !s) return fail_sim(s.message());
   planning::RouteFollower follower;
   follower.reset(world.mission());
+  if (rt::Status s = world.enable(); !s) return fail_sim(s.message());
   const int64_t steps = static_cast<int64_t>(o.sim_seconds * 1e9 / static_cast<double>(config.period_ns));
   const int64_t wall0 = rt::monotonic_now_ns();
   double simulated_s = 0.0;
@@ -202,6 +203,7 @@ int run_bench_sim(const SimBenchOptions& o) {
       if (rt::Status s = world.configure(config, episode, 3 + static_cast<uint64_t>(i)); !s)
         return fail_sim(s.message());
       follower.reset(world.mission());
+      if (rt::Status s = world.enable(); !s) return fail_sim(s.message());
     }
     const int64_t t0 = rt::monotonic_now_ns();
     world.step();

@@ -1,10 +1,15 @@
 // `ahead episode`: run one episode on the simulator and report its HA-VLN metrics.
+#include <atomic>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "firmware_like/sim_episode.hpp"
+#include "rt/time.hpp"
+#include "sim_hal/faults.hpp"
 #include "sim_hal/scenarios.hpp"
 #include "sim_hal/topdown.hpp"
 #include "tools/ahead/commands.hpp"
@@ -32,8 +37,49 @@ struct EpisodeCliOptions {
   bool perception = false;
   bool real_time = false;
   std::string save_map;
+  std::vector<std::string> inject;
   ConfigCliOptions config;
 };
+
+// SIGINT / SIGTERM end the episode at the next tick: the loop sends zero, disables the
+// base, stops the threads (aborting LLM requests in flight) and writes its outputs.
+std::atomic<int> g_signal{0};
+extern "C" void on_stop_signal(int signo) { g_signal.store(signo); }
+
+void install_stop_signals() {
+  struct sigaction action = {};
+  action.sa_handler = on_stop_signal;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
+}
+
+nlohmann::json failsafe_json(const firmware::EpisodeOutcome& outcome) {
+  nlohmann::json list = nlohmann::json::array();
+  const firmware::FailsafeStats& f = outcome.failsafe;
+  for (size_t i = 0; i < f.logged(); ++i) {
+    const firmware::FailsafeTransition& t = f.log[i];
+    list.push_back({{"t_s", rt::ns_to_s(t.t_ns)},
+                    {"from", firmware::failsafe_state_name(t.from)},
+                    {"to", firmware::failsafe_state_name(t.to)},
+                    {"reason", firmware::failsafe_reason_name(t.reason)}});
+  }
+  return list;
+}
+
+nlohmann::json faults_json(const firmware::EpisodeOutcome& outcome) {
+  nlohmann::json list = nlohmann::json::array();
+  auto since = [](int64_t t_ns, int64_t at_ns) -> nlohmann::json {
+    return t_ns < 0 ? nlohmann::json(nullptr) : nlohmann::json(rt::ns_to_s(t_ns - at_ns));
+  };
+  for (const firmware::FaultRecord& r : outcome.faults) {
+    list.push_back({{"kind", sim::fault_kind_name(r.kind)},
+                    {"at_s", rt::ns_to_s(r.at_ns)},
+                    {"detected_after_s", since(r.detected_ns, r.at_ns)},
+                    {"time_to_zero_s", since(r.zero_ns, r.at_ns)}});
+  }
+  return list;
+}
 
 int fail_input(const std::string& message) {
   std::fprintf(stderr, "ahead episode: %s\n", message.c_str());
@@ -80,6 +126,13 @@ int run_episode_command(const EpisodeCliOptions& o) {
   options.perception = o.perception || !o.save_map.empty();
   options.save_map_path = o.save_map;
   options.paced_real_time = o.real_time;
+  for (const std::string& text : o.inject) {
+    sim::FaultInjection fault;
+    if (!sim::parse_fault_injection(text, fault, error)) return fail_input("--inject: " + error);
+    options.faults.push_back(fault);
+  }
+  options.interrupt = &g_signal;
+  install_stop_signals();
   firmware::SimEpisode run;
   std::string why;
   if (rt::Status s = run.setup(episode, options, &why); !s)
@@ -100,6 +153,34 @@ int run_episode_command(const EpisodeCliOptions& o) {
       100 * m.intimate_frac, 100 * m.personal_frac, m.wait_time_s);
   std::printf("  %llu ticks in %.3f s wall (%.0fx real time)\n", static_cast<unsigned long long>(outcome.ticks),
               outcome.wall_s, outcome.wall_s > 0 ? m.time_s / outcome.wall_s : 0.0);
+  if (outcome.interrupted) {
+    std::printf("  interrupted by %s: zero sent, base %s\n", g_signal.load() == SIGINT ? "SIGINT" : "SIGTERM",
+                outcome.base_disabled ? "disabled" : "NOT disabled");
+  }
+  {
+    const firmware::FailsafeStats& f = outcome.failsafe;
+    std::printf(
+        "  failsafe: %llu transitions, %llu late / %llu held / %llu invalid / %llu clamped commands, "
+        "%llu degraded / %llu safe-stop ticks\n",
+        static_cast<unsigned long long>(f.transitions), static_cast<unsigned long long>(f.late_commands),
+        static_cast<unsigned long long>(f.held_commands), static_cast<unsigned long long>(f.invalid_commands),
+        static_cast<unsigned long long>(f.clamped_commands), static_cast<unsigned long long>(f.degraded_ticks),
+        static_cast<unsigned long long>(f.safe_stop_ticks));
+    for (size_t i = 0; i < f.logged(); ++i) {
+      const firmware::FailsafeTransition& t = f.log[i];
+      std::printf("    %7.2f s  %s -> %s (%s)\n", rt::ns_to_s(t.t_ns), firmware::failsafe_state_name(t.from),
+                  firmware::failsafe_state_name(t.to), firmware::failsafe_reason_name(t.reason));
+    }
+    for (const firmware::FaultRecord& r : outcome.faults) {
+      std::printf("  fault %s at %.2f s: ", sim::fault_kind_name(r.kind), rt::ns_to_s(r.at_ns));
+      if (r.zero_ns < 0) {
+        std::printf("%s\n", r.detected_ns < 0 ? "not detected" : "detected, zero never commanded");
+      } else {
+        std::printf("detected after %.2f s, zero commanded after %.2f s\n", rt::ns_to_s(r.detected_ns - r.at_ns),
+                    rt::ns_to_s(r.zero_ns - r.at_ns));
+      }
+    }
+  }
   if (o.real_time) {
     std::printf("  paced in real time: %llu cycle slips, %llu stage deadline misses\n",
                 static_cast<unsigned long long>(outcome.cycle_slips),
@@ -156,11 +237,19 @@ int run_episode_command(const EpisodeCliOptions& o) {
       j["real_time"] = true;
       j["cycle_slips"] = outcome.cycle_slips;
     }
+    j["failsafe"] = failsafe_json(outcome);
+    j["faults"] = faults_json(outcome);
+    j["final_command"] = {{"linear_mps", outcome.final_command.linear_mps},
+                          {"angular_radps", outcome.final_command.angular_radps}};
+    j["base_disabled"] = outcome.base_disabled;
+    j["stale_answers"] = outcome.planner.stale_answers;
+    if (outcome.interrupted) j["interrupted"] = g_signal.load() == SIGINT ? "SIGINT" : "SIGTERM";
     if (!write_json_file(o.json_path, j, error)) {
       std::fprintf(stderr, "ahead episode: %s\n", error.c_str());
       return kExitFailure;
     }
   }
+  if (outcome.interrupted) return 128 + g_signal.load();  // the shell's convention for a signal
   return kExitOk;
 }
 
@@ -189,6 +278,10 @@ void add_episode_command(CLI::App& app, int& exit_code) {
                 "the modelled ones unused): simulated time == wall time, not deterministic");
   cmd->add_option("--save-map", o->save_map,
                   "Write the static map (OctoMap binary .bt) at the end; implies --perception");
+  cmd->add_option("--inject", o->inject,
+                  "Inject a fault at a time on the episode clock, KIND@SECONDS (repeatable); kinds: odometry-freeze, "
+                  "camera-freeze, camera-nan, worker-throw, llm-hang, stage-overrun, base-estop")
+      ->take_all();
   add_config_options(cmd, o->config);
   add_planner_options(cmd, o->config);
   cmd->callback([o, &exit_code] { exit_code = run_episode_command(*o); });
