@@ -575,8 +575,9 @@ void SimEpisode::Impl::apply_loop_fault(const sim::FaultInjection& fault) noexce
       break;
     case sim::FaultKind::kLlmHang: workers.inject_hang(); break;
     case sim::FaultKind::kStageOverrun: {
+      // 1.5 budgets on every tick (1 ms for an agent without a budget: the tick deadline's case).
       const int64_t budget = options.params.stage_budget_ns[static_cast<size_t>(Task::kAgent)];
-      agent_stage->inject_overrun(clock, budget + budget / 2 + 1);  // 1.5 budgets, every tick
+      agent_stage->inject_overrun(clock, budget > 0 ? budget + budget / 2 + 1 : 1'000'000);
       break;
     }
     default: break;  // the simulated HAL's own

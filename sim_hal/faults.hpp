@@ -17,7 +17,7 @@ enum class FaultKind : uint8_t {
   kCameraNan,       // HAL: every depth pixel of every new panorama is NaN
   kWorkerThrow,     // loop: the next planner (else mapping) worker call throws
   kLlmHang,         // loop: planner requests never come back (lockstep: never visible)
-  kStageOverrun,    // loop: the agent stage runs past its budget on every tick
+  kStageOverrun,    // loop: the agent stage takes 1.5 budgets on every tick (1 ms without a budget)
   kBaseEstop,       // HAL: the base's emergency stop is pressed (and stays pressed)
   kCount
 };

@@ -175,9 +175,9 @@ void SimWorld::watch_base() noexcept {
 
 void SimWorld::step() noexcept {
   if (done_) return;
-  watch_base();
   advance(static_cast<double>(config_.period_ns) * 1e-9, nullptr);
   start_due_faults();  // at the new time, before anything reads the HAL
+  watch_base();
 }
 
 void SimWorld::apply_discrete_action(DiscreteAction action) noexcept {

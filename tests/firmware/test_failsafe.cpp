@@ -12,6 +12,7 @@
 
 #include "firmware_like/failsafe.hpp"
 #include "firmware_like/sim_episode.hpp"
+#include "firmware_like/task_table.hpp"
 #include "sim_hal/faults.hpp"
 #include "tests/support/builtin_scenario.hpp"
 
@@ -304,6 +305,55 @@ TEST(FaultInjection, AnOverrunningAgentIsHeldOneTickThenRamped) {
   EXPECT_GE(r.outcome.deadline_misses, 3u);
   EXPECT_EQ(r.outcome.failsafe.held_commands, 1u);
   EXPECT_GE(r.outcome.failsafe.late_commands, 3u);
+}
+
+TEST(FaultInjection, TheReflexFailsClosedOnStaleOdometry) {
+  const FaultRun r = run_with_fault("empty_corridor", "ahead", sim::FaultKind::kOdometryFreeze, 5.0);
+  EXPECT_GT(r.outcome.planner.stale_inputs_ticks, 0u);
+  EXPECT_EQ(r.outcome.failsafe.log[0].reason, FailsafeReason::kOdometryStale);
+}
+
+TEST(FaultInjection, ACommandPastTheTicksDeadlineIsLateEvenWithoutABudgetMiss) {
+  // No budget for the agent (never a stage miss); stage-overrun then spends 1 ms per
+  // tick, past a 0.5 ms tick deadline: only the deadline makes the commands late.
+  SimEpisode run;
+  EpisodeOptions options;
+  options.agent = "route-follower";
+  options.params.sim.episode_limit_s = 8.0;
+  options.params.stage_budget_ns[static_cast<size_t>(Task::kAgent)] = 0;
+  options.params.tick_deadline_ns = kMs / 2;
+  options.faults.push_back({sim::FaultKind::kStageOverrun, 5'000 * kMs});
+  ASSERT_TRUE(run.setup(test::builtin_scenario("empty_corridor"), options));
+  const EpisodeOutcome out = run.run();
+  EXPECT_EQ(out.deadline_misses, 0u);
+  EXPECT_GT(out.failsafe.late_commands, 0u);
+  ASSERT_GE(out.failsafe.transitions, 1u);
+  EXPECT_EQ(out.failsafe.log[0].reason, FailsafeReason::kRepeatedOverrun);
+  EXPECT_EQ(out.failsafe.log[0].t_ns, 5'100 * kMs);  // the third late tick
+}
+
+TEST(StaleAnswers, AnswersOlderThanTheLimitAreNeverExecuted) {
+  // The Brain answers 1.5 s after its context (modelled); with a 1 s limit every answer
+  // is too old: none is executed, each rejection is counted, the robot never moves.
+  SimEpisode run;
+  EpisodeOptions options;
+  options.agent = "ahead";
+  options.params.sim.episode_limit_s = 20.0;
+  options.params.controller.max_answer_age_ns = 1'000 * kMs;
+  std::string error;
+  ASSERT_TRUE(run.setup(test::builtin_scenario("empty_corridor"), options, &error)) << error;
+  const EpisodeOutcome out = run.run();
+  EXPECT_GT(out.planner.brain_answers, 2u);
+  EXPECT_EQ(out.planner.stale_answers, out.planner.brain_answers);
+  EXPECT_EQ(out.planner.plans_selected, 0u);
+  EXPECT_LT(out.metrics.path_length_m, 0.01);
+  // At 2 s the same answers are young enough.
+  SimEpisode ok;
+  options.params.controller.max_answer_age_ns = 2'000 * kMs;
+  ASSERT_TRUE(ok.setup(test::builtin_scenario("empty_corridor"), options, &error)) << error;
+  const EpisodeOutcome fine = ok.run();
+  EXPECT_EQ(fine.planner.stale_answers, 0u);
+  EXPECT_GT(fine.planner.plans_selected, 0u);
 }
 
 TEST(FaultInjection, AFaultTheAgentCannotHaveIsAnError) {

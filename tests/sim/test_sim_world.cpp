@@ -152,6 +152,86 @@ TEST(SimWorld, RejectsNonFiniteCommandsAndStopsTheBase) {
   EXPECT_EQ(odom.linear_mps, 0.0);
 }
 
+// The hal::Base contract (hal/base.hpp) on the simulated base.
+TEST(SimWorld, TheBaseMovesOnlyWhileEnabledAndStopsByItselfWithoutCommands) {
+  const Episode e = testing::room_episode(8, 8, {1.0, 4.0, 0.0}, Point2{7.0, 4.0});
+  SimConfig config;
+  config.command_timeout_ns = 500'000'000;
+  SimWorld world;
+  ASSERT_TRUE(world.configure(config, e, 1));
+  hal::BaseStatus status;
+  ASSERT_TRUE(world.read_status(status));
+  EXPECT_EQ(status.state, hal::BaseState::kDisabled);
+  EXPECT_EQ(world.send_velocity({.linear_mps = 0.4}).code(), rt::StatusCode::kUnavailable);  // not enabled
+  world.step();
+  EXPECT_EQ(world.commanded_linear_mps(), 0.0);
+
+  ASSERT_TRUE(world.enable());
+  ASSERT_TRUE(world.send_velocity({.linear_mps = 0.4}));
+  for (int i = 0; i < 9; ++i) world.step();  // 450 ms without a new command: still going
+  EXPECT_EQ(world.commanded_linear_mps(), 0.4);
+  world.step();  // 500 ms: the base's watchdog
+  ASSERT_TRUE(world.read_status(status));
+  EXPECT_EQ(status.state, hal::BaseState::kFault);
+  EXPECT_EQ(status.fault_bits & hal::kBaseFaultLostContact, hal::kBaseFaultLostContact);
+  EXPECT_EQ(world.commanded_linear_mps(), 0.0);
+  // It ramps down at its own deceleration and stays stopped: the fault is latched.
+  EXPECT_EQ(world.send_velocity({.linear_mps = 0.4}).code(), rt::StatusCode::kUnavailable);
+  for (int i = 0; i < 20; ++i) world.step();
+  hal::OdometrySample odom;
+  ASSERT_TRUE(world.read_odometry(odom));
+  EXPECT_EQ(odom.linear_mps, 0.0);
+  EXPECT_FALSE(world.enable());
+  ASSERT_TRUE(world.clear_faults());
+  ASSERT_TRUE(world.enable());
+  EXPECT_TRUE(world.send_velocity({.linear_mps = 0.2}));
+  EXPECT_EQ(world.commanded_linear_mps(), 0.2);
+  ASSERT_TRUE(world.disable());
+  EXPECT_EQ(world.commanded_linear_mps(), 0.0);
+  EXPECT_EQ(world.send_velocity({.linear_mps = 0.2}).code(), rt::StatusCode::kUnavailable);
+}
+
+TEST(SimWorld, InjectedHalFaultsStartAtTheirTime) {
+  const Episode e = testing::room_episode(8, 8, {1.0, 4.0, 0.0}, Point2{7.0, 4.0});
+  SimWorld world;
+  ASSERT_TRUE(world.configure({}, e, 1));
+  const FaultInjection faults[] = {{FaultKind::kOdometryFreeze, 500'000'000},
+                                   {FaultKind::kCameraNan, 500'000'000},
+                                   {FaultKind::kBaseEstop, 1'000'000'000},
+                                   {FaultKind::kWorkerThrow, 0}};  // not the HAL's: ignored here
+  world.schedule_faults(faults, 4);
+  ASSERT_TRUE(world.enable());
+  hal::PanoramaFrame frame;
+  frame.allocate(world.camera_spec());
+  hal::OdometrySample odom;
+  for (int i = 0; i < 9; ++i) {
+    ASSERT_TRUE(world.send_velocity({.linear_mps = 0.3}));
+    world.step();
+    (void)world.read_panorama(frame);
+  }
+  ASSERT_TRUE(world.read_odometry(odom));
+  EXPECT_EQ(odom.stamp_ns, world.time_ns());
+  EXPECT_FALSE(std::isnan(frame.depth_m[0].at<float>(32, 32)));
+  world.step();  // 0.5 s
+  ASSERT_TRUE(world.read_odometry(odom));
+  const hal::OdometrySample frozen = odom;
+  ASSERT_TRUE(world.read_panorama(frame));
+  EXPECT_TRUE(std::isnan(frame.depth_m[0].at<float>(32, 32)));
+  for (int i = 0; i < 10; ++i) {  // to 1.0 s, when the e-stop is pressed
+    ASSERT_TRUE(world.send_velocity({.linear_mps = 0.3}));
+    world.step();
+  }
+  ASSERT_TRUE(world.read_odometry(odom));
+  EXPECT_EQ(odom.stamp_ns, frozen.stamp_ns);  // frozen: the stamp tells
+  EXPECT_EQ(odom.pose.x_m, frozen.pose.x_m);
+  EXPECT_GT(world.robot_pose().x_m, frozen.pose.x_m);  // while the robot moves on
+  hal::BaseStatus status;
+  ASSERT_TRUE(world.read_status(status));
+  EXPECT_EQ(status.state, hal::BaseState::kEStop);
+  EXPECT_EQ(world.send_velocity({.linear_mps = 0.3}).code(), rt::StatusCode::kUnavailable);
+  EXPECT_FALSE(world.enable());
+}
+
 TEST(SimWorld, EpisodeEndsAtTheTimeLimit) {
   const Episode e = testing::room_episode(6, 6, {1.0, 3.0, 0.0}, Point2{5.0, 3.0});
   SimConfig config;
