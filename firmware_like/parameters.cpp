@@ -205,7 +205,7 @@ std::vector<ParamSpec> make_table() {
       milliseconds("safety.max_scan_age_ms", AHEAD_FIELD(failsafe.max_scan_age_ns), 1.0, 10000.0,
                    "no usable scan this long (frozen camera, unusable frames) degrades the loop; at least "
                    "sim.camera_period_s"),
-      count("safety.overruns_to_degraded", AHEAD_FIELD(failsafe.overruns_to_degraded), 1, 1000,
+      integer("safety.overruns_to_degraded", AHEAD_FIELD(failsafe.overruns_to_degraded), "", 1, 1000,
             "late agent commands in a row that degrade the loop"),
       seconds("safety.degraded_timeout_s", AHEAD_FIELD(failsafe.degraded_timeout_ns), 0.05, 600.0,
               "a stale input or repeated overruns lasting this long: SAFE_STOP (latched)"),

@@ -242,6 +242,17 @@ TEST(ConfigYaml, BadSettingsAndInconsistentValues) {
   sources.settings = {"planning.pra.medium_at=0.7"};
   EXPECT_FALSE(load_parameters(sources, out, error));
   EXPECT_NE(error.find("planning.pra.medium_at must not exceed planning.pra.high_at"), std::string::npos) << error;
+  sources.settings = {"loop.tick_deadline_ms=60"};
+  EXPECT_FALSE(load_parameters(sources, out, error));
+  EXPECT_NE(error.find("loop.tick_deadline_ms must not exceed loop.period_s"), std::string::npos) << error;
+  sources.settings = {"safety.max_scan_age_ms=80"};  // shorter than a camera period: always stale
+  EXPECT_FALSE(load_parameters(sources, out, error));
+  EXPECT_NE(error.find("sim.camera_period_s must not exceed safety.max_scan_age_ms"), std::string::npos) << error;
+  // The supervisor takes its limits from the shared values.
+  sources.settings = {"robot.max_linear_accel_mps2=2.5", "planning.controller.max_answer_age_s=3"};
+  ASSERT_TRUE(load_parameters(sources, out, error)) << error;
+  EXPECT_EQ(out.failsafe.decel_mps2, 2.5);
+  EXPECT_EQ(out.failsafe.max_request_age_ns, 3'000'000'000);
 
   sources = {};
   sources.files = {"/nonexistent/ahead.yaml"};
