@@ -316,6 +316,13 @@ bool check_consistency(const Parameters& p, std::string& error) {
        static_cast<double>(p.sim.period_ns)},
       {"sim.camera_period_s", static_cast<double>(p.sim.camera_period_ns), "safety.max_scan_age_ms",
        static_cast<double>(p.failsafe.max_scan_age_ns)},
+      // An answer that cannot come back young enough would never be executed.
+      {"planning.latency.brain_s", static_cast<double>(p.planner_timing.brain_latency_ns),
+       "planning.controller.max_answer_age_s", static_cast<double>(p.controller.max_answer_age_ns)},
+      {"planning.latency.cerebellum_s", static_cast<double>(p.planner_timing.cerebellum_latency_ns),
+       "planning.controller.max_answer_age_s", static_cast<double>(p.controller.max_answer_age_ns)},
+      {"planning.llm.request_deadline_ms", static_cast<double>(p.openai.request_deadline_ms) * 1e6,
+       "planning.controller.max_answer_age_s", static_cast<double>(p.controller.max_answer_age_ns)},
   };
   for (const Order& o : orders) {
     if (o.low > o.high) {

@@ -53,6 +53,12 @@ void FailsafeSupervisor::enter(FailsafeState to, FailsafeReason reason, int64_t 
   ++stats_.transitions;
   ++stats_.by_reason[static_cast<size_t>(reason)];
   state_ = to;
+  // Back to NOMINAL: a late tick now holds what was just sent (about zero), not the
+  // command from before the fault.
+  if (to == FailsafeState::kNominal) {
+    last_valid_ = last_sent_;
+    last_valid_.stop_episode = false;
+  }
 }
 
 void FailsafeSupervisor::clear(int64_t now_ns) noexcept {
@@ -143,8 +149,8 @@ hal::VelocityCommand FailsafeSupervisor::step(const FailsafeInputs& in) noexcept
   }
   stats_.degraded_ticks += state_ == FailsafeState::kDegraded;
   stats_.safe_stop_ticks += state_ == FailsafeState::kSafeStop;
-  // An on-time STOP (the agent declares arrival) always passes: it asks for zero.
-  if (usable && p.stop_episode) {
+  // A STOP (the agent declares arrival) always passes, late or not: it asks for zero.
+  if (finite && p.stop_episode) {
     out = hal::VelocityCommand{};
     out.stop_episode = true;
   }

@@ -206,7 +206,7 @@ std::vector<ParamSpec> make_table() {
                    "no usable scan this long (frozen camera, unusable frames) degrades the loop; at least "
                    "sim.camera_period_s"),
       integer("safety.overruns_to_degraded", AHEAD_FIELD(failsafe.overruns_to_degraded), "", 1, 1000,
-            "late agent commands in a row that degrade the loop"),
+              "late agent commands in a row that degrade the loop"),
       seconds("safety.degraded_timeout_s", AHEAD_FIELD(failsafe.degraded_timeout_ns), 0.05, 600.0,
               "a stale input or repeated overruns lasting this long: SAFE_STOP (latched)"),
       seconds("safety.recover_after_s", AHEAD_FIELD(failsafe.recover_after_ns), 0.0, 600.0,

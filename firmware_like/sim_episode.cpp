@@ -240,7 +240,7 @@ class HierarchicalStage final : public CommandStage {
     const hal::OdometrySample& odometry = readings_.odometry;
     const int64_t now = tick.release_ns;
     const bool fresh = now - odometry.stamp_ns <= freshness_.max_odometry_age_ns &&
-                       now - perception_.scan.stamp_ns <= freshness_.max_scan_age_ns;
+                       now - perception_.scan.stamp_ns <= freshness_.max_scan_age_ns && perception_.scan.usable;
     command_ = controller_.step(now, dt_s_, odometry, perception_, &risk_.newest(), fresh);
   }
 

@@ -30,6 +30,7 @@ struct ScanOutput {
   DepthScan depth;       // of the last fresh frame
   bool fresh = false;    // depth is from this tick's frame (else later stages keep their results)
   int64_t stamp_ns = 0;  // that frame's capture time (its age tells whether perception is blind)
+  bool usable = true;    // false while depth holds an unusable frame's scan (no valid pixel)
 };
 
 // mapping -> tracking and forecast (of the next perception tick): the newest static map

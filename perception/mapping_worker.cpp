@@ -46,16 +46,19 @@ bool MappingWorker::maybe_submit(const DepthScan& scan, int64_t now_ns) noexcept
 void MappingWorker::run() {
   try {
     loop();
-    return;
   } catch (const std::exception& e) {
-    try {
-      fault_ = std::string("mapping worker died: ") + e.what();
-    } catch (...) {
-    }
+    on_death(e.what());
   } catch (...) {
-    fault_ = "mapping worker died: unknown exception";
+    on_death("unknown exception");
   }
+}
+
+void MappingWorker::on_death(const char* what) noexcept {
   channel_.close(nullptr);  // no grid for the scan in flight: the loop keeps the last one
+  try {
+    fault_ = std::string("mapping worker died: ") + what;
+  } catch (...) {  // out of memory even here: the closed channel is what counts
+  }
 }
 
 void MappingWorker::loop() {

@@ -48,6 +48,7 @@ class MappingWorker {
  private:
   void run();
   void loop();
+  void on_death(const char* what) noexcept;
 
   MappingParams params_;
   StaticMapper mapper_;

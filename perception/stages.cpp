@@ -5,7 +5,8 @@ namespace ahead::perception {
 void ScanStage::configure(const hal::CameraSpec& camera, const DepthScanParams& params, int64_t stale_after_ns) {
   out_.depth.configure(camera, params);
   out_.fresh = false;
-  out_.stamp_ns = 0;
+  out_.stamp_ns = previous_stamp_ns_ = 0;
+  out_.usable = true;
   stale_after_ns_ = stale_after_ns;
   counters_ = Counters{};
 }
@@ -22,17 +23,20 @@ void ScanStage::run(const rt::TickInfo&) noexcept {
   }
   const DepthScanStats stats = out_.depth.process(*in_.frame);
   counters_.invalid_pixels += stats.invalid;
+  out_.usable = !stats.empty;  // an empty scan replaced the last good one: the reflex must not trust it
   if (stats.empty) {
     ++counters_.empty_frames;
     return;
   }
   ++counters_.frames;
   out_.fresh = true;
+  previous_stamp_ns_ = out_.stamp_ns;
   out_.stamp_ns = in_.frame->stamp_ns;
 }
 
 void ScanStage::on_overrun(rt::OverrunPolicy) noexcept {
-  out_.fresh = false;  // a late scan is not used this tick
+  if (out_.fresh) out_.stamp_ns = previous_stamp_ns_;  // not used: its age is the last one's
+  out_.fresh = false;                                  // a late scan is not used this tick
   ++counters_.overruns;
 }
 

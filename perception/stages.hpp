@@ -40,6 +40,7 @@ class ScanStage final : public rt::Stage {
   const FrameInput& in_;
   ScanOutput& out_;
   int64_t stale_after_ns_ = 0;
+  int64_t previous_stamp_ns_ = 0;  // the scan before this tick's (restored when it overran)
   Counters counters_;
 };
 

@@ -180,17 +180,12 @@ bool HierarchicalController::try_select(int64_t now_ns, const hal::OdometrySampl
   const BrainDecision d = decision_;
   if (d.kind == BrainDecision::Kind::kNone || d.context_id <= used_decision_ || d.context_id > visible_brain_)
     return false;
-  if (d.kind == BrainDecision::Kind::kStop) {
-    used_decision_ = d.context_id;
-    stop_episode = true;
-    return true;
-  }
   const DecisionContext* ctx = context_by_id(d.context_id);
-  if (ctx == nullptr || d.choice >= ctx->options.size()) {  // evicted (far too late) or invalid
-    used_decision_ = d.context_id;
+  if (ctx == nullptr || (d.kind != BrainDecision::Kind::kStop && d.choice >= ctx->options.size())) {
+    used_decision_ = d.context_id;  // evicted (far too late) or invalid
     return false;
   }
-  if (now_ns - ctx->stamp_ns > params_.max_answer_age_ns) {  // too old to execute
+  if (now_ns - ctx->stamp_ns > params_.max_answer_age_ns) {  // too old to execute, a STOP too
     used_decision_ = d.context_id;
     ++stats_.stale_answers;
     if (log_) {
@@ -199,6 +194,11 @@ bool HierarchicalController::try_select(int64_t now_ns, const hal::OdometrySampl
                  static_cast<double>(params_.max_answer_age_ns) * 1e-9);
     }
     return false;
+  }
+  if (d.kind == BrainDecision::Kind::kStop) {
+    used_decision_ = d.context_id;
+    stop_episode = true;
+    return true;
   }
   const PathOption& option = ctx->options[d.choice];
   if (params_.use_cerebellum) {

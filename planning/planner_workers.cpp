@@ -130,15 +130,18 @@ void PlannerWorkers::maybe_inject() {
 template <class Body, class Channel>
 void PlannerWorkers::contain(const char* role, Body body, Channel* channels, size_t count,
                              PlannerRequestStats& stats) noexcept {
-  std::string what;
   try {
     body();
-    return;
   } catch (const std::exception& e) {
-    what = e.what();
+    on_death(role, e.what(), channels, count, stats);
   } catch (...) {
-    what = "unknown exception";
+    on_death(role, "unknown exception", channels, count, stats);
   }
+}
+
+template <class Channel>
+void PlannerWorkers::on_death(const char* role, const char* what, Channel* channels, size_t count,
+                              PlannerRequestStats& stats) noexcept {
   for (size_t k = 0; k < count; ++k) {
     PlannerAck failed = channels[k].result_buffer();  // its context id (written before the policy ran)
     failed.status = PlannerStatus::kBackendError;
@@ -146,7 +149,7 @@ void PlannerWorkers::contain(const char* role, Body body, Channel* channels, siz
   }
   try {
     std::lock_guard lock(requests_mutex_);
-    const std::string detail = std::string(role) + " worker died: " + what;
+    const std::string detail = std::string(role) + " worker died: " + what;  // may throw: caught below
     count_request(PlannerStatus::kBackendError, detail, stats);
     if (fault_.empty()) fault_ = detail;
   } catch (...) {  // out of memory even here: the health flag is what counts

@@ -159,6 +159,9 @@ class PlannerWorkers {
   // [first, first + count) of role close with a kBackendError answer.
   template <class Body, class Channel>
   void contain(const char* role, Body body, Channel* channels, size_t count, PlannerRequestStats& stats) noexcept;
+  template <class Channel>
+  void on_death(const char* role, const char* what, Channel* channels, size_t count,
+                PlannerRequestStats& stats) noexcept;
   void maybe_inject();  // worker side: blocks while an injected hang lasts (real time)
   static void count_request(PlannerStatus status, const std::string& detail, PlannerRequestStats& stats);
 

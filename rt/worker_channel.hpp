@@ -48,7 +48,6 @@ class WorkerChannel {
   // Hands request_buffer() to the worker; false (counted) while a request is in flight.
   bool submit(int64_t now_ns) noexcept {
     uint32_t idle = kIdle;
-    submitted_ns_ = now_ns;  // the worker does not read it
     if (!state_.compare_exchange_strong(idle, kRequested)) {
       ++refused_;
       return false;
@@ -58,6 +57,7 @@ class WorkerChannel {
       ++refused_;
       return false;
     }
+    submitted_ns_ = now_ns;  // loop side only (the worker does not read it)
     ++submitted_;
     in_flight_ = true;
     if (mode_ == TimingMode::kLockstep) wake();  // lockstep is not real time: a futex wake is fine
@@ -66,11 +66,12 @@ class WorkerChannel {
   // The result visible at now_ns, if a new one is: true and out filled.
   bool poll(int64_t now_ns, Result& out) noexcept {
     uint32_t s = state_.load(std::memory_order_acquire);
-    if (s == kIdle || hung_) return false;
+    if (s == kIdle) return false;
     if (s == kClosed) {  // died; with a request in flight, seen dead when its answer was due
       if (in_flight_ && (mode_ == TimingMode::kRealTime || now_ns >= submitted_ns_ + latency_ns_)) dead_seen_ = true;
       return false;
     }
+    if (hung_) return false;
     if (mode_ == TimingMode::kLockstep) {
       if (now_ns < submitted_ns_ + latency_ns_) return false;
       while (s != kDone) {   // the worker is late in wall time: the simulation waits

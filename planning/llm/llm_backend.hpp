@@ -79,10 +79,10 @@ struct OpenAiConfig {
   std::string api_key_env = "OPENAI_API_KEY";          // read at construction; may be unset for local servers
   SchemaPlacement schema_placement = SchemaPlacement::kResponseFormat;
   long connect_timeout_ms = 3000;
-  long total_timeout_ms = 20000;     // per attempt
-  long request_deadline_ms = 10000;  // one request, all attempts and backoff together
-  int max_retries = 3;               // extra attempts after the first (429, 5xx, timeouts, transport)
-  long backoff_initial_ms = 500;     // doubled per retry, capped; Retry-After wins when present
+  long total_timeout_ms = 20000;    // per attempt
+  long request_deadline_ms = 5000;  // one request, all attempts and backoff (an older answer is not executed)
+  int max_retries = 3;              // extra attempts after the first (429, 5xx, timeouts, transport)
+  long backoff_initial_ms = 500;    // doubled per retry, capped; Retry-After wins when present
   long backoff_max_ms = 8000;
 };
 

@@ -266,12 +266,19 @@ class OpenAiBackend final : public LlmBackend {
     try {
       loop();
     } catch (const std::exception& e) {
-      spdlog::error("openai: the I/O thread failed: {}", e.what());
+      log_failure(e.what());
     } catch (...) {
-      spdlog::error("openai: the I/O thread failed");
+      log_failure("unknown exception");
     }
     abort();
     fail_all_on_shutdown();
+  }
+
+  static void log_failure(const char* what) noexcept {
+    try {
+      spdlog::error("openai: the I/O thread failed: {}", what);
+    } catch (...) {  // the failure is reported to every caller anyway
+    }
   }
 
   void loop() {
@@ -280,6 +287,9 @@ class OpenAiBackend final : public LlmBackend {
       {
         std::lock_guard lock(mutex_);
         if (stopping_) break;
+        // Owned from here on (failed at shutdown unless finished); if the insert throws,
+        // they are still in incoming_.
+        owned_.insert(owned_.end(), incoming_.begin(), incoming_.end());
         fresh.swap(incoming_);
       }
       for (Transfer* t : fresh) start_attempt(*t);
@@ -374,26 +384,41 @@ class OpenAiBackend final : public LlmBackend {
   }
 
   void finish(Transfer& t, LlmResponse response) {
+    std::erase(owned_, &t);
     response.attempts = t.attempts;
     response.http_status = t.http_status;
     response.detail = redact(std::move(response.detail));
     t.done.set_value(std::move(response));  // the caller may free t from here on
   }
 
-  // In-flight and waiting transfers end with an error; new ones are refused (stopping_).
-  void fail_all_on_shutdown() {
+  // Every transfer not finished yet ends with an error (in flight, waiting for a retry,
+  // between lists when an exception escaped, or not yet picked up); new ones are refused
+  // (stopping_). Never throws: a caller must not wait forever.
+  void fail_all_on_shutdown() noexcept {
     for (Transfer* t : active_) curl_multi_remove_handle(multi_, t->easy);
-    std::vector<Transfer*> all;
-    all.swap(active_);
-    all.insert(all.end(), waiting_.begin(), waiting_.end());
+    active_.clear();
     waiting_.clear();
+    std::vector<Transfer*> owned, incoming;  // swaps: nothing allocates here
+    owned.swap(owned_);
     {
       std::lock_guard lock(mutex_);
-      all.insert(all.end(), incoming_.begin(), incoming_.end());
-      incoming_.clear();
+      incoming.swap(incoming_);
     }
-    for (Transfer* t : all)
-      finish(*t, failure(LlmError::kTransport, "aborted: backend shut down with the request in flight"));
+    for (Transfer* t : owned) fail(*t);
+    for (Transfer* t : incoming) fail(*t);
+  }
+
+  void fail(Transfer& t) noexcept {
+    try {
+      finish(t, failure(LlmError::kTransport, "aborted: backend shut down with the request in flight"));
+    } catch (...) {
+      try {
+        LlmResponse bare;
+        bare.error = LlmError::kTransport;
+        t.done.set_value(std::move(bare));
+      } catch (...) {  // already set: nothing is waiting on it
+      }
+    }
   }
 
   // The key is only ever put into the Authorization header, but an error body may echo it.
@@ -419,6 +444,7 @@ class OpenAiBackend final : public LlmBackend {
   // Owned by the I/O thread.
   std::vector<Transfer*> active_;   // in the multi handle
   std::vector<Transfer*> waiting_;  // retry scheduled at Transfer::due
+  std::vector<Transfer*> owned_;    // every transfer taken from incoming_ and not finished
   std::thread io_thread_;
 };
 

@@ -248,8 +248,14 @@ TEST(ConfigYaml, BadSettingsAndInconsistentValues) {
   sources.settings = {"safety.max_scan_age_ms=80"};  // shorter than a camera period: always stale
   EXPECT_FALSE(load_parameters(sources, out, error));
   EXPECT_NE(error.find("sim.camera_period_s must not exceed safety.max_scan_age_ms"), std::string::npos) << error;
+  sources.settings = {"planning.latency.brain_s=6"};  // every answer would come too late to be executed
+  EXPECT_FALSE(load_parameters(sources, out, error));
+  EXPECT_NE(error.find("planning.latency.brain_s must not exceed planning.controller.max_answer_age_s"),
+            std::string::npos)
+      << error;
   // The supervisor takes its limits from the shared values.
-  sources.settings = {"robot.max_linear_accel_mps2=2.5", "planning.controller.max_answer_age_s=3"};
+  sources.settings = {"robot.max_linear_accel_mps2=2.5", "planning.controller.max_answer_age_s=3",
+                      "planning.llm.request_deadline_ms=3000"};
   ASSERT_TRUE(load_parameters(sources, out, error)) << error;
   EXPECT_EQ(out.failsafe.decel_mps2, 2.5);
   EXPECT_EQ(out.failsafe.max_request_age_ns, 3'000'000'000);

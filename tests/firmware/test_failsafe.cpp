@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -77,6 +78,40 @@ TEST_F(Supervisor, ALateCommandHoldsTheLastValidOneForOneTickThenRampsDown) {
     supervisor_.step(in);
   }
   EXPECT_EQ(supervisor_.state(), FailsafeState::kNominal);
+}
+
+TEST_F(Supervisor, AfterRecoveryALateTickHoldsWhatWasSentNotTheCommandBeforeTheFault) {
+  supervisor_.step(healthy(0, 0.5, 0.0));
+  int64_t t = kPeriodNs;
+  for (; t < 30 * kPeriodNs; t += kPeriodNs) {  // blind camera: DEGRADED, ramped to zero
+    FailsafeInputs in = healthy(t, 0.5, 0.0);
+    in.scan_stamp_ns = 0;
+    supervisor_.step(in);
+  }
+  // The camera is back; every other command is late (one late tick is no cause), so the
+  // recovery (after 1 s = 20 ticks) falls on a late tick, which holds the last command.
+  for (int k = 0;; ++k, t += kPeriodNs) {
+    FailsafeInputs in = healthy(t, 0.5, 0.0);
+    in.proposal_on_time = k % 2 == 1;
+    const hal::VelocityCommand out = supervisor_.step(in);
+    if (supervisor_.state() == FailsafeState::kNominal) {
+      EXPECT_EQ(k % 2, 0);
+      EXPECT_EQ(out.linear_mps, 0.0);  // what was sent last, not the 0.5 m/s of before the fault
+      break;
+    }
+    ASSERT_EQ(out.linear_mps, 0.0);
+    ASSERT_LT(k, 100);
+  }
+}
+
+TEST_F(Supervisor, AStopPassesEvenLate) {
+  supervisor_.step(healthy(0, 0.3, 0.0));
+  FailsafeInputs in = healthy(kPeriodNs, 0.0, 0.0);
+  in.proposal.stop_episode = true;
+  in.proposal_on_time = false;
+  const hal::VelocityCommand out = supervisor_.step(in);
+  EXPECT_TRUE(out.stop_episode);
+  EXPECT_EQ(out.linear_mps, 0.0);
 }
 
 TEST_F(Supervisor, StaleOdometryDegradesThenLatchesSafeStop) {
@@ -228,6 +263,9 @@ struct FaultCase {
   FailsafeState first_state;
   double max_detection_s;  // from the injection to the first transition
 };
+
+// gtest prints the case by this (not as bytes).
+void PrintTo(const FaultCase& c, std::ostream* os) { *os << sim::fault_kind_name(c.kind) << " on " << c.agent; }
 
 class EveryFaultKind : public ::testing::TestWithParam<FaultCase> {};
 

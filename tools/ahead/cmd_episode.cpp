@@ -49,6 +49,7 @@ extern "C" void on_stop_signal(int signo) { g_signal.store(signo); }
 void install_stop_signals() {
   struct sigaction action = {};
   action.sa_handler = on_stop_signal;
+  action.sa_flags = SA_RESETHAND;  // a second signal ends the process at once
   sigemptyset(&action.sa_mask);
   sigaction(SIGINT, &action, nullptr);
   sigaction(SIGTERM, &action, nullptr);
