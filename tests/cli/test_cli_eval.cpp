@@ -49,16 +49,21 @@ TEST(CliEval, WritesResultsSummaryTableAndPlotsThatAgree) {
   const nlohmann::json summary = nlohmann::json::parse(read_file(dir / "summary.json"));
   for (const std::string agent : {"anticipatory", "ahead-serial"}) {
     const nlohmann::json& s = summary.at("agents").at(agent);
-    for (const char* key : {"episodes", "NE", "TCR", "CR", "SR", "TCR_h", "CR_h", "SR_h", "SPL", "min_human_dist",
-                            "intimate_frac", "personal_frac", "switches_per_min", "fallbacks", "deadline_misses"}) {
+    for (const char* key :
+         {"episodes", "NE", "TCR", "CR", "SR", "TCR_h", "CR_h", "SR_h", "SPL", "min_human_dist", "intimate_frac",
+          "personal_frac", "switches_per_min", "fallbacks", "deadline_misses", "failsafe_transitions"}) {
       EXPECT_TRUE(s.contains(key)) << agent << " " << key;
     }
+    EXPECT_EQ(s.at("failsafe_transitions").get<int>(), 0) << "no fault, no failsafe transition";
     double successes = 0, ne = 0;
     int n = 0;
     for (const nlohmann::json& rec : records) {
       if (rec.at("agent") != agent) continue;
       ++n;
       successes += rec.at("success").get<bool>() ? 1.0 : 0.0;
+      for (const char* key :
+           {"failsafe_transitions", "late_commands", "invalid_commands", "hal_errors", "stale_answers"})
+        EXPECT_EQ(rec.at(key).get<int>(), 0) << agent << " " << key;
       ne += rec.at("NE").get<double>();
     }
     EXPECT_EQ(s.at("episodes").get<int>(), n);

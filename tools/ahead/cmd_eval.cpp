@@ -167,6 +167,12 @@ nlohmann::json run_task(const sim::Episode& episode, size_t episode_index, const
   j["planner_errors"] = p.brain_errors + p.cerebellum_errors;
   j["decision_latency_p50_s"] = p.decision_latency.count() ? p.decision_latency.percentile_ns(0.5) * 1e-9 : 0.0;
   j["decision_latency_max_s"] = p.decision_latency.count() ? p.decision_latency.max_ns() * 1e-9 : 0.0;
+  j["stale_answers"] = p.stale_answers;
+  // The safety layer: with no fault every count is 0 (summary.json sums them per agent).
+  j["failsafe_transitions"] = out.failsafe.transitions;
+  j["late_commands"] = out.failsafe.late_commands;
+  j["invalid_commands"] = out.failsafe.invalid_commands;
+  j["hal_errors"] = out.hal_errors;
   return j;
 }
 

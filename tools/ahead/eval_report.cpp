@@ -27,7 +27,8 @@ nlohmann::json summarize(const std::vector<nlohmann::json>& records, const std::
   nlohmann::json out = nlohmann::json::object();
   for (const std::string& agent : agents) {
     double n = 0, ne = 0, tcr = 0, cr = 0, sr = 0, tcr_h = 0, cr_h = 0, sr_h = 0, spl = 0, intimate = 0, personal = 0;
-    double min_dist = 0, min_dist_n = 0, switches = 0, minutes = 0, fallbacks = 0, reflex = 0, misses = 0, wait = 0;
+    double min_dist = 0, min_dist_n = 0, switches = 0, minutes = 0, fallbacks = 0, reflex = 0, misses = 0, wait = 0,
+           failsafe = 0;
     for (const nlohmann::json& r : records) {
       if (r.at("agent") != agent) continue;
       ++n;
@@ -52,6 +53,7 @@ nlohmann::json summarize(const std::vector<nlohmann::json>& records, const std::
       fallbacks += r.value("fallbacks", 0);
       reflex += r.value("reflex_stops", 0);
       misses += r.value("deadline_misses", 0);
+      failsafe += r.value("failsafe_transitions", 0);
     }
     if (n == 0) continue;
     auto round4 = [](double v) { return std::round(v * 1e4) / 1e4; };
@@ -71,7 +73,8 @@ nlohmann::json summarize(const std::vector<nlohmann::json>& records, const std::
                   {"switches_per_min", minutes > 0 ? round4(switches / minutes) : 0.0},
                   {"fallbacks", round4(fallbacks / n)},
                   {"reflex_stops", round4(reflex / n)},
-                  {"deadline_misses", static_cast<int64_t>(misses)}};
+                  {"deadline_misses", static_cast<int64_t>(misses)},
+                  {"failsafe_transitions", static_cast<int64_t>(failsafe)}};
   }
   return out;
 }
