@@ -354,7 +354,7 @@ struct SimEpisode::Impl {
   // Fault injections the loop applies (threads, stages), in time order, and the next due.
   std::vector<sim::FaultInjection> loop_faults;
   size_t next_loop_fault = 0;
-  bool started = false, finished = false;
+  bool started = false;  // the base was enabled: every way out must stop it
   // Every exit path: zero to the base, then disable it (idempotent). What was sent last
   // and whether the base took the disable, for the report.
   hal::VelocityCommand final_command;
@@ -600,7 +600,6 @@ EpisodeOutcome SimEpisode::finish() {
   EpisodeOutcome out;
   // Every way out of the loop: zero, disable, then the threads (their stop is bounded).
   m.stop_base();
-  m.finished = true;
   out.interrupted = m.options.interrupt != nullptr && m.options.interrupt->load() != 0 && !m.world.done();
   out.final_command = m.final_command;
   out.base_disabled = m.base_disabled;
@@ -614,8 +613,10 @@ EpisodeOutcome SimEpisode::finish() {
   m.workers.stop();
   m.log_drain.stop();
   if (m.controller) out.planner = m.controller->stats();
-  out.failsafe = m.supervisor_stage->supervisor().stats();
-  for (size_t i = 0; i < m.supervisor_stage->fault_count(); ++i) out.faults.push_back(m.supervisor_stage->fault(i));
+  if (m.supervisor_stage) {  // (null when the set-up failed)
+    out.failsafe = m.supervisor_stage->supervisor().stats();
+    for (size_t i = 0; i < m.supervisor_stage->fault_count(); ++i) out.faults.push_back(m.supervisor_stage->fault(i));
+  }
   if (!m.workers.healthy()) spdlog::error("{}: {}", m.log_source, m.workers.fault());
   if (m.perception && !m.perception->mapping_worker().healthy()) {
     spdlog::error("{}: {}", m.log_source, m.perception->mapping_worker().fault());
