@@ -39,7 +39,7 @@ class MappingWorker {
   bool poll(int64_t now_ns, StaticGrid& out) noexcept { return channel_.poll(now_ns, out); }
   uint64_t jobs() const { return channel_.submitted(); }
   // Loop side, wait-free: false once the thread died (an exception caught at its barrier;
-  // the channel is closed, the last grid stays). fault(): why (non-RT, after stop()).
+  // the channel is closed, the last grid stays). fault(): why (non-RT, once healthy() is false).
   bool healthy() const noexcept { return channel_.worker_alive(); }  // lockstep: deterministically
   const std::string& fault() const { return fault_; }
   void inject_throw() noexcept { inject_throw_.store(true, std::memory_order_release); }  // fault injection

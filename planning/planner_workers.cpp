@@ -142,17 +142,17 @@ void PlannerWorkers::contain(const char* role, Body body, Channel* channels, siz
 template <class Channel>
 void PlannerWorkers::on_death(const char* role, const char* what, Channel* channels, size_t count,
                               PlannerRequestStats& stats) noexcept {
-  for (size_t k = 0; k < count; ++k) {
-    PlannerAck failed = channels[k].result_buffer();  // its context id (written before the policy ran)
-    failed.status = PlannerStatus::kBackendError;
-    channels[k].close(&failed);  // used only for the request the thread was on
-  }
-  try {
+  try {  // first: whoever sees the worker dead may ask why
     std::lock_guard lock(requests_mutex_);
     const std::string detail = std::string(role) + " worker died: " + what;  // may throw: caught below
     count_request(PlannerStatus::kBackendError, detail, stats);
     if (fault_.empty()) fault_ = detail;
-  } catch (...) {  // out of memory even here: the health flag is what counts
+  } catch (...) {  // out of memory even here: the closed channels are what counts
+  }
+  for (size_t k = 0; k < count; ++k) {
+    PlannerAck failed = channels[k].result_buffer();  // its context id (written before the policy ran)
+    failed.status = PlannerStatus::kBackendError;
+    channels[k].close(&failed);  // used only for the request the thread was on
   }
 }
 
