@@ -56,7 +56,7 @@ void MappingWorker::run() {
 void MappingWorker::on_death(const char* what) noexcept {
   try {
     fault_ = std::string("mapping worker died: ") + what;  // before the close: whoever sees it dead may read it
-  } catch (...) {  // out of memory even here: the closed channel is what counts
+  } catch (...) {                                          // out of memory even here: the closed channel is what counts
   }
   channel_.close(nullptr);  // no grid for the scan in flight: the loop keeps the last one
 }
