@@ -51,7 +51,6 @@ void FailsafeSupervisor::enter(FailsafeState to, FailsafeReason reason, int64_t 
     stats_.log[static_cast<size_t>(stats_.transitions)] = {now_ns, state_, to, reason};
   }
   ++stats_.transitions;
-  ++stats_.by_reason[static_cast<size_t>(reason)];
   state_ = to;
   // Back to NOMINAL: a late tick now holds what was just sent (about zero), not the
   // command from before the fault.

@@ -75,12 +75,11 @@ struct FailsafeTransition {
 struct FailsafeStats {
   static constexpr size_t kMaxLogged = 32;
   uint64_t transitions = 0;
-  std::array<uint64_t, static_cast<size_t>(FailsafeReason::kCount)> by_reason{};  // transitions per reason
-  std::array<FailsafeTransition, kMaxLogged> log{};                               // the first kMaxLogged transitions
-  uint64_t late_commands = 0;     // agent commands not used (overrun, tick deadline)
-  uint64_t held_commands = 0;     // ticks that repeated the last valid command instead
-  uint64_t invalid_commands = 0;  // non-finite agent commands (never sent)
-  uint64_t clamped_commands = 0;  // agent commands outside the base's limits (clamped)
+  std::array<FailsafeTransition, kMaxLogged> log{};  // the first kMaxLogged transitions
+  uint64_t late_commands = 0;                        // agent commands not used (overrun, tick deadline)
+  uint64_t held_commands = 0;                        // ticks that repeated the last valid command instead
+  uint64_t invalid_commands = 0;                     // non-finite agent commands (never sent)
+  uint64_t clamped_commands = 0;                     // agent commands outside the base's limits (clamped)
   uint64_t degraded_ticks = 0;
   uint64_t safe_stop_ticks = 0;
   size_t logged() const { return transitions < kMaxLogged ? static_cast<size_t>(transitions) : kMaxLogged; }

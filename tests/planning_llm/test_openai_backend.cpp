@@ -54,6 +54,14 @@ void reply(httplib::Response& res, int status, const std::string& body) {
   res.set_content(body, "application/json");
 }
 
+// A server whose answer comes too late: held (until the server stops, at most hold), then 200.
+void answer_too_late(FakeChatServer& server, std::chrono::seconds hold) {
+  server.on_chat([&server, hold](const ChatCall&, httplib::Response& res) {
+    server.hold(hold);
+    reply(res, 200, test::completion_body("too late"));
+  });
+}
+
 double seconds_between(const ChatCall& a, const ChatCall& b) {
   return std::chrono::duration<double>(b.at - a.at).count();
 }
@@ -192,10 +200,7 @@ TEST(OpenAiBackend, ConfigErrorsSendNothing) {
 // Timeouts and retries ---------------------------------------------------------------
 TEST(OpenAiBackend, SlowAnswerTimesOutAfterAllRetries) {
   FakeChatServer server;
-  server.on_chat([&server](const ChatCall&, httplib::Response& res) {
-    server.hold(3s);
-    reply(res, 200, test::completion_body("too late"));
-  });
+  answer_too_late(server, 3s);
   OpenAiConfig config = config_for(server);
   config.total_timeout_ms = 300;
   auto backend = make_openai_backend(config);
@@ -411,10 +416,7 @@ TEST(OpenAiBackend, ConcurrentRequestsRunInParallel) {
 
 TEST(OpenAiBackend, DestructionEndsInFlightRequests) {
   FakeChatServer server;
-  server.on_chat([&server](const ChatCall&, httplib::Response& res) {
-    server.hold(5s);
-    reply(res, 200, test::completion_body("too late"));
-  });
+  answer_too_late(server, 5s);
   auto backend = make_openai_backend(config_for(server));
   LlmResponse r;
   std::thread caller([&r, b = backend.get()] { r = b->complete(ask("brain", "q")); });
@@ -430,10 +432,7 @@ TEST(OpenAiBackend, DestructionEndsInFlightRequests) {
 
 TEST(OpenAiBackend, AbortEndsInFlightRequestsAndRefusesNewOnes) {
   FakeChatServer server;
-  server.on_chat([&server](const ChatCall&, httplib::Response& res) {
-    server.hold(5s);
-    reply(res, 200, test::completion_body("too late"));
-  });
+  answer_too_late(server, 5s);
   auto backend = make_openai_backend(config_for(server));
   LlmResponse r;
   std::thread caller([&r, b = backend.get()] { r = b->complete(ask("brain", "q")); });
@@ -470,10 +469,7 @@ TEST(OpenAiBackend, OneDeadlineAcrossAllRetries) {
 
   // A slow attempt is cut at the deadline too, not at its own (longer) timeout.
   FakeChatServer slow;
-  slow.on_chat([&slow](const ChatCall&, httplib::Response& res) {
-    slow.hold(5s);
-    reply(res, 200, test::completion_body("too late"));
-  });
+  answer_too_late(slow, 5s);
   config = config_for(slow);
   config.total_timeout_ms = 3000;
   config.request_deadline_ms = 400;
