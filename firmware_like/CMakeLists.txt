@@ -12,5 +12,5 @@ add_library(ahead_firmware
   parameters.cpp
   sim_episode.cpp)
 target_link_libraries(ahead_firmware
-  PUBLIC ahead_rt ahead_hal ahead_sim_hal ahead_perception ahead_planning ahead_llm
+  PUBLIC ahead_rt ahead_hal ahead_can_base ahead_sim_hal ahead_perception ahead_planning ahead_llm
   PRIVATE yaml-cpp spdlog::spdlog ahead_warnings)

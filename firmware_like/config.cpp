@@ -330,6 +330,11 @@ bool check_consistency(const Parameters& p, std::string& error) {
       return false;
     }
   }
+  // The emulated base sends motion and odometry every 20 ms: its loop must hit that.
+  if (constexpr int32_t kFramePeriodUs = 20'000; kFramePeriodUs % p.base_firmware.loop_period_us != 0) {
+    error = "emulator.loop_period_us must divide 20000 (the base's 20 ms frame period)";
+    return false;
+  }
   for (size_t i = 0; i < kTaskCount; ++i) {
     if (p.stage_budget_ns[i] > p.sim.period_ns) {
       error = std::string("loop.budget_ms.") + task_spec(static_cast<Task>(i)).name + " must not exceed loop.period_s";

@@ -24,6 +24,7 @@ const char* failsafe_reason_name(FailsafeReason reason) {
     case FailsafeReason::kWorkerFault: return "worker_fault";
     case FailsafeReason::kBaseEstop: return "base_estop";
     case FailsafeReason::kBaseFault: return "base_fault";
+    case FailsafeReason::kBaseLost: return "base_lost";
     case FailsafeReason::kDegradedTooLong: return "degraded_too_long";
     case FailsafeReason::kRecovered: return "recovered";
     case FailsafeReason::kCleared: return "cleared";
@@ -114,6 +115,8 @@ hal::VelocityCommand FailsafeSupervisor::step(const FailsafeInputs& in) noexcept
     stop = FailsafeReason::kBaseEstop;
   } else if (in.base.state == hal::BaseState::kFault) {
     stop = FailsafeReason::kBaseFault;
+  } else if (in.base.state == hal::BaseState::kLost) {
+    stop = FailsafeReason::kBaseLost;
   }
   escalating_since_ns_ = escalating ? (escalating_since_ns_ < 0 ? in.now_ns : escalating_since_ns_) : -1;
   const bool any_cause = degrade != FailsafeReason::kNone || stop != FailsafeReason::kNone;

@@ -8,7 +8,7 @@
 //             planner stopped answering: ramp to zero at the base's deceleration and hold.
 //             Back to NOMINAL once every cause has been clear for recover_after_ns; to
 //             SAFE_STOP when a stale input or the overruns last degraded_timeout_ns.
-//   SAFE_STOP a worker thread died, the base reports e-stop or a fault, or DEGRADED lasted
+//   SAFE_STOP a worker thread died, the base reports e-stop or a fault or is lost, or DEGRADED lasted
 //             too long: ramp to zero, hold zero; latched until clear().
 // Every transition has a reason, a time stamp, and is counted. Deterministic, RT-safe.
 #pragma once
@@ -32,6 +32,7 @@ enum class FailsafeReason : uint8_t {
   kWorkerFault,          // a worker thread died (exception caught at its barrier)
   kBaseEstop,            // the base reports its emergency stop
   kBaseFault,            // the base reports a latched fault
+  kBaseLost,             // the base stopped answering (hal::BaseState::kLost)
   kDegradedTooLong,      // a stale input or the overruns lasted degraded_timeout_ns
   kRecovered,            // every cause clear for recover_after_ns
   kCleared,              // clear(): the operator released a SAFE_STOP

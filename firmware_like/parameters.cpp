@@ -40,6 +40,19 @@ void resolve_shared(Parameters& p) {
   p.cerebellum.turn_radps = turn_radps;
   p.perception.paths.planned_speed_mps = cruise_mps;
   p.perception.paths.planned_turn_radps = turn_radps;
+
+  // The CAN base: the driver and the emulated firmware have the simulated base's limits
+  // and watchdog (the firmware in its integer units).
+  p.can_base.limits = base;
+  p.can_base.command_timeout_ns = p.sim.command_timeout_ns;
+  sim::BaseFirmwareParams& fw = p.base_firmware;
+  fw.command_timeout_ms = static_cast<int32_t>(p.sim.command_timeout_ns / 1'000'000);
+  fw.max_linear_mmps = static_cast<int32_t>(std::lround(base.max_linear_mps * 1e3));
+  fw.max_reverse_mmps = static_cast<int32_t>(std::lround(base.max_reverse_mps * 1e3));
+  fw.max_angular_mradps = static_cast<int32_t>(std::lround(base.max_angular_radps * 1e3));
+  fw.linear_accel_mmps2 = static_cast<int32_t>(std::lround(base.max_linear_accel_mps2 * 1e3));
+  fw.angular_accel_mradps2 = static_cast<int32_t>(std::lround(base.max_angular_accel_radps2 * 1e3));
+  fw.wheel_track_mm = static_cast<int32_t>(std::lround(p.can_base.wheel_track_m * 1e3));
 }
 
 namespace {
@@ -196,8 +209,25 @@ std::vector<ParamSpec> make_table() {
       milliseconds("robot.command_timeout_ms", AHEAD_FIELD(sim.command_timeout_ns), 10.0, 10000.0,
                    "the base's own watchdog: no valid command this long and it stops by itself (lost-contact "
                    "fault, latched)"),
+      real("robot.wheel_track_m", AHEAD_FIELD(can_base.wheel_track_m), "m", 0.05, 2.0,
+           "distance between the drive wheels: the CAN base's odometry and the emulated base's plant"),
       real("people.radius_m", AHEAD_FIELD(person_radius_m), "m", 0.1, 0.6,
            "a person's footprint: the simulated people's and the one detector, PRA, reflex and baselines assume"),
+
+      // The CAN base driver (hal/can_base.hpp) and the emulated base (sim_hal/base_firmware.hpp).
+      milliseconds("can.status_timeout_ms", AHEAD_FIELD(can_base.status_timeout_ns), 110.0, 10000.0,
+                   "no system state frame (0x211, every 100 ms) this long: the base is lost and the loop stops "
+                   "(SAFE_STOP)"),
+      milliseconds("can.send_deadline_ms", AHEAD_FIELD(can_base.send_deadline_ns), 0.1, 50.0,
+                   "a frame the bus has not taken within this is dropped and counted, never sent stale"),
+      milliseconds("can.mode_retry_ms", AHEAD_FIELD(can_base.mode_retry_ns), 10.0, 5000.0,
+                   "re-send the CAN-control mode frame this often while the base still reports standby"),
+      seconds("can.connect_timeout_s", AHEAD_FIELD(can_connect_timeout_ns), 0.1, 60.0,
+              "`ahead robot`: the base must send its first state frame within this, else exit 2"),
+      integer("emulator.loop_period_us", AHEAD_FIELD(base_firmware.loop_period_us), "us", 1000, 20000,
+              "the emulated base firmware's fixed loop period (a divisor of its 20 ms frame period)"),
+      integer("emulator.battery_dv", AHEAD_FIELD(base_firmware.battery_dv), "0.1 V", 0, 65535,
+              "battery voltage the emulated base reports"),
 
       // The failsafe supervisor (firmware_like/failsafe.hpp): NOMINAL -> DEGRADED -> SAFE_STOP.
       milliseconds("safety.max_odometry_age_ms", AHEAD_FIELD(failsafe.max_odometry_age_ns), 1.0, 10000.0,

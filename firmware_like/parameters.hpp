@@ -13,6 +13,7 @@
 
 #include "firmware_like/failsafe.hpp"
 #include "firmware_like/task_table.hpp"
+#include "hal/can_base.hpp"
 #include "perception/pipeline.hpp"
 #include "planning/hierarchical_controller.hpp"
 #include "planning/llm/llm_backend.hpp"
@@ -22,6 +23,7 @@
 #include "planning/risk_compiler.hpp"
 #include "planning/route_follower.hpp"
 #include "planning/sampling_planner.hpp"
+#include "sim_hal/base_firmware.hpp"
 #include "sim_hal/mp3d.hpp"
 #include "sim_hal/sim_world.hpp"
 
@@ -54,6 +56,9 @@ struct Parameters {
   planning::SamplingParams sampling;
   GuidanceParams guidance;
   planning::RouteFollowerParams route_follower;
+  hal::CanBaseParams can_base;                     // the CAN base driver (`ahead robot`)
+  int64_t can_connect_timeout_ns = 2'000'000'000;  // `ahead robot`: the base must answer within this
+  sim::BaseFirmwareParams base_firmware;           // the emulated base (`ahead base-emulator`)
 };
 
 // Copies the shared values (robot radius and limits, person radius) into every module's

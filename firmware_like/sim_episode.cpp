@@ -98,16 +98,56 @@ class EpisodeClock final : public rt::Clock {
 // The world: advances the simulation by one period at the start of each tick, and by
 // one more per release skipped since the last tick (paced real time, a late tick), so
 // the world's time stays the schedule's. In lockstep nothing is skipped: one step.
+// Hardware in the loop: the world's robot follows a real base's newest odometry.
 class SimStepStage final : public rt::Stage {
  public:
-  explicit SimStepStage(sim::SimWorld& world) : world_(world) {}
+  SimStepStage(hal::Base* real_base, sim::SimWorld& world) : real_base_(real_base), world_(world) {}
   void run(const rt::TickInfo& tick) noexcept override {
-    for (; next_tick_ <= tick.tick; ++next_tick_) world_.step();
+    for (; next_tick_ <= tick.tick; ++next_tick_) {
+      if (real_base_ == nullptr) {
+        world_.step();
+      } else {
+        // No odometry yet: the robot stays where the previous sample put it.
+        if (real_base_->read_odometry(odometry_)) have_odometry_ = true;
+        if (have_odometry_) {
+          world_.step_following(odometry_);
+        } else {
+          hal::OdometrySample start;
+          start.pose = world_.robot_pose();
+          world_.step_following(start);
+        }
+      }
+    }
   }
 
  private:
+  hal::Base* real_base_;
   sim::SimWorld& world_;
   uint64_t next_tick_ = 0;
+  hal::OdometrySample odometry_;
+  bool have_odometry_ = false;
+};
+
+// Hardware in the loop: the supervisor's commands go to the real base; the agent's STOP
+// also ends the world's episode (the simulated base never moves).
+class RealBaseOutput final : public hal::Base {
+ public:
+  RealBaseOutput(hal::Base& real, sim::SimWorld& world) : real_(real), world_(world) {}
+  const hal::BaseLimits& limits() const noexcept override { return real_.limits(); }
+  rt::Status enable() noexcept override { return real_.enable(); }
+  rt::Status disable() noexcept override { return real_.disable(); }
+  rt::Status clear_faults() noexcept override { return real_.clear_faults(); }
+  int64_t command_timeout_ns() const noexcept override { return real_.command_timeout_ns(); }
+  rt::Status send_velocity(const hal::VelocityCommand& command) noexcept override {
+    if (command.stop_episode) (void)world_.send_velocity(command);  // ends the episode; cannot fail
+    return real_.send_velocity(command);
+  }
+  rt::Status read_odometry(hal::OdometrySample& out) noexcept override { return real_.read_odometry(out); }
+  rt::Status read_status(hal::BaseStatus& out) noexcept override { return real_.read_status(out); }
+
+ private:
+  hal::Base& real_;
+  sim::SimWorld& world_;
 };
 
 // sense, sim_camera -> perception_input, agents: this tick's readings of the HAL. The
@@ -329,6 +369,8 @@ struct SimEpisode::Impl {
   rt::MonotonicClock stage_timer;
   rt::Executive executive{clock};
   sim::SimWorld world;
+  std::unique_ptr<RealBaseOutput> real_base;  // hardware in the loop only
+  hal::Base* base = &world;                   // what the loop senses and commands
   std::unique_ptr<perception::Perception> perception;
   planning::RouteFollower route_follower;
   SensorReadings readings;  // the hand-offs outside perception
@@ -355,15 +397,17 @@ struct SimEpisode::Impl {
   std::vector<sim::FaultInjection> loop_faults;
   size_t next_loop_fault = 0;
   bool started = false;  // the base was enabled: every way out must stop it
+  int64_t safe_stop_since_ns = -1;
+  bool ended_by_safe_stop = false;
   // Every exit path: zero to the base, then disable it (idempotent). What was sent last
   // and whether the base took the disable, for the report.
   hal::VelocityCommand final_command;
   bool base_disabled = false;
   void stop_base() noexcept {
     if (base_disabled) return;
-    (void)world.send_velocity(hal::VelocityCommand{});
+    (void)base->send_velocity(hal::VelocityCommand{});  // refused only by a base that is not moving
     final_command = hal::VelocityCommand{};
-    base_disabled = static_cast<bool>(world.disable());
+    base_disabled = static_cast<bool>(base->disable());
   }
   void apply_loop_fault(const sim::FaultInjection& fault) noexcept;
 };
@@ -380,6 +424,7 @@ const perception::Perception* SimEpisode::perception() const { return impl_->per
 const planning::RiskSet* SimEpisode::risk() const { return impl_->pra_stage ? &impl_->risk.newest() : nullptr; }
 const planning::HierarchicalController* SimEpisode::controller() const { return impl_->controller.get(); }
 const rt::Executive& SimEpisode::executive() const { return impl_->executive; }
+const rt::Clock& SimEpisode::clock() const { return impl_->clock; }
 FailsafeState SimEpisode::failsafe_state() const {
   return impl_->supervisor_stage ? impl_->supervisor_stage->supervisor().state() : FailsafeState::kNominal;
 }
@@ -416,6 +461,14 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
     if (error) *error = s.message();
     return s;
   }
+  if (options.base != nullptr) {
+    if (!options.paced_real_time) {
+      if (error) *error = "a real base needs paced real time";
+      return {rt::StatusCode::kInvalidArgument, "real base in lockstep"};
+    }
+    m.real_base = std::make_unique<RealBaseOutput>(*options.base, m.world);
+    m.base = m.real_base.get();
+  }
   m.world.schedule_faults(options.faults.data(), options.faults.size());
   m.loop_faults.clear();
   for (const sim::FaultInjection& f : options.faults) {
@@ -434,14 +487,14 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
   // what it writes (the stage's row in task_table.hpp); registered from the table at the end.
   TaskStages stages;
   m.readings.allocate(m.world.camera_spec());
-  m.sim_stage = std::make_unique<SimStepStage>(/* -> */ m.world);
+  m.sim_stage = std::make_unique<SimStepStage>(options.base, /* -> */ m.world);
   stages[Task::kSim] = m.sim_stage.get();
   if (options.paced_real_time) {
     m.camera_stage = std::make_unique<SimCameraStage>(m.world, /* -> */ m.readings);
     stages[Task::kSimCamera] = m.camera_stage.get();
   }
   m.sense_stage =
-      std::make_unique<SenseStage>(m.world, m.world, /*capture_panorama=*/!m.camera_stage, /* -> */ m.readings);
+      std::make_unique<SenseStage>(m.world, *m.base, /*capture_panorama=*/!m.camera_stage, /* -> */ m.readings);
   stages[Task::kSense] = m.sense_stage.get();
 
   if (options.perception || agent.perception) {
@@ -526,7 +579,7 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
   if (m.perception) sources.mapping = &m.perception->mapping_worker();
   m.supervisor_stage =
       std::make_unique<SupervisorStage>(m.clock, params.failsafe, m.world.limits(), params.sim.period_ns,
-                                        params.tick_deadline_ns, sources, m.proposal, /* -> */ m.world);
+                                        params.tick_deadline_ns, sources, m.proposal, /* -> */ *m.base);
   for (const sim::FaultInjection& f : options.faults) m.supervisor_stage->watch_fault(f);
   stages[Task::kSupervisor] = m.supervisor_stage.get();
   if (rt::Status s = stages.register_with(m.executive, params.stage_budget_ns); !s) {
@@ -559,7 +612,7 @@ rt::Status SimEpisode::start() {
   if (!m.supervisor_stage) return {rt::StatusCode::kInvalidArgument, "start() before a successful setup()"};
   m.wall_start_ns = rt::monotonic_now_ns();
   m.log_drain.start(m.log_ring, m.log_source);  // before the RT setup: the drain stays SCHED_OTHER
-  if (rt::Status s = m.world.enable(); !s) return s;
+  if (rt::Status s = m.base->enable(); !s) return s;
   m.started = true;
   return m.executive.activate(m.options.rt_setup, &m.rt_report);
 }
@@ -587,6 +640,15 @@ void SimEpisode::Impl::apply_loop_fault(const sim::FaultInjection& fault) noexce
 bool SimEpisode::step() {
   Impl& m = *impl_;
   if (m.world.done() || (m.options.interrupt != nullptr && m.options.interrupt->load() != 0)) return false;
+  if (m.options.end_after_safe_stop_ns >= 0 && m.supervisor_stage) {
+    const int64_t now = m.executive.next_release_ns();
+    const bool safe_stop = m.supervisor_stage->supervisor().state() == FailsafeState::kSafeStop;
+    m.safe_stop_since_ns = safe_stop ? (m.safe_stop_since_ns < 0 ? now : m.safe_stop_since_ns) : -1;
+    if (safe_stop && now - m.safe_stop_since_ns >= m.options.end_after_safe_stop_ns) {
+      m.ended_by_safe_stop = true;
+      return false;
+    }
+  }
   // Loop faults start before the first tick released at or after their time.
   while (m.next_loop_fault < m.loop_faults.size() &&
          m.loop_faults[m.next_loop_fault].at_ns <= m.executive.next_release_ns()) {
@@ -603,6 +665,8 @@ EpisodeOutcome SimEpisode::finish() {
   out.interrupted = m.options.interrupt != nullptr && m.options.interrupt->load() != 0 && !m.world.done();
   out.final_command = m.final_command;
   out.base_disabled = m.base_disabled;
+  out.ended_by_safe_stop = m.ended_by_safe_stop;
+  out.real_time = m.options.paced_real_time;
   if (rt::Status s = m.executive.deactivate(); !s) spdlog::warn("{}: finish(): {}", m.log_source, s.message());
   out.wall_s = rt::ns_to_s(rt::monotonic_now_ns() - m.wall_start_ns);
   out.ticks = m.executive.ticks_run();

@@ -1,6 +1,7 @@
 // Composition root for one simulated episode: wires the simulated HAL (SimWorld) to the
 // periodic executive on a simulated clock (lockstep) or, paced, on the monotonic clock
-// (EpisodeOptions::paced_real_time), perception and an agent. Per tick:
+// (EpisodeOptions::paced_real_time), perception and an agent; with EpisodeOptions::base,
+// a real base (CAN) drives the world's robot (hardware in the loop). Per tick:
 // sim step -> sense (odometry, base status, newest panorama) -> perception (at the camera
 // rate: scan, waypoints and paths, tracking, forecast, mapping hand-off) -> agent ->
 // failsafe supervisor -> base. Every exit (the end, an interrupt, an exception through
@@ -68,6 +69,13 @@ struct EpisodeOptions {
   std::vector<sim::FaultInjection> faults;  // --inject (sim_hal/faults.hpp)
   // Set (e.g. by a signal handler) to end the episode at the next tick; null: none.
   const std::atomic<int>* interrupt = nullptr;
+  // Hardware in the loop (`ahead robot`): this base (CAN) instead of the simulated plant.
+  // The world still provides the camera and the people; its robot follows the base's
+  // odometry. Needs paced_real_time. Null: the simulated base.
+  hal::Base* base = nullptr;
+  // End the run once SAFE_STOP has held this long (nothing clears it in an unattended
+  // run); -1: run on to the episode's end.
+  int64_t end_after_safe_stop_ns = -1;
 };
 
 struct EpisodeOutcome {
@@ -87,6 +95,8 @@ struct EpisodeOutcome {
   bool interrupted = false;            // ended by EpisodeOptions::interrupt
   hal::VelocityCommand final_command;  // the last command sent (every exit sends zero)
   bool base_disabled = false;          // ... and then disabled the base
+  bool ended_by_safe_stop = false;     // EpisodeOptions::end_after_safe_stop_ns
+  bool real_time = false;              // paced on the monotonic clock
 };
 
 class SimEpisode {
@@ -110,6 +120,7 @@ class SimEpisode {
   const planning::HierarchicalController* controller() const;  // null unless an AHead agent
   const rt::Executive& executive() const;
   FailsafeState failsafe_state() const;  // the supervisor's, after the last tick
+  const rt::Clock& clock() const;        // the loop's clock (a real base stamps its frames on it)
 
  private:
   struct Impl;

@@ -6,7 +6,8 @@
 //  - The base enforces its own command timeout: with no valid command for
 //    command_timeout_ns() it ramps to zero by itself and latches kLostContact, so a dead
 //    controller cannot leave it moving. clear_faults() clears latched faults.
-//  - read_status() tells the loop the base's state (enabled, e-stop, fault) each tick.
+//  - read_status() tells the loop the base's state (enabled, e-stop, fault, or lost when
+//    the base stopped answering) each tick.
 #pragma once
 
 #include <cstdint>
@@ -21,6 +22,7 @@ enum class BaseState : uint8_t {
   kEnabled,   // follows send_velocity()
   kEStop,     // the base's emergency stop: it brakes and ignores commands until released and cleared
   kFault,     // a latched fault (fault_bits): stopped until clear_faults()
+  kLost,      // the host hears nothing from the base (CAN: no state frame within its timeout)
 };
 const char* base_state_name(BaseState state);
 
@@ -53,6 +55,7 @@ inline const char* base_state_name(BaseState state) {
     case BaseState::kEnabled: return "enabled";
     case BaseState::kEStop: return "e-stop";
     case BaseState::kFault: return "fault";
+    case BaseState::kLost: return "lost";
   }
   return "?";
 }

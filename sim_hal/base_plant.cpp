@@ -81,6 +81,16 @@ MotionOutcome BasePlant::step(double dt_s, const WorldMap& map, std::span<const 
   return out;
 }
 
+MotionOutcome BasePlant::follow(const hal::OdometrySample& measured, const WorldMap& map,
+                                std::span<const PersonState> people) noexcept {
+  pose_.yaw_rad = measured.pose.yaw_rad;
+  const MotionOutcome out = translate_to(Point2{measured.pose.x_m, measured.pose.y_m}, map, people);
+  pose_ = measured.pose;
+  linear_mps_ = measured.linear_mps;
+  angular_radps_ = measured.angular_radps;
+  return out;
+}
+
 MotionOutcome BasePlant::move_straight(double forward_m, const WorldMap& map,
                                        std::span<const PersonState> people) noexcept {
   MotionOutcome total;

@@ -35,6 +35,11 @@ class BasePlant {
   // translate by forward_m (checked in small increments) or rotate.
   MotionOutcome move_straight(double forward_m, const WorldMap& map, std::span<const PersonState> people) noexcept;
   void rotate(double delta_yaw_rad) noexcept { pose_.yaw_rad = hal::wrap_angle(pose_.yaw_rad + delta_yaw_rad); }
+  // Hardware in the loop: a real base's measured pose and speeds replace the simulation's.
+  // The move there is judged as step() judges one (walls, people: a blocked step is a
+  // collision), but the pose is the base's: the world cannot hold a real base back.
+  MotionOutcome follow(const hal::OdometrySample& measured, const WorldMap& map,
+                       std::span<const PersonState> people) noexcept;
 
   const hal::Pose2D& pose() const { return pose_; }
   double linear_mps() const { return linear_mps_; }

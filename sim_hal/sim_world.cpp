@@ -100,13 +100,15 @@ rt::Status SimWorld::configure(const SimConfig& config, const Episode& episode, 
   return rt::Status::ok();
 }
 
-void SimWorld::advance(double dt_s, const DiscreteAction* discrete) noexcept {
+void SimWorld::advance(double dt_s, const DiscreteAction* discrete, const hal::OdometrySample* measured) noexcept {
   constexpr double kForwardM = 0.25, kTurnRad = 15.0 * std::numbers::pi / 180.0;
   const double start_s = time_s();
   const hal::Pose2D before = plant_.pose();
   crowd_.step(dt_s, start_s, Point2{before.x_m, before.y_m}, config_.base.radius_m);
   MotionOutcome motion;
-  if (discrete == nullptr) {
+  if (measured != nullptr) {
+    motion = plant_.follow(*measured, *episode_.map, crowd_.people());
+  } else if (discrete == nullptr) {
     motion = plant_.step(dt_s, *episode_.map, crowd_.people());
   } else if (*discrete == DiscreteAction::kForward) {
     motion = plant_.move_straight(kForwardM, *episode_.map, crowd_.people());
@@ -178,6 +180,12 @@ void SimWorld::step() noexcept {
   advance(static_cast<double>(config_.period_ns) * 1e-9, nullptr);
   start_due_faults();  // at the new time, before anything reads the HAL
   watch_base();
+}
+
+void SimWorld::step_following(const hal::OdometrySample& base_odometry) noexcept {
+  if (done_) return;
+  advance(static_cast<double>(config_.period_ns) * 1e-9, nullptr, &base_odometry);
+  start_due_faults();
 }
 
 void SimWorld::apply_discrete_action(DiscreteAction action) noexcept {
@@ -254,6 +262,7 @@ rt::Status SimWorld::send_velocity(const hal::VelocityCommand& command) noexcept
     case hal::BaseState::kDisabled: return {rt::StatusCode::kUnavailable, "base not enabled"};
     case hal::BaseState::kEStop: return {rt::StatusCode::kUnavailable, "base in e-stop"};
     case hal::BaseState::kFault: return {rt::StatusCode::kUnavailable, "base in fault"};
+    case hal::BaseState::kLost: return {rt::StatusCode::kUnavailable, "base lost"};
   }
   plant_.set_command(command.linear_mps, command.angular_radps);
   last_command_ns_ = time_ns_;

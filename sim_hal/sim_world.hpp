@@ -56,6 +56,9 @@ class SimWorld final : public hal::Sensors, public hal::Base, public hal::Missio
   rt::Status configure(const SimConfig& config, const Episode& episode, uint64_t seed);
   // Advances one period with the last velocity command (no-op once done()).
   void step() noexcept;
+  // Hardware in the loop: advances one period with the robot where a real base's odometry
+  // puts it (people, camera and metrics as step(); the simulated base stays unused).
+  void step_following(const hal::OdometrySample& base_odometry) noexcept;
   // HA-VLN discrete action helper: forward 0.25 m or turn 15 deg, taking 0.25 s of
   // simulated time (people move meanwhile); STOP ends the episode.
   enum class DiscreteAction : uint8_t { kStop, kForward, kTurnLeft, kTurnRight };
@@ -100,7 +103,8 @@ class SimWorld final : public hal::Sensors, public hal::Base, public hal::Missio
   const hal::Mission& mission() const noexcept override { return mission_; }
 
  private:
-  void advance(double dt_s, const DiscreteAction* discrete) noexcept;
+  // One of: the plant under the last command, a discrete action, a real base's odometry.
+  void advance(double dt_s, const DiscreteAction* discrete, const hal::OdometrySample* measured = nullptr) noexcept;
   void add_background_crowd(std::vector<PersonSpec>& specs, rt::Rng& rng) const;
   void start_due_faults() noexcept;
   void watch_base() noexcept;  // the base firmware's part of a step: state and command timeout

@@ -172,11 +172,12 @@ TEST_F(Supervisor, APlannerThatStopsAnsweringDegradesButNeverLatches) {
   EXPECT_EQ(supervisor_.stats().log[0].reason, FailsafeReason::kPlannerUnresponsive);
 }
 
-TEST_F(Supervisor, DeadWorkersAndBaseFaultsStopAtOnce) {
+TEST_F(Supervisor, DeadWorkersAndBaseFaultsOrALostBaseStopAtOnce) {
   for (const auto& [spoil, reason] : std::vector<std::pair<void (*)(FailsafeInputs&), FailsafeReason>>{
            {[](FailsafeInputs& in) { in.workers_healthy = false; }, FailsafeReason::kWorkerFault},
            {[](FailsafeInputs& in) { in.base.state = hal::BaseState::kEStop; }, FailsafeReason::kBaseEstop},
-           {[](FailsafeInputs& in) { in.base.state = hal::BaseState::kFault; }, FailsafeReason::kBaseFault}}) {
+           {[](FailsafeInputs& in) { in.base.state = hal::BaseState::kFault; }, FailsafeReason::kBaseFault},
+           {[](FailsafeInputs& in) { in.base.state = hal::BaseState::kLost; }, FailsafeReason::kBaseLost}}) {
     supervisor_.configure(FailsafeParams{}, hal::BaseLimits{});
     supervisor_.step(healthy(0));
     FailsafeInputs in = healthy(kPeriodNs);

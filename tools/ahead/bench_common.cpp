@@ -46,6 +46,15 @@ void report_progress(size_t done, size_t total) {
   if (total >= 10 && done % (total / 10) == 0) spdlog::info("{} / {} episodes", done, total);
 }
 
+nlohmann::json rt_step_json(const rt::RtSetupStep& step) {
+  return {{"requested", step.requested}, {"took_effect", step.took_effect}, {"detail", step.detail.c_str()}};
+}
+
+void print_rt_step(const char* name, const rt::RtSetupStep& step) {
+  const char* state = !step.requested ? "off" : step.took_effect ? "yes" : "NO";
+  std::printf("  %-16s %-4s %s\n", name, state, step.detail.c_str());
+}
+
 nlohmann::json latency_json(const rt::LatencyHistogram& h) {
   return {{"p50", rt::ns_to_us(h.percentile_ns(0.50))},   {"p99", rt::ns_to_us(h.percentile_ns(0.99))},
           {"p999", rt::ns_to_us(h.percentile_ns(0.999))}, {"max", rt::ns_to_us(h.max_ns())},

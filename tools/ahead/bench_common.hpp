@@ -38,6 +38,9 @@ void report_progress(size_t done, size_t total);
 
 // {"p50", "p99", "p999", "max", "mean", "count"} in microseconds.
 nlohmann::json latency_json(const rt::LatencyHistogram& h);
+// One step of the real-time set-up (mlockall, SCHED_FIFO, ...): a report line, and JSON.
+void print_rt_step(const char* name, const rt::RtSetupStep& step);
+nlohmann::json rt_step_json(const rt::RtSetupStep& step);
 // "  name  p50  p99  p99.9  max  count" in microseconds.
 void print_latency_row(const std::string& name, const rt::LatencyHistogram& h);
 // Writes j to path (if not empty); returns the exit code.

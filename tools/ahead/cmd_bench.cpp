@@ -22,15 +22,6 @@
 namespace ahead::cli {
 namespace {
 
-nlohmann::json rt_step_json(const rt::RtSetupStep& step) {
-  return {{"requested", step.requested}, {"took_effect", step.took_effect}, {"detail", step.detail.c_str()}};
-}
-
-void print_rt_step(const char* name, const rt::RtSetupStep& step) {
-  const char* state = !step.requested ? "off" : step.took_effect ? "yes" : "NO";
-  std::printf("  %-16s %-4s %s\n", name, state, step.detail.c_str());
-}
-
 void print_row(const char* name, const rt::LatencyHistogram& h) {
   std::printf("  %-16s %9.1f %9.1f %9.1f %9.1f %9.1f\n", name, rt::ns_to_us(h.min_ns()),
               rt::ns_to_us(h.percentile_ns(0.50)), rt::ns_to_us(h.percentile_ns(0.99)),

@@ -102,4 +102,26 @@ void sample_episodes(EpisodeSet& set, int n, uint64_t seed) {
   set.episodes = std::move(kept);
 }
 
+bool load_one_episode(const std::string& scenario, const std::string& episodes, int index, const std::string& data_dir,
+                      const firmware::Parameters& params, sim::Episode& out, std::string& error) {
+  if (scenario.empty() == episodes.empty()) {
+    error = "give exactly one of --scenario NAME or --episodes SPEC";
+    return false;
+  }
+  if (!scenario.empty()) return sim::make_builtin_scenario(scenario, out, error);
+  if (index < 0) {
+    error = "--episodes needs --index I (the record in the file)";
+    return false;
+  }
+  EpisodeSet set;
+  if (!load_episode_set(episodes, data_dir, index, set, error, params.mp3d)) return false;
+  if (set.episodes.empty()) {
+    error = set.file + ": " + (set.exclusion_reasons.empty() ? "no such episode" : set.exclusion_reasons[0]) +
+            " (excluded)";
+    return false;
+  }
+  out = std::move(set.episodes.front());
+  return true;
+}
+
 }  // namespace ahead::cli

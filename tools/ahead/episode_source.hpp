@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "firmware_like/parameters.hpp"
 #include "sim_hal/episode.hpp"
 #include "sim_hal/mp3d.hpp"
 
@@ -27,6 +28,12 @@ struct EpisodeSet {
 // false with a one-line error (naming the file) on bad input.
 [[nodiscard]] bool load_episode_set(const std::string& spec, const std::string& data_dir, int only_index,
                                     EpisodeSet& out, std::string& error, const sim::Mp3dWorldParams& world = {});
+
+// One episode: a built-in scenario (scenario) or record `index` of an episode file
+// (episodes); exactly one of the two. false with a one-line error.
+[[nodiscard]] bool load_one_episode(const std::string& scenario, const std::string& episodes, int index,
+                                    const std::string& data_dir, const firmware::Parameters& params, sim::Episode& out,
+                                    std::string& error);
 
 // Keeps n episodes drawn with the seed (a seeded shuffle, then file order restored);
 // all of them when n <= 0 or n >= the number loaded.
