@@ -331,8 +331,9 @@ bool check_consistency(const Parameters& p, std::string& error) {
     }
   }
   // The emulated base sends motion and odometry every 20 ms: its loop must hit that.
-  if (constexpr int32_t kFramePeriodUs = 20'000; kFramePeriodUs % p.base_firmware.loop_period_us != 0) {
-    error = "emulator.loop_period_us must divide 20000 (the base's 20 ms frame period)";
+  if (constexpr int32_t kFramePeriodUs = 20'000;
+      kFramePeriodUs % p.base_firmware.loop_period_us != 0 || p.base_firmware.loop_period_us % 1000 != 0) {
+    error = "emulator.loop_period_us must be whole milliseconds dividing 20000 (the base's 20 ms frame period)";
     return false;
   }
   for (size_t i = 0; i < kTaskCount; ++i) {

@@ -218,14 +218,13 @@ std::vector<ParamSpec> make_table() {
       milliseconds("can.status_timeout_ms", AHEAD_FIELD(can_base.status_timeout_ns), 110.0, 10000.0,
                    "no system state frame (0x211, every 100 ms) this long: the base is lost and the loop stops "
                    "(SAFE_STOP)"),
-      milliseconds("can.send_deadline_ms", AHEAD_FIELD(can_base.send_deadline_ns), 0.1, 50.0,
-                   "a frame the bus has not taken within this is dropped and counted, never sent stale"),
       milliseconds("can.mode_retry_ms", AHEAD_FIELD(can_base.mode_retry_ns), 10.0, 5000.0,
-                   "re-send the CAN-control mode frame this often while the base still reports standby"),
+                   "re-send the CAN-control mode frame this often until the base reports CAN control"),
       seconds("can.connect_timeout_s", AHEAD_FIELD(can_connect_timeout_ns), 0.1, 60.0,
-              "`ahead robot`: the base must send its first state frame within this, else exit 2"),
+              "`ahead robot`: the base must send its first state frame within this, else exit 2 (the whole start stays "
+              "within 2 s at the default)"),
       integer("emulator.loop_period_us", AHEAD_FIELD(base_firmware.loop_period_us), "us", 1000, 20000,
-              "the emulated base firmware's fixed loop period (a divisor of its 20 ms frame period)"),
+              "the emulated base firmware's fixed loop period: whole milliseconds dividing its 20 ms frame period"),
       integer("emulator.battery_dv", AHEAD_FIELD(base_firmware.battery_dv), "0.1 V", 0, 65535,
               "battery voltage the emulated base reports"),
 

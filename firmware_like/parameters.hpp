@@ -57,7 +57,7 @@ struct Parameters {
   GuidanceParams guidance;
   planning::RouteFollowerParams route_follower;
   hal::CanBaseParams can_base;                     // the CAN base driver (`ahead robot`)
-  int64_t can_connect_timeout_ns = 2'000'000'000;  // `ahead robot`: the base must answer within this
+  int64_t can_connect_timeout_ns = 1'000'000'000;  // `ahead robot`: the base must answer within this
   sim::BaseFirmwareParams base_firmware;           // the emulated base (`ahead base-emulator`)
 };
 

@@ -13,6 +13,7 @@ target_link_libraries(ahead_can_base PUBLIC ahead_hal PRIVATE ahead_warnings)
 # UDP in cannelloni's format, the in-process loopback pair, the spec parser, and the
 # candump-format recorder.
 add_library(ahead_can STATIC
+  can_detail.cpp
   can_open.cpp
   can_udp.cpp
   candump_log.cpp

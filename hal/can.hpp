@@ -44,7 +44,7 @@ struct CanBusStats {
   uint64_t tx_frames = 0;       // handed to the driver / the network
   uint64_t rx_frames = 0;       // data frames returned by receive()
   uint64_t tx_dropped = 0;      // not sent: the driver's queue was full (ENOBUFS/EAGAIN) or deadline passed
-                                // (UdpCanBus: also frames its simulated loss threw away)
+                                // (sim::LossyCanBus: also frames its simulated loss threw away)
   uint64_t tx_enobufs = 0;      // ... of them: the driver said ENOBUFS / EAGAIN
   uint64_t tx_errors = 0;       // the OS refused for another reason (errno)
   uint64_t rx_errors = 0;       // reads that failed, malformed datagrams
@@ -53,7 +53,7 @@ struct CanBusStats {
   uint64_t error_frames = 0;    // error frames from the controller (bus-off, passive, ack, tx timeout)
   uint64_t bus_off_events = 0;  // transitions into bus-off
   uint32_t consecutive_tx_drops = 0;
-  uint64_t rx_lost = 0;  // received frames thrown away by simulated loss (UdpCanBus::set_loss)
+  uint64_t rx_lost = 0;  // received frames thrown away by simulated loss (sim::LossyCanBus)
 };
 
 class CanBus {

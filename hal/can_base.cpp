@@ -1,38 +1,48 @@
 #include "hal/can_base.hpp"
 
-#include <time.h>
-
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 namespace ahead::hal {
 namespace {
 
 constexpr int kMaxFramesPerPoll = 64;  // bounds one poll's work (the base sends ~120 frames/s)
-
-void sleep_ns(int64_t ns) {
-  timespec ts{static_cast<time_t>(ns / 1'000'000'000), static_cast<long>(ns % 1'000'000'000)};
-  nanosleep(&ts, nullptr);
-}
+// No software queue stands between the driver and the bus: a frame goes now or never.
+constexpr int64_t kSendDeadlineNs = 1'000'000;
 
 }  // namespace
 
-CanBase::CanBase(CanBus& bus, const CanBaseParams& params, const rt::Clock* clock)
-    : bus_(bus), params_(params), clock_(clock) {}
+CanBase::CanBase(CanBus& bus, const CanBaseParams& params, const rt::Clock* clock, const rt::Clock* bus_clock)
+    : bus_(bus), params_(params), clock_(clock), bus_clock_(bus_clock) {}
 
-int64_t CanBase::now_ns() const noexcept { return clock_ != nullptr ? clock_->now_ns() : rt::monotonic_now_ns(); }
+int64_t CanBase::bus_now_ns() const noexcept {
+  return bus_clock_ != nullptr ? bus_clock_->now_ns() : rt::monotonic_now_ns();
+}
+
+int64_t CanBase::to_loop_clock(int64_t bus_ns) const noexcept {
+  return bus_ns - bus_now_ns() + (clock_ != nullptr ? clock_->now_ns() : rt::monotonic_now_ns());
+}
 
 bool CanBase::wait_for_base(int64_t timeout_ns, std::string& error) {
+  rt::MonotonicClock clock;
   const int64_t start = rt::monotonic_now_ns();
+  int64_t next_probe = start;
   while (rt::monotonic_now_ns() - start < timeout_ns) {
     poll();
-    if (have_state_) return true;
-    sleep_ns(5'000'000);
+    if (state_stamp_ns_ >= 0) return true;
+    if (rt::monotonic_now_ns() >= next_probe) {
+      (void)send(agilex::encode(agilex::ControlModeFrame{agilex::ControlMode::kStandby}));  // counted by the bus
+      next_probe += 100'000'000;
+    }
+    clock.sleep_until_ns(rt::monotonic_now_ns() + 5'000'000);
   }
   const CanBusStats& s = bus_.stats();
+  char seconds[32];
+  std::snprintf(seconds, sizeof seconds, "%.1f", static_cast<double>(timeout_ns) * 1e-9);
   error = std::string("the base never answered on ") + bus_.name() + ": no system state frame (0x211) within " +
-          std::to_string(static_cast<double>(timeout_ns) * 1e-9).substr(0, 4) + " s";
-  if (s.tx_errors + s.rx_errors > 0) error += " (the bus refused frames: is anything listening?)";
+          seconds + " s";
+  if (s.tx_errors + s.rx_errors > 0) error += " (the bus refused frames: is anything listening there?)";
   if (stats_.other_frames + stats_.bad_frames > 0)
     error += " (" + std::to_string(stats_.other_frames + stats_.bad_frames) + " frames that were not the base's)";
   return false;
@@ -44,16 +54,18 @@ void CanBase::poll() noexcept {
 }
 
 void CanBase::handle(const CanRxFrame& rx) noexcept {
-  // The bus stamps on CLOCK_MONOTONIC; carried to the loop's clock at the same offset.
-  const int64_t stamp = rx.stamp_ns - rt::monotonic_now_ns() + now_ns();
   const CanFrame& f = rx.frame;
   agilex::DecodeError e = agilex::DecodeError::kWrongId;
   switch (f.extended() ? 0u : f.identifier()) {
     case agilex::kSystemStateId:
       if ((e = agilex::decode(f, state_)) == agilex::DecodeError::kNone) {
-        have_state_ = true;
+        state_stamp_ns_ = rx.stamp_ns;
         ++stats_.state_frames;
-        stats_.last_state_ns = stamp;
+        if (state_.mode == agilex::ControlMode::kCan) {
+          if (host_enabled_) can_control_confirmed_ = true;
+        } else if (host_enabled_ && can_control_confirmed_) {
+          host_fault_bits_ |= kBaseFaultLeftCanControl;  // not taken back: someone else decided
+        }
       }
       break;
     case agilex::kMotionStateId: {
@@ -89,7 +101,7 @@ void CanBase::handle(const CanRxFrame& rx) noexcept {
         }
         last_wheels_ = w;
         have_odometry_ = true;
-        odometry_.stamp_ns = stamp;
+        odometry_.stamp_ns = rx.stamp_ns;
       }
       break;
     }
@@ -103,14 +115,14 @@ void CanBase::handle(const CanRxFrame& rx) noexcept {
 }
 
 rt::Status CanBase::send(const CanFrame& frame) noexcept {
-  const rt::Status s = bus_.send(frame, rt::monotonic_now_ns() + params_.send_deadline_ns);
+  const rt::Status s = bus_.send(frame, rt::monotonic_now_ns() + kSendDeadlineNs);
   const CanBusStats& b = bus_.stats();
   if (bus_.bus_off() || b.consecutive_tx_drops >= kCanTxDropsToFault) host_fault_bits_ |= kBaseFaultCanBus;
   return s;
 }
 
-BaseState CanBase::state_now(int64_t now) const noexcept {
-  if (!have_state_ || now - stats_.last_state_ns > params_.status_timeout_ns) return BaseState::kLost;
+BaseState CanBase::state_now() const noexcept {
+  if (state_stamp_ns_ < 0 || bus_now_ns() - state_stamp_ns_ > params_.status_timeout_ns) return BaseState::kLost;
   if (state_.state == agilex::VehicleState::kEStop) return BaseState::kEStop;
   if (state_.state == agilex::VehicleState::kFault || state_.fault_bits != 0 || host_fault_bits_ != 0)
     return BaseState::kFault;
@@ -119,18 +131,20 @@ BaseState CanBase::state_now(int64_t now) const noexcept {
 
 rt::Status CanBase::enable() noexcept {
   poll();
-  const BaseState state = state_now(now_ns());
+  const BaseState state = state_now();
   if (state == BaseState::kLost) return {rt::StatusCode::kUnavailable, "base lost (no state frame)"};
   if (state == BaseState::kEStop) return {rt::StatusCode::kUnavailable, "e-stop engaged"};
   if (state == BaseState::kFault) return {rt::StatusCode::kUnavailable, "latched fault: clear_faults() first"};
-  host_enabled_ = true;
-  last_mode_request_ns_ = now_ns();
   ++stats_.mode_requests;
-  return send(agilex::encode(agilex::ControlModeFrame{agilex::ControlMode::kCan}));
+  if (rt::Status s = send(agilex::encode(agilex::ControlModeFrame{agilex::ControlMode::kCan})); !s) return s;
+  host_enabled_ = true;
+  can_control_confirmed_ = state_.mode == agilex::ControlMode::kCan;
+  last_mode_request_ns_ = bus_now_ns();
+  return rt::Status::ok();
 }
 
 rt::Status CanBase::disable() noexcept {
-  host_enabled_ = false;
+  host_enabled_ = can_control_confirmed_ = false;
   const rt::Status zero = send(agilex::encode(agilex::MotionCommandFrame{0, 0, ++counter_}));
   ++stats_.mode_requests;
   const rt::Status standby = send(agilex::encode(agilex::ControlModeFrame{agilex::ControlMode::kStandby}));
@@ -139,6 +153,7 @@ rt::Status CanBase::disable() noexcept {
 
 rt::Status CanBase::clear_faults() noexcept {
   host_fault_bits_ = 0;
+  can_control_confirmed_ = false;  // still enabled: ask for CAN control again
   ++stats_.clear_requests;
   return send(agilex::encode(agilex::ClearFaultsFrame{0}));
 }
@@ -146,8 +161,7 @@ rt::Status CanBase::clear_faults() noexcept {
 rt::Status CanBase::send_velocity(const VelocityCommand& command) noexcept {
   if (!host_enabled_) return {rt::StatusCode::kUnavailable, "base not enabled"};
   poll();
-  const int64_t now = now_ns();
-  const BaseState state = state_now(now);
+  const BaseState state = state_now();
   const bool finite = std::isfinite(command.linear_mps) && std::isfinite(command.angular_radps);
   double linear =
       finite ? std::clamp(command.linear_mps, -params_.limits.max_reverse_mps, params_.limits.max_linear_mps) : 0.0;
@@ -156,8 +170,9 @@ rt::Status CanBase::send_velocity(const VelocityCommand& command) noexcept {
              : 0.0;
   const bool motion = linear != 0.0 || angular != 0.0;
   if (state != BaseState::kEnabled) linear = angular = 0.0;  // zero keeps the link alive and asks for nothing
-  // Still in standby after enable(): ask again (the mode frame may have been lost).
-  if (state == BaseState::kDisabled && state_.mode == agilex::ControlMode::kStandby &&
+  // Not in CAN control since enable(): ask again (the mode frame may have been lost).
+  const int64_t now = bus_now_ns();
+  if (state == BaseState::kDisabled && !can_control_confirmed_ &&
       now - last_mode_request_ns_ >= params_.mode_retry_ns) {
     last_mode_request_ns_ = now;
     ++stats_.mode_requests;
@@ -186,18 +201,22 @@ rt::Status CanBase::read_odometry(OdometrySample& out) noexcept {
   poll();
   if (!have_odometry_) return {rt::StatusCode::kUnavailable, "no odometry frame yet"};
   out = odometry_;
+  out.stamp_ns = to_loop_clock(odometry_.stamp_ns);
   return rt::Status::ok();
 }
 
 rt::Status CanBase::read_status(BaseStatus& out) noexcept {
   poll();
-  const int64_t now = now_ns();
-  out.state = state_now(now);
-  out.stamp_ns = stats_.last_state_ns;
+  out.state = state_now();
+  out.stamp_ns = state_stamp_ns_ < 0 ? -1 : to_loop_clock(state_stamp_ns_);
   out.fault_bits = static_cast<uint16_t>(state_.fault_bits | host_fault_bits_);
+  stats_.last_state_ns = out.stamp_ns;
   if (out.state == BaseState::kLost && !lost_) {
     ++stats_.lost_events;
-    if (stats_.lost_detected_ns < 0) stats_.lost_detected_ns = now;
+    if (stats_.lost_detected_ns < 0) {
+      stats_.lost_detected_ns = to_loop_clock(bus_now_ns());
+      stats_.lost_last_state_ns = out.stamp_ns;
+    }
   }
   lost_ = out.state == BaseState::kLost;
   return rt::Status::ok();

@@ -4,7 +4,8 @@
 // Single-threaded: both endpoints must be used from one thread (tests step both sides
 // in turn); there is no synchronisation. Fixed capacity, no allocation after
 // construction. Receive stamps come from set_clock()'s clock (a SimulatedClock keeps a
-// lockstep run deterministic), else CLOCK_MONOTONIC; deadlines use the same clock.
+// lockstep run deterministic), else CLOCK_MONOTONIC. send() deadlines are always
+// CLOCK_MONOTONIC, as hal/can.hpp says of every backend, whatever clock is set.
 #pragma once
 
 #include <array>
@@ -13,6 +14,7 @@
 #include <span>
 
 #include "hal/can.hpp"
+#include "hal/can_detail.hpp"
 #include "rt/clock.hpp"
 #include "rt/status.hpp"
 
@@ -27,27 +29,16 @@ class CanLoopback {
     Endpoint(const Endpoint&) = delete;
     Endpoint& operator=(const Endpoint&) = delete;
 
-    // Deadline passed: kCapacity, tx_dropped. The peer's queue full: kCapacity, counted
-    // like ENOBUFS (tx_dropped, tx_enobufs, consecutive_tx_drops). An error frame sent
-    // here reaches the peer as one (fault injection: bus-off, restart).
+    // Deadline (CLOCK_MONOTONIC) passed: kCapacity, tx_dropped. The peer's queue full:
+    // kCapacity, counted like ENOBUFS (tx_dropped, tx_enobufs, consecutive_tx_drops). An
+    // error frame sent here reaches the peer as one (fault injection: bus-off, restart).
     rt::Status send(const CanFrame& frame, int64_t deadline_ns) noexcept override {
-      if (frame.dlc > 8) {
-        ++stats_.tx_errors;
-        return {rt::StatusCode::kInvalidArgument, "CAN frame dlc > 8"};
-      }
-      const int64_t now_ns = owner_->now_ns();
-      if (now_ns > deadline_ns) {
-        ++stats_.tx_dropped;
-        return {rt::StatusCode::kCapacity, "CAN send deadline passed; frame dropped"};
-      }
-      if (!peer_->deliver(frame, now_ns)) {
-        ++stats_.tx_dropped;
-        ++stats_.tx_enobufs;
-        ++stats_.consecutive_tx_drops;
+      if (const rt::Status checked = detail::check_send(frame, deadline_ns, stats_); !checked) return checked;
+      if (!peer_->deliver(frame, owner_->stamp_now_ns())) {
+        detail::count_tx_queue_full(stats_);
         return {rt::StatusCode::kCapacity, "CAN loopback queue full; frame dropped"};
       }
-      ++stats_.tx_frames;
-      stats_.consecutive_tx_drops = 0;
+      detail::count_tx_sent(stats_);
       return rt::Status::ok();
     }
 
@@ -75,15 +66,7 @@ class CanLoopback {
 
     // false when the queue is full (the sender counts the drop).
     bool deliver(const CanFrame& frame, int64_t stamp_ns) noexcept {
-      if (frame.error()) {
-        account_can_error_frame(frame, stats_, bus_off_);
-        return true;
-      }
-      bus_off_ = false;  // a data frame on the bus
-      if (!filters_.accepts(frame)) {
-        ++stats_.rx_filtered;
-        return true;
-      }
+      if (!detail::take_received_frame(frame, &filters_, stats_, bus_off_)) return true;  // consumed here
       if (size_ == kQueueCapacity) return false;
       CanRxFrame& slot = queue_[(head_ + size_) % kQueueCapacity];
       slot.frame = CanFrame{};
@@ -117,12 +100,12 @@ class CanLoopback {
   Endpoint& a() noexcept { return a_; }
   Endpoint& b() noexcept { return b_; }
 
-  // The clock for stamps and deadlines (not owned; must outlive this); nullptr:
-  // CLOCK_MONOTONIC.
+  // The clock for receive stamps only (not owned; must outlive this); nullptr:
+  // CLOCK_MONOTONIC. Deadlines stay on CLOCK_MONOTONIC.
   void set_clock(const rt::Clock* clock) noexcept { clock_ = clock; }
 
  private:
-  int64_t now_ns() const noexcept { return clock_ != nullptr ? clock_->now_ns() : rt::monotonic_now_ns(); }
+  int64_t stamp_now_ns() const noexcept { return clock_ != nullptr ? clock_->now_ns() : rt::monotonic_now_ns(); }
 
   const rt::Clock* clock_ = nullptr;
   Endpoint a_{this, "loopback:a"};

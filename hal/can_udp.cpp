@@ -5,16 +5,14 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
-#include <algorithm>
 #include <cerrno>
-#include <cmath>
 #include <cstdio>
 #include <cstring>
-
-#include "hal/socketcan.hpp"
-#include "rt/clock.hpp"
+#include <memory>
 
 namespace ahead::hal {
+
+static_assert(UdpCanBus::kControlBytes >= detail::kRxControlBytes);
 
 namespace cannelloni {
 
@@ -86,8 +84,30 @@ size_t decode_frame(std::span<const uint8_t> datagram, size_t offset, CanFrame& 
 
 namespace {
 
-void set_error(std::string* error, const std::string& text) {
-  if (error != nullptr) *error = text;
+using detail::set_error;
+
+struct AddrinfoFree {
+  void operator()(addrinfo* a) const noexcept { freeaddrinfo(a); }
+};
+using Addrinfo = std::unique_ptr<addrinfo, AddrinfoFree>;
+
+// Resolves host:port for a UDP socket of family (AF_UNSPEC: any); the first address.
+// null with *gai_error set when it cannot.
+Addrinfo resolve_udp(const char* host, uint16_t port, int family, int* gai_error) {
+  addrinfo hints{};
+  hints.ai_family = family;
+  hints.ai_socktype = SOCK_DGRAM;
+  hints.ai_protocol = IPPROTO_UDP;
+  addrinfo* found = nullptr;
+  const int gai = getaddrinfo(host, std::to_string(port).c_str(), &hints, &found);
+  Addrinfo owned(found);
+  *gai_error = gai;
+  if (gai != 0 || owned == nullptr) return nullptr;
+  return owned;
+}
+
+bool valid_peer(const char* host, uint16_t remote_port) {
+  return host != nullptr && host[0] != '\0' && remote_port != 0;
 }
 
 }  // namespace
@@ -102,8 +122,7 @@ void UdpCanBus::close() noexcept {
   remote_port_ = 0;
   peer_unreachable_ = false;
   bus_off_ = false;
-  have_kernel_drops_ = false;
-  kernel_drops_ = 0;
+  kernel_drops_.reset();
   rx_len_ = rx_offset_ = 0;
   rx_left_ = 0;
 }
@@ -117,24 +136,19 @@ rt::Status UdpCanBus::open(uint16_t local_port, const char* host, uint16_t remot
     set_error(error, "CAN over UDP: more than " + std::to_string(kMaxCanFilters) + " filters");
     return {rt::StatusCode::kInvalidArgument, "too many CAN filters"};
   }
-  if (host == nullptr || host[0] == '\0' || remote_port == 0) {
+  if (!valid_peer(host, remote_port)) {
     set_error(error, "CAN over UDP: the peer needs a host and a port (1..65535)");
     return {rt::StatusCode::kInvalidArgument, "bad CAN over UDP peer"};
   }
-  // Resolve first: the peer's address family decides the socket's.
-  addrinfo hints{};
-  hints.ai_family = AF_UNSPEC;
-  hints.ai_socktype = SOCK_DGRAM;
-  hints.ai_protocol = IPPROTO_UDP;
-  addrinfo* found = nullptr;
-  const std::string port_text = std::to_string(remote_port);
-  const int gai = getaddrinfo(host, port_text.c_str(), &hints, &found);
-  if (gai != 0 || found == nullptr) {
+  // Resolve first (once): the peer's address family decides the socket's, and the same
+  // address is then connected to.
+  int gai = 0;
+  const Addrinfo peer = resolve_udp(host, remote_port, AF_UNSPEC, &gai);
+  if (peer == nullptr) {
     set_error(error, std::string("CAN over UDP: cannot resolve '") + host + "': " + gai_strerror(gai));
     return {rt::StatusCode::kIoError, "cannot resolve CAN over UDP peer"};
   }
-  const int family = found->ai_family;
-  freeaddrinfo(found);
+  const int family = peer->ai_family;
 
   const int fd = socket(family, SOCK_DGRAM | SOCK_NONBLOCK | SOCK_CLOEXEC, IPPROTO_UDP);
   if (fd < 0) {
@@ -173,7 +187,7 @@ rt::Status UdpCanBus::open(uint16_t local_port, const char* host, uint16_t remot
   detail::enable_rx_stamps_and_drop_count(fd);
   fd_ = fd;
   family_ = family;
-  const rt::Status connected = resolve_and_connect(host, remote_port, error);
+  const rt::Status connected = connect_resolved(*peer, host, remote_port, error);
   if (!connected) close();
   return connected;
 }
@@ -183,31 +197,26 @@ rt::Status UdpCanBus::connect_to(const char* host, uint16_t remote_port, std::st
     set_error(error, "CAN over UDP: connect_to before open");
     return {rt::StatusCode::kInvalidArgument, "CAN bus not open"};
   }
-  if (host == nullptr || host[0] == '\0' || remote_port == 0) {
+  if (!valid_peer(host, remote_port)) {
     set_error(error, "CAN over UDP: the peer needs a host and a port (1..65535)");
     return {rt::StatusCode::kInvalidArgument, "bad CAN over UDP peer"};
   }
-  return resolve_and_connect(host, remote_port, error);
-}
-
-rt::Status UdpCanBus::resolve_and_connect(const char* host, uint16_t remote_port, std::string* error) {
-  addrinfo hints{};
-  hints.ai_family = family_;
-  hints.ai_socktype = SOCK_DGRAM;
-  hints.ai_protocol = IPPROTO_UDP;
-  addrinfo* found = nullptr;
-  const std::string port_text = std::to_string(remote_port);
-  const int gai = getaddrinfo(host, port_text.c_str(), &hints, &found);
-  if (gai != 0 || found == nullptr) {
+  int gai = 0;
+  const Addrinfo peer = resolve_udp(host, remote_port, family_, &gai);
+  if (peer == nullptr) {
     set_error(error, std::string("CAN over UDP: cannot resolve '") + host +
                          "' for this socket's address family: " + gai_strerror(gai));
     return {rt::StatusCode::kIoError, "cannot resolve CAN over UDP peer"};
   }
-  const int rc = connect(fd_, found->ai_addr, found->ai_addrlen);
-  const int err = errno;
-  freeaddrinfo(found);
-  if (rc != 0) {
-    set_error(error, std::string("CAN over UDP: connect to ") + host + ":" + port_text + ": " + std::strerror(err));
+  return connect_resolved(*peer, host, remote_port, error);
+}
+
+rt::Status UdpCanBus::connect_resolved(const addrinfo& peer, const char* host, uint16_t remote_port,
+                                       std::string* error) {
+  if (connect(fd_, peer.ai_addr, peer.ai_addrlen) != 0) {
+    const int err = errno;
+    set_error(error, std::string("CAN over UDP: connect to ") + host + ":" + std::to_string(remote_port) + ": " +
+                         std::strerror(err));
     return {rt::StatusCode::kIoError, "cannot connect the UDP socket"};
   }
   remote_port_ = remote_port;
@@ -218,44 +227,19 @@ rt::Status UdpCanBus::resolve_and_connect(const char* host, uint16_t remote_port
   return rt::Status::ok();
 }
 
-void UdpCanBus::set_loss(double probability, uint64_t seed) noexcept {
-  // !(p > 0) also turns NaN into "off".
-  loss_probability_ = !(probability > 0.0) ? 0.0 : std::min(probability, 1.0);
-  tx_loss_rng_.reseed(rt::derive_seed(seed, 1));
-  rx_loss_rng_.reseed(rt::derive_seed(seed, 2));
-}
-
 rt::Status UdpCanBus::send(const CanFrame& frame, int64_t deadline_ns) noexcept {
   if (fd_ < 0) return {rt::StatusCode::kInvalidArgument, "CAN bus not open"};
-  if (frame.dlc > 8) {
-    ++stats_.tx_errors;
-    return {rt::StatusCode::kInvalidArgument, "CAN frame dlc > 8"};
-  }
-  if (rt::monotonic_now_ns() > deadline_ns) {
-    ++stats_.tx_dropped;
-    return {rt::StatusCode::kCapacity, "CAN send deadline passed; frame dropped"};
-  }
+  if (const rt::Status checked = detail::check_send(frame, deadline_ns, stats_); !checked) return checked;
   const size_t bytes = cannelloni::encode_packet({&frame, 1}, tx_seq_no_, tx_buf_);
-  if (lose(tx_loss_rng_)) {
-    ++tx_seq_no_;  // as if it left and the network lost it: the peer sees a gap
-    ++stats_.tx_dropped;
-    return rt::Status::ok();
-  }
   const ssize_t n = ::send(fd_, tx_buf_.data(), bytes, MSG_DONTWAIT | MSG_NOSIGNAL);
-  if (n == static_cast<ssize_t>(bytes)) {
-    ++tx_seq_no_;
-    ++stats_.tx_frames;
-    stats_.consecutive_tx_drops = 0;
-    return rt::Status::ok();
+  const int err = errno;
+  switch (detail::account_send(n, bytes, err, stats_)) {
+    case detail::SendOutcome::kSent: ++tx_seq_no_; return rt::Status::ok();
+    case detail::SendOutcome::kQueueFull:
+      return {rt::StatusCode::kCapacity, "UDP socket buffer full; CAN frame dropped"};
+    case detail::SendOutcome::kFailed: break;
   }
-  if (n < 0 && (errno == ENOBUFS || errno == EAGAIN || errno == EWOULDBLOCK)) {
-    ++stats_.tx_dropped;
-    ++stats_.tx_enobufs;
-    ++stats_.consecutive_tx_drops;
-    return {rt::StatusCode::kCapacity, "UDP socket buffer full; CAN frame dropped"};
-  }
-  ++stats_.tx_errors;
-  if (n < 0 && errno == ECONNREFUSED) {
+  if (n < 0 && err == ECONNREFUSED) {
     peer_unreachable_ = true;
     return {rt::StatusCode::kIoError, "CAN over UDP: nobody listens on the peer's port"};
   }
@@ -270,19 +254,7 @@ rt::Status UdpCanBus::receive(CanRxFrame& out) noexcept {
       CanFrame frame;
       rx_offset_ = cannelloni::decode_frame({rx_buf_.data(), rx_len_}, rx_offset_, frame);
       --rx_left_;
-      if (lose(rx_loss_rng_)) {
-        ++stats_.rx_lost;
-        continue;
-      }
-      if (frame.error()) {
-        account_can_error_frame(frame, stats_, bus_off_);
-        continue;
-      }
-      bus_off_ = false;  // a data frame: the bus is carrying traffic again
-      if (!filters_.accepts(frame)) {
-        ++stats_.rx_filtered;
-        continue;
-      }
+      if (!detail::take_received_frame(frame, &filters_, stats_, bus_off_)) continue;  // filters: always here
       ++stats_.rx_frames;
       out.frame = frame;
       out.stamp_ns = rx_stamp_ns_;
@@ -308,14 +280,7 @@ rt::Status UdpCanBus::receive(CanRxFrame& out) noexcept {
     ++reads;
     peer_unreachable_ = false;  // only the connected peer's datagrams get here
     const detail::RxAncillary anc = detail::read_rx_ancillary(msg);
-    if (anc.has_drop_count) {
-      if (have_kernel_drops_)
-        stats_.rx_overflows += static_cast<uint32_t>(anc.drop_count - kernel_drops_);
-      else
-        stats_.rx_overflows += anc.drop_count;
-      kernel_drops_ = anc.drop_count;
-      have_kernel_drops_ = true;
-    }
+    kernel_drops_.account(anc, stats_);
     uint16_t count = 0;
     const auto len = static_cast<size_t>(n);
     if ((msg.msg_flags & MSG_TRUNC) != 0 || !cannelloni::validate_packet({rx_buf_.data(), len}, count)) {

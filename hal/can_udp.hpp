@@ -17,8 +17,10 @@
 #include <string>
 
 #include "hal/can.hpp"
-#include "rt/random.hpp"
+#include "hal/can_detail.hpp"
 #include "rt/status.hpp"
+
+struct addrinfo;
 
 namespace ahead::hal {
 
@@ -79,13 +81,6 @@ class UdpCanBus final : public CanBus {
   // counted in tx_errors / rx_errors); false again once a datagram arrives from it.
   bool peer_unreachable() const noexcept { return peer_unreachable_; }
 
-  // Simulated loss for tests: each frame sent and each frame received is thrown away
-  // with this probability (clamped to [0, 1]), drawn from two streams seeded by seed, so
-  // a run is repeatable. A lost sent frame counts in tx_dropped but send() returns ok
-  // (the network ate it; a sender could not know); a lost received one counts in
-  // rx_lost. probability 0 turns it off.
-  void set_loss(double probability, uint64_t seed) noexcept;
-
   // One datagram per frame (seq_no counts datagrams). deadline_ns is CLOCK_MONOTONIC.
   // Socket buffer full or deadline passed: kCapacity (only the former counts towards
   // consecutive_tx_drops); ECONNREFUSED: kIoError and peer_unreachable().
@@ -100,8 +95,8 @@ class UdpCanBus final : public CanBus {
   const char* name() const noexcept override { return name_.data(); }
 
  private:
-  rt::Status resolve_and_connect(const char* host, uint16_t remote_port, std::string* error);
-  bool lose(rt::Rng& rng) noexcept { return loss_probability_ > 0.0 && rng.uniform() < loss_probability_; }
+  // Connects the socket to peer, the address that open() or connect_to() resolved.
+  rt::Status connect_resolved(const addrinfo& peer, const char* host, uint16_t remote_port, std::string* error);
 
   int fd_ = -1;
   int family_ = 0;
@@ -109,12 +104,8 @@ class UdpCanBus final : public CanBus {
   uint16_t remote_port_ = 0;
   bool peer_unreachable_ = false;
   bool bus_off_ = false;
-  bool have_kernel_drops_ = false;
-  uint32_t kernel_drops_ = 0;
+  detail::KernelDropCounter kernel_drops_;  // SO_RXQ_OVFL -> rx_overflows
   uint8_t tx_seq_no_ = 0;
-  double loss_probability_ = 0.0;
-  rt::Rng tx_loss_rng_;
-  rt::Rng rx_loss_rng_;
   CanFilterSet filters_;
   CanBusStats stats_;
   std::array<char, 96> name_{};

@@ -6,7 +6,7 @@
 #include <cstring>
 #include <ctime>
 
-#include "hal/socketcan.hpp"
+#include "hal/can_detail.hpp"
 #include "rt/time.hpp"
 
 namespace ahead::hal {
@@ -118,6 +118,7 @@ bool parse_candump_line(std::string_view line, CanFrame& frame, int64_t& realtim
   if (line.size() > 2 && line[line.size() - 2] == ' ' &&
       (line.back() == 'T' || line.back() == 'R' || line.back() == 't' || line.back() == 'r')) {
     line.remove_suffix(2);
+    while (!line.empty() && line.back() == ' ') line.remove_suffix(1);
   }
   // "(SECONDS.FRACTION) "
   if (line.empty() || line.front() != '(') return false;
@@ -139,12 +140,15 @@ bool parse_candump_line(std::string_view line, CanFrame& frame, int64_t& realtim
   }
   for (size_t i = fraction.size(); i < 9; ++i) f *= 10;
   if (s >= INT64_MAX / rt::kNsPerS) return false;  // would not fit in int64 ns (year 2262)
-  // "IFNAME FRAME"
-  const std::string_view rest = line.substr(close + 2);
+  // "IFNAME FRAME", fields apart by one space or more: candump right-aligns the names
+  // of interfaces logged together to the longest ("(...)  can0 ...", "(...) vcan10 ...").
+  std::string_view rest = line.substr(close + 2);
+  while (!rest.empty() && rest.front() == ' ') rest.remove_prefix(1);
   const size_t space = rest.find(' ');
   if (space == 0 || space == std::string_view::npos) return false;
   const std::string_view name = rest.substr(0, space);
-  const std::string_view text = rest.substr(space + 1);
+  std::string_view text = rest.substr(space + 1);
+  while (!text.empty() && text.front() == ' ') text.remove_prefix(1);
   const size_t hash = text.find('#');
   if (hash == std::string_view::npos) return false;
 

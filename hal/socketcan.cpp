@@ -9,15 +9,11 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
-#include <algorithm>
 #include <cerrno>
-#include <climits>
 #include <cstdio>
 #include <cstring>
-#include <ctime>
 
-#include "rt/clock.hpp"
-#include "rt/time.hpp"
+#include "hal/can_detail.hpp"
 
 namespace ahead::hal {
 
@@ -29,16 +25,11 @@ static_assert(CanFrame::kStandardMask == CAN_SFF_MASK && CanFrame::kExtendedMask
 static_assert(kCanErrTxTimeout == CAN_ERR_TX_TIMEOUT && kCanErrController == CAN_ERR_CRTL &&
               kCanErrNoAck == CAN_ERR_ACK && kCanErrBusOff == CAN_ERR_BUSOFF && kCanErrRestarted == CAN_ERR_RESTARTED);
 static_assert(sizeof(can_frame) == 16 && CAN_MAX_DLEN == 8);
-static_assert(SocketCanBus::kControlBytes >= CMSG_SPACE(sizeof(timespec)) + CMSG_SPACE(sizeof(uint32_t)));
-static_assert(alignof(cmsghdr) <= 8);
+static_assert(SocketCanBus::kControlBytes >= detail::kRxControlBytes);
 
 namespace {
 
-int64_t to_ns(const timespec& ts) { return static_cast<int64_t>(ts.tv_sec) * rt::kNsPerS + ts.tv_nsec; }
-
-void set_error(std::string* error, const std::string& text) {
-  if (error != nullptr) *error = text;
-}
+using detail::set_error;
 
 std::string errno_text(const char* what, int err) { return std::string(what) + ": " + std::strerror(err); }
 
@@ -56,76 +47,6 @@ bool set_error_mask(int fd) {
 
 }  // namespace
 
-namespace detail {
-
-void enable_rx_stamps_and_drop_count(int fd) noexcept {
-  const int on = 1;
-  if (setsockopt(fd, SOL_SOCKET, SO_TIMESTAMPNS, &on, sizeof on) != 0) {
-    (void)setsockopt(fd, SOL_SOCKET, SO_TIMESTAMP, &on, sizeof on);  // best effort: stamps fall back to read time
-  }
-  (void)setsockopt(fd, SOL_SOCKET, SO_RXQ_OVFL, &on, sizeof on);  // best effort: overflows then go uncounted
-}
-
-int64_t realtime_minus_monotonic_ns() noexcept {
-  // Brackets the CLOCK_REALTIME read between two CLOCK_MONOTONIC reads and keeps the
-  // tightest of a few tries: a preemption between two reads would otherwise shift the
-  // offset (and every stamp converted with it) by the time the thread was away.
-  constexpr int kTries = 4;
-  constexpr int64_t kGoodWindowNs = 2'000;
-  int64_t best_offset_ns = 0;
-  int64_t best_window_ns = INT64_MAX;
-  for (int i = 0; i < kTries && best_window_ns > kGoodWindowNs; ++i) {
-    timespec before{};
-    timespec real{};
-    timespec after{};
-    clock_gettime(CLOCK_MONOTONIC, &before);
-    clock_gettime(CLOCK_REALTIME, &real);
-    clock_gettime(CLOCK_MONOTONIC, &after);
-    const int64_t window_ns = to_ns(after) - to_ns(before);
-    if (window_ns < best_window_ns) {
-      best_window_ns = window_ns;
-      best_offset_ns = to_ns(real) - (to_ns(before) + window_ns / 2);
-    }
-  }
-  return best_offset_ns;
-}
-
-RxAncillary read_rx_ancillary(const msghdr& msg) noexcept {
-  RxAncillary out;
-  bool have_realtime_stamp = false;
-  int64_t realtime_stamp_ns = 0;
-  // CMSG_NXTHDR takes a non-const msghdr but only reads it.
-  auto* m = const_cast<msghdr*>(&msg);
-  for (cmsghdr* c = CMSG_FIRSTHDR(m); c != nullptr; c = CMSG_NXTHDR(m, c)) {
-    if (c->cmsg_level != SOL_SOCKET) continue;
-    if (c->cmsg_type == SCM_TIMESTAMPNS && c->cmsg_len >= CMSG_LEN(sizeof(timespec))) {
-      timespec ts{};
-      std::memcpy(&ts, CMSG_DATA(c), sizeof ts);  // memcpy: CMSG_DATA need not be aligned for timespec
-      realtime_stamp_ns = to_ns(ts);
-      have_realtime_stamp = true;
-    } else if (c->cmsg_type == SCM_TIMESTAMP && c->cmsg_len >= CMSG_LEN(sizeof(timeval))) {
-      timeval tv{};
-      std::memcpy(&tv, CMSG_DATA(c), sizeof tv);
-      realtime_stamp_ns = static_cast<int64_t>(tv.tv_sec) * rt::kNsPerS + static_cast<int64_t>(tv.tv_usec) * 1000;
-      have_realtime_stamp = true;
-    } else if (c->cmsg_type == SO_RXQ_OVFL && c->cmsg_len >= CMSG_LEN(sizeof(uint32_t))) {
-      std::memcpy(&out.drop_count, CMSG_DATA(c), sizeof out.drop_count);
-      out.has_drop_count = true;
-    }
-  }
-  timespec mono{};
-  clock_gettime(CLOCK_MONOTONIC, &mono);
-  const int64_t now_ns = to_ns(mono);
-  out.stamp_ns = now_ns;
-  if (have_realtime_stamp) {
-    // Not after now: guards against a wall clock stepped back since the frame arrived.
-    out.stamp_ns = std::min(now_ns, realtime_stamp_ns - realtime_minus_monotonic_ns());
-  }
-  return out;
-}
-
-}  // namespace detail
-
 SocketCanBus::~SocketCanBus() { close(); }
 
 void SocketCanBus::close() noexcept {
@@ -133,8 +54,7 @@ void SocketCanBus::close() noexcept {
   fd_ = -1;
   software_filter_ = false;
   bus_off_ = false;
-  have_kernel_drops_ = false;
-  kernel_drops_ = 0;
+  kernel_drops_.reset();
 }
 
 void SocketCanBus::set_name(const char* name) noexcept {
@@ -230,32 +150,18 @@ rt::Status SocketCanBus::adopt_fd(int fd, std::span<const CanFilter> filters, co
 
 rt::Status SocketCanBus::send(const CanFrame& frame, int64_t deadline_ns) noexcept {
   if (fd_ < 0) return {rt::StatusCode::kInvalidArgument, "CAN bus not open"};
-  if (frame.dlc > CAN_MAX_DLEN) {
-    ++stats_.tx_errors;
-    return {rt::StatusCode::kInvalidArgument, "CAN frame dlc > 8"};
-  }
-  if (rt::monotonic_now_ns() > deadline_ns) {
-    ++stats_.tx_dropped;
-    return {rt::StatusCode::kCapacity, "CAN send deadline passed; frame dropped"};
-  }
+  if (const rt::Status checked = detail::check_send(frame, deadline_ns, stats_); !checked) return checked;
   can_frame raw{};
   raw.can_id = frame.id;
   raw.len = frame.dlc;
   // Only the payload travels (none for a remote frame): bytes past dlc are always zero.
   std::memcpy(raw.data, frame.data.data(), frame.remote() ? 0 : frame.dlc);
   const ssize_t n = ::send(fd_, &raw, sizeof raw, MSG_DONTWAIT | MSG_NOSIGNAL);
-  if (n == static_cast<ssize_t>(sizeof raw)) {
-    ++stats_.tx_frames;
-    stats_.consecutive_tx_drops = 0;
-    return rt::Status::ok();
+  switch (detail::account_send(n, sizeof raw, errno, stats_)) {
+    case detail::SendOutcome::kSent: return rt::Status::ok();
+    case detail::SendOutcome::kQueueFull: return {rt::StatusCode::kCapacity, "CAN driver queue full; frame dropped"};
+    case detail::SendOutcome::kFailed: break;
   }
-  if (n < 0 && (errno == ENOBUFS || errno == EAGAIN || errno == EWOULDBLOCK)) {
-    ++stats_.tx_dropped;
-    ++stats_.tx_enobufs;
-    ++stats_.consecutive_tx_drops;
-    return {rt::StatusCode::kCapacity, "CAN driver queue full; frame dropped"};
-  }
-  ++stats_.tx_errors;
   return {rt::StatusCode::kIoError, "CAN send failed"};
 }
 
@@ -277,15 +183,7 @@ rt::Status SocketCanBus::receive(CanRxFrame& out) noexcept {
       return {rt::StatusCode::kIoError, "CAN receive failed"};
     }
     const detail::RxAncillary anc = detail::read_rx_ancillary(msg);
-    if (anc.has_drop_count) {
-      // Cumulative in the kernel: add what is new since the last frame (wraps modulo 2^32).
-      if (have_kernel_drops_)
-        stats_.rx_overflows += static_cast<uint32_t>(anc.drop_count - kernel_drops_);
-      else
-        stats_.rx_overflows += anc.drop_count;
-      kernel_drops_ = anc.drop_count;
-      have_kernel_drops_ = true;
-    }
+    kernel_drops_.account(anc, stats_);
     if (n == 0) {  // a closed seqpacket peer reads as 0 every time: report, do not spin
       ++stats_.rx_errors;
       return {rt::StatusCode::kIoError, "CAN descriptor closed by its peer"};
@@ -298,15 +196,8 @@ rt::Status SocketCanBus::receive(CanRxFrame& out) noexcept {
     frame.id = raw.can_id;
     frame.dlc = raw.len;
     std::memcpy(frame.data.data(), raw.data, frame.remote() ? 0 : frame.dlc);
-    if (frame.error()) {
-      account_can_error_frame(frame, stats_, bus_off_);
-      continue;
-    }
-    bus_off_ = false;  // any data frame on the bus: the controller is back on it
-    if (software_filter_ && !filters_.accepts(frame)) {
-      ++stats_.rx_filtered;
-      continue;
-    }
+    // The kernel ran the filters unless it refused them (software_filter_).
+    if (!detail::take_received_frame(frame, software_filter_ ? &filters_ : nullptr, stats_, bus_off_)) continue;
     ++stats_.rx_frames;
     out.frame = frame;
     out.stamp_ns = anc.stamp_ns;

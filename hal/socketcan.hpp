@@ -10,9 +10,8 @@
 #include <string>
 
 #include "hal/can.hpp"
+#include "hal/can_detail.hpp"
 #include "rt/status.hpp"
-
-struct msghdr;
 
 namespace ahead::hal {
 
@@ -65,33 +64,12 @@ class SocketCanBus final : public CanBus {
   int fd_ = -1;
   bool software_filter_ = false;
   bool bus_off_ = false;
-  bool have_kernel_drops_ = false;  // kernel_drops_ holds the last SO_RXQ_OVFL count
-  uint32_t kernel_drops_ = 0;
+  detail::KernelDropCounter kernel_drops_;  // SO_RXQ_OVFL -> rx_overflows
   CanFilterSet filters_;
   CanBusStats stats_;
   std::array<char, 40> name_{};
   // recvmsg's control buffer, a member so that receive() allocates nothing.
   alignas(8) std::array<char, kControlBytes> control_{};
 };
-
-namespace detail {
-
-// Shared by the socket backends (SocketCAN, UDP).
-struct RxAncillary {
-  int64_t stamp_ns = 0;         // CLOCK_MONOTONIC; monotonic now when the kernel gave no stamp
-  bool has_drop_count = false;  // SO_RXQ_OVFL present
-  uint32_t drop_count = 0;      // the kernel's cumulative count of frames dropped on this socket
-};
-// Reads msg's control messages (SO_TIMESTAMPNS, SO_TIMESTAMP, SO_RXQ_OVFL). The kernel
-// stamps on CLOCK_REALTIME; the stamp moves onto CLOCK_MONOTONIC by the offset between
-// the two clocks sampled now (never later than now, should the wall clock have stepped).
-RxAncillary read_rx_ancillary(const msghdr& msg) noexcept;
-// CLOCK_REALTIME - CLOCK_MONOTONIC now, in ns.
-int64_t realtime_minus_monotonic_ns() noexcept;
-// Best effort (set-up): SO_TIMESTAMPNS, else SO_TIMESTAMP (without either, receive
-// stamps are the read time), and SO_RXQ_OVFL (without it, rx_overflows stays 0).
-void enable_rx_stamps_and_drop_count(int fd) noexcept;
-
-}  // namespace detail
 
 }  // namespace ahead::hal

@@ -7,7 +7,7 @@ namespace ahead::sim {
 namespace agilex = hal::agilex;
 namespace {
 
-int32_t approach(int32_t value, int32_t target, int32_t step) {
+int64_t approach(int64_t value, int64_t target, int64_t step) {
   if (value < target) return std::min(value + step, target);
   return std::max(value - step, target);
 }
@@ -23,7 +23,7 @@ void BaseFirmware::configure(const BaseFirmwareParams& params) noexcept {
 }
 
 agilex::VehicleState BaseFirmware::vehicle_state() const noexcept {
-  if (estop_) return agilex::VehicleState::kEStop;
+  if (estop_latched_) return agilex::VehicleState::kEStop;
   return fault_bits_ != 0 ? agilex::VehicleState::kFault : agilex::VehicleState::kNormal;
 }
 
@@ -31,7 +31,10 @@ bool BaseFirmware::may_move() const noexcept {
   return mode_ == agilex::ControlMode::kCan && vehicle_state() == agilex::VehicleState::kNormal;
 }
 
-void BaseFirmware::set_estop(bool pressed) noexcept { estop_ = pressed; }
+void BaseFirmware::set_estop(bool pressed) noexcept {
+  estop_ = pressed;
+  estop_latched_ = estop_latched_ || pressed;
+}
 
 void BaseFirmware::on_frame(const hal::CanFrame& frame) noexcept {
   ++counters_.frames;
@@ -85,6 +88,7 @@ void BaseFirmware::on_frame(const hal::CanFrame& frame) noexcept {
       if (c.which == 0) {
         ++counters_.clears;
         fault_bits_ = 0;
+        estop_latched_ = estop_;  // a pressed button stays an e-stop
         watchdog_from_us_ = time_us_;
       }
       return;
@@ -109,18 +113,19 @@ int BaseFirmware::tick(std::span<hal::CanFrame, kMaxFramesPerTick> out) noexcept
   if (!may_move()) target_linear_mmps_ = target_angular_mradps_ = 0;
 
   // Plant: speeds approach the target at the acceleration limits, then the wheels move.
+  // Units: mm/s^2 * us / 1000 = um/s per tick; um/s * ms = nm... kept as nm/s * ms = pm.
   const int64_t dt_us = params_.loop_period_us;
-  linear_mmps_ = approach(linear_mmps_, target_linear_mmps_,
-                          static_cast<int32_t>(static_cast<int64_t>(params_.linear_accel_mmps2) * dt_us / 1'000'000));
-  angular_mradps_ =
-      approach(angular_mradps_, target_angular_mradps_,
-               static_cast<int32_t>(static_cast<int64_t>(params_.angular_accel_mradps2) * dt_us / 1'000'000));
-  counters_.max_abs_linear_mmps = std::max(counters_.max_abs_linear_mmps, std::abs(linear_mmps_));
-  counters_.max_abs_angular_mradps = std::max(counters_.max_abs_angular_mradps, std::abs(angular_mradps_));
-  // Wheel speeds in um/s: v * 1000 -/+ w * track / 2 (mrad/s * mm = um/s); times us = pm.
-  const int64_t half_turn_umps = static_cast<int64_t>(angular_mradps_) * params_.wheel_track_mm / 2;
-  left_pm_ += (static_cast<int64_t>(linear_mmps_) * 1000 - half_turn_umps) * dt_us;
-  right_pm_ += (static_cast<int64_t>(linear_mmps_) * 1000 + half_turn_umps) * dt_us;
+  const int64_t dt_ms = dt_us / 1000;
+  linear_umps_ =
+      approach(linear_umps_, int64_t{target_linear_mmps_} * 1000, int64_t{params_.linear_accel_mmps2} * dt_us / 1000);
+  angular_uradps_ = approach(angular_uradps_, int64_t{target_angular_mradps_} * 1000,
+                             int64_t{params_.angular_accel_mradps2} * dt_us / 1000);
+  counters_.max_abs_linear_mmps = std::max(counters_.max_abs_linear_mmps, std::abs(linear_mmps()));
+  counters_.max_abs_angular_mradps = std::max(counters_.max_abs_angular_mradps, std::abs(angular_mradps()));
+  // Wheel speeds in nm/s: v * 1000 -/+ w * track / 2 (urad/s * mm = nm/s); times ms = pm.
+  const int64_t half_turn_nmps = angular_uradps_ * params_.wheel_track_mm / 2;
+  left_pm_ += (linear_umps_ * 1000 - half_turn_nmps) * dt_ms;
+  right_pm_ += (linear_umps_ * 1000 + half_turn_nmps) * dt_ms;
 
   // Periodic frames: sent on the tick that crosses each period's boundary.
   const auto due = [&](int64_t period_ns) {
@@ -134,7 +139,7 @@ int BaseFirmware::tick(std::span<hal::CanFrame, kMaxFramesPerTick> out) noexcept
   }
   if (due(agilex::kMotionStatePeriodNs)) {
     out[static_cast<size_t>(n++)] = agilex::encode(
-        agilex::MotionStateFrame{static_cast<int16_t>(linear_mmps_), static_cast<int16_t>(angular_mradps_)});
+        agilex::MotionStateFrame{static_cast<int16_t>(linear_mmps()), static_cast<int16_t>(angular_mradps())});
     out[static_cast<size_t>(n++)] =
         agilex::encode(agilex::OdometryFrame{static_cast<int32_t>(floor_div(left_pm_, 1'000'000'000)),
                                              static_cast<int32_t>(floor_div(right_pm_, 1'000'000'000))});

@@ -10,7 +10,8 @@
 //    ignores, in e-stop say, still counts as contact): the target speed goes to zero and
 //    fault 0x0200 (lost contact) latches until the clear frame (0x441).
 //  - A differential-drive plant: speed and yaw rate approach the target at the
-//    acceleration limits; the wheels' travel integrates exactly in pm, reported in mm.
+//    acceleration limits (in um/s, so every step is exact); the wheels' travel integrates
+//    exactly in pm, reported in mm.
 //  - Sends system state (0x211) every 100 ms, motion state (0x221) and odometry (0x311)
 //    every 20 ms.
 // The process around it (sim_hal/base_emulator.hpp) owns the bus and the clock.
@@ -25,7 +26,7 @@
 namespace ahead::sim {
 
 struct BaseFirmwareParams {
-  int32_t loop_period_us = 10'000;  // 100 Hz
+  int32_t loop_period_us = 10'000;  // 100 Hz; whole milliseconds dividing 20 ms
   int32_t command_timeout_ms = 500;
   int32_t max_linear_mmps = 500;
   int32_t max_reverse_mmps = 100;
@@ -61,7 +62,8 @@ class BaseFirmware {
   void on_frame(const hal::CanFrame& frame) noexcept;
   // One loop period: watchdog, plant, periodic frames. Returns how many frames of out to send.
   int tick(std::span<hal::CanFrame, kMaxFramesPerTick> out) noexcept;
-  // The e-stop button: while pressed the base brakes and ignores motion commands.
+  // The e-stop button: the base brakes and ignores motion commands until the button is
+  // released and a clear frame (0x441) arrives.
   void set_estop(bool pressed) noexcept;
 
   int64_t time_ms() const noexcept { return time_us_ / 1000; }
@@ -70,8 +72,8 @@ class BaseFirmware {
   uint16_t fault_bits() const noexcept { return fault_bits_; }
   int32_t target_linear_mmps() const noexcept { return target_linear_mmps_; }  // what the motors are told
   int32_t target_angular_mradps() const noexcept { return target_angular_mradps_; }
-  int32_t linear_mmps() const noexcept { return linear_mmps_; }  // what the plant does
-  int32_t angular_mradps() const noexcept { return angular_mradps_; }
+  int32_t linear_mmps() const noexcept { return static_cast<int32_t>(linear_umps_ / 1000); }  // what the plant does
+  int32_t angular_mradps() const noexcept { return static_cast<int32_t>(angular_uradps_ / 1000); }
   int64_t left_pm() const noexcept { return left_pm_; }  // wheel travel, picometres (exact)
   int64_t right_pm() const noexcept { return right_pm_; }
   // The last valid command (contact with the host); -1: none yet.
@@ -85,14 +87,17 @@ class BaseFirmware {
   BaseFirmwareCounters counters_;
   int64_t time_us_ = 0;
   hal::agilex::ControlMode mode_ = hal::agilex::ControlMode::kStandby;
-  bool estop_ = false;
+  bool estop_ = false;          // the button is pressed
+  bool estop_latched_ = false;  // ... was pressed: e-stop until released and cleared
   uint16_t fault_bits_ = 0;
   bool have_counter_ = false;
   uint8_t last_counter_ = 0;
   int64_t last_command_us_ = -1;
   int64_t watchdog_from_us_ = 0;  // the timeout counts from the last valid command or the switch to CAN control
   int32_t target_linear_mmps_ = 0, target_angular_mradps_ = 0;
-  int32_t linear_mmps_ = 0, angular_mradps_ = 0;
+  // The plant's speeds one unit finer than the protocol's, so any acceleration limit and
+  // loop period give a non-zero step per tick.
+  int64_t linear_umps_ = 0, angular_uradps_ = 0;
   int64_t left_pm_ = 0, right_pm_ = 0;  // um/s times us: exact integer travel
   uint8_t state_counter_ = 0;
 };

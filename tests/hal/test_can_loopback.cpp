@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <cstdint>
 
 #include "hal/can_loopback.hpp"
 #include "rt/clock.hpp"
@@ -42,9 +43,32 @@ TEST(CanLoopback, WhatOneSideSendsTheOtherReceivesInOrder) {
   EXPECT_EQ(in.frame, frame_of(0x20, 0));
   EXPECT_EQ(loop.a().stats().tx_frames, 2u);
   EXPECT_EQ(loop.b().stats().rx_frames, 2u);
-  // A deadline on the set clock.
-  EXPECT_EQ(loop.a().send(frame_of(0x1, 0), 1'499).code(), StatusCode::kCapacity);
+}
+
+// hal/can.hpp: send() deadlines are CLOCK_MONOTONIC on every backend; the set clock is
+// for receive stamps only, wherever it stands.
+TEST(CanLoopback, DeadlinesAreMonotonicWhateverTheClock) {
+  CanLoopback loop;
+  rt::SimulatedClock clock(1'000);  // far behind CLOCK_MONOTONIC
+  loop.set_clock(&clock);
+  // Still ahead of the simulated time, long past on CLOCK_MONOTONIC: dropped.
+  EXPECT_EQ(loop.a().send(frame_of(0x1, 0), 1'500).code(), StatusCode::kCapacity);
   EXPECT_EQ(loop.a().stats().tx_dropped, 1u);
+  EXPECT_EQ(loop.a().stats().consecutive_tx_drops, 0u);  // a late caller is not a bus fault
+  EXPECT_EQ(loop.b().pending(), 0u);
+  // Simulated time far ahead, a deadline a second away on CLOCK_MONOTONIC: sent, stamped
+  // on the simulated clock.
+  clock.reset_ns(INT64_MAX / 2);
+  ASSERT_TRUE(loop.a().send(frame_of(0x2, 0), rt::monotonic_now_ns() + 1'000'000'000).is_ok());
+  CanRxFrame in;
+  ASSERT_TRUE(loop.b().receive(in).is_ok());
+  EXPECT_EQ(in.frame, frame_of(0x2, 0));
+  EXPECT_EQ(in.stamp_ns, INT64_MAX / 2);
+  // No clock set: the same rule.
+  loop.set_clock(nullptr);
+  EXPECT_EQ(loop.a().send(frame_of(0x3, 0), rt::monotonic_now_ns() - 1).code(), StatusCode::kCapacity);
+  EXPECT_EQ(loop.a().stats().tx_dropped, 2u);
+  EXPECT_EQ(loop.a().stats().tx_frames, 1u);
 }
 
 TEST(CanLoopback, FullQueueDropsLikeEnobufs) {

@@ -11,6 +11,7 @@
 #include "hal/can_udp.hpp"
 #include "hal/candump_log.hpp"
 #include "hal/socketcan.hpp"
+#include "sim_hal/lossy_can_bus.hpp"
 #include "tests/support/alloc_counter.hpp"
 
 namespace ahead::hal {
@@ -55,6 +56,7 @@ TEST(CanRtRules, SocketCanSendReceiveAllocateNothing) {
   EXPECT_EQ(a.stats().rx_frames, 200u);
 }
 
+// UDP with simulated loss (sim::LossyCanBus over a) on the way, as tools use it.
 TEST(CanRtRules, UdpSendReceiveAllocateNothing) {
   if (!test::allocation_counting_supported()) GTEST_SKIP() << "allocation counting needs a non-sanitizer build";
   UdpCanBus a;
@@ -63,11 +65,12 @@ TEST(CanRtRules, UdpSendReceiveAllocateNothing) {
   ASSERT_TRUE(a.open(0, "127.0.0.1", 9, {}, &error).is_ok()) << error;
   ASSERT_TRUE(b.open(0, "127.0.0.1", a.local_port(), {}, &error).is_ok()) << error;
   ASSERT_TRUE(a.connect_to("127.0.0.1", b.local_port(), &error).is_ok()) << error;
-  a.set_loss(0.1, 3);
-  const test::HeapOps ops = exchange(a, b, 200);
+  sim::LossyCanBus lossy_a(a, 0.1, 3);
+  const test::HeapOps ops = exchange(lossy_a, b, 200);
   EXPECT_EQ(ops.allocations, 0u);
   EXPECT_EQ(ops.frees, 0u);
   EXPECT_GT(b.stats().rx_frames, 100u);
+  EXPECT_GT(lossy_a.tx_lost() + lossy_a.rx_lost(), 0u);  // the loss paths ran too
 }
 
 TEST(CanRtRules, LoopbackAndRecorderAllocateNothing) {

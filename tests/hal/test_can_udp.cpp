@@ -1,6 +1,6 @@
 // UdpCanBus and its cannelloni codec: bytes checked against the format as written in
 // cannelloni's doc/udp_format.md and parser.cpp, two buses on 127.0.0.1, malformed
-// datagrams, an unreachable peer, and the simulated loss.
+// datagrams, an unreachable peer. (Simulated loss: tests/sim/test_lossy_can_bus.cpp.)
 #include <netinet/in.h>
 #include <sys/socket.h>
 #include <unistd.h>
@@ -325,68 +325,6 @@ TEST(UdpCanBus, PassedDeadlineDrops) {
   std::this_thread::sleep_for(std::chrono::milliseconds(10));
   CanRxFrame in;
   EXPECT_EQ(p.b.receive(in).code(), StatusCode::kUnavailable);
-}
-
-// Sends n frames from a to b in batches (so b's socket buffer never overflows) and
-// returns the ids b received, in order.
-std::vector<uint32_t> run_traffic(UdpPair& p, int n) {
-  std::vector<uint32_t> got;
-  constexpr int kBatch = 50;
-  for (int i = 0; i < n; i += kBatch) {
-    for (int k = i; k < i + kBatch && k < n; ++k) {
-      EXPECT_TRUE(p.a.send(frame_of(static_cast<uint32_t>(k) & CanFrame::kStandardMask, 1), kFarDeadlineNs).is_ok());
-    }
-    // Every datagram sent is on b's queue by now (loopback delivers inside send()).
-    CanRxFrame in;
-    while (p.b.receive(in).is_ok()) got.push_back(in.frame.id);
-  }
-  return got;
-}
-
-TEST(UdpCanBus, SendLossDropsAboutTheFractionAndIsDeterministic) {
-  constexpr int kFrames = 5000;
-  std::vector<uint32_t> first;
-  for (int run = 0; run < 2; ++run) {
-    UdpPair p;
-    p.a.set_loss(0.2, 1234);
-    const std::vector<uint32_t> got = run_traffic(p, kFrames);
-    const uint64_t lost = p.a.stats().tx_dropped;
-    EXPECT_GE(lost, 850u);
-    EXPECT_LE(lost, 1150u);
-    EXPECT_EQ(got.size() + lost, static_cast<size_t>(kFrames));
-    EXPECT_EQ(p.a.stats().tx_frames, got.size());
-    EXPECT_EQ(p.a.stats().consecutive_tx_drops, 0u);  // network loss is not a refusing bus
-    EXPECT_EQ(p.b.stats().rx_overflows, 0u);
-    if (run == 0) {
-      first = got;
-    } else {
-      EXPECT_EQ(got, first);  // same seed, same frames lost
-    }
-  }
-  UdpPair other;
-  other.a.set_loss(0.2, 99);
-  EXPECT_NE(run_traffic(other, kFrames), first);
-}
-
-TEST(UdpCanBus, ReceiveLossDropsAboutTheFractionAndIsDeterministic) {
-  constexpr int kFrames = 5000;
-  std::vector<uint32_t> first;
-  for (int run = 0; run < 2; ++run) {
-    UdpPair p;
-    p.b.set_loss(0.2, 77);
-    const std::vector<uint32_t> got = run_traffic(p, kFrames);
-    EXPECT_GE(p.b.stats().rx_lost, 850u);
-    EXPECT_LE(p.b.stats().rx_lost, 1150u);
-    EXPECT_EQ(p.b.stats().rx_lost + p.b.stats().rx_frames, static_cast<uint64_t>(kFrames));
-    if (run == 0) {
-      first = got;
-    } else {
-      EXPECT_EQ(got, first);
-    }
-  }
-  UdpPair off;
-  off.b.set_loss(0.0, 77);
-  EXPECT_EQ(run_traffic(off, 500).size(), 500u);
 }
 
 TEST(UdpCanBus, OpenRejectsBadPeersAndNamesThem) {

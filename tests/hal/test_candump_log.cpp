@@ -113,6 +113,26 @@ TEST(CandumpParse, ReadsCandumpAndCanUtilsVariants) {
   }
 }
 
+// candump right-aligns the names of interfaces logged together to the longest one, so
+// fields may be apart by more than one space.
+TEST(CandumpParse, AcceptsRunsOfSpacesBetweenFields) {
+  CanFrame f;
+  int64_t t_ns = 0;
+  std::string ifname;
+  ASSERT_TRUE(parse_candump_line("(1.000000)  can0 123#0102", f, t_ns, ifname));
+  EXPECT_EQ(f, frame_of(0x123, 2, {0x01, 0x02}));
+  EXPECT_EQ(t_ns, 1'000'000'000);
+  EXPECT_EQ(ifname, "can0");
+  ASSERT_TRUE(parse_candump_line("(1.000001) vcan10 123#0102", f, t_ns, ifname));
+  EXPECT_EQ(ifname, "vcan10");
+  ASSERT_TRUE(parse_candump_line("(2.000000)    can1   12345678#R2   T", f, t_ns, ifname));
+  EXPECT_EQ(f, frame_of(CanFrame::kExtendedFlag | CanFrame::kRemoteFlag | 0x12345678, 2));
+  EXPECT_EQ(ifname, "can1");
+  for (const char* bad : {"(1.0)  ", "(1.0)   can0", "(1.0)   can0   ", "(1.0)  can0  123#00  extra"}) {
+    EXPECT_FALSE(parse_candump_line(bad, f, t_ns, ifname)) << bad;
+  }
+}
+
 TEST(CandumpParse, ParseOfFormatIsIdentity) {
   rt::Rng rng(5);
   std::array<char, kCandumpLineMax> out{};

@@ -190,10 +190,36 @@ TEST(BaseFirmware, EStopBrakesAndNeedsAClearAfterRelease) {
   b.drive(300, 0, 500);
   EXPECT_EQ(b.fw.linear_mmps(), 0);
   EXPECT_EQ(b.last_state().state, agilex::VehicleState::kEStop);
+  b.fw.on_frame(agilex::encode(agilex::ClearFaultsFrame{0}));  // pressed: a clear does nothing
+  b.drive(300, 0, 200);
+  EXPECT_EQ(b.last_state().state, agilex::VehicleState::kEStop);
   b.fw.set_estop(false);
-  b.drive(300, 0, 100);
+  b.drive(300, 0, 200);
+  EXPECT_EQ(b.last_state().state, agilex::VehicleState::kEStop);  // released, not cleared
+  EXPECT_EQ(b.fw.linear_mmps(), 0);
+  b.fw.on_frame(agilex::encode(agilex::ClearFaultsFrame{0}));
+  b.drive(300, 0, 200);
   EXPECT_EQ(b.last_state().state, agilex::VehicleState::kNormal);
   EXPECT_GT(b.fw.linear_mmps(), 0);
+}
+
+TEST(BaseFirmware, SlowAccelerationsOnAFastLoopStillRamp) {
+  BaseFirmwareParams p;
+  p.loop_period_us = 1000;
+  p.linear_accel_mmps2 = 500;  // 0.5 mm/s per 1 ms tick: below the protocol's unit
+  Bench b;
+  b.fw.configure(p);
+  b.can_mode();
+  const auto drive_ms = [&](int ms) {
+    for (int t = 0; t < ms; t += 50) {  // commands every 50 ms, the loop every 1 ms
+      b.command(400, 0);
+      b.ticks(50);
+    }
+  };
+  drive_ms(400);
+  EXPECT_EQ(b.fw.linear_mmps(), 200);  // 0.5 m/s^2 for 0.4 s
+  drive_ms(600);
+  EXPECT_EQ(b.fw.linear_mmps(), 400);  // reached at 0.8 s
 }
 
 }  // namespace

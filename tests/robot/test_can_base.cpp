@@ -7,6 +7,7 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <string>
 
 #include "hal/agilex_protocol.hpp"
 #include "hal/can_base.hpp"
@@ -20,15 +21,19 @@ namespace {
 
 constexpr int64_t kMs = 1'000'000;
 
+// The bus stamps frames on the simulated clock, and the driver judges ages on it.
 struct Rig {
   CanLoopback bus;
   rt::SimulatedClock clock{0};
-  CanBase base{bus.a(), CanBaseParams{}, &clock};
+  CanBase base{bus.a(), CanBaseParams{}, &clock, &clock};
   sim::BaseFirmware firmware;
   bool base_alive = true;
   bool deliver_to_base = true;  // false: frames to the base are lost
 
-  Rig() { firmware.configure(sim::BaseFirmwareParams{}); }
+  Rig() {
+    bus.set_clock(&clock);
+    firmware.configure(sim::BaseFirmwareParams{});
+  }
   // The base's 10 ms loop, n times, on the shared simulated time.
   void base_ticks(int n) {
     for (int i = 0; i < n; ++i) {
@@ -209,6 +214,73 @@ TEST(CanBase, DisableSendsZeroThenStandby) {
   EXPECT_EQ(r.firmware.mode(), agilex::ControlMode::kStandby);
   EXPECT_EQ(r.firmware.target_linear_mmps(), 0);
   EXPECT_EQ(r.base.send_velocity(VelocityCommand{0, 0.2, 0, false}).code(), rt::StatusCode::kUnavailable);
+}
+
+TEST(CanBase, ABaseThatLeavesCanControlIsNotTakenBack) {
+  Rig r;
+  r.base_ticks(10);
+  r.enable_and_wait();
+  for (int i = 0; i < 10; ++i) ASSERT_TRUE(r.control_tick(0.3, 0.0));
+  // Someone else (an operator, the base's remote) switches it to standby.
+  r.firmware.on_frame(agilex::encode(agilex::ControlModeFrame{agilex::ControlMode::kStandby}));
+  for (int i = 0; i < 10; ++i) (void)r.control_tick(0.3, 0.0);
+  EXPECT_EQ(r.firmware.mode(), agilex::ControlMode::kStandby);  // the driver did not switch it back
+  const BaseStatus s = r.status();
+  EXPECT_EQ(s.state, BaseState::kFault);
+  EXPECT_EQ(s.fault_bits & kBaseFaultLeftCanControl, kBaseFaultLeftCanControl);
+  EXPECT_EQ(r.control_tick(0.3, 0.0).code(), rt::StatusCode::kUnavailable);
+  ASSERT_TRUE(r.base.clear_faults());  // the operator's explicit request takes control again
+  for (int i = 0; i < 5; ++i) (void)r.control_tick(0.0, 0.0);
+  EXPECT_EQ(r.firmware.mode(), agilex::ControlMode::kCan);
+  EXPECT_EQ(r.status().state, BaseState::kEnabled);
+}
+
+TEST(CanBase, AgesAreJudgedOnTheBusClockWhateverTheLoopClockSays) {
+  // The set-up runs before the loop's clock exists; the loop's clock then starts at 50 ms
+  // while the bus's reads much later: a silent base is still lost after 300 ms.
+  rt::SimulatedClock bus_clock{3'000'000'000'000};
+  rt::SimulatedClock loop_clock{50 * kMs};
+  CanLoopback bus;
+  bus.set_clock(&bus_clock);
+  CanBase base(bus.a(), CanBaseParams{}, nullptr, &bus_clock);
+  (void)bus.b().send(agilex::encode(agilex::SystemStateFrame{}), INT64_MAX);
+  std::string error;
+  ASSERT_TRUE(base.wait_for_base(100 * kMs, error)) << error;
+  base.set_clock(&loop_clock);
+  BaseStatus s;
+  ASSERT_TRUE(base.read_status(s));
+  EXPECT_EQ(s.state, BaseState::kDisabled);
+  EXPECT_EQ(s.stamp_ns, 50 * kMs);  // reported on the loop's clock
+  bus_clock.advance_ns(290 * kMs);
+  loop_clock.advance_ns(290 * kMs);
+  ASSERT_TRUE(base.read_status(s));
+  EXPECT_EQ(s.state, BaseState::kDisabled);
+  bus_clock.advance_ns(20 * kMs);
+  loop_clock.advance_ns(20 * kMs);
+  ASSERT_TRUE(base.read_status(s));
+  EXPECT_EQ(s.state, BaseState::kLost);
+  EXPECT_EQ(base.stats().lost_detected_ns, 360 * kMs);
+  EXPECT_EQ(base.stats().lost_last_state_ns, 50 * kMs);
+  EXPECT_FALSE(base.enable());
+}
+
+TEST(CanBase, WheelCountersWrapWithoutAJump) {
+  rt::SimulatedClock clock{0};
+  CanLoopback bus;
+  bus.set_clock(&clock);
+  CanBase base(bus.a(), CanBaseParams{}, &clock, &clock);
+  constexpr int32_t kMax = std::numeric_limits<int32_t>::max();
+  constexpr int32_t kMin = std::numeric_limits<int32_t>::min();
+  // Both wheels forward 10 mm per frame across the int32 wrap: 5 frames, 40 mm.
+  for (int32_t left : {kMax - 20, kMax - 10, kMax, kMin + 9, kMin + 19}) {
+    const int32_t right = left;
+    (void)bus.b().send(agilex::encode(agilex::OdometryFrame{left, right}), INT64_MAX);
+  }
+  OdometrySample odo;
+  ASSERT_TRUE(base.read_odometry(odo));
+  EXPECT_NEAR(odo.pose.x_m, 0.040, 1e-12);
+  EXPECT_NEAR(odo.pose.y_m, 0.0, 1e-12);
+  EXPECT_NEAR(odo.pose.yaw_rad, 0.0, 1e-12);
 }
 
 // The same driver over the SocketCAN backend: a socketpair carries 16-byte can_frames

@@ -206,6 +206,18 @@ TEST_F(RobotProcesses, KillingTheControllerStopsTheBaseWithinItsWatchdogAndTheRa
   (void)wait_exit(robot_, 5s);
   robot_ = -1;
   std::this_thread::sleep_for(1500ms);  // 500 ms watchdog + 500 ms ramp from 0.5 m/s at 1 m/s^2
+  // A new controller refuses the latched fault unless told to clear it.
+  start_robot("empty_corridor", {"--agent", "route-follower"});
+  EXPECT_EQ(wait_exit(robot_, 5s), 2) << outputs();
+  EXPECT_NE(read_text(path("robot.out")).find("--clear-faults"), std::string::npos) << outputs();
+  start_robot("empty_corridor", {"--agent", "route-follower", "--clear-faults"});
+  const auto give_up = std::chrono::steady_clock::now() + 5s;
+  while (events(read_jsonl(path("emulator.jsonl")), "cleared").empty() && std::chrono::steady_clock::now() < give_up)
+    std::this_thread::sleep_for(20ms);
+  EXPECT_FALSE(events(read_jsonl(path("emulator.jsonl")), "cleared").empty()) << outputs();
+  kill(robot_, SIGTERM);
+  EXPECT_EQ(wait_exit(robot_, 5s), 128 + SIGTERM) << outputs();
+  robot_ = -1;
   const std::vector<nlohmann::json> log = stop_emulator();
   const std::vector<nlohmann::json> lost = events(log, "lost_contact");
   ASSERT_EQ(lost.size(), 1u) << outputs();
@@ -231,9 +243,18 @@ TEST_F(RobotProcesses, KillingTheControllerStopsTheBaseWithinItsWatchdogAndTheRa
   EXPECT_LE(latched_ms - last_command_ms, 510);  // the timeout, on the base's 10 ms loop
   // The ramp at 1 m/s^2 from the speed it had, plus a loop period.
   EXPECT_LE(stopped_ms - latched_ms, speed_at_latch + 10);
-  const nlohmann::json last_status = events(log, "status").back();
-  EXPECT_EQ(last_status["fault_bits"], agilex::kFaultLostContact) << "latched until a clear frame";
-  EXPECT_EQ(last_status["linear_mmps"], 0);
+  // Latched until the clear frame: every status line between the latch and the clear says so.
+  const int64_t cleared_ms =
+      events(log, "cleared").empty() ? INT64_MAX : events(log, "cleared")[0]["t_ms"].get<int64_t>();
+  int latched_lines = 0;
+  for (const nlohmann::json& e : events(log, "status")) {
+    const int64_t t = e["t_ms"];
+    if (t < stopped_ms || t >= cleared_ms) continue;
+    ++latched_lines;
+    EXPECT_EQ(e["fault_bits"], agilex::kFaultLostContact) << e.dump();
+    EXPECT_EQ(e["linear_mmps"], 0) << e.dump();
+  }
+  EXPECT_GE(latched_lines, 1);
 }
 
 TEST_F(RobotProcesses, KillingTheBaseIsSafeStopWithin300MsPlusAPeriod) {
@@ -260,7 +281,9 @@ TEST_F(RobotProcesses, KillingTheBaseIsSafeStopWithin300MsPlusAPeriod) {
   ASSERT_GE(safe_stop_s, 0) << j["failsafe"].dump();
   const double last_state_s = j["base"]["last_state_s"];
   std::printf("base killed: SAFE_STOP %.0f ms after its last state frame\n", (safe_stop_s - last_state_s) * 1e3);
-  EXPECT_GT(safe_stop_s - last_state_s, 0.300);
+  // The driver judges the 300 ms when the tick reads the bus, a few ms after the release
+  // the transition is stamped with; at most one period later.
+  EXPECT_GT(safe_stop_s - last_state_s, 0.300 - 0.010);
   EXPECT_LE(safe_stop_s - last_state_s, 0.300 + 0.050 + 0.005);  // + one period; 5 ms of host scheduling
   EXPECT_EQ(j["final_command"]["linear_mps"], 0.0);
   EXPECT_EQ(j["final_command"]["angular_radps"], 0.0);
@@ -326,8 +349,10 @@ TEST_F(RobotProcesses, AFloodOfCorruptFramesIsIgnoredAndCounted) {
 }
 
 TEST_F(RobotProcesses, TwentyPercentFrameLossNeverRunsAway) {
-  start_emulator({"--loss", "0.2", "--seed", "3"});
-  start_robot("empty_corridor", {"--agent", "route-follower"});
+  // The host asks for at most 0.3 m/s, the base could do 0.5: lost or late frames must
+  // never make it go faster than it was told.
+  start_emulator({"--loss", "0.2", "--seed", "2"});  // a seed that lets it reach the goal here (35 s)
+  start_robot("empty_corridor", {"--agent", "route-follower", "--set", "robot.max_speed_mps=0.3"});
   const int code = wait_exit(robot_, 120s);
   robot_ = -1;
   // Either the goal, or a lost base (three state frames in a row lost) and SAFE_STOP.
@@ -344,8 +369,9 @@ TEST_F(RobotProcesses, TwentyPercentFrameLossNeverRunsAway) {
       "lost contact %d\n",
       code, code == 0 ? "goal" : "SAFE_STOP", reason.c_str(), j.value("success", false) ? "success" : "no success",
       j.value("time_s", 0.0), exit["valid_commands"].get<int>(), exit["lost_contact"].get<int>());
-  EXPECT_LE(exit["max_abs_linear_mmps"].get<int>(), 500);
+  EXPECT_LE(exit["max_abs_linear_mmps"].get<int>(), 300);
   EXPECT_LE(exit["max_abs_angular_mradps"].get<int>(), 1200);
+  EXPECT_GT(exit["valid_commands"].get<int>(), 100) << "the seed should let it drive a while under loss";
   EXPECT_EQ(events(log, "status").back()["linear_mmps"], 0);
   EXPECT_EQ(events(log, "status").back()["angular_mradps"], 0);
   if (code == 0) {
@@ -374,7 +400,7 @@ TEST_F(RobotProcesses, BadInputIsAClearErrorWithin2Seconds) {
     const std::string out = read_text(path("bad.out"));
     EXPECT_EQ(code, 2) << c.args[1] << ": " << out;
     EXPECT_NE(out.find(c.expect), std::string::npos) << out;
-    EXPECT_LT(took_s, 2.5) << c.args[1];
+    EXPECT_LT(took_s, 2.0) << c.args[1];
   }
 }
 

@@ -7,3 +7,7 @@ ahead_add_test(sim_data_tests
   SOURCES test_mp3d.cpp
   LIBS ahead_sim_hal
   LABELS data)
+ahead_add_test(sim_lossy_can_tests
+  SOURCES test_lossy_can_bus.cpp
+  LIBS ahead_sim_hal ahead_can
+  LABELS unit)

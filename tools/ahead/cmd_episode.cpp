@@ -23,12 +23,7 @@ namespace ahead::cli {
 namespace {
 
 struct EpisodeCliOptions {
-  std::string scenario;
-  std::string episodes;
-  int index = -1;
-  std::string data_dir = default_data_dir();
-  std::string agent = "route-follower";
-  uint64_t seed = 1;
+  OneEpisodeOptions episode;
   std::string render_png;
   std::string video_mp4;
   std::string json_path;
@@ -66,12 +61,11 @@ int run_episode_command(const EpisodeCliOptions& o) {
   if (o.people_see_robot) flags.push_back({"--people-see-robot", "sim.crowd.see_robot", "true"});
   if (!load_cli_parameters(o.config, std::move(flags), options.params, error)) return fail_input(error);
   sim::Episode episode;
-  if (!load_one_episode(o.scenario, o.episodes, o.index, o.data_dir, options.params, episode, error))
-    return fail_input(error);
+  if (!load_one_episode(o.episode, options.params, episode, error)) return fail_input(error);
 
   options.record_path = o.config.record_path;
-  options.agent = o.agent;
-  options.seed = o.seed;
+  options.agent = o.episode.agent;
+  options.seed = o.episode.seed;
   options.perception = o.perception || !o.save_map.empty();
   options.save_map_path = o.save_map;
   options.paced_real_time = o.real_time;
@@ -88,7 +82,7 @@ int run_episode_command(const EpisodeCliOptions& o) {
     return fail_input("set-up failed: " + (why.empty() ? s.message() : why));
   const firmware::EpisodeOutcome outcome = run.run();
 
-  print_episode_outcome(run, outcome, o.agent, o.seed, g_signal.load());
+  print_episode_outcome(run, outcome, o.episode.agent, o.episode.seed, g_signal.load());
   if (!outcome.map_saved) {
     std::fprintf(stderr, "ahead episode: cannot write the map to %s\n", o.save_map.c_str());
     return kExitFailure;
@@ -96,7 +90,7 @@ int run_episode_command(const EpisodeCliOptions& o) {
 
   if (!o.render_png.empty()) {
     const std::string tmp = o.render_png + ".tmp.png";
-    if (!sim::write_episode_png(tmp, run.world(), episode.id + "  agent " + o.agent, error)) {
+    if (!sim::write_episode_png(tmp, run.world(), episode.id + "  agent " + o.episode.agent, error)) {
       std::fprintf(stderr, "ahead episode: %s\n", error.c_str());
       return kExitFailure;
     }
@@ -107,7 +101,7 @@ int run_episode_command(const EpisodeCliOptions& o) {
     return kExitFailure;
   }
   if (!o.json_path.empty()) {
-    const nlohmann::json j = episode_json(run, outcome, o.agent, o.seed, g_signal.load());
+    const nlohmann::json j = episode_json(run, outcome, o.episode.agent, o.episode.seed, g_signal.load());
     if (!write_json_file(o.json_path, j, error)) {
       std::fprintf(stderr, "ahead episode: %s\n", error.c_str());
       return kExitFailure;
@@ -122,14 +116,7 @@ int run_episode_command(const EpisodeCliOptions& o) {
 void add_episode_command(CLI::App& app, int& exit_code) {
   auto o = std::make_shared<EpisodeCliOptions>();
   CLI::App* cmd = app.add_subcommand("episode", "Run one episode on the simulator and report its HA-VLN metrics");
-  cmd->add_option("--scenario", o->scenario, "Built-in scenario (see --list-scenarios)");
-  cmd->add_option("--episodes", o->episodes, "Episode file: ha-r2r-de:FILE or r2r:FILE (with --index)");
-  cmd->add_option("--index", o->index, "Record index in the episode file");
-  cmd->add_option("--data", o->data_dir, "Data folder (Matterport3DSimulator/, HA-VLN/)")->capture_default_str();
-  cmd->add_option("--agent", o->agent, "Agent")
-      ->capture_default_str()
-      ->check(CLI::IsMember(firmware::episode_agent_names()));
-  cmd->add_option("--seed", o->seed, "Seed (people, noise)")->capture_default_str();
+  add_one_episode_options(cmd, o->episode, "route-follower");
   cmd->add_option("--render", o->render_png, "Write a top-down picture (PNG)");
   cmd->add_option("--video", o->video_mp4, "Write a top-down replay (MP4)");
   cmd->add_option("--json", o->json_path, "Write the metrics as JSON");

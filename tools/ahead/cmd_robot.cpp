@@ -15,10 +15,10 @@
 #include "hal/agilex_protocol.hpp"
 #include "hal/can_base.hpp"
 #include "hal/can_open.hpp"
-#include "hal/can_udp.hpp"
 #include "hal/candump_log.hpp"
 #include "rt/time.hpp"
 #include "sim_hal/base_emulator.hpp"
+#include "sim_hal/lossy_can_bus.hpp"
 #include "tools/ahead/bench_common.hpp"
 #include "tools/ahead/commands.hpp"
 #include "tools/ahead/config_options.hpp"
@@ -63,6 +63,30 @@ nlohmann::json seconds_or_null(int64_t t_ns) {
   return t_ns < 0 ? nlohmann::json(nullptr) : nlohmann::json(rt::ns_to_s(t_ns));
 }
 
+std::string hex16(uint16_t value) {
+  char text[8];
+  std::snprintf(text, sizeof text, "%04x", static_cast<unsigned>(value));
+  return text;
+}
+
+// --clear-faults: the clear frame, then the base's next state frames must say normal.
+bool clear_base_faults(hal::CanBase& base, std::string& error) {
+  if (rt::Status s = base.clear_faults(); !s) {
+    error = std::string("cannot send the clear frame: ") + s.message();
+    return false;
+  }
+  rt::MonotonicClock clock;
+  const int64_t until = rt::monotonic_now_ns() + 500'000'000;  // five state frames
+  hal::BaseStatus status;
+  while (rt::monotonic_now_ns() < until) {
+    clock.sleep_until_ns(rt::monotonic_now_ns() + 10'000'000);
+    (void)base.read_status(status);  // cannot fail
+    if (base.last_state().fault_bits == 0 && base.last_state().state == agilex::VehicleState::kNormal) return true;
+  }
+  error = "the base still reports faults 0x" + hex16(base.last_state().fault_bits) + " after the clear frame (e-stop?)";
+  return false;
+}
+
 std::string output_folder_error(const std::string& path) {
   if (path.empty()) return "";
   const auto parent = std::filesystem::absolute(path).parent_path();
@@ -73,15 +97,11 @@ std::string output_folder_error(const std::string& path) {
 
 struct RobotCliOptions {
   std::string can;
-  std::string scenario;
-  std::string episodes;
-  int index = -1;
-  std::string data_dir = default_data_dir();
-  std::string agent = "ahead";
-  uint64_t seed = 1;
+  OneEpisodeOptions episode;
   std::string can_log;
   std::string json_path;
   double safe_stop_exit_s = 1.0;
+  bool clear_faults = false;
   int priority = 80;
   ConfigCliOptions config;
 };
@@ -101,7 +121,7 @@ int run_robot_command(const RobotCliOptions& o) {
     if (const std::string why = output_folder_error(path); !why.empty()) return robot_fail(why);
   }
   sim::Episode episode;
-  if (!load_one_episode(o.scenario, o.episodes, o.index, o.data_dir, params, episode, error)) return robot_fail(error);
+  if (!load_one_episode(o.episode, params, episode, error)) return robot_fail(error);
 
   std::unique_ptr<hal::CanBus> bus = hal::open_can_bus(o.can, kHostFilters, error);
   if (!bus) return robot_fail("--can " + o.can + ": " + error);
@@ -126,14 +146,23 @@ int run_robot_command(const RobotCliOptions& o) {
               static_cast<unsigned>(state.state), static_cast<unsigned>(state.mode), state.battery_dv * 0.1,
               static_cast<unsigned>(state.fault_bits));
   if (state.fault_bits != 0 || state.state != agilex::VehicleState::kNormal) {
-    (void)base.disable();
-    return robot_fail("the base reports a fault or e-stop (clear it on the base, or restart the emulator)");
+    if (!o.clear_faults) {
+      (void)base.disable();
+      return robot_fail("the base reports a fault or e-stop (faults 0x" + hex16(state.fault_bits) +
+                        "): release its e-stop, then --clear-faults");
+    }
+    if (!clear_base_faults(base, error)) {
+      (void)base.disable();
+      return robot_fail(error);
+    }
+    std::printf("faults cleared\n");
   }
 
   rt::RtSetupRequest rt_request;
   rt_request.fifo_priority = o.priority;
-  options.agent = o.agent;
-  options.seed = o.seed;
+  options.agent = o.episode.agent;
+  options.seed = o.episode.seed;
+  options.record_path = o.config.record_path;
   options.paced_real_time = true;
   options.base = &base;
   options.rt_setup = &rt_request;
@@ -148,10 +177,14 @@ int run_robot_command(const RobotCliOptions& o) {
   }
   base.set_clock(&run.clock());
   base.set_odometry_origin(run.world().robot_pose());
+  if (g_signal.load() != 0) {  // asked to stop during the set-up: never enable the base
+    (void)base.disable();
+    return 128 + g_signal.load();
+  }
   const firmware::EpisodeOutcome outcome = run.run();
   if (recorder) recorder->stop();
 
-  print_episode_outcome(run, outcome, o.agent, o.seed, g_signal.load());
+  print_episode_outcome(run, outcome, o.episode.agent, o.episode.seed, g_signal.load());
   std::printf("  rt setup:\n");
   print_rt_step("mlockall", outcome.rt_setup.memory_lock);
   print_rt_step("SCHED_FIFO", outcome.rt_setup.fifo_scheduling);
@@ -167,11 +200,11 @@ int run_robot_command(const RobotCliOptions& o) {
       static_cast<unsigned long long>(c.commands_sent), static_cast<unsigned long long>(c.commands_dropped));
   if (c.lost_detected_ns >= 0) {
     std::printf("  base lost: no state frame since %.3f s, detected at %.3f s (%.0f ms later)\n",
-                rt::ns_to_s(c.last_state_ns), rt::ns_to_s(c.lost_detected_ns),
-                rt::ns_to_ms(c.lost_detected_ns - c.last_state_ns));
+                rt::ns_to_s(c.lost_last_state_ns), rt::ns_to_s(c.lost_detected_ns),
+                rt::ns_to_ms(c.lost_detected_ns - c.lost_last_state_ns));
   }
   if (!o.json_path.empty()) {
-    nlohmann::json j = episode_json(run, outcome, o.agent, o.seed, g_signal.load());
+    nlohmann::json j = episode_json(run, outcome, o.episode.agent, o.episode.seed, g_signal.load());
     j["can"] = bus_json(*loop_bus);
     j["base"] = {{"state_frames", c.state_frames},
                  {"motion_frames", c.motion_frames},
@@ -183,7 +216,8 @@ int run_robot_command(const RobotCliOptions& o) {
                  {"mode_requests", c.mode_requests},
                  {"lost_events", c.lost_events},
                  {"last_state_s", seconds_or_null(c.last_state_ns)},
-                 {"lost_detected_s", seconds_or_null(c.lost_detected_ns)}};
+                 {"lost_detected_s", seconds_or_null(c.lost_detected_ns)},
+                 {"lost_last_state_s", seconds_or_null(c.lost_last_state_ns)}};
     j["rt_setup"] = {{"memory_lock", rt_step_json(outcome.rt_setup.memory_lock)},
                      {"fifo_scheduling", rt_step_json(outcome.rt_setup.fifo_scheduling)}};
     j["ended_by_safe_stop"] = outcome.ended_by_safe_stop;
@@ -227,10 +261,11 @@ int run_emulator_command(const EmulatorCliOptions& o) {
   if (const std::string why = output_folder_error(o.log_path); !why.empty()) return emulator_fail(why);
   std::unique_ptr<hal::CanBus> bus = hal::open_can_bus(o.can, kBaseFilters, error);
   if (!bus) return emulator_fail("--can " + o.can + ": " + error);
+  std::unique_ptr<sim::LossyCanBus> lossy;  // --loss: a bad link, for tests
+  hal::CanBus* loop_bus = bus.get();
   if (o.loss > 0.0) {
-    auto* udp = dynamic_cast<hal::UdpCanBus*>(bus.get());
-    if (udp == nullptr) return emulator_fail("--loss needs a udp: bus");
-    udp->set_loss(o.loss, o.seed);
+    lossy = std::make_unique<sim::LossyCanBus>(*bus, o.loss, o.seed);
+    loop_bus = lossy.get();
   }
   sim::BaseEmulatorOptions options;
   options.firmware = params.base_firmware;
@@ -238,11 +273,11 @@ int run_emulator_command(const EmulatorCliOptions& o) {
   options.duration_ns = o.duration_s < 0 ? -1 : rt::s_to_ns(o.duration_s);
   options.stop = &g_signal;
   install_stop_signals();
-  spdlog::info("base emulator on {}: {} us loop, command timeout {} ms, limits {} mm/s, {} mrad/s", bus->name(),
+  spdlog::info("base emulator on {}: {} us loop, command timeout {} ms, limits {} mm/s, {} mrad/s", loop_bus->name(),
                options.firmware.loop_period_us, options.firmware.command_timeout_ms, options.firmware.max_linear_mmps,
                options.firmware.max_angular_mradps);
   sim::BaseEmulatorResult result;
-  if (!sim::run_base_emulator(*bus, options, result, error)) return emulator_fail(error);
+  if (!sim::run_base_emulator(*loop_bus, options, result, error)) return emulator_fail(error);
   const sim::BaseFirmwareCounters& c = result.counters;
   std::printf(
       "base emulator: %.1f s, %llu ticks (%llu slipped), %llu frames sent; received %llu: %llu valid commands, "
@@ -267,19 +302,14 @@ void add_robot_commands(CLI::App& app, int& exit_code) {
       "Run the controller in real time against a robot base over CAN (SCHED_FIFO and mlockall where allowed); the "
       "simulated world provides the camera and the people, its robot follows the base's odometry");
   cmd->add_option("--can", o->can, std::string("The base's bus: ") + kCanForms)->required();
-  cmd->add_option("--scenario", o->scenario, "Built-in scenario (ahead episode --list-scenarios)");
-  cmd->add_option("--episodes", o->episodes, "Episode file: ha-r2r-de:FILE or r2r:FILE (with --index)");
-  cmd->add_option("--index", o->index, "Record index in the episode file");
-  cmd->add_option("--data", o->data_dir, "Data folder (Matterport3DSimulator/, HA-VLN/)")->capture_default_str();
-  cmd->add_option("--agent", o->agent, "Agent")
-      ->capture_default_str()
-      ->check(CLI::IsMember(firmware::episode_agent_names()));
-  cmd->add_option("--seed", o->seed, "Seed (people, noise)")->capture_default_str();
+  add_one_episode_options(cmd, o->episode, "ahead");
   cmd->add_option("--can-log", o->can_log, "Write every frame sent and received in candump's -L log format");
   cmd->add_option("--json", o->json_path, "Write the metrics, the safety layer's and the bus's counts as JSON");
   cmd->add_option("--exit-after-safe-stop", o->safe_stop_exit_s,
                   "End the run once SAFE_STOP has held this long, seconds (-1: run to the episode's end)")
       ->capture_default_str();
+  cmd->add_flag("--clear-faults", o->clear_faults,
+                "Clear the base's latched faults (e.g. lost contact after a killed controller) before starting");
   cmd->add_option("--priority", o->priority, "SCHED_FIFO priority of the loop thread (0: leave the policy)")
       ->capture_default_str()
       ->check(CLI::Range(0, 99));
@@ -295,7 +325,7 @@ void add_robot_commands(CLI::App& app, int& exit_code) {
   emu->add_option("--can", e->can, std::string("The bus: ") + kCanForms)->required();
   emu->add_option("--log", e->log_path, "Write events (mode, lost contact, stops, counters) as JSON lines");
   emu->add_option("--duration", e->duration_s, "Stop after this many seconds (default: until a signal)");
-  emu->add_option("--loss", e->loss, "Drop this fraction of the frames sent and received (udp: only; tests)")
+  emu->add_option("--loss", e->loss, "Drop this fraction of the frames sent and received (a bad link, for tests)")
       ->check(CLI::Range(0.0, 1.0));
   emu->add_option("--seed", e->seed, "Seed of the frame loss")->capture_default_str();
   add_config_options(emu, e->config);

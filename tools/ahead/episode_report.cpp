@@ -61,8 +61,12 @@ void print_episode_outcome(const firmware::SimEpisode& run, const firmware::Epis
               agent.c_str(), static_cast<unsigned long long>(seed), run.world().people().size());
   std::printf(
       "  %s after %.1f s (%.0f steps): NE %.2f m, collisions %d (human %d, wall %d), success %s (human-only %s)\n",
-      m.stopped ? "STOP" : "time limit", m.time_s, m.steps, m.NE_m, m.collisions, m.collisions_human, m.collisions_wall,
-      m.success ? "yes" : "no", m.success_h ? "yes" : "no");
+      m.stopped                    ? "STOP"
+      : outcome.ended_by_safe_stop ? "SAFE_STOP"
+      : outcome.interrupted        ? "interrupted"
+                                   : "time limit",
+      m.time_s, m.steps, m.NE_m, m.collisions, m.collisions_human, m.collisions_wall, m.success ? "yes" : "no",
+      m.success_h ? "yes" : "no");
   std::printf(
       "  path %.1f m (shortest %.1f m), SPL %.2f, min distance to a person %.2f m, intimate %.1f %%, "
       "personal %.1f %%, waiting %.1f s\n",

@@ -7,6 +7,7 @@
 #include "rt/random.hpp"
 
 #include "ahead/version.hpp"
+#include "firmware_like/sim_episode.hpp"
 #include "sim_hal/scenarios.hpp"
 
 namespace ahead::cli {
@@ -102,19 +103,33 @@ void sample_episodes(EpisodeSet& set, int n, uint64_t seed) {
   set.episodes = std::move(kept);
 }
 
-bool load_one_episode(const std::string& scenario, const std::string& episodes, int index, const std::string& data_dir,
-                      const firmware::Parameters& params, sim::Episode& out, std::string& error) {
+void add_one_episode_options(CLI::App* cmd, OneEpisodeOptions& o, const std::string& default_agent) {
+  o.agent = default_agent;
+  cmd->add_option("--scenario", o.scenario, "Built-in scenario (ahead episode --list-scenarios)");
+  cmd->add_option("--episodes", o.episodes, "Episode file: ha-r2r-de:FILE or r2r:FILE (with --index)");
+  cmd->add_option("--index", o.index, "Record index in the episode file");
+  cmd->add_option("--data", o.data_dir, "Data folder (Matterport3DSimulator/, HA-VLN/)")->capture_default_str();
+  cmd->add_option("--agent", o.agent, "Agent")
+      ->capture_default_str()
+      ->check(CLI::IsMember(firmware::episode_agent_names()));
+  cmd->add_option("--seed", o.seed, "Seed (people, noise)")->capture_default_str();
+}
+
+bool load_one_episode(const OneEpisodeOptions& o, const firmware::Parameters& params, sim::Episode& out,
+                      std::string& error) {
+  const std::string& scenario = o.scenario;
+  const std::string& episodes = o.episodes;
   if (scenario.empty() == episodes.empty()) {
     error = "give exactly one of --scenario NAME or --episodes SPEC";
     return false;
   }
   if (!scenario.empty()) return sim::make_builtin_scenario(scenario, out, error);
-  if (index < 0) {
+  if (o.index < 0) {
     error = "--episodes needs --index I (the record in the file)";
     return false;
   }
   EpisodeSet set;
-  if (!load_episode_set(episodes, data_dir, index, set, error, params.mp3d)) return false;
+  if (!load_episode_set(episodes, o.data_dir, o.index, set, error, params.mp3d)) return false;
   if (set.episodes.empty()) {
     error = set.file + ": " + (set.exclusion_reasons.empty() ? "no such episode" : set.exclusion_reasons[0]) +
             " (excluded)";

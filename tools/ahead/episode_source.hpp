@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include <CLI/CLI.hpp>
+
 #include "firmware_like/parameters.hpp"
 #include "sim_hal/episode.hpp"
 #include "sim_hal/mp3d.hpp"
@@ -29,10 +31,20 @@ struct EpisodeSet {
 [[nodiscard]] bool load_episode_set(const std::string& spec, const std::string& data_dir, int only_index,
                                     EpisodeSet& out, std::string& error, const sim::Mp3dWorldParams& world = {});
 
-// One episode: a built-in scenario (scenario) or record `index` of an episode file
-// (episodes); exactly one of the two. false with a one-line error.
-[[nodiscard]] bool load_one_episode(const std::string& scenario, const std::string& episodes, int index,
-                                    const std::string& data_dir, const firmware::Parameters& params, sim::Episode& out,
+// The options of a command that runs one episode (episode, robot): which episode, the
+// agent and the seed.
+struct OneEpisodeOptions {
+  std::string scenario;  // a built-in scenario, or
+  std::string episodes;  // an episode file spec with
+  int index = -1;        // its record index
+  std::string data_dir = default_data_dir();
+  std::string agent;
+  uint64_t seed = 1;
+};
+void add_one_episode_options(CLI::App* cmd, OneEpisodeOptions& o, const std::string& default_agent);
+// The episode: exactly one of the scenario or record `index` of the file. false with a
+// one-line error.
+[[nodiscard]] bool load_one_episode(const OneEpisodeOptions& o, const firmware::Parameters& params, sim::Episode& out,
                                     std::string& error);
 
 // Keeps n episodes drawn with the seed (a seeded shuffle, then file order restored);
