@@ -709,7 +709,10 @@ EpisodeOutcome SimEpisode::finish() {
 }
 
 EpisodeOutcome SimEpisode::run() {
-  if (rt::Status s = start(); !s) spdlog::error("{}: the loop did not start: {}", impl_->log_source, s.message());
+  if (rt::Status s = start(); !s) {
+    spdlog::error("{}: the loop did not start: {}", impl_->log_source, s.message());
+    return finish();  // nothing to drive: the base refused to enable
+  }
   while (step()) {
   }
   return finish();
