@@ -87,7 +87,9 @@ class RobotProcesses : public ::testing::Test {
     std::filesystem::remove_all(dir_);
     std::filesystem::create_directories(dir_);
     host_port_ = free_udp_port();
-    base_port_ = free_udp_port();
+    do {
+      base_port_ = free_udp_port();
+    } while (base_port_ == host_port_);
   }
   void TearDown() override {
     for (pid_t pid : {robot_, emulator_}) {
