@@ -228,7 +228,13 @@ rt::Status CanLogRecorder::start(const std::string& path, const char* ifname_in_
     const std::lock_guard<std::mutex> lock(wake_mutex_);
     stop_requested_ = false;
   }
-  writer_ = std::thread([this] { writer_loop(); });
+  writer_ = std::thread([this] {
+    try {  // the thread's barrier: a failure ends the log, never the process
+      writer_loop();
+    } catch (...) {
+      write_errors_.fetch_add(1, std::memory_order_relaxed);
+    }
+  });
   recording_.store(true, std::memory_order_release);
   return rt::Status::ok();
 }

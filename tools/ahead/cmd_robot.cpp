@@ -198,6 +198,12 @@ int run_robot_command(const RobotCliOptions& o) {
       static_cast<unsigned long long>(c.state_frames), static_cast<unsigned long long>(c.motion_frames),
       static_cast<unsigned long long>(c.odometry_frames), static_cast<unsigned long long>(c.bad_frames),
       static_cast<unsigned long long>(c.commands_sent), static_cast<unsigned long long>(c.commands_dropped));
+  if (recorder) {
+    std::printf("  --can-log %s: %llu lines, %llu frames not logged (ring full), %llu write errors\n",
+                o.can_log.c_str(), static_cast<unsigned long long>(recorder->lines_written()),
+                static_cast<unsigned long long>(recorder->log_drops()),
+                static_cast<unsigned long long>(recorder->write_errors()));
+  }
   if (c.lost_detected_ns >= 0) {
     std::printf("  base lost: no state frame since %.3f s, detected at %.3f s (%.0f ms later)\n",
                 rt::ns_to_s(c.lost_last_state_ns), rt::ns_to_s(c.lost_detected_ns),
