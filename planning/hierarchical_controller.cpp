@@ -69,8 +69,7 @@ void HierarchicalController::poll_workers(int64_t now_ns) noexcept {
   for (size_t k = 0; k < kMaxPaths; ++k) {
     if (!workers_.cerebellum_channel(k).poll(now_ns, ack)) continue;
     visible_cerebellum_[k] = std::max(visible_cerebellum_[k], ack.context_id);
-    if (ack.status == PlannerStatus::kBackendError || ack.status == PlannerStatus::kInvalidAnswer)
-      ++stats_.cerebellum_errors;
+    if (planner_failed(ack.status)) ++stats_.cerebellum_errors;
   }
 }
 

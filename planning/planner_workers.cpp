@@ -13,6 +13,7 @@ const char* planner_status_name(PlannerStatus status) {
     case PlannerStatus::kNoOption: return "no option";
     case PlannerStatus::kBackendError: return "backend error";
     case PlannerStatus::kInvalidAnswer: return "invalid answer";
+    case PlannerStatus::kReplayMismatch: return "replay_mismatch";
   }
   return "?";
 }
@@ -60,10 +61,12 @@ void PlannerWorkers::start(const PlannerTiming& timing, const hal::Mission& miss
   stop_.store(false);
   inject_throw_.store(false);
   inject_hang_.store(false);
+  diverged_.store(false);
   {
     std::lock_guard lock(requests_mutex_);
     brain_requests_ = cerebellum_requests_ = PlannerRequestStats{};
     fault_.clear();
+    divergence_.clear();
   }
   brain_channel_.configure(timing.mode, timing.brain_latency_ns);
   for (size_t k = 0; k < kMaxPaths; ++k) {
@@ -156,6 +159,11 @@ void PlannerWorkers::on_death(const char* role, const char* what, Channel* chann
   }
 }
 
+std::string PlannerWorkers::divergence() const {
+  std::lock_guard lock(requests_mutex_);
+  return divergence_;
+}
+
 PlannerRequestStats PlannerWorkers::brain_requests() const {
   std::lock_guard lock(requests_mutex_);
   return brain_requests_;
@@ -168,8 +176,14 @@ PlannerRequestStats PlannerWorkers::cerebellum_requests() const {
 
 void PlannerWorkers::count_request(PlannerStatus status, const std::string& detail, PlannerRequestStats& stats) {
   ++stats.requests;
-  if (status != PlannerStatus::kBackendError && status != PlannerStatus::kInvalidAnswer) return;
-  if (stats.failures++ == 0) stats.first_error = detail.empty() ? planner_status_name(status) : detail;
+  if (!planner_failed(status)) return;
+  const std::string what = detail.empty() ? std::string(planner_status_name(status)) : detail;
+  if (stats.failures++ == 0) stats.first_error = what;
+  if (status == PlannerStatus::kReplayMismatch) {
+    if (divergence_.empty()) divergence_ = what;  // the first: the later ones follow from it
+    // Before the worker publishes its answer (release/acquire through the channel).
+    diverged_.store(true, std::memory_order_release);
+  }
 }
 
 void PlannerWorkers::run_brain() {

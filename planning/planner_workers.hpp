@@ -28,8 +28,16 @@ enum class PlannerStatus : uint8_t {
   kNoOption,       // nothing to plan for (empty option slot)
   kBackendError,   // the backend failed (timeout, HTTP, refusal, cut-off ...)
   kInvalidAnswer,  // the answer did not parse or is outside the allowed answers
+  // Replay only: the run asked what the recording does not hold; it has diverged from the
+  // recorded run and nothing after this is a replay of it (PlannerWorkers::diverged()).
+  kReplayMismatch,
 };
 const char* planner_status_name(PlannerStatus status);
+// The statuses counted as failed requests (kNoOption is not one: nothing was asked).
+constexpr bool planner_failed(PlannerStatus status) noexcept {
+  return status == PlannerStatus::kBackendError || status == PlannerStatus::kInvalidAnswer ||
+         status == PlannerStatus::kReplayMismatch;
+}
 
 struct PlannerAck {
   uint64_t context_id = 0;
@@ -41,7 +49,7 @@ struct PlannerAck {
 // its end): how many the policy got, how many failed, and the first failure's detail.
 struct PlannerRequestStats {
   uint64_t requests = 0;
-  uint64_t failures = 0;    // backend errors and invalid answers
+  uint64_t failures = 0;    // backend errors, invalid answers and replay mismatches
   std::string first_error;  // e.g. "http_error: HTTP 401: {...}"; empty without failures
 };
 
@@ -131,6 +139,16 @@ class PlannerWorkers {
   bool healthy() const noexcept;
   // Non-RT: what killed the first worker that died ("" while healthy).
   std::string fault() const;
+  // Replay divergence (loop side, wait-free): true from the first request a policy answered
+  // kReplayMismatch until the next start(). The run no longer replays its recording and
+  // must end. Set on the worker thread as soon as the policy returns, before the answer
+  // is published: a loop that has polled that answer sees it set (lockstep: possibly a
+  // few ticks earlier, in wall time).
+  bool diverged() const noexcept { return diverged_.load(std::memory_order_acquire); }
+  // Non-RT: the first mismatch, as the policy's last_error() put it, e.g.
+  // "replay_mismatch: FILE:LINE: replay mismatch for cerebellum context 12 path 3: ..."
+  // ("" while not diverged).
+  std::string divergence() const;
   // Age of the oldest request in flight at now_ns (0: none).
   int64_t oldest_request_age_ns(int64_t now_ns) const noexcept;
 
@@ -163,7 +181,8 @@ class PlannerWorkers {
   void on_death(const char* role, const char* what, Channel* channels, size_t count,
                 PlannerRequestStats& stats) noexcept;
   void maybe_inject();  // worker side: blocks while an injected hang lasts (real time)
-  static void count_request(PlannerStatus status, const std::string& detail, PlannerRequestStats& stats);
+  // Under requests_mutex_: counts the request and latches a replay divergence.
+  void count_request(PlannerStatus status, const std::string& detail, PlannerRequestStats& stats);
 
   PlannerTiming timing_;
   std::unique_ptr<BrainPolicy> brain_;
@@ -176,7 +195,10 @@ class PlannerWorkers {
   std::atomic<bool> stop_{false};
   std::atomic<bool> inject_throw_{false};
   std::atomic<bool> inject_hang_{false};
+  std::atomic<bool> diverged_{false};
+  static_assert(std::atomic<bool>::is_always_lock_free);
   std::string fault_;                  // under requests_mutex_
+  std::string divergence_;             // under requests_mutex_
   mutable std::mutex requests_mutex_;  // worker threads only (the loop never takes it)
   PlannerRequestStats brain_requests_, cerebellum_requests_;
 };

@@ -7,6 +7,7 @@
 // Not real-time code: std::string and allocation are fine here; the loop never calls it.
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -20,6 +21,10 @@ struct ChatMessage {
 
 struct LlmRequest {
   std::string planner_role;  // "brain" or "cerebellum": selects the model, tags records
+  // The replay key with planner_role: parallel Cerebellum workers ask in whatever order
+  // their threads run, so replay finds each answer by what it was for, not by position.
+  uint64_t context_id = 0;  // DecisionContext::id the request plans for
+  int path_index = -1;      // the candidate path (Cerebellum); -1: the Brain, which sees all paths
   std::vector<ChatMessage> messages;
   std::string schema_name;  // name of the structured-output schema (may be empty)
   std::string json_schema;  // JSON Schema text the answer must follow (may be empty)
@@ -36,7 +41,7 @@ enum class LlmError {
   kMalformed,       // the HTTP body is not the expected chat-completion JSON
   kRefusal,         // the model refused (message.refusal)
   kTruncated,       // finish_reason "length": the answer was cut off
-  kReplayMismatch,  // replay: the prompt differs from the recording
+  kReplayMismatch,  // replay: no record for the request's key, or the prompt differs from it
   kConfig,          // missing API key, bad URL, unknown model role ...
 };
 
@@ -88,7 +93,9 @@ struct OpenAiConfig {
 
 // Factories (the implementations live in planning/llm/*.cpp).
 std::unique_ptr<LlmBackend> make_openai_backend(const OpenAiConfig& config);
-// Replays a JSONL recording; false with a one-line error when the file cannot be read.
+// Replays a JSONL recording, answering each request with the record of its (planner_role,
+// context_id, path_index) in file order; null with a one-line error (FILE or FILE:LINE)
+// when the file cannot be read or a record is malformed.
 std::unique_ptr<LlmBackend> make_replay_backend(const std::string& jsonl_path, std::string& error);
 // Wraps a backend and appends every exchange to a JSONL file (replayable).
 std::unique_ptr<LlmBackend> make_recording_backend(std::unique_ptr<LlmBackend> inner, const std::string& jsonl_path,

@@ -34,6 +34,13 @@ bool answer_json(const std::string& content, json& out, std::string& why) {
   return true;
 }
 
+// A failed completion: the error for last_error(), and the status. A replay mismatch has
+// its own status: it is not a bad answer but the end of the replay (the workers latch it).
+PlannerStatus failure(const LlmResponse& response, std::string& last_error) {
+  last_error = std::string(llm_error_name(response.error)) + ": " + response.detail;
+  return response.error == LlmError::kReplayMismatch ? PlannerStatus::kReplayMismatch : PlannerStatus::kBackendError;
+}
+
 }  // namespace
 
 std::string brain_answer_schema(size_t options) {
@@ -155,14 +162,13 @@ PlannerStatus LlmBrainPolicy::decide(const DecisionContext& context, BrainDecisi
   advance_route_index(mission_, context.pose.x_m, context.pose.y_m, subgoal_reached_m_, route_index_);
   LlmRequest request;
   request.planner_role = "brain";
+  request.context_id = context.id;
+  request.path_index = -1;  // the Brain sees all paths
   request.messages = {{"user", render_brain_prompt(context, mission_, route_index_, history_)}};
   request.schema_name = "brain_choice";
   request.json_schema = brain_answer_schema(context.options.size());
   const LlmResponse response = backend_.complete(request);
-  if (!response.ok) {
-    last_error_ = std::string(llm_error_name(response.error)) + ": " + response.detail;
-    return PlannerStatus::kBackendError;
-  }
+  if (!response.ok) return failure(response, last_error_);
   std::string why;
   if (!parse_brain_answer(response.content, context.options.size(), out, why)) {
     last_error_ = "invalid answer: " + why;
@@ -185,14 +191,13 @@ std::string LlmBrainPolicy::last_error() const { return last_error_; }
 PlannerStatus LlmCerebellumPolicy::write(const CerebellumRequest& request, Script& out) {
   LlmRequest llm;
   llm.planner_role = "cerebellum";
+  llm.context_id = request.context_id;
+  llm.path_index = request.option_index;
   llm.messages = {{"user", render_cerebellum_prompt(request.as_context(), 0)}};
   llm.schema_name = "action_script";
   llm.json_schema = cerebellum_answer_schema();
   const LlmResponse response = backend_.complete(llm);
-  if (!response.ok) {
-    last_error_ = std::string(llm_error_name(response.error)) + ": " + response.detail;
-    return PlannerStatus::kBackendError;
-  }
+  if (!response.ok) return failure(response, last_error_);
   std::string why;
   if (!parse_cerebellum_answer(response.content, out, why)) {
     last_error_ = "invalid answer: " + why;

@@ -2,7 +2,9 @@
 // prompt (planning/prompt_templates.hpp), ask the backend with a JSON schema for the
 // answer, parse and validate it. Anything outside the allowed answers (an option that
 // does not exist, an action outside the action space, malformed JSON) is rejected: the
-// worker reports it and the loop falls back. Runs on the planner threads.
+// worker reports it and the loop falls back. A replay backend's mismatch is its own
+// status (kReplayMismatch): the run has diverged from its recording. Runs on the planner
+// threads.
 #pragma once
 
 #include <atomic>

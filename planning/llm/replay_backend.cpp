@@ -1,7 +1,9 @@
 // The recording wrapper (one JSON line per exchange) and the replay backend that answers
-// from such a file. Replay keeps one cursor per planner_role: the workers run on their own
-// threads, so calls of different roles interleave differently from run to run, but each
-// role's own sequence of prompts is fixed by the episode.
+// from such a file. The planner threads ask in whatever order they run (the parallel
+// Cerebellum workers race each other), so replay finds a record by what it was for:
+// (planner_role, context_id, path_index); records with the same key (the same context
+// asked twice) are taken in file order. Files recorded before the key was written keep
+// the old rule, one file-order cursor per planner_role, which holds for a serial run.
 #include <chrono>
 #include <fstream>
 #include <map>
@@ -9,6 +11,7 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "planning/llm/llm_backend.hpp"
@@ -43,6 +46,8 @@ class RecordingBackend final : public LlmBackend {
   LlmResponse complete(const LlmRequest& request) override {
     LlmResponse response = inner_->complete(request);
     const json line = {{"planner_role", request.planner_role},
+                       {"context_id", request.context_id},
+                       {"path_index", request.path_index},
                        {"messages", messages_to_json(request.messages)},
                        {"schema_name", request.schema_name},
                        {"response",
@@ -67,9 +72,50 @@ class RecordingBackend final : public LlmBackend {
 
 struct Record {
   int line = 0;
+  bool keyed = false;  // has context_id and path_index (else: an older file)
+  uint64_t context_id = 0;
+  int path_index = -1;
   std::vector<ChatMessage> messages;
   LlmResponse response;
 };
+
+// The records of one key (or of one role, keyless), and the next one to replay.
+struct Queue {
+  std::vector<Record> records;  // in file order
+  size_t next = 0;
+};
+
+using Key = std::tuple<std::string, uint64_t, int>;  // planner_role, context_id, path_index
+
+// "cerebellum context 12 path 3"; the Brain's requests (path -1) have no path.
+std::string describe(const std::string& role, uint64_t context_id, int path_index) {
+  std::string text = role + " context " + std::to_string(context_id);
+  if (path_index >= 0) text += " path " + std::to_string(path_index);
+  return text;
+}
+
+// The optional key of a record: both fields or neither; false with a reason when bad.
+bool parse_key(const json& doc, Record& record, std::string& why) {
+  const auto context = doc.find("context_id");
+  const auto path = doc.find("path_index");
+  if (context == doc.end() && path == doc.end()) return true;
+  if (context == doc.end() || path == doc.end()) {
+    why = context == doc.end() ? "path_index without context_id" : "context_id without path_index";
+    return false;
+  }
+  if (!context->is_number_unsigned()) {
+    why = "context_id is not a non-negative integer: " + context->dump();
+    return false;
+  }
+  if (!path->is_number_integer() || path->get<int64_t>() < -1 || path->get<int64_t>() > 255) {
+    why = "path_index is not an integer in -1..255: " + path->dump();
+    return false;
+  }
+  record.keyed = true;
+  record.context_id = context->get<uint64_t>();
+  record.path_index = static_cast<int>(path->get<int64_t>());
+  return true;
+}
 
 // One record from a parsed JSONL line; false with a reason when a field is missing.
 bool parse_record(const json& doc, std::string& role, Record& record, std::string& why) {
@@ -83,6 +129,7 @@ bool parse_record(const json& doc, std::string& role, Record& record, std::strin
     why = "no planner_role";
     return false;
   }
+  if (!parse_key(doc, record, why)) return false;
   const auto messages = doc.find("messages");
   if (messages == doc.end() || !messages->is_array()) {
     why = "no messages array";
@@ -114,8 +161,8 @@ bool parse_record(const json& doc, std::string& role, Record& record, std::strin
 
 class ReplayBackend final : public LlmBackend {
  public:
-  ReplayBackend(std::string path, std::map<std::string, std::vector<Record>> records)
-      : path_(std::move(path)), records_(std::move(records)) {}
+  ReplayBackend(std::string path, std::map<Key, Queue> keyed, std::map<std::string, Queue> keyless)
+      : path_(std::move(path)), keyed_(std::move(keyed)), keyless_(std::move(keyless)) {}
 
   LlmResponse complete(const LlmRequest& request) override {
     const auto started = std::chrono::steady_clock::now();
@@ -127,15 +174,31 @@ class ReplayBackend final : public LlmBackend {
   std::string name() const override { return "replay"; }
 
  private:
-  // A mismatch leaves the cursor where it is: the run has diverged from the recording.
+  // A mismatch leaves the queue where it is: the run has diverged from the recording.
   LlmResponse lookup(const LlmRequest& request) {
     std::lock_guard lock(mutex_);
-    const auto role = records_.find(request.planner_role);
-    size_t& cursor = cursors_[request.planner_role];
-    if (role == records_.end() || cursor >= role->second.size()) {
+    const std::string key = describe(request.planner_role, request.context_id, request.path_index);
+    const auto keyed = keyed_.find(Key{request.planner_role, request.context_id, request.path_index});
+    if (keyed != keyed_.end()) {
+      Queue& queue = keyed->second;
+      if (queue.next >= queue.records.size()) {
+        return mismatch(path_ + ": no more recorded exchanges for role " + key + " (all " +
+                        std::to_string(queue.records.size()) + " replayed)");
+      }
+      return take(queue, request, key);
+    }
+    // Keyless records (a file from before the key was recorded): the role's file order.
+    const auto role = keyless_.find(request.planner_role);
+    if (role == keyless_.end()) return mismatch(path_ + ": no recorded exchange for " + key);
+    if (role->second.next >= role->second.records.size()) {
       return mismatch("no more recorded exchanges for role " + request.planner_role + " in " + path_);
     }
-    const Record& record = role->second[cursor];
+    return take(role->second, request, "role " + request.planner_role);
+  }
+
+  // The queue's next record if its messages are the request's (then it is consumed).
+  LlmResponse take(Queue& queue, const LlmRequest& request, const std::string& key) {
+    const Record& record = queue.records[queue.next];
     const size_t common = std::min(record.messages.size(), request.messages.size());
     size_t differs = 0;
     while (differs < common && record.messages[differs].role == request.messages[differs].role &&
@@ -143,10 +206,10 @@ class ReplayBackend final : public LlmBackend {
       ++differs;
     }
     if (differs < common || record.messages.size() != request.messages.size()) {
-      return mismatch(path_ + ":" + std::to_string(record.line) + ": replay mismatch for role " + request.planner_role +
-                      ": message " + std::to_string(differs) + " differs from the recording");
+      return mismatch(path_ + ":" + std::to_string(record.line) + ": replay mismatch for " + key + ": message " +
+                      std::to_string(differs) + " differs from the recording");
     }
-    ++cursor;
+    ++queue.next;
     return record.response;
   }
 
@@ -158,9 +221,9 @@ class ReplayBackend final : public LlmBackend {
   }
 
   const std::string path_;
-  const std::map<std::string, std::vector<Record>> records_;  // per planner_role, in file order
-  std::mutex mutex_;                                          // guards cursors_
-  std::map<std::string, size_t> cursors_;
+  std::mutex mutex_;  // guards the queues' cursors (the planner threads ask at once)
+  std::map<Key, Queue> keyed_;
+  std::map<std::string, Queue> keyless_;  // per planner_role
 };
 
 }  // namespace
@@ -185,7 +248,8 @@ std::unique_ptr<LlmBackend> make_replay_backend(const std::string& jsonl_path, s
     error = "cannot open " + jsonl_path;
     return nullptr;
   }
-  std::map<std::string, std::vector<Record>> records;
+  std::map<Key, Queue> keyed;
+  std::map<std::string, Queue> keyless;
   std::string text;
   for (int line = 1; std::getline(file, text); ++line) {
     if (text.find_first_not_of(" \t\r") == std::string::npos) continue;
@@ -198,9 +262,10 @@ std::unique_ptr<LlmBackend> make_replay_backend(const std::string& jsonl_path, s
       return nullptr;
     }
     record.line = line;
-    records[role].push_back(std::move(record));
+    Queue& queue = record.keyed ? keyed[Key{role, record.context_id, record.path_index}] : keyless[role];
+    queue.records.push_back(std::move(record));
   }
-  return std::make_unique<ReplayBackend>(jsonl_path, std::move(records));
+  return std::make_unique<ReplayBackend>(jsonl_path, std::move(keyed), std::move(keyless));
 }
 
 }  // namespace ahead::planning

@@ -1,13 +1,15 @@
 // The LLM Brain and Cerebellum policies on a fake backend: what they ask (prompt,
 // role, answer schema), how they judge the answers (valid -> kOk; out-of-range choice,
 // action outside the action space, malformed JSON -> kInvalidAnswer; backend failure ->
-// kBackendError) and that nothing is published by the workers unless the answer is
-// valid. Then the prompts: structure (the paper's Figure 3) and full golden text
-// (tests/planning/golden/; AHEAD_UPDATE_GOLDEN=1 rewrites the files after a deliberate
-// template change).
+// kBackendError; a replay mismatch -> kReplayMismatch) and that nothing is published by
+// the workers unless the answer is valid; a replay mismatch latches the workers'
+// divergence (a recording replayed through the workers). Then the prompts: structure (the paper's Figure 3) and full
+// golden text (tests/planning/golden/; AHEAD_UPDATE_GOLDEN=1 rewrites the files after a deliberate template change).
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <mutex>
 #include <numbers>
@@ -206,9 +208,8 @@ TEST(LlmBrainPolicy, AnswersOutsideTheOptionsOrMalformedAreInvalidAndLeaveTheDec
 
 TEST(LlmBrainPolicy, BackendFailuresAreBackendErrorsNamingTheError) {
   Scene scene;
-  for (LlmError e :
-       {LlmError::kTimeout, LlmError::kRateLimited, LlmError::kHttpError, LlmError::kTransport, LlmError::kMalformed,
-        LlmError::kRefusal, LlmError::kTruncated, LlmError::kReplayMismatch, LlmError::kConfig}) {
+  for (LlmError e : {LlmError::kTimeout, LlmError::kRateLimited, LlmError::kHttpError, LlmError::kTransport,
+                     LlmError::kMalformed, LlmError::kRefusal, LlmError::kTruncated, LlmError::kConfig}) {
     FakeBackend backend;
     backend.fail(e, "detail line");
     LlmBrainPolicy policy(backend);
@@ -351,6 +352,46 @@ TEST(LlmCerebellumPolicy, BackendFailuresAreBackendErrors) {
   }
 }
 
+TEST(LlmPolicies, RequestsCarryTheReplayKeyContextAndPath) {
+  Scene scene;  // context 7
+  FakeBackend backend;
+  backend.answer(R"({"choice": "1", "reason": "r"})");
+  LlmBrainPolicy brain(backend);
+  brain.reset(scene.one_goal());
+  BrainDecision d;
+  ASSERT_EQ(brain.decide(scene.context, d), PlannerStatus::kOk);
+  EXPECT_EQ(backend.last().context_id, 7u);
+  EXPECT_EQ(backend.last().path_index, -1);  // the Brain sees all paths
+  backend.answer(R"({"script": [{"action": "WAIT", "value": 1}]})");
+  LlmCerebellumPolicy cerebellum(backend);
+  Script s;
+  ASSERT_EQ(cerebellum.write(request_for(scene.context, 2), s), PlannerStatus::kOk);
+  EXPECT_EQ(backend.last().context_id, 7u);
+  EXPECT_EQ(backend.last().path_index, 2);
+}
+
+TEST(LlmPolicies, AReplayMismatchIsItsOwnStatusNamingTheDetail) {
+  Scene scene;
+  FakeBackend backend;
+  backend.fail(LlmError::kReplayMismatch, "rec.jsonl:3: replay mismatch for brain context 7: message 0 differs");
+  LlmBrainPolicy brain(backend);
+  brain.reset(scene.one_goal());
+  BrainDecision d{99, 77, BrainDecision::Kind::kNone};
+  EXPECT_EQ(brain.decide(scene.context, d), PlannerStatus::kReplayMismatch);
+  EXPECT_EQ(d.kind, BrainDecision::Kind::kNone);
+  EXPECT_EQ(brain.last_error(), "replay_mismatch: rec.jsonl:3: replay mismatch for brain context 7: message 0 differs");
+  LlmCerebellumPolicy cerebellum(backend);
+  Script s;
+  EXPECT_EQ(cerebellum.write(request_for(scene.context, 1), s), PlannerStatus::kReplayMismatch);
+  EXPECT_EQ(cerebellum.last_error().rfind("replay_mismatch: rec.jsonl:3: ", 0), 0u) << cerebellum.last_error();
+  EXPECT_STREQ(planner_status_name(PlannerStatus::kReplayMismatch), "replay_mismatch");
+  EXPECT_TRUE(planner_failed(PlannerStatus::kReplayMismatch));
+  EXPECT_TRUE(planner_failed(PlannerStatus::kBackendError));
+  EXPECT_TRUE(planner_failed(PlannerStatus::kInvalidAnswer));
+  EXPECT_FALSE(planner_failed(PlannerStatus::kOk));
+  EXPECT_FALSE(planner_failed(PlannerStatus::kNoOption));
+}
+
 // ---------------------------------------------------------------------------------
 // Through the planner workers: only valid answers are published (lockstep timing, so
 // the acknowledgement comes exactly at the modelled latency).
@@ -489,6 +530,149 @@ TEST_F(WorkersOnFakeBackends, AnEmptyOptionSlotIsNoOptionAndAsksNothing) {
   EXPECT_TRUE(cerebellum_backend_.requests().empty());
   ScriptRecord record;
   EXPECT_EQ(workers_->scripts().try_read(4, record), rt::SlotRead::kEmpty);
+}
+
+TEST_F(WorkersOnFakeBackends, AReplayMismatchIsAFailureAndLatchesTheFirstDivergence) {
+  DecisionContext ctx = scene_.context;
+  ctx.id = 5;
+  cerebellum_backend_.answer(R"({"script": [{"action": "WAIT", "value": 1}]})");
+  EXPECT_EQ(ask_cerebellum(ctx, 0, 0).status, PlannerStatus::kOk);
+  EXPECT_FALSE(workers_->diverged());
+  EXPECT_EQ(workers_->divergence(), "");
+
+  const std::string first = "rec.jsonl:4: replay mismatch for cerebellum context 5 path 1: message 0 differs";
+  cerebellum_backend_.fail(LlmError::kReplayMismatch, first);
+  PlannerAck ack = ask_cerebellum(ctx, 1, 0);
+  EXPECT_EQ(ack.status, PlannerStatus::kReplayMismatch);
+  EXPECT_EQ(ack.context_id, 5u);
+  EXPECT_TRUE(workers_->diverged());  // no later than its answer is visible
+  EXPECT_EQ(workers_->divergence(), "replay_mismatch: " + first);
+  ScriptRecord record;
+  EXPECT_EQ(workers_->scripts().try_read(1, record), rt::SlotRead::kEmpty);
+
+  // A later mismatch (here the Brain's) keeps the first one's detail.
+  brain_backend_.fail(LlmError::kReplayMismatch, "rec.jsonl: no recorded exchange for brain context 6");
+  ctx.id = 6;
+  EXPECT_EQ(ask_brain(ctx, 2'000'000'000).status, PlannerStatus::kReplayMismatch);
+  EXPECT_EQ(workers_->decision().read().kind, BrainDecision::Kind::kNone);
+  EXPECT_EQ(workers_->divergence(), "replay_mismatch: " + first);
+  workers_->stop();
+  EXPECT_TRUE(workers_->diverged());
+  const PlannerRequestStats cerebellum = workers_->cerebellum_requests();
+  EXPECT_EQ(cerebellum.requests, 2u);
+  EXPECT_EQ(cerebellum.failures, 1u);
+  EXPECT_EQ(cerebellum.first_error, "replay_mismatch: " + first);
+  const PlannerRequestStats brain = workers_->brain_requests();
+  EXPECT_EQ(brain.failures, 1u);
+  EXPECT_EQ(brain.first_error, "replay_mismatch: rec.jsonl: no recorded exchange for brain context 6");
+
+  // A new episode starts undiverged.
+  std::vector<std::unique_ptr<CerebellumPolicy>> policies;
+  for (size_t k = 0; k < kMaxPaths; ++k) policies.push_back(std::make_unique<LlmCerebellumPolicy>(cerebellum_backend_));
+  workers_->start(timing_, scene_.mission, std::make_unique<LlmBrainPolicy>(brain_backend_), std::move(policies));
+  EXPECT_FALSE(workers_->diverged());
+  EXPECT_EQ(workers_->divergence(), "");
+}
+
+// ---------------------------------------------------------------------------------
+// A recording replayed through the planner workers (parallel, lockstep): requests in
+// another order than recorded replay; one the recording does not hold diverges.
+
+class TempJsonl {
+ public:
+  explicit TempJsonl(const std::string& stem)
+      : path_((std::filesystem::temp_directory_path() /
+               ("ahead_policies_" + stem + "_" + std::to_string(getpid()) + ".jsonl"))
+                  .string()) {
+    std::filesystem::remove(path_);
+  }
+  ~TempJsonl() { std::filesystem::remove(path_); }
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+};
+
+// Workers whose policies all ask `backend`; submits Cerebellum requests for `paths` of
+// ctx at once (the threads race), then takes their answers at the modelled latency.
+std::vector<PlannerAck> script_paths(LlmBackend& backend, const Scene& scene, const DecisionContext& ctx,
+                                     const std::vector<size_t>& paths, PlannerWorkers& workers) {
+  const PlannerTiming timing;  // lockstep, parallel
+  std::vector<std::unique_ptr<CerebellumPolicy>> policies;
+  for (size_t k = 0; k < kMaxPaths; ++k) policies.push_back(std::make_unique<LlmCerebellumPolicy>(backend));
+  workers.start(timing, scene.mission, std::make_unique<LlmBrainPolicy>(backend), std::move(policies));
+  for (size_t k : paths) {
+    workers.cerebellum_channel(k).request_buffer() = request_for(ctx, k);
+    EXPECT_TRUE(workers.cerebellum_channel(k).submit(0));
+  }
+  std::vector<PlannerAck> acks(paths.size());
+  for (size_t i = 0; i < paths.size(); ++i) {
+    EXPECT_TRUE(workers.cerebellum_channel(paths[i]).poll(timing.cerebellum_latency_ns, acks[i])) << paths[i];
+  }
+  workers.stop();
+  return acks;
+}
+
+TEST(WorkersOnReplay, ARecordingReplaysWhateverOrderTheWorkersAskIn) {
+  Scene scene;
+  TempJsonl file("workers_replay");
+  DecisionContext ctx = scene.context;
+  ctx.id = 5;
+  {
+    auto inner = std::make_unique<FakeBackend>();
+    inner->answer(R"({"script": [{"action": "WAIT", "value": 1.5}]})");
+    std::string error;
+    auto recorder = make_recording_backend(std::move(inner), file.path(), error);
+    ASSERT_TRUE(recorder) << error;
+    PlannerWorkers workers;
+    for (const PlannerAck& ack : script_paths(*recorder, scene, ctx, {2, 1, 0}, workers))
+      EXPECT_EQ(ack.status, PlannerStatus::kOk);
+  }
+  std::string error;
+  auto replay = make_replay_backend(file.path(), error);
+  ASSERT_TRUE(replay) << error;
+  PlannerWorkers workers;
+  for (const PlannerAck& ack : script_paths(*replay, scene, ctx, {0, 1, 2}, workers))
+    EXPECT_EQ(ack.status, PlannerStatus::kOk);
+  EXPECT_FALSE(workers.diverged());
+  EXPECT_EQ(workers.cerebellum_requests().failures, 0u);
+  EXPECT_EQ(workers.cerebellum_requests().requests, 3u);
+}
+
+TEST(WorkersOnReplay, ARecordingThatDoesNotMatchDivergesWithTheDetail) {
+  Scene scene;
+  TempJsonl file("workers_mismatch");
+  DecisionContext ctx = scene.context;
+  ctx.id = 5;
+  {
+    // The recording is of another scene: path 1 of context 5 was asked with another prompt.
+    std::ofstream(file.path())
+        << R"({"planner_role":"cerebellum","context_id":5,"path_index":1,"messages":[{"role":"user","content":"another scene"}],)"
+        << R"("schema_name":"action_script","response":{"ok":true,"content":"{\"script\":[]}","error":"none","detail":""}})"
+        << '\n';
+  }
+  std::string error;
+  auto replay = make_replay_backend(file.path(), error);
+  ASSERT_TRUE(replay) << error;
+  PlannerWorkers workers;
+  const std::vector<PlannerAck> acks = script_paths(*replay, scene, ctx, {1}, workers);
+  ASSERT_EQ(acks.size(), 1u);
+  EXPECT_EQ(acks[0].status, PlannerStatus::kReplayMismatch);
+  EXPECT_TRUE(workers.diverged());
+  EXPECT_EQ(workers.divergence(), "replay_mismatch: " + file.path() +
+                                      ":1: replay mismatch for cerebellum context 5 path 1: message 0 differs from "
+                                      "the recording");
+  const PlannerRequestStats stats = workers.cerebellum_requests();
+  EXPECT_EQ(stats.requests, 1u);
+  EXPECT_EQ(stats.failures, 1u);
+  EXPECT_EQ(stats.first_error, workers.divergence());
+
+  // A path the recording never asked: the key is named.
+  PlannerWorkers missing;
+  EXPECT_EQ(script_paths(*replay, scene, ctx, {2}, missing)[0].status, PlannerStatus::kReplayMismatch);
+  EXPECT_TRUE(missing.diverged());
+  EXPECT_EQ(missing.divergence(),
+            "replay_mismatch: " + file.path() + ": no recorded exchange for cerebellum context 5 path 2");
 }
 
 // ---------------------------------------------------------------------------------

@@ -10,6 +10,8 @@
 // allocates nothing. Last, the decision latency (context published -> script selected) of
 // parallel vs serial Cerebellum scripting with real, server-side latencies, on
 // circle_crossing (open space, K = 5 candidate paths; the comparison needs K >= 3).
+// And a parallel episode recorded and then replayed in lockstep: the same episode, every
+// request answered from the recording, whatever order the Cerebellum threads wrote it in.
 //
 // Each misbehaving server answers the first decision round (the calls in the first
 // 250 ms) properly, so that a plan is running when the bad answers begin: the fallback
@@ -22,10 +24,15 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <mutex>
 #include <sstream>
 #include <string>
 #include <thread>
+#include <vector>
+
+#include <unistd.h>
 
 #include <spdlog/logger.h>
 #include <spdlog/sinks/ostream_sink.h>
@@ -516,6 +523,130 @@ TEST(OpenAiLoop, SerialScriptsDecideLaterThanParallelInRealTime) {
   EXPECT_GE(p50[0], 300'000'000);
   EXPECT_LT(p50[0], 450'000'000);
   EXPECT_GE(p50[1], p50[0] + 100'000'000);
+}
+
+// A lockstep episode of agent "ahead" (parallel Cerebellum workers) on `backend`, also
+// recording to record_path when that is set (openai only).
+struct LockstepRun {
+  firmware::EpisodeOutcome outcome;
+  hal::Pose2D final_pose;
+};
+
+LockstepRun run_lockstep(const sim::Episode& episode, const std::string& backend, const std::string& base_url,
+                         const std::string& record_path) {
+  firmware::EpisodeOptions options;  // lockstep: bit-identical for a seed
+  options.agent = "ahead";
+  options.params.sim.episode_limit_s = 8.0;
+  options.params.backend = backend;
+  options.params.openai.base_url = base_url;
+  options.params.openai.brain_model = kBrainModel;
+  options.params.openai.cerebellum_model = kCerebellumModel;
+  options.params.openai.api_key_env = "AHEAD_TEST_LOOP_UNSET_KEY";
+  options.params.openai.total_timeout_ms = 2000;
+  options.record_path = record_path;
+  LockstepRun r;
+  firmware::SimEpisode run;
+  std::string error;
+  const bool set_up = static_cast<bool>(run.setup(episode, options, &error));
+  EXPECT_TRUE(set_up) << error;
+  if (!set_up) return r;
+  const bool started = static_cast<bool>(run.start());
+  EXPECT_TRUE(started);
+  if (!started) return r;
+  while (run.step()) {
+  }
+  // A request of the last ticks (its answer due after the end) is still in flight in
+  // wall time; finish() would abort it, or stop its worker before it asked, so whether
+  // it is recorded, and how, would depend on the host's timing. Let it finish first.
+  std::this_thread::sleep_for(500ms);
+  r.outcome = run.finish();
+  if (!run.world().trace().robot.empty()) r.final_pose = run.world().trace().robot.back();
+  return r;
+}
+
+TEST(OpenAiLoop, AParallelRecordingReplaysTheSameEpisode) {
+  const auto temp = [](const char* stem) {
+    return (std::filesystem::temp_directory_path() /
+            ("ahead_loop_" + std::string(stem) + "_" + std::to_string(getpid()) + ".jsonl"))
+        .string();
+  };
+  const std::string recorded_path = temp("recorded"), replayed_path = temp("reordered");
+  std::filesystem::remove(recorded_path);
+  const sim::Episode episode = scenario("circle_crossing");  // open space: K = 5 paths, 5 threads
+  LockstepRun recorded;
+  {
+    FakeModel model(Mode::kValid);
+    recorded = run_lockstep(episode, "openai", model.server().base_url(), recorded_path);
+  }
+  const firmware::EpisodeOutcome& a = recorded.outcome;
+  ASSERT_GE(a.planner.plans_selected, 2u);
+  ASSERT_EQ(a.brain_requests.failures + a.cerebellum_requests.failures, 0u)
+      << a.brain_requests.first_error << " / " << a.cerebellum_requests.first_error;
+
+  // As another run's threads could have written it: stably by path, the last path first,
+  // so that each key's own records keep their order but the paths' are all changed.
+  std::vector<nlohmann::json> lines;
+  {
+    std::ifstream in(recorded_path);
+    for (std::string line; std::getline(in, line);) lines.push_back(nlohmann::json::parse(line));
+  }
+  std::filesystem::remove(recorded_path);
+  ASSERT_EQ(lines.size(), a.brain_requests.requests + a.cerebellum_requests.requests);
+  std::vector<nlohmann::json> reordered = lines;
+  std::stable_sort(reordered.begin(), reordered.end(), [](const nlohmann::json& x, const nlohmann::json& y) {
+    return x.at("path_index").get<int>() > y.at("path_index").get<int>();
+  });
+  ASSERT_NE(reordered, lines);
+  {
+    std::ofstream out(replayed_path);
+    for (const nlohmann::json& line : reordered) out << line.dump() << '\n';
+  }
+
+  const LockstepRun replayed = run_lockstep(episode, "replay:" + replayed_path, "", "");
+  std::filesystem::remove(replayed_path);
+  const firmware::EpisodeOutcome& b = replayed.outcome;
+  EXPECT_EQ(b.brain_requests.failures, 0u) << b.brain_requests.first_error;
+  EXPECT_EQ(b.cerebellum_requests.failures, 0u) << b.cerebellum_requests.first_error;
+  EXPECT_EQ(b.brain_requests.requests, a.brain_requests.requests);
+  EXPECT_EQ(b.cerebellum_requests.requests, a.cerebellum_requests.requests);
+  EXPECT_EQ(b.planner.brain_errors + b.planner.cerebellum_errors, 0u);
+  EXPECT_EQ(b.planner.plans_selected, a.planner.plans_selected);
+  EXPECT_EQ(b.planner.brain_answers, a.planner.brain_answers);
+  EXPECT_EQ(b.ticks, a.ticks);
+  const sim::EpisodeMetrics &ma = a.metrics, &mb = b.metrics;
+  EXPECT_EQ(mb.time_s, ma.time_s);
+  EXPECT_EQ(mb.NE_m, ma.NE_m);
+  EXPECT_EQ(mb.path_length_m, ma.path_length_m);
+  EXPECT_EQ(mb.collisions, ma.collisions);
+  EXPECT_EQ(mb.stopped, ma.stopped);
+  EXPECT_EQ(mb.success, ma.success);
+  EXPECT_EQ(mb.min_human_dist_m, ma.min_human_dist_m);
+  EXPECT_EQ(mb.wait_time_s, ma.wait_time_s);
+  EXPECT_EQ(replayed.final_pose.x_m, recorded.final_pose.x_m);
+  EXPECT_EQ(replayed.final_pose.y_m, recorded.final_pose.y_m);
+  EXPECT_EQ(replayed.final_pose.yaw_rad, recorded.final_pose.yaw_rad);
+  EXPECT_GT(ma.path_length_m, 0.2);  // the robot moved on the answers
+
+  // The same lines without their keys (as recorded before the keys were): the per-role
+  // file order no longer is the order the threads ask in, and the replay diverges.
+  {
+    std::ofstream out(replayed_path);
+    for (nlohmann::json line : reordered) {
+      line.erase("context_id");
+      line.erase("path_index");
+      out << line.dump() << '\n';
+    }
+  }
+  const LockstepRun keyless = run_lockstep(episode, "replay:" + replayed_path, "", "");
+  std::filesystem::remove(replayed_path);
+  EXPECT_GT(keyless.outcome.cerebellum_requests.failures, 0u);
+  EXPECT_NE(keyless.outcome.cerebellum_requests.first_error.find("replay mismatch for role cerebellum"),
+            std::string::npos)
+      << keyless.outcome.cerebellum_requests.first_error;
+  std::printf("  recorded and replayed: %llu Brain + %llu Cerebellum requests, %llu plans, path %.3f m\n",
+              static_cast<unsigned long long>(a.brain_requests.requests),
+              static_cast<unsigned long long>(a.cerebellum_requests.requests),
+              static_cast<unsigned long long>(a.planner.plans_selected), ma.path_length_m);
 }
 
 }  // namespace

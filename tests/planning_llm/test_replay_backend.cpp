@@ -1,13 +1,22 @@
 // Recording (JSONL through the openai backend and the test server) and replay: the same
 // answers with the roles' calls interleaved differently, exact prompt matching with the
-// file and line named on a mismatch, running out of records, malformed files.
+// file and line named on a mismatch, running out of records, malformed files. Keyed
+// replay (planner_role, context_id, path_index): a recording made in one thread order
+// replays in another, several threads at once each get their own answers, a mismatch
+// names the file, line and key, and a file without the keys (recorded before them)
+// still replays in file order per role.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <sstream>
 #include <thread>
+#include <tuple>
 
 #include "planning/llm/llm_backend.hpp"
 #include "tests/planning_llm/fake_chat_server.hpp"
@@ -215,6 +224,260 @@ TEST(ReplayBackend, UnreadableFilesAreErrors) {
   FakeChatServer server;
   EXPECT_FALSE(make_recording_backend(make_openai_backend(config_for(server)), "/nonexistent/ahead/rec.jsonl", error));
   EXPECT_NE(error.find("/nonexistent/ahead/rec.jsonl"), std::string::npos) << error;
+}
+
+// ---------------------------------------------------------------------------------
+// Keyed replay.
+
+std::string answer_for(const std::string& role, uint64_t context_id, int path_index, int nth) {
+  return role + " " + std::to_string(context_id) + "/" + std::to_string(path_index) + " #" + std::to_string(nth);
+}
+
+// The recording's inner backend: answers what the request was for and how often that key
+// was asked before (answer_for), so a replayed answer shows which record it came from.
+class KeyEcho final : public LlmBackend {
+ public:
+  LlmResponse complete(const LlmRequest& request) override {
+    int nth = 0;
+    {
+      std::lock_guard lock(mutex_);
+      nth = asked_[{request.planner_role, request.context_id, request.path_index}]++;
+    }
+    LlmResponse r;
+    r.ok = true;
+    r.content = answer_for(request.planner_role, request.context_id, request.path_index, nth);
+    return r;
+  }
+  std::string name() const override { return "key-echo"; }
+
+ private:
+  std::mutex mutex_;
+  std::map<std::tuple<std::string, uint64_t, int>, int> asked_;
+};
+
+std::unique_ptr<LlmBackend> key_recorder(const std::string& path) {
+  std::string error;
+  auto recorder = make_recording_backend(std::make_unique<KeyEcho>(), path, error);
+  EXPECT_TRUE(recorder) << error;
+  return recorder;
+}
+
+std::unique_ptr<LlmBackend> replay_of(const std::string& path) {
+  std::string error;
+  auto replay = make_replay_backend(path, error);
+  EXPECT_TRUE(replay) << error;
+  return replay;
+}
+
+// The same prompt for every path: only the key tells the records apart.
+LlmRequest keyed(const std::string& role, uint64_t context_id, int path_index, const std::string& question = "plan") {
+  LlmRequest r = ask(role, question);
+  r.context_id = context_id;
+  r.path_index = path_index;
+  return r;
+}
+
+std::vector<std::string> lines_of(const std::string& path) {
+  std::ifstream in(path);
+  std::vector<std::string> lines;
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  return lines;
+}
+
+TEST(KeyedReplay, ARecordingInOneThreadOrderReplaysInAnother) {
+  TempFile file("keyed_order");
+  {
+    auto recorder = key_recorder(file.path());
+    ASSERT_TRUE(recorder);
+    ASSERT_TRUE(recorder->complete(keyed("brain", 1, -1)).ok);
+    for (int k : {3, 0, 4, 1, 2}) ASSERT_TRUE(recorder->complete(keyed("cerebellum", 1, k)).ok);
+    ASSERT_TRUE(recorder->complete(keyed("brain", 2, -1)).ok);
+    for (int k : {4, 2, 0, 3, 1}) ASSERT_TRUE(recorder->complete(keyed("cerebellum", 2, k)).ok);
+  }
+  // Every line carries its key.
+  const std::vector<std::string> lines = lines_of(file.path());
+  ASSERT_EQ(lines.size(), 12u);
+  const auto second = nlohmann::json::parse(lines[1]);
+  EXPECT_EQ(second.at("planner_role"), "cerebellum");
+  EXPECT_EQ(second.at("context_id"), 1);
+  EXPECT_EQ(second.at("path_index"), 3);
+  EXPECT_EQ(nlohmann::json::parse(lines[0]).at("path_index"), -1);
+
+  auto replay = replay_of(file.path());
+  ASSERT_TRUE(replay);
+  for (uint64_t context : {1u, 2u}) {
+    for (int k = 0; k < 5; ++k) {
+      const LlmResponse r = replay->complete(keyed("cerebellum", context, k));
+      ASSERT_TRUE(r.ok) << r.detail;
+      EXPECT_EQ(r.content, answer_for("cerebellum", context, k, 0));
+    }
+  }
+  for (uint64_t context : {2u, 1u}) {  // the Brain's too, in another order
+    const LlmResponse r = replay->complete(keyed("brain", context, -1));
+    ASSERT_TRUE(r.ok) << r.detail;
+    EXPECT_EQ(r.content, answer_for("brain", context, -1, 0));
+  }
+}
+
+TEST(KeyedReplay, RecordsOfTheSameKeyAreTakenInFileOrder) {
+  TempFile file("keyed_twice");
+  {
+    auto recorder = key_recorder(file.path());
+    ASSERT_TRUE(recorder);
+    for (int i = 0; i < 3; ++i) {  // the same context asked three times, another key between
+      ASSERT_TRUE(recorder->complete(keyed("cerebellum", 7, 2)).ok);
+      ASSERT_TRUE(recorder->complete(keyed("cerebellum", 7, 1)).ok);
+    }
+  }
+  auto replay = replay_of(file.path());
+  ASSERT_TRUE(replay);
+  for (int nth = 0; nth < 3; ++nth)
+    EXPECT_EQ(replay->complete(keyed("cerebellum", 7, 2)).content, answer_for("cerebellum", 7, 2, nth));
+  for (int nth = 0; nth < 3; ++nth)
+    EXPECT_EQ(replay->complete(keyed("cerebellum", 7, 1)).content, answer_for("cerebellum", 7, 1, nth));
+  const LlmResponse r = replay->complete(keyed("cerebellum", 7, 2));
+  EXPECT_EQ(r.error, LlmError::kReplayMismatch);
+  EXPECT_EQ(r.detail,
+            file.path() + ": no more recorded exchanges for role cerebellum context 7 path 2 (all 3 replayed)");
+}
+
+// One thread per path, as the parallel Cerebellum workers, both when recording and when
+// replaying (started in the other order); each gets its own answers.
+TEST(KeyedReplay, ThreadsAskingAtOnceEachGetTheirOwnAnswers) {
+  constexpr int kPaths = 5;
+  constexpr uint64_t kContexts = 40;
+  TempFile file("keyed_threads");
+  {
+    auto recorder = key_recorder(file.path());
+    ASSERT_TRUE(recorder);
+    std::vector<std::thread> workers;
+    for (int k = 0; k < kPaths; ++k) {
+      workers.emplace_back([&recorder, k] {
+        for (uint64_t c = 1; c <= kContexts; ++c) recorder->complete(keyed("cerebellum", c, k));
+      });
+    }
+    for (std::thread& w : workers) w.join();
+  }
+  ASSERT_EQ(lines_of(file.path()).size(), kPaths * kContexts);
+  auto replay = replay_of(file.path());
+  ASSERT_TRUE(replay);
+  std::atomic<int> ok{0};
+  std::vector<std::string> first_wrong(kPaths);
+  std::vector<std::thread> workers;
+  for (int k = kPaths - 1; k >= 0; --k) {
+    workers.emplace_back([&, k] {
+      for (uint64_t c = 1; c <= kContexts; ++c) {
+        const LlmResponse r = replay->complete(keyed("cerebellum", c, k));
+        if (r.ok && r.content == answer_for("cerebellum", c, k, 0)) {
+          ++ok;
+        } else if (first_wrong[k].empty()) {
+          first_wrong[k] = r.ok ? r.content : r.detail;
+        }
+      }
+    });
+  }
+  for (std::thread& w : workers) w.join();
+  EXPECT_EQ(ok.load(), kPaths * static_cast<int>(kContexts));
+  for (int k = 0; k < kPaths; ++k) EXPECT_EQ(first_wrong[k], "") << "path " << k;
+}
+
+TEST(KeyedReplay, AMismatchNamesFileLineAndKeyAMissingKeyNamesTheKey) {
+  TempFile file("keyed_mismatch");
+  {
+    auto recorder = key_recorder(file.path());
+    ASSERT_TRUE(recorder);
+    recorder->complete(keyed("brain", 12, -1));                                  // line 1
+    for (int k = 0; k < 4; ++k) recorder->complete(keyed("cerebellum", 12, k));  // lines 2-5
+  }
+  auto replay = replay_of(file.path());
+  ASSERT_TRUE(replay);
+  LlmResponse r = replay->complete(keyed("cerebellum", 12, 3, "a changed prompt"));
+  EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.error, LlmError::kReplayMismatch);
+  EXPECT_EQ(r.detail,
+            file.path() + ":5: replay mismatch for cerebellum context 12 path 3: message 1 differs from the recording");
+  LlmRequest extra = keyed("brain", 12, -1);
+  extra.messages.push_back({"assistant", "more"});
+  r = replay->complete(extra);
+  EXPECT_EQ(r.error, LlmError::kReplayMismatch);
+  EXPECT_EQ(r.detail, file.path() + ":1: replay mismatch for brain context 12: message 2 differs from the recording");
+
+  r = replay->complete(keyed("cerebellum", 12, 4));
+  EXPECT_EQ(r.error, LlmError::kReplayMismatch);
+  EXPECT_EQ(r.detail, file.path() + ": no recorded exchange for cerebellum context 12 path 4");
+  r = replay->complete(keyed("cerebellum", 13, 3));
+  EXPECT_EQ(r.detail, file.path() + ": no recorded exchange for cerebellum context 13 path 3");
+  r = replay->complete(keyed("brain", 13, -1));
+  EXPECT_EQ(r.detail, file.path() + ": no recorded exchange for brain context 13");
+
+  // The mismatches consumed nothing.
+  EXPECT_EQ(replay->complete(keyed("cerebellum", 12, 3)).content, answer_for("cerebellum", 12, 3, 0));
+  EXPECT_EQ(replay->complete(keyed("brain", 12, -1)).content, answer_for("brain", 12, -1, 0));
+}
+
+// A file recorded before the key was written (no context_id, no path_index): one
+// file-order cursor per role, whatever keys the requests carry.
+TEST(KeyedReplay, AKeylessFileStillReplaysInFileOrderPerRole) {
+  TempFile file("keyless");
+  {
+    std::ofstream out(file.path());
+    const auto line = [&out](const std::string& role, const std::string& question, const std::string& answer) {
+      out << nlohmann::json{{"planner_role", role},
+                            {"messages",
+                             {{{"role", "system"}, {"content", "You are the " + role + "."}},
+                              {{"role", "user"}, {"content", question}}}},
+                            {"schema_name", role + "_answer"},
+                            {"response", {{"ok", true}, {"content", answer}, {"error", "none"}, {"detail", ""}}}}
+                 .dump()
+          << '\n';
+    };
+    line("brain", "b1", "B1");       // line 1
+    line("cerebellum", "c1", "C1");  // line 2
+    line("cerebellum", "c2", "C2");  // line 3
+    line("brain", "b2", "B2");       // line 4
+  }
+  auto replay = replay_of(file.path());
+  ASSERT_TRUE(replay);
+  EXPECT_EQ(replay->complete(keyed("cerebellum", 5, 2, "c1")).content, "C1");
+  EXPECT_EQ(replay->complete(keyed("brain", 5, -1, "b1")).content, "B1");
+  LlmResponse r = replay->complete(keyed("cerebellum", 5, 0, "c2 changed"));
+  EXPECT_EQ(r.error, LlmError::kReplayMismatch);
+  EXPECT_EQ(r.detail, file.path() + ":3: replay mismatch for role cerebellum: message 1 differs from the recording");
+  EXPECT_EQ(replay->complete(keyed("cerebellum", 9, 4, "c2")).content, "C2");
+  EXPECT_EQ(replay->complete(keyed("brain", 6, -1, "b2")).content, "B2");
+  r = replay->complete(keyed("cerebellum", 6, 0, "c3"));
+  EXPECT_EQ(r.error, LlmError::kReplayMismatch);
+  EXPECT_NE(r.detail.find("no more recorded exchanges for role cerebellum"), std::string::npos) << r.detail;
+}
+
+TEST(KeyedReplay, ABadKeyFailsAtLoadNamingFileAndLine) {
+  const std::string good =
+      R"({"planner_role":"brain","context_id":1,"path_index":-1,"messages":[{"role":"user","content":"q"}],)"
+      R"("response":{"ok":true,"content":"a","error":"none","detail":""}})";
+  const std::string body = R"("messages":[{"role":"user","content":"q"}],)"
+                           R"("response":{"ok":true,"content":"a","error":"none","detail":""}})";
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {R"({"planner_role":"cerebellum","context_id":"12","path_index":3,)", "context_id"},
+      {R"({"planner_role":"cerebellum","context_id":-12,"path_index":3,)", "context_id"},
+      {R"({"planner_role":"cerebellum","context_id":1.5,"path_index":3,)", "context_id"},
+      {R"({"planner_role":"cerebellum","context_id":12,"path_index":"3",)", "path_index"},
+      {R"({"planner_role":"cerebellum","context_id":12,"path_index":-2,)", "path_index"},
+      {R"({"planner_role":"cerebellum","context_id":12,)", "context_id without path_index"},
+      {R"({"planner_role":"cerebellum","path_index":3,)", "path_index without context_id"},
+  };
+  for (const auto& [head, why] : bad) {
+    SCOPED_TRACE(head);
+    TempFile file("bad_key");
+    std::ofstream(file.path()) << good << '\n' << head << body << '\n';
+    std::string error;
+    EXPECT_FALSE(make_replay_backend(file.path(), error));
+    EXPECT_EQ(error.rfind(file.path() + ":2: malformed record: ", 0), 0u) << error;
+    EXPECT_NE(error.find(why), std::string::npos) << error;
+  }
+  TempFile file("good_key");
+  std::ofstream(file.path()) << good << '\n';
+  std::string error;
+  EXPECT_TRUE(make_replay_backend(file.path(), error)) << error;
 }
 
 }  // namespace
