@@ -95,35 +95,36 @@ class EpisodeClock final : public rt::Clock {
   int64_t origin_ns_ = -1;  // paced: CLOCK_MONOTONIC at the episode's start (-1: not yet)
 };
 
-// The world: advances the simulation by one period at the start of each tick, and by
-// one more per release skipped since the last tick (paced real time, a late tick), so
-// the world's time stays the schedule's. In lockstep nothing is skipped: one step.
-// Hardware in the loop: the world's robot follows a real base's newest odometry.
+// The world: advances the simulation at the start of each tick to the tick's release,
+// so the world's time stays the schedule's: by one period in lockstep, by the time since
+// the last tick in paced real time (longer after a cycle slip: one step, no catch-up
+// loop whose extra work would make the next tick late too). Hardware in the loop: the
+// world's robot follows a real base's newest odometry.
 class SimStepStage final : public rt::Stage {
  public:
   SimStepStage(hal::Base* real_base, sim::SimWorld& world) : real_base_(real_base), world_(world) {}
   void run(const rt::TickInfo& tick) noexcept override {
-    for (; next_tick_ <= tick.tick; ++next_tick_) {
-      if (real_base_ == nullptr) {
-        world_.step();
-      } else {
-        // No odometry yet: the robot stays where the previous sample put it.
-        if (real_base_->read_odometry(odometry_)) have_odometry_ = true;
-        if (have_odometry_) {
-          world_.step_following(odometry_);
-        } else {
-          hal::OdometrySample start;
-          start.pose = world_.robot_pose();
-          world_.step_following(start);
-        }
-      }
+    const int64_t dt_ns = tick.release_ns - world_time_ns_;
+    world_time_ns_ = tick.release_ns;
+    if (real_base_ == nullptr) {
+      world_.step(dt_ns);
+      return;
+    }
+    // No odometry yet: the robot stays where the previous sample put it.
+    if (real_base_->read_odometry(odometry_)) have_odometry_ = true;
+    if (have_odometry_) {
+      world_.step_following(odometry_, dt_ns);
+    } else {
+      hal::OdometrySample start;
+      start.pose = world_.robot_pose();
+      world_.step_following(start, dt_ns);
     }
   }
 
  private:
   hal::Base* real_base_;
   sim::SimWorld& world_;
-  uint64_t next_tick_ = 0;
+  int64_t world_time_ns_ = 0;  // the world starts at 0, the schedule one period later
   hal::OdometrySample odometry_;
   bool have_odometry_ = false;
 };
@@ -169,31 +170,27 @@ struct SensorReadings {
   }
 };
 
-// Reads the HAL: odometry and the base's status every tick, and the newest panorama when
-// the camera has one (unless the sim_camera stage reads it).
+// Reads the HAL: odometry and the base's status every tick (the panorama arrives through
+// the camera stage).
 class SenseStage final : public rt::Stage {
  public:
-  SenseStage(hal::Sensors& sensors, hal::Base& base, bool capture_panorama, SensorReadings& out)
-      : sensors_(sensors), base_(base), capture_panorama_(capture_panorama), out_(out) {}
+  SenseStage(hal::Base& base, SensorReadings& out) : base_(base), out_(out) {}
   void run(const rt::TickInfo&) noexcept override {
     // On failure the previous sample stays (its stamp tells the consumers its age).
     hal_errors_.note("read_odometry", base_.read_odometry(out_.odometry));
     hal_errors_.note("read_status", base_.read_status(out_.base_status));
-    if (capture_panorama_) out_.capture(sensors_);
   }
   const HalErrors& hal_errors() const { return hal_errors_; }
 
  private:
-  hal::Sensors& sensors_;
   hal::Base& base_;
-  bool capture_panorama_;
   SensorReadings& out_;
   HalErrors hal_errors_;
 };
 
-// Paced real time: the simulated camera renders in its own stage without a budget, like
-// the world's step, so the simulator's work is not charged to the sense budget (a real
-// camera delivers into a buffer). Runs just before the sense stage: same data as lockstep.
+// The simulated camera renders in its own stage without a budget, like the world's step,
+// so the simulator's work is not charged to the sense budget (a real camera delivers into
+// a buffer). Runs just before the sense stage.
 class SimCameraStage final : public rt::Stage {
  public:
   SimCameraStage(hal::Sensors& sensors, SensorReadings& out) : sensors_(sensors), out_(out) {}
@@ -265,14 +262,14 @@ class RouteFollowerStage final : public CommandStage {
 class HierarchicalStage final : public CommandStage {
  public:
   HierarchicalStage(const SensorReadings& readings, const perception::PerceptionOutputs& perception,
-                    const planning::RiskOutput& risk, planning::HierarchicalController& controller, double dt_s,
+                    const planning::RiskOutput& risk, planning::HierarchicalController& controller, double period_s,
                     const FailsafeParams& freshness, AgentProposal& out)
       : CommandStage(out),
         readings_(readings),
         perception_(perception),
         risk_(risk),
         controller_(controller),
-        dt_s_(dt_s),
+        period_s_(period_s),
         freshness_(freshness) {}
 
  private:
@@ -281,14 +278,19 @@ class HierarchicalStage final : public CommandStage {
     const int64_t now = tick.release_ns;
     const bool fresh = now - odometry.stamp_ns <= freshness_.max_odometry_age_ns &&
                        now - perception_.scan.stamp_ns <= freshness_.max_scan_age_ns && perception_.scan.usable;
-    command_ = controller_.step(now, dt_s_, odometry, perception_, &risk_.newest(), fresh);
+    // The time since the last tick: one period in lockstep, more after a slip in real time
+    // (waits and scripts count time, not ticks).
+    const double dt_s = last_release_ns_ < 0 ? period_s_ : static_cast<double>(now - last_release_ns_) * 1e-9;
+    last_release_ns_ = now;
+    command_ = controller_.step(now, dt_s, odometry, perception_, &risk_.newest(), fresh);
   }
 
   const SensorReadings& readings_;
   const perception::PerceptionOutputs perception_;
   const planning::RiskOutput& risk_;
   planning::HierarchicalController& controller_;
-  double dt_s_;
+  double period_s_;
+  int64_t last_release_ns_ = -1;
   FailsafeParams freshness_;
 };
 
@@ -348,7 +350,7 @@ class SamplingStage final : public CommandStage {
     } else if (!route.empty()) {
       guide = hal::Point2{route[0].x_m, route[0].y_m};
     }
-    command_ = planner_.plan(odometry, guide, perception_.free_space, perception_.detections, perception_.sogm);
+    command_ = planner_.plan(odometry, guide, perception_.free_space(), perception_.detections, perception_.sogm());
   }
 
   const SensorReadings& readings_;
@@ -376,7 +378,7 @@ struct SimEpisode::Impl {
   SensorReadings readings;  // the hand-offs outside perception
   planning::RiskOutput risk;
   std::unique_ptr<SimStepStage> sim_stage;
-  std::unique_ptr<SimCameraStage> camera_stage;  // paced real time only
+  std::unique_ptr<SimCameraStage> camera_stage;
   std::unique_ptr<SenseStage> sense_stage;
   std::unique_ptr<PerceptionInputStage> perception_input_stage;
   std::unique_ptr<planning::PraStage> pra_stage;
@@ -399,6 +401,7 @@ struct SimEpisode::Impl {
   bool started = false;  // the base was enabled: every way out must stop it
   int64_t safe_stop_since_ns = -1;
   bool ended_by_safe_stop = false;
+  bool diverged = false;  // the planner workers left the recording (seen by the loop)
   // Every exit path: zero to the base, then disable it (idempotent). What was sent last
   // and whether the base took the disable, for the report.
   hal::VelocityCommand final_command;
@@ -424,6 +427,7 @@ const perception::Perception* SimEpisode::perception() const { return impl_->per
 const planning::RiskSet* SimEpisode::risk() const { return impl_->pra_stage ? &impl_->risk.newest() : nullptr; }
 const planning::HierarchicalController* SimEpisode::controller() const { return impl_->controller.get(); }
 const rt::Executive& SimEpisode::executive() const { return impl_->executive; }
+void SimEpisode::reset_loop_stats() { impl_->executive.reset_stats(); }
 const rt::Clock& SimEpisode::clock() const { return impl_->clock; }
 FailsafeState SimEpisode::failsafe_state() const {
   return impl_->supervisor_stage ? impl_->supervisor_stage->supervisor().state() : FailsafeState::kNominal;
@@ -489,12 +493,9 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
   m.readings.allocate(m.world.camera_spec());
   m.sim_stage = std::make_unique<SimStepStage>(options.base, /* -> */ m.world);
   stages[Task::kSim] = m.sim_stage.get();
-  if (options.paced_real_time) {
-    m.camera_stage = std::make_unique<SimCameraStage>(m.world, /* -> */ m.readings);
-    stages[Task::kSimCamera] = m.camera_stage.get();
-  }
-  m.sense_stage =
-      std::make_unique<SenseStage>(m.world, *m.base, /*capture_panorama=*/!m.camera_stage, /* -> */ m.readings);
+  m.camera_stage = std::make_unique<SimCameraStage>(m.world, /* -> */ m.readings);
+  stages[Task::kSimCamera] = m.camera_stage.get();
+  m.sense_stage = std::make_unique<SenseStage>(*m.base, /* -> */ m.readings);
   stages[Task::kSense] = m.sense_stage.get();
 
   if (options.perception || agent.perception) {
@@ -510,7 +511,7 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
     stages[Task::kForecast] = &p.forecast_stage();
     stages[Task::kMapping] = &p.mapping_stage();
     const perception::PerceptionOutputs out = p.outputs();
-    m.pra_stage = std::make_unique<planning::PraStage>(out.scan, out.paths, out.sogm, /* -> */ m.risk,
+    m.pra_stage = std::make_unique<planning::PraStage>(out.scan, out.paths, out.sogm_of, /* -> */ m.risk,
                                                        std::make_unique<planning::AnalyticPra>(params.pra), params.pra,
                                                        params.risk_compiler);
     stages[Task::kPra] = m.pra_stage.get();
@@ -640,6 +641,12 @@ void SimEpisode::Impl::apply_loop_fault(const sim::FaultInjection& fault) noexce
 bool SimEpisode::step() {
   Impl& m = *impl_;
   if (m.world.done() || (m.options.interrupt != nullptr && m.options.interrupt->load() != 0)) return false;
+  // A replay that left its recording has nothing left to show: every later answer would
+  // be a mismatch. (Checked in the loop only: stopping the workers aborts requests.)
+  if (m.controller && m.workers.diverged()) {
+    m.diverged = true;
+    return false;
+  }
   if (m.options.end_after_safe_stop_ns >= 0 && m.supervisor_stage) {
     const int64_t now = m.executive.next_release_ns();
     const bool safe_stop = m.supervisor_stage->supervisor().state() == FailsafeState::kSafeStop;
@@ -671,6 +678,13 @@ EpisodeOutcome SimEpisode::finish() {
   out.wall_s = rt::ns_to_s(rt::monotonic_now_ns() - m.wall_start_ns);
   out.ticks = m.executive.ticks_run();
   out.deadline_misses = m.executive.total_misses();
+  out.stage_overruns = m.executive.total_overruns();
+  for (size_t i = 0; i < m.executive.stage_count(); ++i) {
+    const rt::StageStats& stats = m.executive.stage_stats(i);
+    out.stages.push_back(
+        {m.executive.stage_spec(i).name, stats.runs, stats.misses, stats.overruns, stats.time_hist.max_ns()});
+  }
+  out.tick_worst_ns = m.executive.tick_compute().max_ns();
   out.cycle_slips = m.executive.cycle_slips();
   out.metrics = m.world.metrics();
   out.rt_setup = m.rt_report;
@@ -682,6 +696,11 @@ EpisodeOutcome SimEpisode::finish() {
     for (size_t i = 0; i < m.supervisor_stage->fault_count(); ++i) out.faults.push_back(m.supervisor_stage->fault(i));
   }
   if (!m.workers.healthy()) spdlog::error("{}: {}", m.log_source, m.workers.fault());
+  if (m.diverged) {
+    out.planner_divergence = m.workers.divergence();
+    spdlog::error("{}: the run left the planner recording at {:.2f} s and was ended: {}", m.log_source,
+                  out.metrics.time_s, out.planner_divergence);
+  }
   if (m.perception && !m.perception->mapping_worker().healthy()) {
     spdlog::error("{}: {}", m.log_source, m.perception->mapping_worker().fault());
   }

@@ -78,12 +78,26 @@ struct EpisodeOptions {
   int64_t end_after_safe_stop_ns = -1;
 };
 
+// One stage's compute time in an episode, measured on CLOCK_MONOTONIC in every mode.
+struct StageTiming {
+  const char* name = "";  // the task table's
+  uint64_t runs = 0;
+  uint64_t misses = 0;    // runs over budget (host-dependent in lockstep)
+  uint64_t overruns = 0;  // results dropped or the previous kept (deterministic in lockstep)
+  int64_t worst_ns = 0;
+};
+
 struct EpisodeOutcome {
   sim::EpisodeMetrics metrics;
   uint64_t ticks = 0;
+  // Stage runs over budget on the monotonic clock (in lockstep too, where they do not
+  // change what the loop does: that depends on the host, not on the seed).
   uint64_t deadline_misses = 0;
-  uint64_t cycle_slips = 0;  // releases skipped by ticks that ran late (paced real time only)
-  double wall_s = 0.0;       // host time the episode took
+  uint64_t stage_overruns = 0;      // results dropped / previous kept (the schedule clock's verdict)
+  std::vector<StageTiming> stages;  // per registered stage, in the table's order
+  int64_t tick_worst_ns = 0;        // the whole tick's compute, worst case
+  uint64_t cycle_slips = 0;         // releases skipped by ticks that ran late (paced real time only)
+  double wall_s = 0.0;              // host time the episode took
   perception::PerceptionCounters perception;
   planning::ControllerStats planner;                                  // the hierarchical agents
   planning::PlannerRequestStats brain_requests, cerebellum_requests;  // ... as the workers saw them
@@ -96,7 +110,10 @@ struct EpisodeOutcome {
   hal::VelocityCommand final_command;  // the last command sent (every exit sends zero)
   bool base_disabled = false;          // ... and then disabled the base
   bool ended_by_safe_stop = false;     // EpisodeOptions::end_after_safe_stop_ns
-  bool real_time = false;              // paced on the monotonic clock
+  // Replay backend: the run asked what the recording does not hold (FILE:LINE and the key);
+  // the run ended at the tick that saw it. Empty: no divergence.
+  std::string planner_divergence;
+  bool real_time = false;  // paced on the monotonic clock
 };
 
 class SimEpisode {
@@ -119,6 +136,8 @@ class SimEpisode {
   const planning::RiskSet* risk() const;                       // null when the PRA is not running
   const planning::HierarchicalController* controller() const;  // null unless an AHead agent
   const rt::Executive& executive() const;
+  // Forgets the loop's statistics so far (stage times, misses, slips): a bench's warm-up.
+  void reset_loop_stats();
   FailsafeState failsafe_state() const;  // the supervisor's, after the last tick
   const rt::Clock& clock() const;        // the loop's clock (a real base stamps its frames on it)
 

@@ -33,7 +33,7 @@ enum class Task : uint8_t {
 inline constexpr size_t kTaskCount = static_cast<size_t>(Task::kCount);
 
 // What the stages hand each other on the loop thread, each a typed struct (named here)
-// with one writer (the panorama in kReadings: sense, or sim_camera in paced real time).
+// with one writer (the panorama in kReadings: sim_camera; odometry and status: sense).
 // A row that reads a datum a later row writes gets the previous tick's.
 enum class Data : uint16_t {
   kWorld = 1 << 0,       // the simulated HAL: sim::SimWorld behind hal::Sensors and hal::Base
@@ -85,13 +85,13 @@ inline constexpr uint32_t kDiv = kPerceptionDivisor, kPhase = kPerceptionPhase;
 inline constexpr std::array<TaskRow, kTaskCount> kRows = {{
     // The world steps first, under the command the agent sent last tick.
     {Task::kSim,
-     {.name = "sim"},
+     {.name = "sim", .simulator = true},
      /* reads */ kCommand,
      /* writes */ kWorld},
-    // Paced real time only: the simulated camera renders outside the sense budget (a real
-    // camera delivers into a buffer); in lockstep the sense stage reads the panorama.
+    // The simulated camera renders outside the sense budget (a real camera delivers into a
+    // buffer).
     {Task::kSimCamera,
-     {.name = "sim_camera"},
+     {.name = "sim_camera", .simulator = true},
      /* reads */ kWorld,
      /* writes */ kReadings},
     {Task::kSense,

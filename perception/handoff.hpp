@@ -25,26 +25,41 @@ struct FrameInput {
   int64_t now_ns = 0;                         // the tick's release
 };
 
-// scan -> waypoints, tracking, forecast, mapping, PRA, agents.
+// scan -> waypoints, tracking, forecast, mapping, PRA, agents. The scan stage computes
+// into scans.back() and publishes it (a pointer swap) only when it was on time, so a
+// late or empty scan never replaces the last good one.
 struct ScanOutput {
-  DepthScan depth;       // of the last fresh frame
+  rt::DoubleBuffer<DepthScan> scans;                         // the scan stage's
+  const DepthScan& depth() const { return scans.newest(); }  // of the last fresh frame
   bool fresh = false;    // depth is from this tick's frame (else later stages keep their results)
   int64_t stamp_ns = 0;  // that frame's capture time (its age tells whether perception is blind)
-  bool usable = true;    // false while depth holds an unusable frame's scan (no valid pixel)
+  bool usable = true;    // false after an unusable frame (no valid pixel): the reflex must not trust depth
 };
+
+// waypoints -> agents: the free-space grid of the last fresh scan, owned by the waypoint
+// stage (which of its two grids was committed last).
+struct FreeSpaceOutput {
+  const LocalGrid* grid = nullptr;
+};
+
+// forecast -> PRA, agents: the newest SOGM, swapped in without a copy (~630 KiB).
+using SogmOutput = rt::DoubleBuffer<Sogm>;
 
 // mapping -> tracking and forecast (of the next perception tick): the newest static map
 // from the mapping thread, swapped in without a copy.
 using StaticMapOutput = rt::DoubleBuffer<StaticGrid>;
 
-// The outputs the PRA and the agents read, by const reference.
+// The outputs the PRA and the agents read: the hand-offs by const reference; the
+// double-buffered ones are read through their accessors, which give the committed buffer.
 struct PerceptionOutputs {
-  const ScanOutput& scan;           // scan
-  const PathSet& paths;             // waypoints: the candidate paths (their stamp tells their age)
-  const LocalGrid& free_space;      // waypoints: of the last fresh frame
-  const DetectionList& detections;  // tracking
-  const TrackSet& tracks;           // tracking
-  const Sogm& sogm;                 // forecast
+  const ScanOutput& scan;                // scan
+  const PathSet& paths;                  // waypoints: the candidate paths (their stamp tells their age)
+  const FreeSpaceOutput& free_space_of;  // waypoints: of the last fresh frame
+  const DetectionList& detections;       // tracking
+  const TrackSet& tracks;                // tracking
+  const SogmOutput& sogm_of;             // forecast
+  const LocalGrid& free_space() const { return *free_space_of.grid; }
+  const Sogm& sogm() const { return sogm_of.newest(); }
 };
 
 }  // namespace ahead::perception

@@ -60,18 +60,16 @@ class Perception {
   MappingWorker& mapping_worker() { return mapping_stage_.worker(); }
   const MappingWorker& mapping_worker() const { return mapping_stage_.worker(); }
   // What the PRA and the agents read.
-  PerceptionOutputs outputs() const {
-    return {scan_, paths_, waypoint_stage_.free_space(), detections_, tracks_, *sogm_};
-  }
+  PerceptionOutputs outputs() const { return {scan_, paths_, free_space_, detections_, tracks_, sogm_}; }
 
   // The same, one by one (tests, tools).
   bool fresh_this_tick() const { return scan_.fresh; }
   const PathSet& paths() const { return paths_; }
   const TrackSet& tracks() const { return tracks_; }
-  const Sogm& sogm() const { return *sogm_; }
+  const Sogm& sogm() const { return sogm_.newest(); }
   const StaticGrid& static_map() const { return static_map_.newest(); }
-  const DepthScan& scan() const { return scan_.depth; }
-  const LocalGrid& free_space() const { return waypoint_stage_.free_space(); }
+  const DepthScan& scan() const { return scan_.depth(); }
+  const LocalGrid& free_space() const { return *free_space_.grid; }
   const DetectionList& detections() const { return detections_; }
   PerceptionCounters counters() const;
   const PerceptionParams& params() const { return params_; }
@@ -79,18 +77,19 @@ class Perception {
  private:
   PerceptionParams params_;
   // The hand-offs, each with its writer.
-  FrameInput input_;                                       // perception_input (the composition root)
-  ScanOutput scan_;                                        // scan
-  PathSet paths_;                                          // waypoints
-  DetectionList detections_;                               // tracking
-  TrackSet tracks_;                                        // tracking
-  std::unique_ptr<Sogm> sogm_ = std::make_unique<Sogm>();  // forecast (~630 KiB)
-  StaticMapOutput static_map_;                             // mapping
+  FrameInput input_;            // perception_input (the composition root)
+  ScanOutput scan_;             // scan
+  PathSet paths_;               // waypoints
+  FreeSpaceOutput free_space_;  // waypoints
+  DetectionList detections_;    // tracking
+  TrackSet tracks_;             // tracking
+  SogmOutput sogm_;             // forecast
+  StaticMapOutput static_map_;  // mapping
   // The stages, wired: what each reads -> what it writes.
   ScanStage scan_stage_{input_, /* -> */ scan_};
-  WaypointStage waypoint_stage_{input_, scan_, /* -> */ paths_};
+  WaypointStage waypoint_stage_{input_, scan_, /* -> */ paths_, free_space_};
   TrackingStage tracking_stage_{input_, scan_, static_map_, /* -> */ detections_, tracks_};
-  ForecastStage forecast_stage_{input_, scan_, static_map_, tracks_, /* -> */ *sogm_};
+  ForecastStage forecast_stage_{input_, scan_, static_map_, tracks_, /* -> */ sogm_};
   MappingStage mapping_stage_{input_, scan_, /* -> */ static_map_};
 };
 

@@ -4,6 +4,8 @@
 // set-up time (allocates); run() and commit() allocate nothing.
 #pragma once
 
+#include <array>
+#include <cstddef>
 #include <cstdint>
 #include <string>
 
@@ -18,7 +20,8 @@
 namespace ahead::perception {
 
 // The depth scan of this tick's frame, unless there is none or it is stale or empty
-// (counted; out.fresh is false then). A late scan is not used this tick.
+// (counted; out.fresh is false then). It is computed into the output's back buffer and
+// published in commit(): a late scan is dropped (the last good one stays, not fresh).
 class ScanStage final : public rt::Stage {
  public:
   struct Counters {
@@ -33,35 +36,41 @@ class ScanStage final : public rt::Stage {
   ScanStage(const FrameInput& in, ScanOutput& out) : in_(in), out_(out) {}
   void configure(const hal::CameraSpec& camera, const DepthScanParams& params, int64_t stale_after_ns);
   void run(const rt::TickInfo& tick) noexcept override;
+  void commit() noexcept override;
   void on_overrun(rt::OverrunPolicy policy) noexcept override;
   const Counters& counters() const { return counters_; }
 
  private:
+  enum class Candidate : uint8_t { kNone, kScan, kEmpty };
   const FrameInput& in_;
   ScanOutput& out_;
   int64_t stale_after_ns_ = 0;
-  int64_t previous_stamp_ns_ = 0;  // the scan before this tick's (restored when it overran)
+  Candidate candidate_ = Candidate::kNone;  // what run() left in out_.scans.back()
   Counters counters_;
 };
 
 // Waypoints and their local paths from a fresh scan; without one the previous paths are
 // kept (their stamp tells their age). The predictor's free-space grid is the stage's
-// second output, read through free_space().
+// second output. Two predictors (each holds its grid, ~160 KiB) take turns: run() fills
+// the one not committed, commit() publishes its paths and grid; a late result is not
+// used (the previous paths and grid stay).
 class WaypointStage final : public rt::Stage {
  public:
-  WaypointStage(const FrameInput& in, const ScanOutput& scan, PathSet& out) : in_(in), scan_(scan), out_(out) {}
+  WaypointStage(const FrameInput& in, const ScanOutput& scan, PathSet& paths, FreeSpaceOutput& free_space)
+      : in_(in), scan_(scan), paths_(paths), free_space_(free_space) {}
   void configure(const WaypointParams& waypoints, const PathParams& paths, const hal::BaseLimits& base);
   void run(const rt::TickInfo& tick) noexcept override;
   void commit() noexcept override;
   void on_overrun(rt::OverrunPolicy) noexcept override { ++overruns_; }
-  const LocalGrid& free_space() const { return predictor_.grid(); }
   uint64_t overruns() const { return overruns_; }
 
  private:
   const FrameInput& in_;
   const ScanOutput& scan_;
-  PathSet& out_;
-  WaypointPredictor predictor_;  // holds the free-space grid: ~160 KiB
+  PathSet& paths_;
+  FreeSpaceOutput& free_space_;
+  std::array<WaypointPredictor, 2> predictors_;
+  size_t committed_ = 0;  // the predictor whose grid free_space_ shows
   LocalPlanner planner_;
   rt::FixedVector<Waypoint, kMaxPaths> waypoints_;
   PathSet candidate_;
@@ -69,7 +78,10 @@ class WaypointStage final : public rt::Stage {
 };
 
 // People detected in a fresh scan (what the static map does not explain) and the tracks
-// updated with them; the tracks are predicted to now every perception tick.
+// updated with them; the tracks are predicted to now every perception tick. run() works
+// on a copy of the tracker (fixed-capacity, a few KiB); commit() keeps it and publishes
+// the detections and tracks, so a late update leaves tracker, detections and tracks as
+// they were.
 class TrackingStage final : public rt::Stage {
  public:
   TrackingStage(const FrameInput& in, const ScanOutput& scan, const StaticMapOutput& static_map,
@@ -77,6 +89,7 @@ class TrackingStage final : public rt::Stage {
       : in_(in), scan_(scan), static_map_(static_map), detections_(detections), tracks_(tracks) {}
   void configure(const DetectorParams& detector, const TrackerParams& tracker);
   void run(const rt::TickInfo& tick) noexcept override;
+  void commit() noexcept override;
   void on_overrun(rt::OverrunPolicy) noexcept override { ++overruns_; }
   uint64_t overruns() const { return overruns_; }
 
@@ -88,18 +101,23 @@ class TrackingStage final : public rt::Stage {
   TrackSet& tracks_;
   PeopleDetector detector_;
   PeopleTracker tracker_;
+  PeopleTracker candidate_tracker_;
+  DetectionList candidate_detections_;
+  TrackSet candidate_tracks_;
   uint64_t overruns_ = 0;
 };
 
 // The SOGM forecast around the robot from the tracks, the static map and (while the map
-// is empty) the fresh scan's structure.
+// is empty) the fresh scan's structure, into the output's back buffer; commit() swaps it
+// in, a late forecast is not used (the previous one stays).
 class ForecastStage final : public rt::Stage {
  public:
   ForecastStage(const FrameInput& in, const ScanOutput& scan, const StaticMapOutput& static_map, const TrackSet& tracks,
-                Sogm& out)
+                SogmOutput& out)
       : in_(in), scan_(scan), static_map_(static_map), tracks_(tracks), out_(out) {}
   void configure(const ForecastParams& params);
   void run(const rt::TickInfo& tick) noexcept override;
+  void commit() noexcept override { out_.publish(); }
   void on_overrun(rt::OverrunPolicy) noexcept override { ++overruns_; }
   uint64_t overruns() const { return overruns_; }
 
@@ -108,7 +126,7 @@ class ForecastStage final : public rt::Stage {
   const ScanOutput& scan_;
   const StaticMapOutput& static_map_;
   const TrackSet& tracks_;
-  Sogm& out_;
+  SogmOutput& out_;
   SogmForecaster forecaster_;
   uint64_t overruns_ = 0;
 };

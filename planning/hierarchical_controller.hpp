@@ -93,8 +93,8 @@ class HierarchicalController {
       ++stats_.stale_inputs_ticks;
       return true;
     }
-    return reflex_.should_stop(perception.sogm, perception.tracks, perception.detections, pose, command) ||
-           reflex_.near_contact(perception.scan.depth, pose, command);
+    return reflex_.should_stop(perception.sogm(), perception.tracks, perception.detections, pose, command) ||
+           reflex_.near_contact(perception.scan.depth(), pose, command);
   }
   void note_reflex(int64_t now_ns, bool hold) noexcept {
     if (hold && !reflex_holding_ && log_) log_->push(rt::LogLevel::kDebug, now_ns, "safety reflex: holding the robot");

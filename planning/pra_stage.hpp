@@ -20,7 +20,7 @@ using RiskOutput = rt::DoubleBuffer<RiskSet>;
 class PraStage final : public rt::Stage {
  public:
   // Reads the scan (is there a fresh one), the paths and the SOGM; writes out.
-  PraStage(const perception::ScanOutput& scan, const perception::PathSet& paths, const perception::Sogm& sogm,
+  PraStage(const perception::ScanOutput& scan, const perception::PathSet& paths, const perception::SogmOutput& sogm,
            RiskOutput& out, std::unique_ptr<PathRiskAssociator> pra, const AnalyticPraParams& bands = {},
            const CompilerParams& compiler = {});
   void run(const rt::TickInfo& tick) noexcept override;
@@ -33,7 +33,7 @@ class PraStage final : public rt::Stage {
  private:
   const perception::ScanOutput& scan_;
   const perception::PathSet& paths_;
-  const perception::Sogm& sogm_;
+  const perception::SogmOutput& sogm_;
   RiskOutput& out_;
   std::unique_ptr<PathRiskAssociator> pra_;
   AnalyticPraParams bands_;

@@ -63,34 +63,39 @@ bool Executive::step() noexcept {
     const int64_t sched_start = clock_.now_ns();
     const int64_t timer_start = separate_timer ? timer.now_ns() : sched_start;
     entry.stage->run(info);
-    const int64_t sched_end = clock_.now_ns();
-    const int64_t timer_end = separate_timer ? timer.now_ns() : sched_end;
-
+    const int64_t sched_run_ns = clock_.now_ns() - sched_start;
+    const bool overrun = entry.spec.budget_ns > 0 && sched_run_ns > entry.spec.budget_ns;
     StageStats& stats = entry.stats;
-    tick_compute_ns += timer_end - timer_start;
-    if (entry.spec.grouped) {
-      group_compute_ns += timer_end - timer_start;
-      group_ran = true;
-    }
-    ++stats.runs;
-    stats.time_ns.add(static_cast<double>(timer_end - timer_start));
-    stats.time_hist.record(timer_end - timer_start);
-    if (entry.spec.budget_ns > 0 && sched_end - sched_start > entry.spec.budget_ns) {
-      ++stats.misses;
+    if (overrun) {
+      ++stats.overruns;
       entry.stage->on_overrun(entry.spec.overrun);
-      // Logged at the 1st, 2nd, 4th, 8th ... miss of a stage, so a stage that overruns on
-      // every tick does not flood the log (the count says how many there were).
-      if (config_.log && (stats.misses & (stats.misses - 1)) == 0) {
-        config_.log->push(LogLevel::kWarn, release, "stage {} over budget ({} misses): {:.3f} ms > {:.3f} ms, {}",
-                          entry.spec.name, stats.misses, static_cast<double>(sched_end - sched_start) * 1e-6,
-                          static_cast<double>(entry.spec.budget_ns) * 1e-6,
-                          entry.spec.overrun == OverrunPolicy::kDropResult ? "result dropped" : "previous result kept");
-      }
     } else {
       entry.stage->commit();
     }
+    const int64_t stage_ns = (separate_timer ? timer.now_ns() : clock_.now_ns()) - timer_start;
+
+    if (!entry.spec.simulator) tick_compute_ns += stage_ns;
+    if (entry.spec.grouped) {
+      group_compute_ns += stage_ns;
+      group_ran = true;
+    }
+    ++stats.runs;
+    stats.time_ns.add(static_cast<double>(stage_ns));
+    stats.time_hist.record(stage_ns);
+    if (overrun || (entry.spec.budget_ns > 0 && stage_ns > entry.spec.budget_ns)) ++stats.misses;
+    // An overrun is logged at the 1st, 2nd, 4th, 8th ... one of a stage, so a stage that
+    // overruns on every tick does not flood the log (the count says how many there were).
+    // A miss on the measuring clock alone changes nothing and is only counted (in
+    // lockstep the host's timing would make the log differ from run to run).
+    if (overrun && config_.log && (stats.overruns & (stats.overruns - 1)) == 0) {
+      config_.log->push(LogLevel::kWarn, release, "stage {} over budget ({} overruns): {:.3f} ms > {:.3f} ms, {}",
+                        entry.spec.name, stats.overruns, static_cast<double>(sched_run_ns) * 1e-6,
+                        static_cast<double>(entry.spec.budget_ns) * 1e-6,
+                        entry.spec.overrun == OverrunPolicy::kDropResult ? "result dropped" : "previous result kept");
+    }
   }
   tick_compute_.record(tick_compute_ns);
+  tick_response_.record(clock_.now_ns() - release);
   if (group_ran) group_compute_.record(group_compute_ns);
   ++tick_;
   ++ticks_run_;
@@ -118,6 +123,7 @@ void Executive::reset_stats() noexcept {
   for (size_t i = 0; i < stage_count_; ++i) stages_[i].stats = StageStats{};
   wakeup_latency_.reset();
   tick_compute_.reset();
+  tick_response_.reset();
   group_compute_.reset();
   ticks_run_ = 0;
   cycle_slips_ = 0;
@@ -127,6 +133,12 @@ uint64_t Executive::total_misses() const noexcept {
   uint64_t misses = 0;
   for (size_t i = 0; i < stage_count_; ++i) misses += stages_[i].stats.misses;
   return misses;
+}
+
+uint64_t Executive::total_overruns() const noexcept {
+  uint64_t overruns = 0;
+  for (size_t i = 0; i < stage_count_; ++i) overruns += stages_[i].stats.overruns;
+  return overruns;
 }
 
 }  // namespace ahead::rt

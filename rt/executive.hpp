@@ -4,11 +4,13 @@
 // sleeping on a Clock (clock_nanosleep TIMER_ABSTIME in real time, a jump in lockstep
 // simulation). Stages are registered once, in execution order, each with a budget and
 // a rate-group divisor (runs on ticks where tick % divisor == phase). A stage computes
-// in run() and the executive then either commit()s its result or, when it ran past its
-// budget, tells it on_overrun() to drop the result or keep the previous one; the miss
-// is counted. A tick that runs past the next release skips the releases already gone
-// (counted as cycle slips) so the schedule never drifts. Both are also pushed to the
-// loop's log ring when one is configured (wait-free; a drain thread writes them).
+// in run() into a candidate and the executive then either commit()s it or, when run()
+// took longer than the budget on the schedule clock, tells it on_overrun() to drop the
+// result or keep the previous one. Stage time is also measured on a separate clock (the
+// monotonic one in lockstep): a run over budget on either clock is a deadline miss, but
+// only the schedule clock decides the policy, so lockstep runs stay deterministic. A tick that runs past the next
+// release skips the releases already gone (counted as cycle slips) so the schedule never drifts. Both are also pushed
+// to the loop's log ring when one is configured (wait-free; a drain thread writes them).
 //
 // Lifecycle: configure() (allocates nothing after) -> add_stage()* -> activate() (RT
 // setup on the calling thread) -> step()/run_*() -> deactivate().
@@ -55,20 +57,25 @@ struct StageSpec {
   uint32_t phase = 0;          // ... on ticks where tick % divisor == phase
   OverrunPolicy overrun = OverrunPolicy::kDropResult;
   bool grouped = false;  // counted in group_compute() (e.g. the perception stages)
+  // The simulated HAL's work (world step, rendering) run on the loop thread: measured as
+  // a stage but left out of tick_compute(), which is the controller's.
+  bool simulator = false;
 };
 
 struct StageStats {
   uint64_t runs = 0;
-  uint64_t misses = 0;   // runs past the budget (schedule clock)
-  RunningStats time_ns;  // stage time on the measuring clock
+  uint64_t misses = 0;    // runs past the budget on the measuring or the schedule clock
+  uint64_t overruns = 0;  // runs past the budget on the schedule clock: result dropped or previous kept
+  RunningStats time_ns;   // stage time (run() + commit()) on the measuring clock
   LatencyHistogram time_hist;
 };
 
 struct ExecutiveConfig {
   int64_t period_ns = 50 * kNsPerMs;
-  // Clock that measures stage time for the statistics; null = the schedule clock. In
-  // lockstep mode pass a MonotonicClock to see real compute time; misses are always
-  // judged on the schedule clock, so lockstep runs stay deterministic.
+  // Clock that measures stage time for the statistics and the misses; null = the
+  // schedule clock. In lockstep mode pass a MonotonicClock to see real compute time; the
+  // overrun policy is always decided on the schedule clock, so lockstep runs stay
+  // deterministic.
   const Clock* stage_timer = nullptr;
   // Budget overruns and cycle slips are also logged here (warn, stamped with the tick's
   // release time); null: counted only.
@@ -99,14 +106,18 @@ class Executive {
   uint64_t ticks_run() const noexcept { return ticks_run_; }
   uint64_t cycle_slips() const noexcept { return cycle_slips_; }  // releases skipped
   const LatencyHistogram& wakeup_latency() const noexcept { return wakeup_latency_; }
-  // Sum of the stage times of each tick (on the measuring clock), of all stages and of
-  // the grouped ones (ticks where a grouped stage ran).
+  // Sum of the stage times of each tick (on the measuring clock), of the controller's
+  // stages (all but the simulator's) and of the grouped ones (ticks where one ran).
   const LatencyHistogram& tick_compute() const noexcept { return tick_compute_; }
+  // Release to the end of the tick's last stage (the base command sent), on the schedule
+  // clock: wake-up latency plus every stage. Meaningful in real time only.
+  const LatencyHistogram& tick_response() const noexcept { return tick_response_; }
   const LatencyHistogram& group_compute() const noexcept { return group_compute_; }
   size_t stage_count() const noexcept { return stage_count_; }
   const StageSpec& stage_spec(size_t i) const noexcept { return stages_[i].spec; }
   const StageStats& stage_stats(size_t i) const noexcept { return stages_[i].stats; }
   uint64_t total_misses() const noexcept;
+  uint64_t total_overruns() const noexcept;
 
  private:
   enum class State : uint8_t { kUnconfigured, kConfigured, kActive };
@@ -127,6 +138,7 @@ class Executive {
   uint64_t cycle_slips_ = 0;
   LatencyHistogram wakeup_latency_;
   LatencyHistogram tick_compute_;
+  LatencyHistogram tick_response_;
   LatencyHistogram group_compute_;
   RtSetupReport rt_report_;
 };

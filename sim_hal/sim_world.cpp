@@ -175,16 +175,16 @@ void SimWorld::watch_base() noexcept {
   if (base_state() != hal::BaseState::kEnabled) plant_.set_command(0.0, 0.0);
 }
 
-void SimWorld::step() noexcept {
-  if (done_) return;
-  advance(static_cast<double>(config_.period_ns) * 1e-9, nullptr);
+void SimWorld::step(int64_t dt_ns) noexcept {
+  if (done_ || dt_ns <= 0) return;
+  advance(static_cast<double>(dt_ns) * 1e-9, nullptr);
   start_due_faults();  // at the new time, before anything reads the HAL
   watch_base();
 }
 
-void SimWorld::step_following(const hal::OdometrySample& base_odometry) noexcept {
-  if (done_) return;
-  advance(static_cast<double>(config_.period_ns) * 1e-9, nullptr, &base_odometry);
+void SimWorld::step_following(const hal::OdometrySample& base_odometry, int64_t dt_ns) noexcept {
+  if (done_ || dt_ns <= 0) return;
+  advance(static_cast<double>(dt_ns) * 1e-9, nullptr, &base_odometry);
   start_due_faults();
 }
 

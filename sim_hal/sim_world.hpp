@@ -55,10 +55,12 @@ class SimWorld final : public hal::Sensors, public hal::Base, public hal::Missio
   // nothing yet. Allocates; everything after is allocation-free.
   rt::Status configure(const SimConfig& config, const Episode& episode, uint64_t seed);
   // Advances one period with the last velocity command (no-op once done()).
-  void step() noexcept;
-  // Hardware in the loop: advances one period with the robot where a real base's odometry
+  void step() noexcept { step(config_.period_ns); }
+  // ... or by dt_ns (paced real time: the time since the last step, longer after a slip).
+  void step(int64_t dt_ns) noexcept;
+  // Hardware in the loop: advances dt_ns with the robot where a real base's odometry
   // puts it (people, camera and metrics as step(); the simulated base stays unused).
-  void step_following(const hal::OdometrySample& base_odometry) noexcept;
+  void step_following(const hal::OdometrySample& base_odometry, int64_t dt_ns) noexcept;
   // HA-VLN discrete action helper: forward 0.25 m or turn 15 deg, taking 0.25 s of
   // simulated time (people move meanwhile); STOP ends the episode.
   enum class DiscreteAction : uint8_t { kStop, kForward, kTurnLeft, kTurnRight };

@@ -12,12 +12,14 @@
 #include <nlohmann/json.hpp>
 
 #include "tests/support/cli_runner.hpp"
+#include "tests/support/host_timing.hpp"
 
 namespace {
 
 using ahead::test::CliRun;
 using ahead::test::fresh_test_dir;
 using ahead::test::run_cli;
+using ahead::test::run_content;
 
 TEST(Cli, HelpOnEverySubcommand) {
   for (const char* args : {"--help", "version --help", "bench --help", "bench executive --help", "bench sim --help",
@@ -138,13 +140,14 @@ TEST(CliEpisode, RunsAScenarioAndWritesMetricsAndPicture) {
   std::filesystem::remove_all(dir);
 }
 
-TEST(CliEpisode, SameSeedSameJsonBytes) {
+TEST(CliEpisode, SameSeedSameJson) {
   const auto dir = fresh_test_dir();
   ASSERT_EQ(run_cli("episode --scenario dense_lobby --seed 5 --json " + (dir / "a.json").string()).exit_code, 0);
   ASSERT_EQ(run_cli("episode --scenario dense_lobby --seed 5 --json " + (dir / "b.json").string()).exit_code, 0);
   ASSERT_EQ(run_cli("episode --scenario dense_lobby --seed 6 --json " + (dir / "c.json").string()).exit_code, 0);
-  EXPECT_EQ(read_file(dir / "a.json"), read_file(dir / "b.json"));
-  EXPECT_NE(read_file(dir / "a.json"), read_file(dir / "c.json"));
+  // Bit-identical but for the host's compute-time figures.
+  EXPECT_EQ(run_content((dir / "a.json").string()), run_content((dir / "b.json").string()));
+  EXPECT_NE(run_content((dir / "a.json").string()), run_content((dir / "c.json").string()));
   std::filesystem::remove_all(dir);
 }
 
@@ -193,6 +196,26 @@ TEST(CliBench, SimBenchReportsRenderAndSpeed) {
   EXPECT_GT(j["panorama_render_us"]["p50"].get<double>(), 0.0);
   EXPECT_GT(j["sim_s_per_wall_s"].get<double>(), 1.0);
   EXPECT_EQ(j["loaded"].get<int>(), 8);
+  std::filesystem::remove_all(dir);
+}
+
+// Replay is bit-exact or an error: a run that asks what its recording does not hold ends
+// at once with a non-zero exit code and the file and line that differ, not a counter.
+TEST(CliEpisode, AReplayThatLeavesItsRecordingEndsWithTheFileAndLine) {
+  const auto dir = fresh_test_dir();
+  const std::string recording = (dir / "rec.jsonl").string();
+  std::ofstream(recording) << R"({"planner_role":"brain","messages":[{"role":"user","content":"another prompt"}],)"
+                           << R"("schema_name":"","response":{"ok":true,"content":"{}","error":"none","detail":""}})"
+                           << "\n";
+  const CliRun r = run_cli("episode --scenario corridor_oncoming --agent ahead --backend replay:" + recording +
+                           " --json " + (dir / "out.json").string());
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("does not match the recording"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find(recording + ":1: replay mismatch for role brain"), std::string::npos) << r.output;
+  std::ifstream in(dir / "out.json");
+  const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+  ASSERT_FALSE(j.is_discarded());
+  EXPECT_LT(j.at("time_s").get<double>(), 10.0);  // ended at the mismatch, not at the time limit
   std::filesystem::remove_all(dir);
 }
 

@@ -1,6 +1,7 @@
 // `ahead eval` and `ahead eval-merge` as a user runs them: the documented files, the
-// summary agreeing with the per-episode records, byte-identical results for any --jobs
-// and for shards merged back, and bad input refused before any work starts.
+// summary agreeing with the per-episode records, identical results for any --jobs and
+// for shards merged back (all but the host's compute-time figures), and bad input
+// refused before any work starts.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -11,6 +12,7 @@
 #include <vector>
 
 #include "tests/support/cli_runner.hpp"
+#include "tests/support/host_timing.hpp"
 
 namespace ahead::test {
 namespace {
@@ -81,7 +83,7 @@ TEST(CliEval, WritesResultsSummaryTableAndPlotsThatAgree) {
   fs::remove_all(dir);
 }
 
-TEST(CliEval, SameSeedSameBytesForAnyJobsAndForMergedShards) {
+TEST(CliEval, SameSeedSameResultsForAnyJobsAndForMergedShards) {
   const fs::path dir = fresh_test_dir();
   auto run = [&](const std::string& name, const std::string& extra) {
     const CliRun r = run_cli(kSmallRun + " " + extra + " --out " + (dir / name).string());
@@ -94,17 +96,24 @@ TEST(CliEval, SameSeedSameBytesForAnyJobsAndForMergedShards) {
   const CliRun merge = run_cli("eval-merge " + (dir / "shard1").string() + " " + (dir / "shard0").string() + " --out " +
                                (dir / "merged").string());
   ASSERT_EQ(merge.exit_code, 0) << merge.output;
-  const std::string results = read_file(dir / "jobs1/results.jsonl"), summary = read_file(dir / "jobs1/summary.json");
-  ASSERT_EQ(read_records(dir / "jobs1/results.jsonl").size(), 6u);
-  EXPECT_EQ(results, read_file(dir / "jobs2/results.jsonl"));
-  EXPECT_EQ(summary, read_file(dir / "jobs2/summary.json"));
-  EXPECT_EQ(results, read_file(dir / "merged/results.jsonl"));
-  EXPECT_EQ(summary, read_file(dir / "merged/summary.json"));
-  EXPECT_NE(results, read_file(dir / "shard0/results.jsonl"));  // a shard is only part of the run
+  const std::string results = run_content((dir / "jobs1/results.jsonl").string()),
+                    summary = run_content((dir / "jobs1/summary.json").string());
+  const std::vector<nlohmann::json> records = read_records(dir / "jobs1/results.jsonl");
+  ASSERT_EQ(records.size(), 6u);
+  for (const nlohmann::json& r : records) {  // measured, on the monotonic clock, in lockstep too
+    ASSERT_TRUE(r.contains("stage_worst_us")) << r.dump();
+    EXPECT_GT(r.at("stage_worst_us").at("tick").get<double>(), 0.0) << r.dump();
+    EXPECT_TRUE(r.at("stage_worst_us").contains("scan")) << r.dump();
+  }
+  EXPECT_EQ(results, run_content((dir / "jobs2/results.jsonl").string()));
+  EXPECT_EQ(summary, run_content((dir / "jobs2/summary.json").string()));
+  EXPECT_EQ(results, run_content((dir / "merged/results.jsonl").string()));
+  EXPECT_EQ(summary, run_content((dir / "merged/summary.json").string()));
+  EXPECT_NE(results, run_content((dir / "shard0/results.jsonl").string()));  // a shard is only part of the run
 
   // Another seed is another run.
   run("seed8", "--jobs 2 --seed 8");
-  EXPECT_NE(results, read_file(dir / "seed8/results.jsonl"));
+  EXPECT_NE(results, run_content((dir / "seed8/results.jsonl").string()));
   fs::remove_all(dir);
 }
 

@@ -61,14 +61,15 @@ std::vector<Task> registered_tasks(const std::string& agent, bool paced_real_tim
 TEST(TaskTable, EveryStageIsRegisteredFromTheTableInItsOrder) {
   using enum Task;
   const std::vector<Task> perception = {kPerceptionInput, kScan, kWaypoints, kTracking, kForecast, kMapping, kPra};
-  std::vector<Task> expected = {kSim, kSense};
+  // The simulated camera renders in its own stage (the simulator's work, not sense's).
+  std::vector<Task> expected = {kSim, kSimCamera, kSense};
   expected.insert(expected.end(), perception.begin(), perception.end());
   expected.push_back(kAgent);
   expected.push_back(kSupervisor);  // the last word on every command
   EXPECT_EQ(registered_tasks("ahead", false), expected);
-  expected.insert(expected.begin() + 1, kSimCamera);  // paced real time: the camera renders in its own stage
   EXPECT_EQ(registered_tasks("reactive", true), expected);
-  EXPECT_EQ(registered_tasks("route-follower", false), (std::vector<Task>{kSim, kSense, kAgent, kSupervisor}));
+  EXPECT_EQ(registered_tasks("route-follower", false),
+            (std::vector<Task>{kSim, kSimCamera, kSense, kAgent, kSupervisor}));
 }
 
 // Figure 1: a person comes down a corridor too narrow to pass each other in.
@@ -79,7 +80,7 @@ TEST(ClosedLoop, AheadWaitsAtTheCorridorThenPassesWithoutCollision) {
   EXPECT_GT(out.metrics.wait_time_s, 2.0);    // it waited for the person ...
   EXPECT_LT(out.metrics.time_s, 90.0);        // ... and then went through
   EXPECT_GT(out.planner.plans_selected, 1u);  // scripts of the Cerebellum ran
-  EXPECT_EQ(out.deadline_misses, 0u);
+  EXPECT_EQ(out.stage_overruns, 0u);          // lockstep: no stage result was dropped
 }
 
 TEST(ClosedLoop, RouteFollowerWithoutRiskCollidesOrDeadlocks) {

@@ -342,6 +342,7 @@ TEST(FaultInjection, StaleInputsEscalateToALatchedSafeStop) {
 TEST(FaultInjection, AnOverrunningAgentIsHeldOneTickThenRamped) {
   const FaultRun r = run_with_fault("empty_corridor", "route-follower", sim::FaultKind::kStageOverrun, 5.0);
   EXPECT_GE(r.outcome.deadline_misses, 3u);
+  EXPECT_GE(r.outcome.stage_overruns, 3u);  // the schedule clock's verdict: the late commands
   EXPECT_EQ(r.outcome.failsafe.held_commands, 1u);
   EXPECT_GE(r.outcome.failsafe.late_commands, 3u);
 }
@@ -364,7 +365,12 @@ TEST(FaultInjection, ACommandPastTheTicksDeadlineIsLateEvenWithoutABudgetMiss) {
   options.faults.push_back({sim::FaultKind::kStageOverrun, 5'000 * kMs});
   ASSERT_TRUE(run.setup(test::builtin_scenario("empty_corridor"), options));
   const EpisodeOutcome out = run.run();
-  EXPECT_EQ(out.deadline_misses, 0u);
+  for (const StageTiming& stage : out.stages) {
+    if (std::string(stage.name) == "agent") {
+      EXPECT_EQ(stage.misses, 0u);  // no budget: never a miss
+    }
+  }
+  EXPECT_EQ(out.stage_overruns, 0u);
   EXPECT_GT(out.failsafe.late_commands, 0u);
   ASSERT_GE(out.failsafe.transitions, 1u);
   EXPECT_EQ(out.failsafe.log[0].reason, FailsafeReason::kRepeatedOverrun);

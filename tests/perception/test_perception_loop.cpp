@@ -1,12 +1,15 @@
 // Perception in the closed loop over simulated episodes: tracks against the true
 // people, no allocation on the loop thread, bad frames handled and counted,
-// determinism with the mapping thread.
+// determinism with the mapping thread, late stages' results dropped or the previous kept.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstring>
+#include <deque>
+#include <memory>
 
 #include "firmware_like/sim_episode.hpp"
+#include "firmware_like/task_table.hpp"
 #include "perception/pipeline.hpp"
 #include "tests/perception/perception_test_scenes.hpp"
 #include "tests/support/alloc_counter.hpp"
@@ -173,6 +176,133 @@ TEST_F(PerceptionInput, PartlyBrokenFrameStillWorks) {
   EXPECT_TRUE(p_.fresh_this_tick());
   EXPECT_EQ(p_.counters().invalid_pixels, 4u * 64 * 64);
   EXPECT_GT(p_.paths().paths.size(), 0u);
+}
+
+// A stage that runs the real one and then, on the ticks asked for, spends simulated time
+// past its budget: the executive must not use that tick's result.
+class SlowStage final : public rt::Stage {
+ public:
+  SlowStage(rt::Stage& inner, rt::SimulatedClock& clock, int64_t late_by_ns)
+      : inner_(inner), clock_(clock), late_by_ns_(late_by_ns) {}
+  void run(const rt::TickInfo& tick) noexcept override {
+    inner_.run(tick);
+    if (slow_next) clock_.advance_ns(late_by_ns_);
+    slow_next = false;
+  }
+  void commit() noexcept override { inner_.commit(); }
+  void on_overrun(rt::OverrunPolicy policy) noexcept override { inner_.on_overrun(policy); }
+  bool slow_next = false;
+
+ private:
+  rt::Stage& inner_;
+  rt::SimulatedClock& clock_;
+  int64_t late_by_ns_;
+};
+
+// The perception stages on the executive with the task table's budgets and overrun
+// policies (every tick: divisor 1), one of them slow on demand.
+class LatePerceptionStage : public PerceptionInput {
+ protected:
+  static constexpr int64_t kPeriod = 100'000'000;
+  void start_loop(firmware::Task slow_task) {
+    ASSERT_TRUE(exec_.configure({.period_ns = kPeriod}));
+    const std::pair<firmware::Task, rt::Stage*> stages[] = {{firmware::Task::kScan, &p_.scan_stage()},
+                                                            {firmware::Task::kWaypoints, &p_.waypoint_stage()},
+                                                            {firmware::Task::kTracking, &p_.tracking_stage()},
+                                                            {firmware::Task::kForecast, &p_.forecast_stage()},
+                                                            {firmware::Task::kMapping, &p_.mapping_stage()}};
+    for (const auto& [task, stage] : stages) {
+      rt::StageSpec spec = firmware::task_spec(task);
+      spec.divisor = 1;
+      spec.phase = 0;
+      if (task == slow_task) {
+        slow_ = std::make_unique<SlowStage>(*stage, clock_, spec.budget_ns + 1);
+        ASSERT_TRUE(exec_.add_stage(spec, *slow_));
+      } else {
+        ASSERT_TRUE(exec_.add_stage(spec, *stage));
+      }
+    }
+    ASSERT_TRUE(exec_.activate());
+  }
+  // One tick on a frame of the person at x (null: no frame), released at the next period.
+  void step(double person_x, bool slow) {
+    const int64_t now = exec_.next_release_ns();
+    frames_.push_back(testing::render(*map_, {testing::person_at(person_x, 3.0)}, {2.0, 3.0, 0.0}, now));
+    frames_.back().sequence = frames_.size();
+    hal::OdometrySample odom;
+    odom.pose = frames_.back().pose;
+    odom.stamp_ns = now;
+    p_.input() = {&frames_.back(), odom, now};
+    slow_->slow_next = slow;
+    ASSERT_TRUE(exec_.step());
+  }
+  rt::SimulatedClock clock_{kPeriod};
+  rt::Executive exec_{clock_};
+  std::unique_ptr<SlowStage> slow_;
+  std::deque<hal::PanoramaFrame> frames_;  // stable addresses: the input points at one
+};
+
+TEST_F(LatePerceptionStage, ALateScanIsDroppedAndTheLastGoodOneStays) {
+  start_loop(firmware::Task::kScan);
+  step(5.0, false);
+  ASSERT_TRUE(p_.fresh_this_tick());
+  const DepthScan* scan = &p_.scan();
+  const int64_t stamp = p_.outputs().scan.stamp_ns;
+  const PathSet paths = p_.paths();
+  step(4.0, true);
+  EXPECT_FALSE(p_.fresh_this_tick());
+  EXPECT_EQ(&p_.scan(), scan);  // the published buffer was not swapped ...
+  EXPECT_EQ(p_.outputs().scan.stamp_ns, stamp);
+  EXPECT_EQ(p_.paths().stamp_ns, paths.stamp_ns);  // ... so the later stages kept theirs
+  EXPECT_EQ(p_.counters().overruns, 1u);
+  EXPECT_EQ(exec_.stage_stats(0).overruns, 1u);
+  step(4.0, false);  // on time again: the new scan is used
+  EXPECT_TRUE(p_.fresh_this_tick());
+  EXPECT_NE(&p_.scan(), scan);
+  EXPECT_GT(p_.outputs().scan.stamp_ns, stamp);
+}
+
+TEST_F(LatePerceptionStage, ALateForecastKeepsThePreviousSogm) {
+  start_loop(firmware::Task::kForecast);
+  step(5.0, false);
+  const auto before = std::make_unique<Sogm>(p_.sogm());
+  step(4.0, true);
+  EXPECT_TRUE(p_.fresh_this_tick());                                  // the scan, paths and tracks moved on ...
+  EXPECT_EQ(std::memcmp(&p_.sogm(), before.get(), sizeof(Sogm)), 0);  // ... the forecast did not
+  step(4.0, false);
+  EXPECT_NE(std::memcmp(&p_.sogm(), before.get(), sizeof(Sogm)), 0);
+  EXPECT_GT(p_.sogm().stamp_ns, before->stamp_ns);
+}
+
+TEST_F(LatePerceptionStage, ALateTrackingUpdateKeepsTracksAndDetections) {
+  start_loop(firmware::Task::kTracking);
+  for (int i = 0; i < 4; ++i) step(5.0 - 0.1 * i, false);  // a confirmed track
+  ASSERT_FALSE(p_.tracks().tracks.empty());
+  const TrackSet tracks = p_.tracks();
+  const DetectionList detections = p_.detections();
+  step(4.0, true);
+  ASSERT_EQ(p_.tracks().tracks.size(), tracks.tracks.size());
+  EXPECT_EQ(std::memcmp(&p_.tracks().tracks[0], &tracks.tracks[0], sizeof(Track)), 0);
+  EXPECT_EQ(p_.tracks().stamp_ns, tracks.stamp_ns);
+  EXPECT_EQ(p_.detections().size(), detections.size());
+  step(4.0, false);  // on time: the person's jump to 4.0 m reaches the tracks
+  ASSERT_FALSE(p_.tracks().tracks.empty());
+  EXPECT_GT(p_.tracks().stamp_ns, tracks.stamp_ns);
+  EXPECT_LT(p_.tracks().tracks[0].position.x_m, tracks.tracks[0].position.x_m);
+}
+
+TEST_F(LatePerceptionStage, LateWaypointsKeepThePreviousPathsAndFreeSpace) {
+  start_loop(firmware::Task::kWaypoints);
+  step(5.0, false);
+  ASSERT_FALSE(p_.paths().paths.empty());
+  const int64_t stamp = p_.paths().stamp_ns;
+  const LocalGrid* grid = &p_.free_space();
+  step(4.0, true);
+  EXPECT_EQ(p_.paths().stamp_ns, stamp);
+  EXPECT_EQ(&p_.free_space(), grid);
+  step(4.0, false);
+  EXPECT_GT(p_.paths().stamp_ns, stamp);
+  EXPECT_NE(&p_.free_space(), grid);
 }
 
 }  // namespace

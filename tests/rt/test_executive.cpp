@@ -103,6 +103,8 @@ TEST(Executive, CountsBudgetOverrunsAndAppliesThePolicy) {
   exec.run_ticks(9);
   EXPECT_EQ(exec.stage_stats(0).runs, 9u);
   EXPECT_EQ(exec.stage_stats(0).misses, 3u);  // ticks 2, 5, 8
+  EXPECT_EQ(exec.stage_stats(0).overruns, 3u);
+  EXPECT_EQ(exec.total_overruns(), 3u);
   EXPECT_EQ(late.overruns, 3);
   EXPECT_EQ(late.commits, 6);
   EXPECT_EQ(late.last_policy, OverrunPolicy::kReusePrevious);
@@ -171,22 +173,31 @@ TEST(Executive, LifecycleIsEnforced) {
   EXPECT_FALSE(exec.deactivate());
 }
 
-TEST(Executive, SeparateStageTimerMeasuresWithoutChangingMissDecisions) {
+// Lockstep with a monotonic stage timer: compute past the budget on the timer is a
+// deadline miss, but the result is still committed (the schedule clock saw no time
+// pass), so what the loop does stays deterministic.
+TEST(Executive, SeparateStageTimerCountsMissesWithoutChangingThePolicy) {
   SimulatedClock schedule(0);
   SimulatedClock timer(0);
   Executive exec(schedule);
-  class TimerWork : public Stage {
+  class TimerWork : public RecordingStage {
    public:
     explicit TimerWork(SimulatedClock& t) : t_(t) {}
-    void run(const TickInfo&) noexcept override { t_.advance_ns(30 * kNsPerMs); }
+    void run(const TickInfo& tick) noexcept override {
+      RecordingStage::run(tick);
+      t_.advance_ns(tick.tick == 1 ? 30 * kNsPerMs : 4 * kNsPerMs);
+    }
     SimulatedClock& t_;
   } stage(timer);
   ASSERT_TRUE(exec.configure({.period_ns = kPeriod, .stage_timer = &timer}));
   ASSERT_TRUE(exec.add_stage({.name = "w", .budget_ns = 10 * kNsPerMs}, stage));
   ASSERT_TRUE(exec.activate());
   exec.run_ticks(3);
-  EXPECT_EQ(exec.stage_stats(0).misses, 0u);  // schedule clock saw no time pass
-  EXPECT_DOUBLE_EQ(exec.stage_stats(0).time_ns.mean(), 30.0 * kNsPerMs);
+  EXPECT_EQ(exec.stage_stats(0).misses, 1u);  // tick 1, on the timer
+  EXPECT_EQ(exec.stage_stats(0).overruns, 0u);
+  EXPECT_EQ(stage.commits, 3);
+  EXPECT_EQ(stage.overruns, 0);
+  EXPECT_DOUBLE_EQ(exec.stage_stats(0).time_ns.max(), 30.0 * kNsPerMs);
 }
 
 TEST(Executive, RealClockKeepsAbsoluteSchedule) {

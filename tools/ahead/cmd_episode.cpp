@@ -32,6 +32,7 @@ struct EpisodeCliOptions {
   bool people_see_robot = false;
   bool perception = false;
   bool real_time = false;
+  int priority = 80;
   std::string save_map;
   std::vector<std::string> inject;
   ConfigCliOptions config;
@@ -69,6 +70,9 @@ int run_episode_command(const EpisodeCliOptions& o) {
   options.perception = o.perception || !o.save_map.empty();
   options.save_map_path = o.save_map;
   options.paced_real_time = o.real_time;
+  rt::RtSetupRequest rt_request;  // real time as on the robot: mlockall, SCHED_FIFO where allowed
+  rt_request.fifo_priority = o.priority;
+  if (o.real_time) options.rt_setup = &rt_request;
   for (const std::string& text : o.inject) {
     sim::FaultInjection fault;
     if (!sim::parse_fault_injection(text, fault, error)) return fail_input("--inject: " + error);
@@ -108,6 +112,11 @@ int run_episode_command(const EpisodeCliOptions& o) {
     }
   }
   if (outcome.interrupted) return 128 + g_signal.load();  // the shell's convention for a signal
+  if (!outcome.planner_divergence.empty()) {
+    std::fprintf(stderr, "ahead episode: the run does not match the recording: %s\n",
+                 outcome.planner_divergence.c_str());
+    return kExitFailure;
+  }
   return kExitOk;
 }
 
@@ -126,7 +135,10 @@ void add_episode_command(CLI::App& app, int& exit_code) {
   cmd->add_flag("--perception", o->perception, "Run perception even if the agent does not need it");
   cmd->add_flag("--real-time", o->real_time,
                 "Pace the loop in real time (monotonic clock, absolute deadlines; planners at their real latencies, "
-                "the modelled ones unused): simulated time == wall time, not deterministic");
+                "the modelled ones unused; mlockall and SCHED_FIFO on the loop thread where allowed): simulated time "
+                "== wall time, not deterministic");
+  cmd->add_option("--priority", o->priority, "--real-time: SCHED_FIFO priority of the loop thread (0: none)")
+      ->check(CLI::Range(0, 99));
   cmd->add_option("--save-map", o->save_map,
                   "Write the static map (OctoMap binary .bt) at the end; implies --perception");
   cmd->add_option("--inject", o->inject,

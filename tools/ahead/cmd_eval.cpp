@@ -27,6 +27,7 @@
 #include "sim_hal/topdown.hpp"
 #include "tools/ahead/commands.hpp"
 #include "tools/ahead/config_options.hpp"
+#include "tools/ahead/episode_report.hpp"
 #include "tools/ahead/episode_source.hpp"
 #include "tools/ahead/eval_report.hpp"
 #include "tools/ahead/output.hpp"
@@ -151,6 +152,8 @@ nlohmann::json run_task(const sim::Episode& episode, size_t episode_index, const
   j["people"] = run.world().people().size();
   j["ticks"] = out.ticks;
   j["deadline_misses"] = out.deadline_misses;
+  j["stage_overruns"] = out.stage_overruns;
+  j["stage_worst_us"] = stage_worst_us_json(out);
   const planning::ControllerStats& p = out.planner;
   const double minutes = out.metrics.time_s / 60.0;
   j["fallbacks"] = p.fallbacks;

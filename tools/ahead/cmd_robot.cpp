@@ -185,9 +185,6 @@ int run_robot_command(const RobotCliOptions& o) {
   if (recorder) recorder->stop();
 
   print_episode_outcome(run, outcome, o.episode.agent, o.episode.seed, g_signal.load());
-  std::printf("  rt setup:\n");
-  print_rt_step("mlockall", outcome.rt_setup.memory_lock);
-  print_rt_step("SCHED_FIFO", outcome.rt_setup.fifo_scheduling);
   const hal::CanBaseStats& c = base.stats();
   const hal::CanBusStats& b = loop_bus->stats();
   std::printf(
@@ -224,8 +221,6 @@ int run_robot_command(const RobotCliOptions& o) {
                  {"last_state_s", seconds_or_null(c.last_state_ns)},
                  {"lost_detected_s", seconds_or_null(c.lost_detected_ns)},
                  {"lost_last_state_s", seconds_or_null(c.lost_last_state_ns)}};
-    j["rt_setup"] = {{"memory_lock", rt_step_json(outcome.rt_setup.memory_lock)},
-                     {"fifo_scheduling", rt_step_json(outcome.rt_setup.fifo_scheduling)}};
     j["ended_by_safe_stop"] = outcome.ended_by_safe_stop;
     if (!write_json_file(o.json_path, j, error)) {
       std::fprintf(stderr, "ahead robot: %s\n", error.c_str());
@@ -233,6 +228,10 @@ int run_robot_command(const RobotCliOptions& o) {
     }
   }
   if (outcome.interrupted) return 128 + g_signal.load();
+  if (!outcome.planner_divergence.empty()) {
+    std::fprintf(stderr, "ahead robot: the run does not match the recording: %s\n", outcome.planner_divergence.c_str());
+    return kExitFailure;
+  }
   if (outcome.ended_by_safe_stop) {
     std::fprintf(stderr, "ahead robot: ended in SAFE_STOP (%s)\n",
                  outcome.failsafe.logged() > 0

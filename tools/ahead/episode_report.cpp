@@ -5,6 +5,7 @@
 
 #include "rt/time.hpp"
 #include "sim_hal/faults.hpp"
+#include "tools/ahead/bench_common.hpp"
 #include "tools/ahead/report.hpp"
 
 namespace ahead::cli {
@@ -103,9 +104,20 @@ void print_episode_outcome(const firmware::SimEpisode& run, const firmware::Epis
     }
   }
   if (outcome.real_time) {
-    std::printf("  paced in real time: %llu cycle slips, %llu stage deadline misses\n",
-                static_cast<unsigned long long>(outcome.cycle_slips),
-                static_cast<unsigned long long>(outcome.deadline_misses));
+    std::printf(
+        "  paced in real time: %llu cycle slips, %llu stage deadline misses, %llu results dropped or reused, "
+        "worst tick %.0f us\n",
+        static_cast<unsigned long long>(outcome.cycle_slips), static_cast<unsigned long long>(outcome.deadline_misses),
+        static_cast<unsigned long long>(outcome.stage_overruns), rt::ns_to_us(outcome.tick_worst_ns));
+    std::printf("  rt setup of the loop thread:\n");
+    print_rt_step("mlockall", outcome.rt_setup.memory_lock);
+    print_rt_step("SCHED_FIFO", outcome.rt_setup.fifo_scheduling);
+    if (outcome.rt_setup.cpu_affinity.requested) print_rt_step("CPU affinity", outcome.rt_setup.cpu_affinity);
+  } else {
+    std::printf(
+        "  compute: worst tick %.0f us, %llu stage runs over budget on the monotonic clock (lockstep: "
+        "counted, results used)\n",
+        rt::ns_to_us(outcome.tick_worst_ns), static_cast<unsigned long long>(outcome.deadline_misses));
   }
   if (const perception::Perception* p = run.perception()) {
     const perception::PerceptionCounters& c = outcome.perception;
@@ -130,6 +142,13 @@ void print_episode_outcome(const firmware::SimEpisode& run, const firmware::Epis
   }
 }
 
+nlohmann::json stage_worst_us_json(const firmware::EpisodeOutcome& outcome) {
+  nlohmann::json j = nlohmann::json::object();
+  for (const firmware::StageTiming& stage : outcome.stages) j[stage.name] = rt::ns_to_us(stage.worst_ns);
+  j["tick"] = rt::ns_to_us(outcome.tick_worst_ns);
+  return j;
+}
+
 nlohmann::json episode_json(const firmware::SimEpisode& run, const firmware::EpisodeOutcome& outcome,
                             const std::string& agent, uint64_t seed, int signo) {
   const sim::Episode& episode = run.world().episode();
@@ -142,9 +161,14 @@ nlohmann::json episode_json(const firmware::SimEpisode& run, const firmware::Epi
   j["people"] = run.world().people().size();
   j["ticks"] = outcome.ticks;
   j["deadline_misses"] = outcome.deadline_misses;
+  j["stage_overruns"] = outcome.stage_overruns;
+  j["stage_worst_us"] = stage_worst_us_json(outcome);
   if (outcome.real_time) {
     j["real_time"] = true;
     j["cycle_slips"] = outcome.cycle_slips;
+    j["rt_setup"] = {{"memory_lock", rt_step_json(outcome.rt_setup.memory_lock)},
+                     {"fifo_scheduling", rt_step_json(outcome.rt_setup.fifo_scheduling)},
+                     {"cpu_affinity", rt_step_json(outcome.rt_setup.cpu_affinity)}};
   }
   j["failsafe"] = failsafe_json(outcome);
   j["faults"] = faults_json(outcome);
@@ -152,6 +176,7 @@ nlohmann::json episode_json(const firmware::SimEpisode& run, const firmware::Epi
                         {"angular_radps", outcome.final_command.angular_radps}};
   j["base_disabled"] = outcome.base_disabled;
   j["stale_answers"] = outcome.planner.stale_answers;
+  if (!outcome.planner_divergence.empty()) j["planner_divergence"] = outcome.planner_divergence;
   if (outcome.interrupted) j["interrupted"] = signo == SIGINT ? "SIGINT" : "SIGTERM";
   return j;
 }

@@ -21,6 +21,8 @@ void install_stop_signals();
 // signo: the stop signal (g_signal) when the run was interrupted.
 void print_episode_outcome(const firmware::SimEpisode& run, const firmware::EpisodeOutcome& outcome,
                            const std::string& agent, uint64_t seed, int signo);
+// Per stage, its worst compute time in us (CLOCK_MONOTONIC, every mode): "stage_worst_us".
+nlohmann::json stage_worst_us_json(const firmware::EpisodeOutcome& outcome);
 nlohmann::json episode_json(const firmware::SimEpisode& run, const firmware::EpisodeOutcome& outcome,
                             const std::string& agent, uint64_t seed, int signo);
 

@@ -1,10 +1,10 @@
-#include "tests/support/alloc_counter.hpp"
+#include "rt/heap_ops.hpp"
 
 #include <sys/resource.h>
 
 #include <cstddef>
 
-namespace ahead::test {
+namespace ahead::rt {
 namespace {
 // initial-exec TLS: plain words in the static TLS block, no allocation on first use.
 [[gnu::tls_model("initial-exec")]] thread_local bool t_counting = false;
@@ -23,18 +23,20 @@ HeapOps stop_counting_heap_ops() noexcept {
   return {t_allocations, t_frees};
 }
 
-long thread_minor_page_faults() noexcept {
+long thread_minor_page_faults() noexcept { return thread_page_faults().minor; }
+
+PageFaults thread_page_faults() noexcept {
   rusage usage{};
   getrusage(RUSAGE_THREAD, &usage);
-  return usage.ru_minflt;
+  return {usage.ru_minflt, usage.ru_majflt};
 }
 
 #ifdef AHEAD_SANITIZED
 bool allocation_counting_supported() noexcept { return false; }
-}  // namespace ahead::test
+}  // namespace ahead::rt
 #else
 bool allocation_counting_supported() noexcept { return true; }
-}  // namespace ahead::test
+}  // namespace ahead::rt
 
 extern "C" {
 void* __libc_malloc(size_t size);
@@ -44,19 +46,19 @@ void* __libc_memalign(size_t alignment, size_t size);
 void __libc_free(void* ptr);
 
 void* malloc(size_t size) {
-  if (ahead::test::t_counting) ++ahead::test::t_allocations;
+  if (ahead::rt::t_counting) ++ahead::rt::t_allocations;
   return __libc_malloc(size);
 }
 void* calloc(size_t count, size_t size) {
-  if (ahead::test::t_counting) ++ahead::test::t_allocations;
+  if (ahead::rt::t_counting) ++ahead::rt::t_allocations;
   return __libc_calloc(count, size);
 }
 void* realloc(void* ptr, size_t size) {
-  if (ahead::test::t_counting) ++ahead::test::t_allocations;
+  if (ahead::rt::t_counting) ++ahead::rt::t_allocations;
   return __libc_realloc(ptr, size);
 }
 void* memalign(size_t alignment, size_t size) {
-  if (ahead::test::t_counting) ++ahead::test::t_allocations;
+  if (ahead::rt::t_counting) ++ahead::rt::t_allocations;
   return __libc_memalign(alignment, size);
 }
 void* aligned_alloc(size_t alignment, size_t size) { return memalign(alignment, size); }
@@ -67,7 +69,7 @@ int posix_memalign(void** out, size_t alignment, size_t size) {
   return 0;
 }
 void free(void* ptr) {
-  if (ptr != nullptr && ahead::test::t_counting) ++ahead::test::t_frees;
+  if (ptr != nullptr && ahead::rt::t_counting) ++ahead::rt::t_frees;
   __libc_free(ptr);
 }
 }  // extern "C"
