@@ -13,11 +13,13 @@ target_link_libraries(ahead_cli_support PUBLIC CLI11::CLI11 nlohmann_json::nlohm
 add_executable(ahead
   ahead/main.cpp
   ahead/cmd_bench.cpp
+  ahead/cmd_bench_latency.cpp
   ahead/cmd_bench_perception.cpp
   ahead/cmd_bench_planning.cpp
   ahead/cmd_config.cpp
   ahead/cmd_episode.cpp
   ahead/cmd_robot.cpp
-  ahead/cmd_eval.cpp)
+  ahead/cmd_eval.cpp
+  $<TARGET_OBJECTS:ahead_heap_ops>)  # the loop thread's heap operations, counted by `ahead bench latency`
 target_include_directories(ahead PRIVATE ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(ahead PRIVATE CLI11::CLI11 ahead_firmware ahead_can ahead_cli_support spdlog::spdlog ahead_warnings)

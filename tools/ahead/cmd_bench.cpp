@@ -285,6 +285,7 @@ void add_bench_commands(CLI::App& app, int& exit_code) {
   simb->callback([sim_options, &exit_code] { exit_code = run_bench_sim(*sim_options); });
 
   add_perception_bench_commands(*bench, exit_code);
+  add_latency_bench_command(*bench, exit_code);
   add_planning_bench_commands(*bench, exit_code);
 }
 

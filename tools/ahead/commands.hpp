@@ -14,5 +14,6 @@ void add_robot_commands(CLI::App& app, int& exit_code);  // robot, base-emulator
 // Under `bench` (called by add_bench_commands).
 void add_perception_bench_commands(CLI::App& bench, int& exit_code);
 void add_planning_bench_commands(CLI::App& bench, int& exit_code);
+void add_latency_bench_command(CLI::App& bench, int& exit_code);
 
 }  // namespace ahead::cli
