@@ -1,6 +1,7 @@
 # Tests: GoogleTest per module, RT rule tests, integration and CLI tests. Labels:
 #   unit, rt (rules of the real-time path), tsan (run again in the ThreadSanitizer
-#   build by tools/test), cli, integration, data (needs ../shared/data).
+#   build by tools/test), cli, integration, data (needs ../shared/data), timing
+#   (callgrind instruction counts per RT stage against tests/timing/baseline.txt).
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
@@ -39,3 +40,4 @@ add_subdirectory(cli)
 add_subdirectory(planning_llm)
 add_subdirectory(firmware)
 add_subdirectory(robot)
+add_subdirectory(timing)
