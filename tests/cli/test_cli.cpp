@@ -219,4 +219,32 @@ TEST(CliEpisode, AReplayThatLeavesItsRecordingEndsWithTheFileAndLine) {
   std::filesystem::remove_all(dir);
 }
 
+// The whole controller in real time: the documented figures, and no allocation on the
+// loop thread after the warm-up (timing itself is not asserted: CI machines are noisy).
+TEST(Cli, BenchLatencyMeasuresTheWholeLoopInRealTime) {
+  const auto dir = fresh_test_dir();
+  const std::string json = (dir / "latency.json").string(), png = (dir / "latency.png").string();
+  const CliRun r =
+      run_cli("bench latency --duration-s 3 --warmup-s 0.5 --load-threads 1 --json " + json + " --plot " + png);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("tick compute"), std::string::npos) << r.output;
+  std::ifstream in(json);
+  const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+  ASSERT_FALSE(j.is_discarded()) << r.output;
+  EXPECT_NEAR(j.at("duration_s").get<double>(), 3.0, 0.2);
+  EXPECT_GE(j.at("ticks").get<int>(), 55);
+  for (const char* stage : {"sense", "scan", "waypoints", "tracking", "forecast", "pra", "agent", "supervisor"}) {
+    EXPECT_GT(j.at("stages_us").at(stage).at("count").get<int>(), 0) << stage;
+  }
+  for (const char* figure : {"tick_compute_us", "tick_response_us", "wakeup_latency_us"}) {
+    EXPECT_GT(j.at(figure).at("max").get<double>(), 0.0) << figure;
+  }
+  EXPECT_TRUE(j.at("rt_setup").at("fifo_scheduling").at("requested").get<bool>());
+  if (j.at("loop_thread").at("allocation_counting").get<bool>()) {
+    EXPECT_EQ(j.at("loop_thread").at("allocations").get<int>(), 0) << r.output;
+  }
+  EXPECT_EQ(read_file(png).substr(1, 3), "PNG");
+  std::filesystem::remove_all(dir);
+}
+
 }  // namespace

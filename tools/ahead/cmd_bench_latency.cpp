@@ -14,10 +14,10 @@
 #include <thread>
 #include <vector>
 
+#include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <spdlog/spdlog.h>
 
 #include "firmware_like/sim_episode.hpp"
 #include "rt/clock.hpp"
@@ -99,7 +99,8 @@ void merge_stages(const rt::Executive& exec, LatencyFigures& f) {
   for (size_t i = 0; i < exec.stage_count(); ++i) {
     const rt::StageSpec& spec = exec.stage_spec(i);
     const rt::StageStats& stats = exec.stage_stats(i);
-    auto it = std::find_if(f.stages.begin(), f.stages.end(), [&](const StageFigures& s) { return s.name == spec.name; });
+    auto it =
+        std::find_if(f.stages.begin(), f.stages.end(), [&](const StageFigures& s) { return s.name == spec.name; });
     if (it == f.stages.end()) {
       f.stages.push_back({spec.name, {}, 0, 0, 0, spec.budget_ns});
       it = f.stages.end() - 1;
@@ -174,15 +175,18 @@ bool write_plot(const std::string& path, const LatencyFigures& f, std::string& e
     std::string name;
     const rt::LatencyHistogram* h;
   };
-  std::vector<Series> series = {{"tick compute", &f.tick_compute},
-                                {"tick response", &f.tick_response},
-                                {"wake-up", &f.wakeup}};
+  std::vector<Series> series = {
+      {"tick compute", &f.tick_compute}, {"tick response", &f.tick_response}, {"wake-up", &f.wakeup}};
   for (const StageFigures& s : f.stages) series.push_back({s.name, &s.compute});
   const int width = 1000, height = 600, left = 70, right = 200, top = 40, bottom = 50;
   cv::Mat image(height, width, CV_8UC3, cv::Scalar(255, 255, 255));
   const double x_min = 0.0, x_max = 6.0, y_min = -6.0, y_max = 0.0;  // log10(us), log10(share)
-  const auto px = [&](double lx) { return left + static_cast<int>((lx - x_min) / (x_max - x_min) * (width - left - right)); };
-  const auto py = [&](double ly) { return top + static_cast<int>((y_max - ly) / (y_max - y_min) * (height - top - bottom)); };
+  const auto px = [&](double lx) {
+    return left + static_cast<int>((lx - x_min) / (x_max - x_min) * (width - left - right));
+  };
+  const auto py = [&](double ly) {
+    return top + static_cast<int>((y_max - ly) / (y_max - y_min) * (height - top - bottom));
+  };
   cv::rectangle(image, {px(x_min), py(y_max)}, {px(x_max), py(y_min)}, {0, 0, 0}, 1);
   for (int d = 0; d <= 6; ++d) {
     static const char* labels[] = {"1us", "10us", "100us", "1ms", "10ms", "100ms", "1s"};
@@ -195,10 +199,10 @@ bool write_plot(const std::string& path, const LatencyFigures& f, std::string& e
     cv::putText(image, "1e" + std::to_string(d), {8, py(d) + 5}, cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0}, 1,
                 cv::LINE_AA);
   }
-  cv::putText(image, "ahead bench latency: share of runs per bucket (log-log)", {left, 25}, cv::FONT_HERSHEY_SIMPLEX,
-              0.6, {0, 0, 0}, 1, cv::LINE_AA);
-  const cv::Scalar colors[] = {{0, 0, 0},     {40, 40, 200}, {200, 120, 40}, {60, 160, 60},  {180, 60, 180},
-                               {40, 160, 220}, {120, 120, 0}, {0, 120, 240},  {140, 80, 40}, {90, 90, 90},
+  cv::putText(image, "ahead bench latency: compute, response and wake-up times (log-log)", {left, 25},
+              cv::FONT_HERSHEY_SIMPLEX, 0.6, {0, 0, 0}, 1, cv::LINE_AA);
+  const cv::Scalar colors[] = {{0, 0, 0},      {40, 40, 200},  {200, 120, 40}, {60, 160, 60}, {180, 60, 180},
+                               {40, 160, 220}, {120, 120, 0},  {0, 120, 240},  {140, 80, 40}, {90, 90, 90},
                                {200, 40, 120}, {40, 200, 200}, {120, 40, 200}, {0, 200, 100}, {160, 160, 160}};
   for (size_t i = 0; i < series.size(); ++i) {
     const rt::LatencyHistogram& h = *series[i].h;
@@ -211,7 +215,9 @@ bool write_plot(const std::string& path, const LatencyFigures& f, std::string& e
     for (int k = 0; k <= kSteps; ++k) {
       const double q = static_cast<double>(k) / kSteps;
       const int64_t v = std::max<int64_t>(h.percentile_ns(q), 1000);
-      points.emplace_back(px(std::log10(static_cast<double>(v) / 1000.0)), py(std::log10(std::max(1.0 - q, 1e-6))));
+      // Below one run in count the share is not resolved: the curve ends there, at the max.
+      const double share = std::max(1.0 - q, 1.0 / static_cast<double>(h.count()));
+      points.emplace_back(px(std::log10(static_cast<double>(v) / 1000.0)), py(std::log10(std::max(share, 1e-6))));
     }
     cv::polylines(image, points, false, color, i < 3 ? 2 : 1, cv::LINE_AA);
     cv::putText(image, series[i].name, {width - right + 10, top + 18 * static_cast<int>(i)}, cv::FONT_HERSHEY_SIMPLEX,
@@ -289,8 +295,8 @@ int run_bench_latency(LatencyBenchOptions o) {
   rt_request.fifo_priority = o.priority;
   const int cpus = static_cast<int>(std::thread::hardware_concurrency());
   rt_request.cpu = o.cpu == -2 ? cpus - 1 : o.cpu;
-  if (rt_request.cpu >= cpus) return fail("--cpu " + std::to_string(rt_request.cpu) + ": this machine has " +
-                                          std::to_string(cpus) + " CPUs");
+  if (rt_request.cpu >= cpus)
+    return fail("--cpu " + std::to_string(rt_request.cpu) + ": this machine has " + std::to_string(cpus) + " CPUs");
   options.agent = o.episode.agent;
   options.seed = o.episode.seed;
   options.paced_real_time = true;
@@ -324,27 +330,30 @@ int run_bench_latency(LatencyBenchOptions o) {
   print_rt_step("heap prefault", f.rt_setup.heap_prefault);
   print_rt_step("SCHED_FIFO", f.rt_setup.fifo_scheduling);
   print_rt_step("CPU affinity", f.rt_setup.cpu_affinity);
-  std::printf("  %d episodes, %.1f s measured, %llu ticks, %llu cycle slips, %llu deadline misses, %llu results "
-              "dropped or reused\n",
-              f.episodes, f.measured_s, static_cast<unsigned long long>(f.ticks),
-              static_cast<unsigned long long>(f.cycle_slips), static_cast<unsigned long long>(f.misses),
-              static_cast<unsigned long long>(f.overruns));
+  std::printf(
+      "  %d episodes, %.1f s measured, %llu ticks, %llu cycle slips, %llu deadline misses, %llu results "
+      "dropped or reused\n",
+      f.episodes, f.measured_s, static_cast<unsigned long long>(f.ticks),
+      static_cast<unsigned long long>(f.cycle_slips), static_cast<unsigned long long>(f.misses),
+      static_cast<unsigned long long>(f.overruns));
   std::printf("\n  %-20s %9s %9s %9s %9s %9s %7s %9s   (us)\n", "", "p50", "p99", "p99.9", "max", "runs", "misses",
               "budget");
   print_row("tick compute", f.tick_compute, f.misses, 0);
   print_row("tick response", f.tick_response, f.cycle_slips, 0);
   print_row("wake-up latency", f.wakeup, 0, 0);
   for (const StageFigures& s : f.stages) print_row("  " + s.name, s.compute, s.misses, s.budget_ns);
-  std::printf("\n  tick compute: the controller's stages (not the simulator's sim, sim_camera); tick response:\n"
-              "  release to the base command (wake-up + every stage); misses: over budget on CLOCK_MONOTONIC\n");
+  std::printf(
+      "\n  tick compute: the controller's stages (not the simulator's sim, sim_camera); tick response:\n"
+      "  release to the base command (wake-up + every stage); misses: over budget on CLOCK_MONOTONIC\n");
   if (rt::allocation_counting_supported()) {
     std::printf("  loop thread after warm-up: %llu heap allocations, %llu frees, %ld minor / %ld major page faults\n",
                 static_cast<unsigned long long>(f.heap.allocations), static_cast<unsigned long long>(f.heap.frees),
                 f.page_faults.minor, f.page_faults.major);
   } else {
-    std::printf("  loop thread after warm-up: heap operations not counted (sanitizer build), %ld minor / %ld major "
-                "page faults\n",
-                f.page_faults.minor, f.page_faults.major);
+    std::printf(
+        "  loop thread after warm-up: heap operations not counted (sanitizer build), %ld minor / %ld major "
+        "page faults\n",
+        f.page_faults.minor, f.page_faults.major);
   }
   if (!o.plot_path.empty()) {
     if (!write_plot(o.plot_path, f, error)) {
