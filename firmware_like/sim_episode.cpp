@@ -97,8 +97,8 @@ class EpisodeClock final : public rt::Clock {
 
 // The world: advances the simulation at the start of each tick to the tick's release,
 // so the world's time stays the schedule's: by one period in lockstep, by the time since
-// the last tick in paced real time (longer after a cycle slip: one step, no catch-up
-// loop whose extra work would make the next tick late too). Hardware in the loop: the
+// the last tick in paced real time (longer after a cycle slip: the world sub-steps, but
+// senses and renders once, not once per release skipped). Hardware in the loop: the
 // world's robot follows a real base's newest odometry.
 class SimStepStage final : public rt::Stage {
  public:
@@ -642,8 +642,9 @@ bool SimEpisode::step() {
   Impl& m = *impl_;
   if (m.world.done() || (m.options.interrupt != nullptr && m.options.interrupt->load() != 0)) return false;
   // A replay that left its recording has nothing left to show: every later answer would
-  // be a mismatch. (Checked in the loop only: stopping the workers aborts requests.)
-  if (m.controller && m.workers.diverged()) {
+  // be a mismatch. Judged on the answers the loop has seen (their visibility is modelled
+  // in lockstep), so the run ends at the same tick every time.
+  if (m.controller && m.controller->stats().replay_mismatches > 0) {
     m.diverged = true;
     return false;
   }

@@ -50,6 +50,7 @@ void ScanStage::commit() noexcept {
 
 void ScanStage::on_overrun(rt::OverrunPolicy) noexcept {
   ++counters_.overruns;  // nothing published: not fresh, the last scan and its stamp stay
+  if (candidate_ == Candidate::kEmpty) out_.usable = false;  // late or not, the camera saw nothing
 }
 
 void WaypointStage::configure(const WaypointParams& waypoints, const PathParams& paths, const hal::BaseLimits& base) {

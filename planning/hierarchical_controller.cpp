@@ -62,6 +62,7 @@ void HierarchicalController::poll_workers(int64_t now_ns) noexcept {
       ++stats_.brain_answers;
     } else if (ack.status != PlannerStatus::kNoOption) {
       ++stats_.brain_errors;
+      if (ack.status == PlannerStatus::kReplayMismatch) ++stats_.replay_mismatches;
       decision_pending_ = true;  // ask again rather than wait for the next trigger
       pending_reason_ = DecisionReason::kNoPlan;
     }
@@ -70,6 +71,7 @@ void HierarchicalController::poll_workers(int64_t now_ns) noexcept {
     if (!workers_.cerebellum_channel(k).poll(now_ns, ack)) continue;
     visible_cerebellum_[k] = std::max(visible_cerebellum_[k], ack.context_id);
     if (planner_failed(ack.status)) ++stats_.cerebellum_errors;
+    if (ack.status == PlannerStatus::kReplayMismatch) ++stats_.replay_mismatches;
   }
 }
 

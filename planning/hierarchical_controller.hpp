@@ -48,6 +48,7 @@ struct ControllerStats {
   uint64_t brain_answers = 0;
   uint64_t brain_errors = 0;  // backend errors and invalid answers
   uint64_t cerebellum_errors = 0;
+  uint64_t replay_mismatches = 0;  // answers (either role) that left the replayed recording
   uint64_t plans_selected = 0;
   uint64_t plan_revisions = 0;     // a running plan replaced by a newer one
   uint64_t plans_blocked = 0;      // abandoned by the executor (the way stayed blocked)

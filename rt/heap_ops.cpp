@@ -38,6 +38,7 @@ bool allocation_counting_supported() noexcept { return false; }
 bool allocation_counting_supported() noexcept { return true; }
 }  // namespace ahead::rt
 
+// NOLINTBEGIN: glibc's own entry points and the C allocation interface, by their names.
 extern "C" {
 void* __libc_malloc(size_t size);
 void* __libc_calloc(size_t count, size_t size);
@@ -73,4 +74,5 @@ void free(void* ptr) {
   __libc_free(ptr);
 }
 }  // extern "C"
+   // NOLINTEND
 #endif

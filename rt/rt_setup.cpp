@@ -113,6 +113,7 @@ RtSetupReport apply_rt_setup(const RtSetupRequest& request) noexcept {
     cpu_set_t set;
     CPU_ZERO(&set);
     CPU_SET(request.cpu, &set);
+    (void)pthread_getaffinity_np(pthread_self(), sizeof(report.previous_affinity), &report.previous_affinity);
     const int error = pthread_setaffinity_np(pthread_self(), sizeof(set), &set);
     if (error == 0) {
       report.cpu_affinity.took_effect = true;
@@ -132,6 +133,10 @@ void release_rt_setup(const RtSetupReport& report) noexcept {
     pthread_setschedparam(pthread_self(), SCHED_OTHER, &param);
   }
   if (report.memory_lock.took_effect) munlockall();
+  // Threads started later by this one (the next episode's workers) must not inherit the pin.
+  if (report.cpu_affinity.took_effect) {
+    (void)pthread_setaffinity_np(pthread_self(), sizeof(report.previous_affinity), &report.previous_affinity);
+  }
 }
 
 KernelInfo read_kernel_info() noexcept {

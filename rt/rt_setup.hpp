@@ -3,6 +3,8 @@
 // in a container most are refused, and then the loop runs anyway (never aborts).
 #pragma once
 
+#include <sched.h>
+
 #include <cstddef>
 
 #include "rt/fixed_string.hpp"
@@ -29,6 +31,7 @@ struct RtSetupReport {
   RtSetupStep heap_prefault;
   RtSetupStep fifo_scheduling;
   RtSetupStep cpu_affinity;
+  cpu_set_t previous_affinity{};  // restored by release_rt_setup() when the pinning took effect
   bool all_requested_took_effect() const noexcept;
 };
 

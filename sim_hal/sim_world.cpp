@@ -175,17 +175,21 @@ void SimWorld::watch_base() noexcept {
   if (base_state() != hal::BaseState::kEnabled) plant_.set_command(0.0, 0.0);
 }
 
+// Longer than a period (after a slip): in steps of at most one period, so people and the
+// plant integrate as finely as ever (the crowd checks walls at each step's end).
 void SimWorld::step(int64_t dt_ns) noexcept {
-  if (done_ || dt_ns <= 0) return;
-  advance(static_cast<double>(dt_ns) * 1e-9, nullptr);
-  start_due_faults();  // at the new time, before anything reads the HAL
-  watch_base();
+  for (int64_t left_ns = dt_ns; left_ns > 0 && !done_; left_ns -= config_.period_ns) {
+    advance(static_cast<double>(std::min(left_ns, config_.period_ns)) * 1e-9, nullptr);
+    start_due_faults();  // at the new time, before anything reads the HAL
+    watch_base();
+  }
 }
 
 void SimWorld::step_following(const hal::OdometrySample& base_odometry, int64_t dt_ns) noexcept {
-  if (done_ || dt_ns <= 0) return;
-  advance(static_cast<double>(dt_ns) * 1e-9, nullptr, &base_odometry);
-  start_due_faults();
+  for (int64_t left_ns = dt_ns; left_ns > 0 && !done_; left_ns -= config_.period_ns) {
+    advance(static_cast<double>(std::min(left_ns, config_.period_ns)) * 1e-9, nullptr, &base_odometry);
+    start_due_faults();
+  }
 }
 
 void SimWorld::apply_discrete_action(DiscreteAction action) noexcept {

@@ -282,9 +282,15 @@ TEST_F(LatePerceptionStage, ALateTrackingUpdateKeepsTracksAndDetections) {
   const DetectionList detections = p_.detections();
   step(4.0, true);
   ASSERT_EQ(p_.tracks().tracks.size(), tracks.tracks.size());
-  EXPECT_EQ(std::memcmp(&p_.tracks().tracks[0], &tracks.tracks[0], sizeof(Track)), 0);
+  EXPECT_EQ(p_.tracks().tracks[0].position.x_m, tracks.tracks[0].position.x_m);
+  EXPECT_EQ(p_.tracks().tracks[0].velocity_mps.x_m, tracks.tracks[0].velocity_mps.x_m);
+  EXPECT_EQ(p_.tracks().tracks[0].last_update_ns, tracks.tracks[0].last_update_ns);
   EXPECT_EQ(p_.tracks().stamp_ns, tracks.stamp_ns);
-  EXPECT_EQ(p_.detections().size(), detections.size());
+  ASSERT_EQ(p_.detections().size(), detections.size());
+  for (size_t i = 0; i < detections.size(); ++i) {  // the late ones (at 4.0 m) were not published
+    EXPECT_EQ(p_.detections()[i].position.x_m, detections[i].position.x_m) << i;
+    EXPECT_EQ(p_.detections()[i].position.y_m, detections[i].position.y_m) << i;
+  }
   step(4.0, false);  // on time: the person's jump to 4.0 m reaches the tracks
   ASSERT_FALSE(p_.tracks().tracks.empty());
   EXPECT_GT(p_.tracks().stamp_ns, tracks.stamp_ns);

@@ -161,11 +161,12 @@ bool run_one(const sim::Episode& episode, const firmware::EpisodeOptions& option
   return true;
 }
 
-void print_row(const std::string& name, const rt::LatencyHistogram& h, uint64_t misses, int64_t budget_ns) {
+// misses < 0: not a stage (no budget of its own): "-".
+void print_row(const std::string& name, const rt::LatencyHistogram& h, int64_t misses, int64_t budget_ns) {
   const auto us = [](int64_t ns) { return rt::ns_to_us(ns); };
-  std::printf("  %-20s %9.0f %9.0f %9.0f %9.0f %9llu %7llu %9s\n", name.c_str(), us(h.percentile_ns(0.5)),
+  std::printf("  %-20s %9.0f %9.0f %9.0f %9.0f %9llu %7s %9s\n", name.c_str(), us(h.percentile_ns(0.5)),
               us(h.percentile_ns(0.99)), us(h.percentile_ns(0.999)), us(h.max_ns()),
-              static_cast<unsigned long long>(h.count()), static_cast<unsigned long long>(misses),
+              static_cast<unsigned long long>(h.count()), misses < 0 ? "-" : std::to_string(misses).c_str(),
               budget_ns > 0 ? std::to_string(budget_ns / 1000).c_str() : "-");
 }
 
@@ -338,10 +339,12 @@ int run_bench_latency(LatencyBenchOptions o) {
       static_cast<unsigned long long>(f.overruns));
   std::printf("\n  %-20s %9s %9s %9s %9s %9s %7s %9s   (us)\n", "", "p50", "p99", "p99.9", "max", "runs", "misses",
               "budget");
-  print_row("tick compute", f.tick_compute, f.misses, 0);
-  print_row("tick response", f.tick_response, f.cycle_slips, 0);
-  print_row("wake-up latency", f.wakeup, 0, 0);
-  for (const StageFigures& s : f.stages) print_row("  " + s.name, s.compute, s.misses, s.budget_ns);
+  print_row("tick compute", f.tick_compute, -1, 0);
+  print_row("tick response", f.tick_response, -1, 0);
+  print_row("wake-up latency", f.wakeup, -1, 0);
+  for (const StageFigures& s : f.stages) {
+    print_row("  " + s.name, s.compute, static_cast<int64_t>(s.misses), s.budget_ns);
+  }
   std::printf(
       "\n  tick compute: the controller's stages (not the simulator's sim, sim_camera); tick response:\n"
       "  release to the base command (wake-up + every stage); misses: over budget on CLOCK_MONOTONIC\n");
