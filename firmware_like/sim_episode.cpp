@@ -401,7 +401,6 @@ struct SimEpisode::Impl {
   bool started = false;  // the base was enabled: every way out must stop it
   int64_t safe_stop_since_ns = -1;
   bool ended_by_safe_stop = false;
-  bool diverged = false;  // the planner workers left the recording (seen by the loop)
   // Every exit path: zero to the base, then disable it (idempotent). What was sent last
   // and whether the base took the disable, for the report.
   hal::VelocityCommand final_command;
@@ -644,10 +643,7 @@ bool SimEpisode::step() {
   // A replay that left its recording has nothing left to show: every later answer would
   // be a mismatch. Judged on the answers the loop has seen (their visibility is modelled
   // in lockstep), so the run ends at the same tick every time.
-  if (m.controller && m.controller->stats().replay_mismatches > 0) {
-    m.diverged = true;
-    return false;
-  }
+  if (m.controller && m.controller->stats().replay_mismatches > 0) return false;
   if (m.options.end_after_safe_stop_ns >= 0 && m.supervisor_stage) {
     const int64_t now = m.executive.next_release_ns();
     const bool safe_stop = m.supervisor_stage->supervisor().state() == FailsafeState::kSafeStop;
@@ -697,7 +693,7 @@ EpisodeOutcome SimEpisode::finish() {
     for (size_t i = 0; i < m.supervisor_stage->fault_count(); ++i) out.faults.push_back(m.supervisor_stage->fault(i));
   }
   if (!m.workers.healthy()) spdlog::error("{}: {}", m.log_source, m.workers.fault());
-  if (m.diverged) {
+  if (m.controller && m.controller->stats().replay_mismatches > 0) {
     out.planner_divergence = m.workers.divergence();
     spdlog::error("{}: the run left the planner recording at {:.2f} s and was ended: {}", m.log_source,
                   out.metrics.time_s, out.planner_divergence);

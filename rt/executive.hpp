@@ -8,9 +8,10 @@
 // took longer than the budget on the schedule clock, tells it on_overrun() to drop the
 // result or keep the previous one. Stage time is also measured on a separate clock (the
 // monotonic one in lockstep): a run over budget on either clock is a deadline miss, but
-// only the schedule clock decides the policy, so lockstep runs stay deterministic. A tick that runs past the next
-// release skips the releases already gone (counted as cycle slips) so the schedule never drifts. Both are also pushed
-// to the loop's log ring when one is configured (wait-free; a drain thread writes them).
+// only the schedule clock decides the policy, so lockstep runs stay deterministic. A
+// tick that runs past the next release skips the releases already gone (counted as
+// cycle slips) so the schedule never drifts. Overruns and slips are also pushed to the
+// loop's log ring when one is configured (wait-free; a drain thread writes them).
 //
 // Lifecycle: configure() (allocates nothing after) -> add_stage()* -> activate() (RT
 // setup on the calling thread) -> step()/run_*() -> deactivate().

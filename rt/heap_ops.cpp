@@ -73,6 +73,6 @@ void free(void* ptr) {
   if (ptr != nullptr && ahead::rt::t_counting) ++ahead::rt::t_frees;
   __libc_free(ptr);
 }
+// NOLINTEND
 }  // extern "C"
-   // NOLINTEND
 #endif

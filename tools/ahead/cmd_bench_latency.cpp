@@ -75,12 +75,16 @@ class LoadThreads {
   explicit LoadThreads(int count) {
     for (int i = 0; i < count; ++i) {
       threads_.emplace_back([this] {
-        std::vector<uint64_t> buffer(2 << 20, 1);
-        uint64_t sum = 0;
-        while (!stop_.load(std::memory_order_relaxed)) {
-          for (uint64_t& word : buffer) sum = word = sum * 6364136223846793005ULL + word;
+        try {
+          std::vector<uint64_t> buffer(2 << 20, 1);
+          uint64_t sum = 0;
+          while (!stop_.load(std::memory_order_relaxed)) {
+            for (uint64_t& word : buffer) sum = word = sum * 6364136223846793005ULL + word;
+          }
+          sink_.fetch_add(sum, std::memory_order_relaxed);
+        } catch (...) {  // no memory for the load: this thread loads nothing, the bench goes on
+          spdlog::warn("a load thread could not allocate its buffer");
         }
-        sink_.fetch_add(sum, std::memory_order_relaxed);
       });
     }
   }
