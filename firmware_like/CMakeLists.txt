@@ -3,6 +3,9 @@
 # The one place where components are wired together.
 find_package(yaml-cpp REQUIRED)
 find_package(spdlog REQUIRED)
+find_package(ZLIB REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 
 add_library(ahead_firmware
   config.cpp
@@ -10,7 +13,11 @@ add_library(ahead_firmware
   failsafe.cpp
   log_drain.cpp
   parameters.cpp
-  sim_episode.cpp)
+  run_hal.cpp
+  run_record.cpp
+  run_replay.cpp
+  sim_episode.cpp
+  tick_digest.cpp)
 target_link_libraries(ahead_firmware
   PUBLIC ahead_rt ahead_hal ahead_can_base ahead_sim_hal ahead_perception ahead_planning ahead_llm
-  PRIVATE yaml-cpp spdlog::spdlog ahead_warnings)
+  PRIVATE yaml-cpp spdlog::spdlog ZLIB::ZLIB PkgConfig::ZSTD ahead_warnings)

@@ -8,8 +8,11 @@
 #include <spdlog/spdlog.h>
 
 #include "firmware_like/log_drain.hpp"
+#include "firmware_like/run_hal.hpp"
+#include "firmware_like/run_replay.hpp"
 #include "firmware_like/supervisor_stage.hpp"
 #include "firmware_like/task_table.hpp"
+#include "firmware_like/tick_digest.hpp"
 #include "hal/sensors.hpp"
 #include "planning/llm/llm_policies.hpp"
 #include "planning/pra_stage.hpp"
@@ -364,6 +367,121 @@ class SamplingStage final : public CommandStage {
   bool has_guide_ = false;
 };
 
+// Replay: in place of the world's step, the recording's tick; its number and release
+// time must be the recorded ones (the schedule is part of what is replayed).
+class ReplayStepStage final : public rt::Stage {
+ public:
+  ReplayStepStage(const RunRecording& recording, ReplayHal& hal) : recording_(recording), hal_(hal) {}
+  void run(const rt::TickInfo& tick) noexcept override {
+    if (hal_.finished()) return;
+    const TickRecord& recorded = recording_.ticks[hal_.tick_index()];
+    if (recorded.tick != tick.tick || recorded.release_ns != tick.release_ns) {
+      hal_.diverge(describe_tick(recorded) + ": the replay released tick " + std::to_string(tick.tick) + " at " +
+                   std::to_string(tick.release_ns) + " ns");
+    }
+  }
+
+ private:
+  const RunRecording& recording_;
+  ReplayHal& hal_;
+};
+
+// What the record stage reads: the outputs compared on replay.
+struct TickOutputSources {
+  const perception::Perception* perception = nullptr;
+  const planning::RiskOutput* risk = nullptr;  // null: no PRA
+  const planning::HierarchicalController* controller = nullptr;
+  const SupervisorStage* supervisor = nullptr;
+};
+
+// The last stage of a recorded or replayed tick: the tick's outputs, to the recorder or
+// compared with the recording's (the first difference is the replay's verdict).
+class RecordStage final : public rt::Stage {
+ public:
+  RecordStage(const TickOutputSources& sources, RunRecorder* recorder, ReplayHal* replay,
+              const RunRecording* recording)
+      : sources_(sources), recorder_(recorder), replay_(replay), recording_(recording) {}
+  void run(const rt::TickInfo& tick) noexcept override {
+    const TickOutputs out = collect();
+    if (recorder_ != nullptr) {
+      recorder_->end_tick(tick.tick, tick.release_ns, out);
+      return;
+    }
+    if (replay_->finished()) return;
+    compare(recording_->ticks[replay_->tick_index()], out);
+    replay_->end_tick();
+    if (!replay_->diverged()) ++matched_;
+  }
+  uint64_t matched() const { return matched_; }
+
+ private:
+  TickOutputs collect() noexcept {
+    TickOutputs o;
+    if (sources_.perception != nullptr) {
+      const perception::PerceptionOutputs p = sources_.perception->outputs();
+      o.paths_digest = digest(p.paths);
+      o.tracks_digest = digest(p.tracks);
+      // The SOGM changes only when the forecast commits (a buffer swap, a new stamp).
+      const perception::Sogm& sogm = p.sogm();
+      if (&sogm != last_sogm_ || sogm.stamp_ns != last_sogm_stamp_) {
+        last_sogm_ = &sogm;
+        last_sogm_stamp_ = sogm.stamp_ns;
+        last_sogm_digest_ = digest(sogm);
+      }
+      o.sogm_digest = last_sogm_digest_;
+    }
+    if (sources_.risk != nullptr) o.risk_digest = digest(sources_.risk->newest());
+    if (sources_.controller != nullptr) {
+      o.plan_context = sources_.controller->plan_context();
+      o.primitive_index = static_cast<uint32_t>(sources_.controller->executor().primitive_index());
+      if (const planning::Primitive* p = sources_.controller->executor().current()) {
+        o.primitive_action = static_cast<uint8_t>(p->action);
+        o.primitive_value = p->value;
+      }
+    }
+    o.failsafe_state = static_cast<uint8_t>(sources_.supervisor->supervisor().state());
+    o.command = sources_.supervisor->last_sent();
+    return o;
+  }
+
+  void compare(const TickRecord& recorded, const TickOutputs& o) {
+    const TickOutputs& r = recorded.outputs;
+    std::string what;
+    const auto check = [&](const char* name, uint64_t rec, uint64_t got) {
+      if (rec == got || !what.empty()) return;
+      char text[160];
+      std::snprintf(text, sizeof text, "%s differs: recorded %#llx, replayed %#llx", name,
+                    static_cast<unsigned long long>(rec), static_cast<unsigned long long>(got));
+      what = text;
+    };
+    check("the candidate paths' digest", r.paths_digest, o.paths_digest);
+    check("the tracks' digest", r.tracks_digest, o.tracks_digest);
+    check("the SOGM digest", r.sogm_digest, o.sogm_digest);
+    check("the risk set's (S_k, R_k) digest", r.risk_digest, o.risk_digest);
+    check("the plan's context", r.plan_context, o.plan_context);
+    check("the primitive index", r.primitive_index, o.primitive_index);
+    check("the primitive's action", r.primitive_action, o.primitive_action);
+    check("the primitive's value (bits)", std::bit_cast<uint32_t>(r.primitive_value),
+          std::bit_cast<uint32_t>(o.primitive_value));
+    check("the failsafe state", r.failsafe_state, o.failsafe_state);
+    check("the command's linear speed (bits)", std::bit_cast<uint64_t>(r.command.linear_mps),
+          std::bit_cast<uint64_t>(o.command.linear_mps));
+    check("the command's yaw rate (bits)", std::bit_cast<uint64_t>(r.command.angular_radps),
+          std::bit_cast<uint64_t>(o.command.angular_radps));
+    check("the command's stop flag", r.command.stop_episode, o.command.stop_episode);
+    if (!what.empty()) replay_->diverge(describe_tick(recorded) + ": " + what);
+  }
+
+  TickOutputSources sources_;
+  RunRecorder* recorder_;
+  ReplayHal* replay_;
+  const RunRecording* recording_;
+  uint64_t matched_ = 0;
+  const perception::Sogm* last_sogm_ = nullptr;
+  int64_t last_sogm_stamp_ = 0;
+  uint64_t last_sogm_digest_ = 0;
+};
+
 }  // namespace
 
 struct SimEpisode::Impl {
@@ -372,7 +490,19 @@ struct SimEpisode::Impl {
   rt::Executive executive{clock};
   sim::SimWorld world;
   std::unique_ptr<RealBaseOutput> real_base;  // hardware in the loop only
-  hal::Base* base = &world;                   // what the loop senses and commands
+  // What the loop senses and commands: the world, a real base, the recording decorators
+  // in front of either, or the replayed HAL.
+  hal::Base* base = &world;
+  hal::Sensors* sensors = &world;
+  hal::Mission mission;  // the world's, or the recording's
+  hal::CameraSpec camera;
+  hal::BaseLimits limits;
+  std::unique_ptr<RunRecorder> recorder;  // --record-run
+  std::unique_ptr<RecordingBase> recording_base;
+  std::unique_ptr<RecordingSensors> recording_sensors;
+  std::unique_ptr<ReplayHal> replay_hal;  // replay
+  std::unique_ptr<rt::Stage> replay_step_stage;
+  std::unique_ptr<RecordStage> record_stage;
   std::unique_ptr<perception::Perception> perception;
   planning::RouteFollower route_follower;
   SensorReadings readings;  // the hand-offs outside perception
@@ -412,6 +542,10 @@ struct SimEpisode::Impl {
     base_disabled = static_cast<bool>(base->disable());
   }
   void apply_loop_fault(const sim::FaultInjection& fault) noexcept;
+  bool done() const noexcept { return replay_hal ? replay_hal->finished() : world.done(); }
+  std::string controller_divergence() const {
+    return controller && controller->stats().replay_mismatches > 0 ? workers.divergence() : std::string();
+  }
 };
 
 SimEpisode::SimEpisode() : impl_(std::make_unique<Impl>()) {}
@@ -460,10 +594,24 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
       return {rt::StatusCode::kInvalidArgument, "fault injection"};
     }
   }
-  if (rt::Status s = m.world.configure(params.sim, episode, options.seed); !s) {
+  if (options.replay != nullptr) {
+    if (options.base != nullptr || !options.record_run_path.empty() || options.paced_real_time) {
+      if (error) *error = "a replay runs in lockstep on the recording's HAL only";
+      return {rt::StatusCode::kInvalidArgument, "replay options"};
+    }
+    m.replay_hal = std::make_unique<ReplayHal>(*options.replay, params.sim.camera, params.sim.base,
+                                               params.sim.command_timeout_ns);
+    m.base = m.replay_hal.get();
+    m.sensors = m.replay_hal.get();
+    m.mission = options.replay_mission;
+  } else if (rt::Status s = m.world.configure(params.sim, episode, options.seed); !s) {
     if (error) *error = s.message();
     return s;
+  } else {
+    m.mission = m.world.mission();
   }
+  m.camera = m.sensors->camera_spec();
+  m.limits = m.base->limits();
   if (options.base != nullptr) {
     if (!options.paced_real_time) {
       if (error) *error = "a real base needs paced real time";
@@ -472,7 +620,29 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
     m.real_base = std::make_unique<RealBaseOutput>(*options.base, m.world);
     m.base = m.real_base.get();
   }
-  m.world.schedule_faults(options.faults.data(), options.faults.size());
+  if (!options.record_run_path.empty()) {
+    RunHeader header;
+    header.agent = options.agent;
+    header.seed = options.seed;
+    header.episode_id = episode.id;
+    header.real_time = options.paced_real_time;
+    header.perception = options.perception;
+    header.llm = params.backend != "offline";
+    header.params = params;
+    header.mission = m.mission;
+    header.faults = options.faults;
+    m.recorder = std::make_unique<RunRecorder>();
+    std::string why;
+    if (!m.recorder->open(options.record_run_path, run_header_yaml(header), m.camera, !options.paced_real_time, why)) {
+      if (error) *error = "--record-run: " + why;
+      return {rt::StatusCode::kIoError, "run recording"};
+    }
+    m.recording_base = std::make_unique<RecordingBase>(*m.base, *m.recorder);
+    m.base = m.recording_base.get();
+    m.recording_sensors = std::make_unique<RecordingSensors>(*m.sensors, *m.recorder);
+    m.sensors = m.recording_sensors.get();
+  }
+  if (!m.replay_hal) m.world.schedule_faults(options.faults.data(), options.faults.size());
   m.loop_faults.clear();
   for (const sim::FaultInjection& f : options.faults) {
     if (!sim::is_hal_fault(f.kind)) m.loop_faults.push_back(f);
@@ -489,17 +659,22 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
   // The stages, wired: each constructor takes what its stage reads and, after /* -> */,
   // what it writes (the stage's row in task_table.hpp); registered from the table at the end.
   TaskStages stages;
-  m.readings.allocate(m.world.camera_spec());
-  m.sim_stage = std::make_unique<SimStepStage>(options.base, /* -> */ m.world);
-  stages[Task::kSim] = m.sim_stage.get();
-  m.camera_stage = std::make_unique<SimCameraStage>(m.world, /* -> */ m.readings);
+  m.readings.allocate(m.camera);
+  if (m.replay_hal) {
+    m.replay_step_stage = std::make_unique<ReplayStepStage>(*options.replay, /* -> */ *m.replay_hal);
+    stages[Task::kSim] = m.replay_step_stage.get();
+  } else {
+    m.sim_stage = std::make_unique<SimStepStage>(options.base, /* -> */ m.world);
+    stages[Task::kSim] = m.sim_stage.get();
+  }
+  m.camera_stage = std::make_unique<SimCameraStage>(*m.sensors, /* -> */ m.readings);
   stages[Task::kSimCamera] = m.camera_stage.get();
   m.sense_stage = std::make_unique<SenseStage>(*m.base, /* -> */ m.readings);
   stages[Task::kSense] = m.sense_stage.get();
 
   if (options.perception || agent.perception) {
     m.perception = std::make_unique<perception::Perception>();
-    m.perception->configure(params.perception, m.world.camera_spec(), m.world.limits());
+    m.perception->configure(params.perception, m.camera, m.limits);
     m.perception->start(m.options.worker_timing);
     perception::Perception& p = *m.perception;
     m.perception_input_stage = std::make_unique<PerceptionInputStage>(m.readings, /* -> */ p.input());
@@ -530,7 +705,10 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
       }
     } else {
       std::string why;
-      if (params.backend == "openai") {
+      if (options.replay != nullptr) {  // the recording's own exchanges
+        m.backend = planning::make_replay_backend(options.replay->planner_lines,
+                                                  options.replay->path + " planner exchange", why);
+      } else if (params.backend == "openai") {
         m.backend = planning::make_openai_backend(params.openai);
         if (!options.record_path.empty()) {
           m.backend = planning::make_recording_backend(std::move(m.backend), options.record_path, why);
@@ -544,17 +722,22 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
         if (error) *error = why;
         return {rt::StatusCode::kInvalidArgument, "planner backend"};
       }
+      if (m.recorder) {
+        RunRecorder* recorder = m.recorder.get();
+        m.backend = planning::make_recording_backend(
+            std::move(m.backend), [recorder](std::string line) { recorder->planner_exchange(std::move(line)); });
+      }
       brain = std::make_unique<planning::LlmBrainPolicy>(*m.backend, params.brain_history_tokens,
                                                          params.brain.subgoal_reached_m);
       for (size_t k = 0; k < cerebellum_workers; ++k)
         cerebellum.push_back(std::make_unique<planning::LlmCerebellumPolicy>(*m.backend));
     }
-    m.workers.start(timing, m.world.mission(), std::move(brain), std::move(cerebellum));
+    m.workers.start(timing, m.mission, std::move(brain), std::move(cerebellum));
     planning::ControllerParams controller = params.controller;
     controller.use_cerebellum = agent.cerebellum;
     controller.risk_available = agent.pra;
-    m.controller = std::make_unique<planning::HierarchicalController>(m.workers, controller, m.world.limits());
-    m.controller->reset(m.world.mission());
+    m.controller = std::make_unique<planning::HierarchicalController>(m.workers, controller, m.limits);
+    m.controller->reset(m.mission);
     m.controller->set_log(&m.log_ring);
     m.agent_stage = std::make_unique<HierarchicalStage>(m.readings, m.perception->outputs(), m.risk, *m.controller,
                                                         static_cast<double>(params.sim.period_ns) * 1e-9,
@@ -562,12 +745,12 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
   } else if (agent.sampling) {
     m.sampling = std::make_unique<planning::SamplingPlanner>(
         agent.anticipatory ? planning::PeopleCost::kAnticipatory : planning::PeopleCost::kReactive, params.sampling,
-        m.world.limits());
-    m.agent_stage = std::make_unique<SamplingStage>(m.readings, m.world.mission(), m.perception->outputs(), *m.sampling,
+        m.limits);
+    m.agent_stage = std::make_unique<SamplingStage>(m.readings, m.mission, m.perception->outputs(), *m.sampling,
                                                     params.guidance, params.brain, /* -> */ m.proposal);
   } else {
     m.route_follower = planning::RouteFollower(params.route_follower);
-    m.route_follower.reset(m.world.mission());
+    m.route_follower.reset(m.mission);
     m.agent_stage = std::make_unique<RouteFollowerStage>(m.readings, m.route_follower, /* -> */ m.proposal);
   }
   stages[Task::kAgent] = m.agent_stage.get();
@@ -578,10 +761,19 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
   if (agent.hierarchical) sources.planners = &m.workers;
   if (m.perception) sources.mapping = &m.perception->mapping_worker();
   m.supervisor_stage =
-      std::make_unique<SupervisorStage>(m.clock, params.failsafe, m.world.limits(), params.sim.period_ns,
+      std::make_unique<SupervisorStage>(m.clock, params.failsafe, m.limits, params.sim.period_ns,
                                         params.tick_deadline_ns, sources, m.proposal, /* -> */ *m.base);
   for (const sim::FaultInjection& f : options.faults) m.supervisor_stage->watch_fault(f);
   stages[Task::kSupervisor] = m.supervisor_stage.get();
+  if (m.recorder || m.replay_hal) {
+    TickOutputSources outputs;
+    outputs.perception = m.perception.get();
+    if (m.pra_stage) outputs.risk = &m.risk;
+    outputs.controller = m.controller.get();
+    outputs.supervisor = m.supervisor_stage.get();
+    m.record_stage = std::make_unique<RecordStage>(outputs, m.recorder.get(), m.replay_hal.get(), options.replay);
+    stages[Task::kRecord] = m.record_stage.get();
+  }
   if (rt::Status s = stages.register_with(m.executive, params.stage_budget_ns); !s) {
     if (error) *error = std::string("stage table: ") + s.message();
     return s;
@@ -639,7 +831,8 @@ void SimEpisode::Impl::apply_loop_fault(const sim::FaultInjection& fault) noexce
 
 bool SimEpisode::step() {
   Impl& m = *impl_;
-  if (m.world.done() || (m.options.interrupt != nullptr && m.options.interrupt->load() != 0)) return false;
+  if (m.done() || (m.replay_hal && m.replay_hal->diverged())) return false;
+  if (m.options.interrupt != nullptr && m.options.interrupt->load() != 0) return false;
   // A replay that left its recording has nothing left to show: every later answer would
   // be a mismatch. Judged on the answers the loop has seen (their visibility is modelled
   // in lockstep), so the run ends at the same tick every time.
@@ -666,7 +859,7 @@ EpisodeOutcome SimEpisode::finish() {
   EpisodeOutcome out;
   // Every way out of the loop: zero, disable, then the threads (their stop is bounded).
   m.stop_base();
-  out.interrupted = m.options.interrupt != nullptr && m.options.interrupt->load() != 0 && !m.world.done();
+  out.interrupted = m.options.interrupt != nullptr && m.options.interrupt->load() != 0 && !m.done();
   out.final_command = m.final_command;
   out.base_disabled = m.base_disabled;
   out.ended_by_safe_stop = m.ended_by_safe_stop;
@@ -683,7 +876,16 @@ EpisodeOutcome SimEpisode::finish() {
   }
   out.tick_worst_ns = m.executive.tick_compute().max_ns();
   out.cycle_slips = m.executive.cycle_slips();
-  out.metrics = m.world.metrics();
+  if (!m.replay_hal) out.metrics = m.world.metrics();
+  if (m.replay_hal) {
+    out.replay_ticks = m.record_stage->matched();
+    out.replay_divergence = m.replay_hal->divergence();
+    if (out.replay_divergence.empty() && !m.replay_hal->finished() && !out.interrupted &&
+        m.controller_divergence().empty()) {
+      out.replay_divergence = "the replay ended after " + std::to_string(out.replay_ticks) + " of " +
+                              std::to_string(m.options.replay->ticks.size()) + " recorded ticks";
+    }
+  }
   out.rt_setup = m.rt_report;
   m.workers.stop();
   m.log_drain.stop();
@@ -720,6 +922,19 @@ EpisodeOutcome SimEpisode::finish() {
   if (m.perception) {
     out.map_saved = m.perception->stop(m.options.save_map_path);
     out.perception = m.perception->counters();
+  }
+  if (m.recorder) {
+    const sim::EpisodeMetrics& metrics = out.metrics;
+    char end[512];
+    std::snprintf(end, sizeof end,
+                  "ticks: %llu\ntime_s: %.17g\nsuccess: %s\nstopped: %s\ncollisions: %d\ncollisions_human: %d\n"
+                  "NE_m: %.17g\nticks_lost: %llu\ninterrupted: %s\n",
+                  static_cast<unsigned long long>(out.ticks), metrics.time_s, metrics.success ? "true" : "false",
+                  metrics.stopped ? "true" : "false", metrics.collisions, metrics.collisions_human, metrics.NE_m,
+                  static_cast<unsigned long long>(m.recorder->ticks_lost()), out.interrupted ? "true" : "false");
+    out.record_ticks_lost = m.recorder->ticks_lost();
+    if (!m.recorder->close(end, out.record_error)) spdlog::error("{}: --record-run: {}", m.log_source, out.record_error);
+    out.record_bytes = m.recorder->bytes_written();
   }
   return out;
 }

@@ -15,6 +15,7 @@
 
 #include "firmware_like/failsafe.hpp"
 #include "firmware_like/parameters.hpp"
+#include "firmware_like/run_record.hpp"
 #include "firmware_like/supervisor_stage.hpp"
 #include "perception/pipeline.hpp"
 #include "planning/hierarchical_controller.hpp"
@@ -76,6 +77,13 @@ struct EpisodeOptions {
   // End the run once SAFE_STOP has held this long (nothing clears it in an unattended
   // run); -1: run on to the episode's end.
   int64_t end_after_safe_stop_ns = -1;
+  // Record the run (firmware_like/run_record.hpp): every HAL call, the planner's LLM
+  // exchanges and each tick's outputs. Empty: no recording.
+  std::string record_run_path;
+  // Replay (replay_run() sets this up): the recording's HAL answers the controller instead
+  // of the simulator; every tick's outputs are checked against it. The world is unused.
+  const RunRecording* replay = nullptr;
+  hal::Mission replay_mission;  // ... and the recording's mission
 };
 
 // One stage's compute time in an episode, measured on CLOCK_MONOTONIC in every mode.
@@ -114,6 +122,13 @@ struct EpisodeOutcome {
   // the run ended at the tick that saw it. Empty: no divergence.
   std::string planner_divergence;
   bool real_time = false;  // paced on the monotonic clock
+  // --record-run: what the recorder lost (real time, ring full) and its error, if any.
+  uint64_t record_ticks_lost = 0;
+  uint64_t record_bytes = 0;
+  std::string record_error;
+  // Replay: ticks whose outputs were checked, and the first difference (empty: none).
+  uint64_t replay_ticks = 0;
+  std::string replay_divergence;
 };
 
 class SimEpisode {

@@ -28,6 +28,7 @@ enum class Task : uint8_t {
   kPra,
   kAgent,
   kSupervisor,
+  kRecord,
   kCount
 };
 inline constexpr size_t kTaskCount = static_cast<size_t>(Task::kCount);
@@ -155,6 +156,12 @@ inline constexpr std::array<TaskRow, kTaskCount> kRows = {{
      {.name = "supervisor"},
      /* reads */ kReadings | kScan | kProposal,
      /* writes */ kCommand},
+    // Run recordings (--record-run) and their replay: the tick's HAL calls and outputs to
+    // the recorder, or checked against the recording. Runs last: it sees the tick's command.
+    {Task::kRecord,
+     {.name = "record"},
+     /* reads */ kPaths | kTracks | kSogm | kRisk | kCommand,
+     /* writes */ {}},
 }};
 
 constexpr bool rows_in_task_order() {

@@ -18,6 +18,7 @@ add_executable(ahead
   ahead/cmd_bench_planning.cpp
   ahead/cmd_config.cpp
   ahead/cmd_episode.cpp
+  ahead/cmd_replay.cpp
   ahead/cmd_robot.cpp
   ahead/cmd_eval.cpp
   $<TARGET_OBJECTS:ahead_heap_ops>)  # the loop thread's heap operations, counted by `ahead bench latency`

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -97,8 +98,15 @@ std::unique_ptr<LlmBackend> make_openai_backend(const OpenAiConfig& config);
 // context_id, path_index) in file order; null with a one-line error (FILE or FILE:LINE)
 // when the file cannot be read or a record is malformed.
 std::unique_ptr<LlmBackend> make_replay_backend(const std::string& jsonl_path, std::string& error);
+// ... from JSONL lines (a run recording's planner exchanges); source names them in errors
+// ("SOURCE:N" for the N-th line).
+std::unique_ptr<LlmBackend> make_replay_backend(const std::vector<std::string>& jsonl_lines, const std::string& source,
+                                                std::string& error);
 // Wraps a backend and appends every exchange to a JSONL file (replayable).
 std::unique_ptr<LlmBackend> make_recording_backend(std::unique_ptr<LlmBackend> inner, const std::string& jsonl_path,
                                                    std::string& error);
+// ... or hands each exchange's JSON line to sink (called from the planner threads, one at a time).
+using ExchangeSink = std::function<void(std::string line)>;
+std::unique_ptr<LlmBackend> make_recording_backend(std::unique_ptr<LlmBackend> inner, ExchangeSink sink);
 
 }  // namespace ahead::planning

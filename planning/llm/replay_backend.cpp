@@ -39,8 +39,8 @@ bool error_from_name(const std::string& name, LlmError& error) {
 
 class RecordingBackend final : public LlmBackend {
  public:
-  RecordingBackend(std::unique_ptr<LlmBackend> inner, std::ofstream file)
-      : inner_(std::move(inner)), file_(std::move(file)) {}
+  RecordingBackend(std::unique_ptr<LlmBackend> inner, ExchangeSink sink)
+      : inner_(std::move(inner)), sink_(std::move(sink)) {}
   void abort() noexcept override { inner_->abort(); }
 
   LlmResponse complete(const LlmRequest& request) override {
@@ -58,7 +58,7 @@ class RecordingBackend final : public LlmBackend {
     // Invalid UTF-8 from a server is replaced rather than thrown on.
     const std::string text = line.dump(-1, ' ', false, json::error_handler_t::replace);
     std::lock_guard lock(mutex_);
-    file_ << text << '\n' << std::flush;
+    sink_(text);
     return response;
   }
 
@@ -67,7 +67,7 @@ class RecordingBackend final : public LlmBackend {
  private:
   std::unique_ptr<LlmBackend> inner_;
   std::mutex mutex_;  // one writer at a time keeps the lines whole
-  std::ofstream file_;
+  ExchangeSink sink_;
 };
 
 struct Record {
@@ -234,12 +234,40 @@ std::unique_ptr<LlmBackend> make_recording_backend(std::unique_ptr<LlmBackend> i
     error = "recording backend needs an inner backend";
     return nullptr;
   }
-  std::ofstream file(jsonl_path, std::ios::app);
-  if (!file) {
+  auto file = std::make_shared<std::ofstream>(jsonl_path, std::ios::app);
+  if (!*file) {
     error = "cannot open " + jsonl_path + " for appending";
     return nullptr;
   }
-  return std::make_unique<RecordingBackend>(std::move(inner), std::move(file));
+  return make_recording_backend(std::move(inner), [file](std::string line) { *file << line << '\n' << std::flush; });
+}
+
+std::unique_ptr<LlmBackend> make_recording_backend(std::unique_ptr<LlmBackend> inner, ExchangeSink sink) {
+  if (!inner) return nullptr;
+  return std::make_unique<RecordingBackend>(std::move(inner), std::move(sink));
+}
+
+std::unique_ptr<LlmBackend> make_replay_backend(const std::vector<std::string>& jsonl_lines, const std::string& source,
+                                                std::string& error) {
+  std::map<Key, Queue> keyed;
+  std::map<std::string, Queue> keyless;
+  int line = 0;
+  for (const std::string& text : jsonl_lines) {
+    ++line;
+    if (text.find_first_not_of(" \t\r") == std::string::npos) continue;
+    const json doc = json::parse(text, nullptr, false);
+    std::string role;
+    Record record;
+    std::string why = "not valid JSON";
+    if (doc.is_discarded() || !parse_record(doc, role, record, why)) {
+      error = source + ":" + std::to_string(line) + ": malformed record: " + why;
+      return nullptr;
+    }
+    record.line = line;
+    Queue& queue = record.keyed ? keyed[Key{role, record.context_id, record.path_index}] : keyless[role];
+    queue.records.push_back(std::move(record));
+  }
+  return std::make_unique<ReplayBackend>(source, std::move(keyed), std::move(keyless));
 }
 
 std::unique_ptr<LlmBackend> make_replay_backend(const std::string& jsonl_path, std::string& error) {
@@ -248,24 +276,9 @@ std::unique_ptr<LlmBackend> make_replay_backend(const std::string& jsonl_path, s
     error = "cannot open " + jsonl_path;
     return nullptr;
   }
-  std::map<Key, Queue> keyed;
-  std::map<std::string, Queue> keyless;
-  std::string text;
-  for (int line = 1; std::getline(file, text); ++line) {
-    if (text.find_first_not_of(" \t\r") == std::string::npos) continue;
-    const json doc = json::parse(text, nullptr, false);
-    std::string role;
-    Record record;
-    std::string why = "not valid JSON";
-    if (doc.is_discarded() || !parse_record(doc, role, record, why)) {
-      error = jsonl_path + ":" + std::to_string(line) + ": malformed record: " + why;
-      return nullptr;
-    }
-    record.line = line;
-    Queue& queue = record.keyed ? keyed[Key{role, record.context_id, record.path_index}] : keyless[role];
-    queue.records.push_back(std::move(record));
-  }
-  return std::make_unique<ReplayBackend>(jsonl_path, std::move(keyed), std::move(keyless));
+  std::vector<std::string> lines;
+  for (std::string text; std::getline(file, text);) lines.push_back(std::move(text));
+  return make_replay_backend(lines, jsonl_path, error);
 }
 
 }  // namespace ahead::planning

@@ -18,3 +18,10 @@ ahead_add_test(failsafe_tests
   SOURCES test_failsafe.cpp $<TARGET_OBJECTS:ahead_test_support>
   LIBS ahead_firmware ahead_sim_hal
   LABELS tsan)
+
+# Run recordings and their bit-exact replay (--record-run, ahead replay).
+find_package(ZLIB REQUIRED)
+ahead_add_test(run_record_tests
+  SOURCES test_run_record.cpp $<TARGET_OBJECTS:ahead_test_support>
+  LIBS ahead_firmware ahead_sim_hal ZLIB::ZLIB
+  LABELS integration)

@@ -34,6 +34,7 @@ struct EpisodeCliOptions {
   bool real_time = false;
   int priority = 80;
   std::string save_map;
+  std::string record_run;
   std::vector<std::string> inject;
   ConfigCliOptions config;
 };
@@ -48,11 +49,8 @@ int run_episode_command(const EpisodeCliOptions& o) {
     for (const auto& s : sim::builtin_scenarios()) std::printf("%-18s %s\n", s.name.c_str(), s.summary.c_str());
     return kExitOk;
   }
-  for (const std::string& path : {o.render_png, o.video_mp4, o.json_path, o.save_map}) {
-    if (path.empty()) continue;
-    const auto parent = std::filesystem::absolute(path).parent_path();
-    if (!std::filesystem::is_directory(parent))
-      return fail_input("output folder " + parent.string() + " does not exist");
+  for (const std::string& path : {o.render_png, o.video_mp4, o.json_path, o.save_map, o.record_run}) {
+    if (const std::string why = output_folder_error(path); !why.empty()) return fail_input(why);
   }
 
   std::string error;
@@ -65,6 +63,7 @@ int run_episode_command(const EpisodeCliOptions& o) {
   if (!load_one_episode(o.episode, options.params, episode, error)) return fail_input(error);
 
   options.record_path = o.config.record_path;
+  options.record_run_path = o.record_run;
   options.agent = o.episode.agent;
   options.seed = o.episode.seed;
   options.perception = o.perception || !o.save_map.empty();
@@ -87,6 +86,7 @@ int run_episode_command(const EpisodeCliOptions& o) {
   const firmware::EpisodeOutcome outcome = run.run();
 
   print_episode_outcome(run, outcome, o.episode.agent, o.episode.seed, g_signal.load());
+  if (!o.record_run.empty() && !report_run_recording(o.record_run, outcome)) return kExitFailure;
   if (!outcome.map_saved) {
     std::fprintf(stderr, "ahead episode: cannot write the map to %s\n", o.save_map.c_str());
     return kExitFailure;
@@ -129,6 +129,8 @@ void add_episode_command(CLI::App& app, int& exit_code) {
   cmd->add_option("--render", o->render_png, "Write a top-down picture (PNG)");
   cmd->add_option("--video", o->video_mp4, "Write a top-down replay (MP4)");
   cmd->add_option("--json", o->json_path, "Write the metrics as JSON");
+  cmd->add_option("--record-run", o->record_run,
+                  "Record every HAL call, LLM exchange and tick output to FILE (ahead replay FILE re-runs it bit for bit)");
   cmd->add_flag("--list-scenarios", o->list, "List the built-in scenarios and exit");
   cmd->add_flag("--no-route-hint", o->no_route_hint, "Do not give agents the route (sim.route_hint=false)");
   cmd->add_flag("--people-see-robot", o->people_see_robot, "People avoid the robot (sim.crowd.see_robot=true)");

@@ -87,12 +87,6 @@ bool clear_base_faults(hal::CanBase& base, std::string& error) {
   return false;
 }
 
-std::string output_folder_error(const std::string& path) {
-  if (path.empty()) return "";
-  const auto parent = std::filesystem::absolute(path).parent_path();
-  return std::filesystem::is_directory(parent) ? "" : "output folder " + parent.string() + " does not exist";
-}
-
 // ---- ahead robot ----
 
 struct RobotCliOptions {
@@ -100,6 +94,7 @@ struct RobotCliOptions {
   OneEpisodeOptions episode;
   std::string can_log;
   std::string json_path;
+  std::string record_run;
   double safe_stop_exit_s = 1.0;
   bool clear_faults = false;
   int priority = 80;
@@ -117,7 +112,7 @@ int run_robot_command(const RobotCliOptions& o) {
   if (!load_cli_parameters(o.config, {}, options.params, error)) return robot_fail(error);
   firmware::resolve_shared(options.params);
   const firmware::Parameters& params = options.params;
-  for (const std::string& path : {o.can_log, o.json_path}) {
+  for (const std::string& path : {o.can_log, o.json_path, o.record_run}) {
     if (const std::string why = output_folder_error(path); !why.empty()) return robot_fail(why);
   }
   sim::Episode episode;
@@ -163,6 +158,7 @@ int run_robot_command(const RobotCliOptions& o) {
   options.agent = o.episode.agent;
   options.seed = o.episode.seed;
   options.record_path = o.config.record_path;
+  options.record_run_path = o.record_run;
   options.paced_real_time = true;
   options.base = &base;
   options.rt_setup = &rt_request;
@@ -185,6 +181,7 @@ int run_robot_command(const RobotCliOptions& o) {
   if (recorder) recorder->stop();
 
   print_episode_outcome(run, outcome, o.episode.agent, o.episode.seed, g_signal.load());
+  const bool recorded = o.record_run.empty() || report_run_recording(o.record_run, outcome);
   const hal::CanBaseStats& c = base.stats();
   const hal::CanBusStats& b = loop_bus->stats();
   std::printf(
@@ -239,7 +236,7 @@ int run_robot_command(const RobotCliOptions& o) {
                      : "?");
     return kExitFailure;
   }
-  return kExitOk;
+  return recorded ? kExitOk : kExitFailure;
 }
 
 // ---- ahead base-emulator ----
@@ -310,6 +307,8 @@ void add_robot_commands(CLI::App& app, int& exit_code) {
   add_one_episode_options(cmd, o->episode, "ahead");
   cmd->add_option("--can-log", o->can_log, "Write every frame sent and received in candump's -L log format");
   cmd->add_option("--json", o->json_path, "Write the metrics, the safety layer's and the bus's counts as JSON");
+  cmd->add_option("--record-run", o->record_run,
+                  "Record every HAL call, LLM exchange and tick output to FILE (ahead replay FILE re-runs it)");
   cmd->add_option("--exit-after-safe-stop", o->safe_stop_exit_s,
                   "End the run once SAFE_STOP has held this long, seconds (-1: run to the episode's end)")
       ->capture_default_str();

@@ -142,6 +142,22 @@ void print_episode_outcome(const firmware::SimEpisode& run, const firmware::Epis
   }
 }
 
+bool report_run_recording(const std::string& path, const firmware::EpisodeOutcome& outcome) {
+  if (!outcome.record_error.empty()) {
+    std::fprintf(stderr, "--record-run %s: %s\n", path.c_str(), outcome.record_error.c_str());
+    return false;
+  }
+  const double minutes = outcome.metrics.time_s / 60.0;
+  std::printf("  --record-run %s: %llu ticks, %.1f MB (%.1f MB per simulated minute)%s\n", path.c_str(),
+              static_cast<unsigned long long>(outcome.ticks), static_cast<double>(outcome.record_bytes) * 1e-6,
+              minutes > 0 ? static_cast<double>(outcome.record_bytes) * 1e-6 / minutes : 0.0,
+              outcome.record_ticks_lost > 0 ? (", " + std::to_string(outcome.record_ticks_lost) +
+                                               " ticks lost (the writer fell behind): replay stops before them")
+                                                  .c_str()
+                                            : "");
+  return true;
+}
+
 nlohmann::json stage_worst_us_json(const firmware::EpisodeOutcome& outcome) {
   nlohmann::json j = nlohmann::json::object();
   for (const firmware::StageTiming& stage : outcome.stages) j[stage.name] = rt::ns_to_us(stage.worst_ns);

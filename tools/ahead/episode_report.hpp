@@ -21,6 +21,9 @@ void install_stop_signals();
 // signo: the stop signal (g_signal) when the run was interrupted.
 void print_episode_outcome(const firmware::SimEpisode& run, const firmware::EpisodeOutcome& outcome,
                            const std::string& agent, uint64_t seed, int signo);
+// --record-run FILE: its size, rate and losses on stdout; false (the error on stderr) when
+// writing it failed.
+bool report_run_recording(const std::string& path, const firmware::EpisodeOutcome& outcome);
 // Per stage, its worst compute time in us (CLOCK_MONOTONIC, every mode): "stage_worst_us".
 nlohmann::json stage_worst_us_json(const firmware::EpisodeOutcome& outcome);
 nlohmann::json episode_json(const firmware::SimEpisode& run, const firmware::EpisodeOutcome& outcome,

@@ -8,6 +8,12 @@
 
 namespace ahead::cli {
 
+std::string output_folder_error(const std::string& path) {
+  if (path.empty()) return "";
+  const auto parent = std::filesystem::absolute(path).parent_path();
+  return std::filesystem::is_directory(parent) ? "" : "output folder " + parent.string() + " does not exist";
+}
+
 bool write_file_atomically(const std::string& path, std::string_view content, std::string& error) {
   const std::string tmp = path + ".tmp";
   {

@@ -1,0 +1,545 @@
+#include "firmware_like/run_record.hpp"
+
+#include <zlib.h>
+#include <zstd.h>
+
+#include <algorithm>
+#include <bit>
+#include <chrono>
+#include <cstring>
+#include <iterator>
+
+namespace ahead::firmware {
+
+const char* hal_call_name(HalCallKind kind) {
+  switch (kind) {
+    case HalCallKind::kEnable: return "enable";
+    case HalCallKind::kDisable: return "disable";
+    case HalCallKind::kClearFaults: return "clear_faults";
+    case HalCallKind::kReadOdometry: return "read_odometry";
+    case HalCallKind::kReadStatus: return "read_status";
+    case HalCallKind::kReadPanorama: return "read_panorama";
+    case HalCallKind::kSendVelocity: return "send_velocity";
+  }
+  return "?";
+}
+
+namespace {
+
+constexpr char kMagic[8] = {'A', 'H', 'E', 'A', 'D', 'R', 'U', 'N'};
+constexpr uint32_t kMaxPayloadBytes = 256u << 20;  // a frame of 12 x 1024 x 1024 depth fits compressed
+constexpr int kZstdLevel = 1;                      // fast: the writer keeps up with 10 Hz panoramas
+
+// Little-endian encoding of plain values.
+class ByteWriter {
+ public:
+  explicit ByteWriter(std::vector<uint8_t>& out) : out_(out) { out_.clear(); }
+  template <typename T>
+  void put(T value) {
+    static_assert(std::is_trivially_copyable_v<T>);
+    if constexpr (std::is_same_v<T, double>) {
+      put(std::bit_cast<uint64_t>(value));
+    } else if constexpr (std::is_same_v<T, float>) {
+      put(std::bit_cast<uint32_t>(value));
+    } else if constexpr (std::is_enum_v<T>) {
+      put(static_cast<std::underlying_type_t<T>>(value));
+    } else if constexpr (std::is_same_v<T, bool>) {
+      put(static_cast<uint8_t>(value ? 1 : 0));
+    } else {
+      using U = std::make_unsigned_t<T>;
+      const U u = static_cast<U>(value);
+      for (size_t i = 0; i < sizeof(T); ++i) out_.push_back(static_cast<uint8_t>(u >> (8 * i)));
+    }
+  }
+  void put_pose(const hal::Pose2D& p) {
+    put(p.x_m);
+    put(p.y_m);
+    put(p.yaw_rad);
+  }
+  void put_text(std::string_view text) {
+    put(static_cast<uint8_t>(text.size()));
+    out_.insert(out_.end(), text.begin(), text.end());
+  }
+
+ private:
+  std::vector<uint8_t>& out_;
+};
+
+class ByteReader {
+ public:
+  ByteReader(const uint8_t* data, size_t size) : data_(data), size_(size) {}
+  template <typename T>
+  bool get(T& value) {
+    if constexpr (std::is_same_v<T, double>) {
+      uint64_t u = 0;
+      if (!get(u)) return false;
+      value = std::bit_cast<double>(u);
+    } else if constexpr (std::is_same_v<T, float>) {
+      uint32_t u = 0;
+      if (!get(u)) return false;
+      value = std::bit_cast<float>(u);
+    } else if constexpr (std::is_enum_v<T>) {
+      std::underlying_type_t<T> u{};
+      if (!get(u)) return false;
+      value = static_cast<T>(u);
+    } else if constexpr (std::is_same_v<T, bool>) {
+      uint8_t u = 0;
+      if (!get(u) || u > 1) return false;
+      value = u == 1;
+    } else {
+      if (size_ - at_ < sizeof(T)) return false;
+      std::make_unsigned_t<T> u = 0;
+      for (size_t i = 0; i < sizeof(T); ++i) u |= static_cast<decltype(u)>(static_cast<decltype(u)>(data_[at_ + i]) << (8 * i));
+      at_ += sizeof(T);
+      value = static_cast<T>(u);
+    }
+    return true;
+  }
+  bool get_pose(hal::Pose2D& p) { return get(p.x_m) && get(p.y_m) && get(p.yaw_rad); }
+  template <size_t N>
+  bool get_text(rt::FixedString<N>& out) {
+    uint8_t n = 0;
+    if (!get(n) || n > N || size_ - at_ < n) return false;
+    out.assign(std::string_view(reinterpret_cast<const char*>(data_ + at_), n));
+    at_ += n;
+    return true;
+  }
+  size_t remaining() const { return size_ - at_; }
+  const uint8_t* here() const { return data_ + at_; }
+
+ private:
+  const uint8_t* data_;
+  size_t size_;
+  size_t at_ = 0;
+};
+
+void encode_command(ByteWriter& w, const hal::VelocityCommand& c) {
+  w.put(c.stamp_ns);
+  w.put(c.linear_mps);
+  w.put(c.angular_radps);
+  w.put(c.stop_episode);
+}
+bool decode_command(ByteReader& r, hal::VelocityCommand& c) {
+  return r.get(c.stamp_ns) && r.get(c.linear_mps) && r.get(c.angular_radps) && r.get(c.stop_episode);
+}
+
+void encode_tick(const TickRecord& t, std::vector<uint8_t>& out) {
+  ByteWriter w(out);
+  w.put(t.tick);
+  w.put(t.release_ns);
+  w.put(t.calls_overflowed);
+  w.put(static_cast<uint8_t>(t.call_count));
+  for (uint32_t i = 0; i < t.call_count; ++i) {
+    const HalCall& c = t.calls[i];
+    w.put(c.kind);
+    w.put(c.status);
+    w.put_text(c.status == rt::StatusCode::kOk ? std::string_view() : c.message.view());
+    switch (c.kind) {
+      case HalCallKind::kReadOdometry:
+        w.put(c.odometry.stamp_ns);
+        w.put_pose(c.odometry.pose);
+        w.put(c.odometry.linear_mps);
+        w.put(c.odometry.angular_radps);
+        break;
+      case HalCallKind::kReadStatus:
+        w.put(c.base_status.stamp_ns);
+        w.put(c.base_status.state);
+        w.put(c.base_status.fault_bits);
+        break;
+      case HalCallKind::kReadPanorama: w.put(c.frame_sequence); break;
+      case HalCallKind::kSendVelocity: encode_command(w, c.command); break;
+      default: break;
+    }
+  }
+  const TickOutputs& o = t.outputs;
+  w.put(o.paths_digest);
+  w.put(o.tracks_digest);
+  w.put(o.sogm_digest);
+  w.put(o.risk_digest);
+  w.put(o.plan_context);
+  w.put(o.primitive_index);
+  w.put(o.primitive_action);
+  w.put(o.primitive_value);
+  w.put(o.failsafe_state);
+  encode_command(w, o.command);
+}
+
+bool decode_tick(ByteReader& r, TickRecord& t) {
+  uint8_t calls = 0;
+  if (!r.get(t.tick) || !r.get(t.release_ns) || !r.get(t.calls_overflowed) || !r.get(calls) ||
+      calls > kMaxHalCallsPerTick)
+    return false;
+  t.call_count = calls;
+  for (uint32_t i = 0; i < t.call_count; ++i) {
+    HalCall& c = t.calls[i];
+    if (!r.get(c.kind) || !r.get(c.status) || !r.get_text(c.message)) return false;
+    if (c.kind < HalCallKind::kEnable || c.kind > HalCallKind::kSendVelocity ||
+        c.status > rt::StatusCode::kDataError)
+      return false;
+    bool ok = true;
+    switch (c.kind) {
+      case HalCallKind::kReadOdometry:
+        ok = r.get(c.odometry.stamp_ns) && r.get_pose(c.odometry.pose) && r.get(c.odometry.linear_mps) &&
+             r.get(c.odometry.angular_radps);
+        break;
+      case HalCallKind::kReadStatus:
+        ok = r.get(c.base_status.stamp_ns) && r.get(c.base_status.state) && r.get(c.base_status.fault_bits) &&
+             c.base_status.state <= hal::BaseState::kLost;
+        break;
+      case HalCallKind::kReadPanorama: ok = r.get(c.frame_sequence); break;
+      case HalCallKind::kSendVelocity: ok = decode_command(r, c.command); break;
+      default: break;
+    }
+    if (!ok) return false;
+  }
+  TickOutputs& o = t.outputs;
+  return r.get(o.paths_digest) && r.get(o.tracks_digest) && r.get(o.sogm_digest) && r.get(o.risk_digest) &&
+         r.get(o.plan_context) && r.get(o.primitive_index) && r.get(o.primitive_action) &&
+         r.get(o.primitive_value) && r.get(o.failsafe_state) && decode_command(r, o.command) && r.remaining() == 0;
+}
+
+// Float depth compresses far better with its bytes split into planes (sign/exponent
+// bytes together, mantissa bytes together).
+void split_planes(const float* values, size_t count, std::vector<uint8_t>& out) {
+  out.resize(count * 4);
+  for (size_t i = 0; i < count; ++i) {
+    const uint32_t u = std::bit_cast<uint32_t>(values[i]);
+    for (size_t b = 0; b < 4; ++b) out[b * count + i] = static_cast<uint8_t>(u >> (8 * b));
+  }
+}
+
+uint32_t crc_of(const uint8_t* data, size_t size) {
+  return static_cast<uint32_t>(crc32(0L, data, static_cast<uInt>(size)));
+}
+
+}  // namespace
+
+// ---- reading ----
+
+bool load_run_recording(const std::string& path, bool allow_truncated, RunRecording& out, std::string& error) {
+  out = RunRecording{};
+  out.path = path;
+  std::ifstream file(path, std::ios::binary);
+  if (!file) {
+    error = "cannot open " + path;
+    return false;
+  }
+  const std::vector<uint8_t> bytes{std::istreambuf_iterator<char>(file), std::istreambuf_iterator<char>()};
+  const auto at = [&](uint64_t offset) { return path + ": at byte " + std::to_string(offset) + ": "; };
+  if (bytes.size() < 12 || std::memcmp(bytes.data(), kMagic, 8) != 0) {
+    error = path + ": not a run recording (no AHEADRUN magic)";
+    return false;
+  }
+  ByteReader head(bytes.data() + 8, 4);
+  uint32_t version = 0;
+  (void)head.get(version);
+  if (version != kRunRecordVersion) {
+    error = path + ": recording version " + std::to_string(version) + ", this build reads version " +
+            std::to_string(kRunRecordVersion);
+    return false;
+  }
+  uint64_t offset = 12;
+  out.last_good_offset = offset;
+  while (offset < bytes.size()) {
+    ByteReader r(bytes.data() + offset, bytes.size() - offset);
+    RunRecordType type{};
+    uint32_t size = 0;
+    if (!r.get(type) || !r.get(size) || r.remaining() < static_cast<size_t>(size) + 4) {
+      if (size > kMaxPayloadBytes) {
+        error = at(offset) + "record of " + std::to_string(size) + " bytes (corrupt length)";
+        return false;
+      }
+      out.truncated = true;
+      break;
+    }
+    const uint8_t* payload = r.here();
+    ByteReader crc_reader(payload + size, 4);
+    uint32_t crc = 0;
+    (void)crc_reader.get(crc);
+    if (crc != crc_of(payload, size)) {
+      error = at(offset) + "CRC mismatch (the file is corrupt)";
+      return false;
+    }
+    ByteReader p(payload, size);
+    const std::string text(reinterpret_cast<const char*>(payload), size);
+    bool ok = true;
+    switch (type) {
+      case RunRecordType::kHeader: out.header_yaml = text; break;
+      case RunRecordType::kEnd: out.end_yaml = text; break;
+      case RunRecordType::kPlannerExchange: out.planner_lines.push_back(text); break;
+      case RunRecordType::kGap: {
+        uint64_t first_lost = 0;
+        ok = p.get(first_lost);
+        out.lost_from_tick.push_back(first_lost);
+        break;
+      }
+      case RunRecordType::kTick: {
+        TickRecord tick;
+        ok = decode_tick(p, tick);
+        out.ticks.push_back(tick);
+        break;
+      }
+      case RunRecordType::kFrame: {
+        RecordedFrame frame;
+        ok = p.get(frame.sequence) && p.get(frame.stamp_ns) && p.get_pose(frame.pose);
+        frame.compressed.assign(p.here(), p.here() + p.remaining());
+        out.frames.push_back(std::move(frame));
+        break;
+      }
+      default: ok = false;
+    }
+    if (!ok) {
+      error = at(offset) + "malformed record of type " + std::to_string(static_cast<uint32_t>(type));
+      return false;
+    }
+    offset += 8 + static_cast<uint64_t>(size) + 4;
+    out.last_good_offset = offset;
+  }
+  if (out.header_yaml.empty()) {
+    error = path + ": no header record";
+    return false;
+  }
+  if (out.truncated && !allow_truncated) {
+    error = path + ": the file is cut short after byte " + std::to_string(out.last_good_offset) + " (" +
+            std::to_string(out.ticks.size()) + " whole ticks before it; replay them with --allow-truncated)";
+    return false;
+  }
+  return true;
+}
+
+bool decode_frame(const RecordedFrame& recorded, hal::PanoramaFrame& frame, std::string& error) {
+  const size_t per_view = static_cast<size_t>(frame.spec.width_px) * static_cast<size_t>(frame.spec.height_px);
+  const size_t count = per_view * static_cast<size_t>(frame.spec.views);
+  static thread_local std::vector<uint8_t> planes;
+  planes.resize(count * 4);
+  const size_t n = ZSTD_decompress(planes.data(), planes.size(), recorded.compressed.data(), recorded.compressed.size());
+  if (ZSTD_isError(n) || n != planes.size()) {
+    error = "frame " + std::to_string(recorded.sequence) + ": " +
+            (ZSTD_isError(n) ? std::string(ZSTD_getErrorName(n)) : "size differs from the camera's");
+    return false;
+  }
+  for (int v = 0; v < frame.spec.views; ++v) {
+    float* depth = frame.depth_m[static_cast<size_t>(v)].ptr<float>();
+    for (size_t i = 0; i < per_view; ++i) {
+      const size_t k = static_cast<size_t>(v) * per_view + i;
+      uint32_t u = 0;
+      for (size_t b = 0; b < 4; ++b) u |= static_cast<uint32_t>(planes[b * count + k]) << (8 * b);
+      depth[i] = std::bit_cast<float>(u);
+    }
+    frame.rgb[static_cast<size_t>(v)].setTo(0);
+  }
+  frame.sequence = recorded.sequence;
+  frame.stamp_ns = recorded.stamp_ns;
+  frame.pose = recorded.pose;
+  return true;
+}
+
+// ---- writing ----
+
+RunRecorder::RunRecorder() = default;
+RunRecorder::~RunRecorder() {
+  std::string ignored;
+  (void)close("", ignored);
+}
+
+bool RunRecorder::open(const std::string& path, const std::string& header_yaml, const hal::CameraSpec& camera,
+                       bool lockstep, std::string& error) {
+  camera_ = camera;
+  lockstep_ = lockstep;
+  file_.open(path, std::ios::binary | std::ios::trunc);
+  if (!file_) {
+    error = "cannot create " + path;
+    return false;
+  }
+  file_.write(kMagic, sizeof kMagic);
+  std::vector<uint8_t> version;
+  ByteWriter(version).put(kRunRecordVersion);
+  file_.write(reinterpret_cast<const char*>(version.data()), static_cast<std::streamsize>(version.size()));
+  bytes_written_ = 12;
+  write_record(RunRecordType::kHeader, header_yaml);
+  file_.flush();
+  if (!file_) {
+    error = "cannot write " + path;
+    return false;
+  }
+  const size_t floats = static_cast<size_t>(camera.views * camera.width_px * camera.height_px);
+  for (FrameSlot& s : slots_) s.depth.assign(floats, 0.0f);
+  scratch_.reserve(floats * 4);
+  compressed_.resize(ZSTD_compressBound(floats * 4));
+  ring_ = std::make_unique<rt::SpscRing<QueuedTick, kRingTicks>>();
+  current_ = QueuedTick{};
+  stop_ = false;
+  writer_ = std::thread([this] { writer_loop(); });
+  return true;
+}
+
+void RunRecorder::note_call(const HalCall& call) noexcept {
+  TickRecord& r = current_.record;
+  if (r.call_count == kMaxHalCallsPerTick) {
+    r.calls_overflowed = true;
+    return;
+  }
+  r.calls[r.call_count++] = call;
+}
+
+void RunRecorder::note_frame(const hal::PanoramaFrame& frame) noexcept {
+  if (!ring_) return;
+  for (;;) {
+    const uint32_t used = slots_in_use_.load(std::memory_order_acquire);
+    const uint32_t reserved = used | current_.frame_slot_mask;
+    if (~reserved != 0) {
+      const int slot = std::countr_zero(~reserved);
+      FrameSlot& s = slots_[static_cast<size_t>(slot)];
+      s.sequence = frame.sequence;
+      s.stamp_ns = frame.stamp_ns;
+      s.pose = frame.pose;
+      const size_t per_view = static_cast<size_t>(camera_.width_px * camera_.height_px);
+      for (int v = 0; v < camera_.views; ++v) {
+        std::memcpy(s.depth.data() + static_cast<size_t>(v) * per_view, frame.depth_m[static_cast<size_t>(v)].ptr<float>(),
+                    per_view * sizeof(float));
+      }
+      current_.frame_slot_mask |= 1u << slot;
+      return;
+    }
+    if (!lockstep_) {  // every slot waits for the writer: this frame is lost (the tick goes too)
+      ++frames_lost_;
+      current_.frame_lost = true;
+      return;
+    }
+    std::this_thread::yield();
+  }
+}
+
+void RunRecorder::end_tick(uint64_t tick, int64_t release_ns, const TickOutputs& outputs) noexcept {
+  if (!ring_) return;
+  current_.record.tick = tick;
+  current_.record.release_ns = release_ns;
+  current_.record.outputs = outputs;
+  current_.gap_before = gap_pending_;
+  current_.first_lost_tick = first_lost_tick_;
+  const auto lose = [&] {
+    ++ticks_lost_;
+    if (!gap_pending_) first_lost_tick_ = tick;
+    gap_pending_ = true;
+    current_ = QueuedTick{};
+  };
+  if (current_.frame_lost) return lose();
+  // The writer owns the slots from here; mark them before the ring publishes the tick.
+  slots_in_use_.fetch_or(current_.frame_slot_mask, std::memory_order_acq_rel);
+  while (!ring_->try_push(current_)) {
+    if (!lockstep_) {
+      slots_in_use_.fetch_and(~current_.frame_slot_mask, std::memory_order_acq_rel);
+      return lose();
+    }
+    std::this_thread::yield();
+  }
+  gap_pending_ = false;
+  current_ = QueuedTick{};
+}
+
+void RunRecorder::planner_exchange(std::string line) {
+  std::lock_guard lock(planner_mutex_);
+  planner_lines_.push_back(std::move(line));
+}
+
+void RunRecorder::fail(const std::string& why) {
+  std::lock_guard lock(error_mutex_);
+  if (error_.empty()) error_ = why;
+}
+
+void RunRecorder::write_record(RunRecordType type, const std::vector<uint8_t>& payload) {
+  std::vector<uint8_t> head;
+  ByteWriter w(head);
+  w.put(static_cast<uint32_t>(type));
+  w.put(static_cast<uint32_t>(payload.size()));
+  file_.write(reinterpret_cast<const char*>(head.data()), static_cast<std::streamsize>(head.size()));
+  file_.write(reinterpret_cast<const char*>(payload.data()), static_cast<std::streamsize>(payload.size()));
+  std::vector<uint8_t> crc;
+  ByteWriter(crc).put(crc_of(payload.data(), payload.size()));
+  file_.write(reinterpret_cast<const char*>(crc.data()), 4);
+  bytes_written_ += head.size() + payload.size() + 4;
+  if (!file_) fail("a write failed (disk full?)");
+}
+
+void RunRecorder::write_record(RunRecordType type, const std::string& payload) {
+  write_record(type, std::vector<uint8_t>(payload.begin(), payload.end()));
+}
+
+void RunRecorder::write_tick(const QueuedTick& queued) {
+  std::vector<uint8_t> payload;
+  if (queued.gap_before) {
+    ByteWriter w(payload);
+    w.put(queued.first_lost_tick);
+    write_record(RunRecordType::kGap, payload);
+  }
+  // Frames in sequence order (the slots are not).
+  std::vector<size_t> slots;
+  for (size_t i = 0; i < kFrameSlots; ++i) {
+    if ((queued.frame_slot_mask & (1u << i)) != 0) slots.push_back(i);
+  }
+  std::sort(slots.begin(), slots.end(), [&](size_t a, size_t b) { return slots_[a].sequence < slots_[b].sequence; });
+  for (size_t i : slots) {
+    const FrameSlot& s = slots_[i];
+    ByteWriter w(payload);
+    w.put(s.sequence);
+    w.put(s.stamp_ns);
+    w.put_pose(s.pose);
+    split_planes(s.depth.data(), s.depth.size(), scratch_);
+    // Everything is copied out of the slot: the loop may reuse it from here.
+    slots_in_use_.fetch_and(~(1u << i), std::memory_order_acq_rel);
+    const size_t n = ZSTD_compress(compressed_.data(), compressed_.size(), scratch_.data(), scratch_.size(), kZstdLevel);
+    if (ZSTD_isError(n)) {
+      fail(std::string("frame compression: ") + ZSTD_getErrorName(n));
+      continue;
+    }
+    payload.insert(payload.end(), compressed_.begin(), compressed_.begin() + static_cast<std::ptrdiff_t>(n));
+    write_record(RunRecordType::kFrame, payload);
+  }
+  encode_tick(queued.record, payload);
+  write_record(RunRecordType::kTick, payload);
+}
+
+void RunRecorder::writer_loop() {
+  auto tick = std::make_unique<QueuedTick>();
+  std::vector<std::string> lines;
+  for (;;) {
+    const bool stopping = stop_.load(std::memory_order_acquire);
+    bool wrote = false;
+    while (ring_->try_pop(*tick)) {
+      write_tick(*tick);
+      wrote = true;
+    }
+    {
+      std::lock_guard lock(planner_mutex_);
+      lines.swap(planner_lines_);
+    }
+    for (const std::string& line : lines) write_record(RunRecordType::kPlannerExchange, line);
+    wrote = wrote || !lines.empty();
+    lines.clear();
+    if (wrote) file_.flush();  // a crash loses at most what was still queued
+    if (stopping) return;
+    std::unique_lock lock(wake_mutex_);
+    wake_.wait_for(lock, std::chrono::milliseconds(5));
+  }
+}
+
+bool RunRecorder::close(const std::string& end_yaml, std::string& error) {
+  if (!writer_.joinable()) return true;
+  stop_.store(true, std::memory_order_release);
+  wake_.notify_one();
+  writer_.join();
+  // Ticks lost in real time at the end leave a gap there too.
+  if (gap_pending_) {
+    std::vector<uint8_t> payload;
+    ByteWriter(payload).put(first_lost_tick_);
+    write_record(RunRecordType::kGap, payload);
+  }
+  write_record(RunRecordType::kEnd, end_yaml);
+  file_.close();
+  if (!file_) fail("closing the file failed");
+  std::lock_guard lock(error_mutex_);
+  error = error_;
+  return error_.empty();
+}
+
+}  // namespace ahead::firmware

@@ -1,0 +1,93 @@
+// `ahead replay FILE`: re-runs the controller from a run recording (`--record-run`) on the
+// recorded HAL, without the simulator or an LLM, and checks that every tick's outputs are
+// bit-identical to the recorded ones; prints the first tick that differs.
+#include <cstdio>
+#include <memory>
+#include <string>
+
+#include "firmware_like/run_replay.hpp"
+#include "tools/ahead/commands.hpp"
+#include "tools/ahead/output.hpp"
+#include "tools/ahead/report.hpp"
+
+namespace ahead::cli {
+namespace {
+
+struct ReplayCliOptions {
+  std::string path;
+  bool allow_truncated = false;
+  std::string json_path;
+};
+
+int run_replay_command(const ReplayCliOptions& o) {
+  if (const std::string why = output_folder_error(o.json_path); !why.empty()) {
+    std::fprintf(stderr, "ahead replay: %s\n", why.c_str());
+    return kExitBadInput;
+  }
+  firmware::ReplayReport report;
+  std::string error;
+  if (!firmware::replay_run(o.path, o.allow_truncated, report, error)) {
+    std::fprintf(stderr, "ahead replay: %s\n", error.c_str());
+    return kExitBadInput;
+  }
+  const firmware::RunHeader& h = report.header;
+  std::printf("replay %s: agent %s, seed %llu, episode %s (%s%s), %llu ticks recorded\n", o.path.c_str(),
+              h.agent.c_str(), static_cast<unsigned long long>(h.seed), h.episode_id.c_str(),
+              h.real_time ? "recorded in real time" : "recorded in lockstep", h.llm ? ", LLM answers recorded" : "",
+              static_cast<unsigned long long>(report.recorded_ticks));
+  if (report.truncated) {
+    std::printf("  the file is cut short after byte %llu: replaying the whole ticks before it\n",
+                static_cast<unsigned long long>(report.last_good_offset));
+  }
+  if (report.lost_ticks_from > 0) {
+    std::printf("  the recording lost ticks from tick %llu on (real time, the writer fell behind): replaying up to it\n",
+                static_cast<unsigned long long>(report.lost_ticks_from));
+  }
+  const bool identical = report.divergence.empty();
+  if (identical) {
+    std::printf(
+        "  bit-identical: %llu of %llu ticks (HAL calls and commands, candidate paths, tracks, SOGM, S_k/R_k, "
+        "primitive, failsafe state) in %.2f s\n",
+        static_cast<unsigned long long>(report.replayed_ticks), static_cast<unsigned long long>(report.recorded_ticks),
+        report.wall_s);
+  } else {
+    std::printf("  DIFFERS: %s\n  (%llu ticks matched before it)\n", report.divergence.c_str(),
+                static_cast<unsigned long long>(report.replayed_ticks));
+  }
+  if (!o.json_path.empty()) {
+    const nlohmann::json j = {{"file", o.path},
+                              {"agent", h.agent},
+                              {"seed", h.seed},
+                              {"episode", h.episode_id},
+                              {"real_time", h.real_time},
+                              {"recorded_ticks", report.recorded_ticks},
+                              {"replayed_ticks", report.replayed_ticks},
+                              {"identical", identical},
+                              {"divergence", report.divergence},
+                              {"truncated", report.truncated},
+                              {"last_good_offset", report.last_good_offset},
+                              {"wall_s", report.wall_s}};
+    if (!write_json_file(o.json_path, j, error)) {
+      std::fprintf(stderr, "ahead replay: %s\n", error.c_str());
+      return kExitFailure;
+    }
+  }
+  return identical ? kExitOk : kExitFailure;
+}
+
+}  // namespace
+
+void add_replay_command(CLI::App& app, int& exit_code) {
+  auto o = std::make_shared<ReplayCliOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "replay",
+      "Re-run the controller from a run recording (--record-run) without the simulator or an LLM and check that every "
+      "tick's outputs are bit-identical; exit 1 naming the first tick that differs");
+  cmd->add_option("file", o->path, "The recording (ahead episode/robot --record-run FILE)")->required();
+  cmd->add_flag("--allow-truncated", o->allow_truncated,
+                "Replay a file cut short (a crashed run) up to its last whole record");
+  cmd->add_option("--json", o->json_path, "Write the verdict as JSON");
+  cmd->callback([o, &exit_code] { exit_code = run_replay_command(*o); });
+}
+
+}  // namespace ahead::cli
