@@ -219,6 +219,41 @@ TEST(CliEpisode, AReplayThatLeavesItsRecordingEndsWithTheFileAndLine) {
   std::filesystem::remove_all(dir);
 }
 
+// --record-run and `ahead replay` as a user runs them: bit-identical, the verdict as
+// JSON; a file cut short is exit 2 naming the last good byte, and --allow-truncated
+// replays the ticks before it.
+TEST(CliReplay, ARecordedEpisodeReplaysBitIdenticalAndACutShortFileIsNamed) {
+  const auto dir = fresh_test_dir();
+  const std::string rec = (dir / "run.rec").string(), json = (dir / "replay.json").string();
+  const CliRun recorded =
+      run_cli("episode --scenario corridor_oncoming --agent ahead --set sim.episode_limit_s=12 --record-run " + rec);
+  ASSERT_EQ(recorded.exit_code, 0) << recorded.output;
+  EXPECT_NE(recorded.output.find("--record-run " + rec + ": 240 ticks"), std::string::npos) << recorded.output;
+  const CliRun replayed = run_cli("replay " + rec + " --json " + json);
+  EXPECT_EQ(replayed.exit_code, 0) << replayed.output;
+  EXPECT_NE(replayed.output.find("bit-identical: 240 of 240 ticks"), std::string::npos) << replayed.output;
+  std::ifstream in(json);
+  const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+  ASSERT_FALSE(j.is_discarded()) << replayed.output;
+  EXPECT_TRUE(j.at("identical").get<bool>());
+  EXPECT_EQ(j.at("agent"), "ahead");
+
+  const auto size = std::filesystem::file_size(rec);
+  std::filesystem::resize_file(rec, size / 2);
+  const CliRun cut = run_cli("replay " + rec);
+  EXPECT_EQ(cut.exit_code, 2) << cut.output;
+  EXPECT_NE(cut.output.find("the file is cut short after byte "), std::string::npos) << cut.output;
+  const CliRun allowed = run_cli("replay --allow-truncated " + rec);
+  EXPECT_EQ(allowed.exit_code, 0) << allowed.output;
+  EXPECT_NE(allowed.output.find("cut short after byte"), std::string::npos) << allowed.output;
+  EXPECT_NE(allowed.output.find("bit-identical"), std::string::npos) << allowed.output;
+
+  const CliRun missing = run_cli("replay " + (dir / "none.rec").string());
+  EXPECT_EQ(missing.exit_code, 2) << missing.output;
+  EXPECT_NE(missing.output.find("cannot open"), std::string::npos) << missing.output;
+  std::filesystem::remove_all(dir);
+}
+
 // The whole controller in real time: the documented figures, and no allocation on the
 // loop thread after the warm-up (timing itself is not asserted: CI machines are noisy).
 TEST(Cli, BenchLatencyMeasuresTheWholeLoopInRealTime) {

@@ -38,6 +38,7 @@
 #include <spdlog/sinks/ostream_sink.h>
 #include <spdlog/spdlog.h>
 
+#include "firmware_like/run_replay.hpp"
 #include "firmware_like/sim_episode.hpp"
 #include "planning/action_script.hpp"
 #include "sim_hal/scenarios.hpp"
@@ -648,6 +649,58 @@ TEST(OpenAiLoop, AParallelRecordingReplaysTheSameEpisode) {
               static_cast<unsigned long long>(a.cerebellum_requests.requests),
               static_cast<unsigned long long>(a.planner.plans_selected), ma.path_length_m);
 }
+
+// --record-run with an LLM: the exchanges go into the run's file, and `ahead replay`
+// answers the planners from them (no server), every tick bit-identical; for the parallel
+// Cerebellum workers (threads racing, their exchanges in any order) and the serial one.
+class LlmRunRecording : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(LlmRunRecording, ReplaysBitIdenticalWithoutTheServer) {
+  const std::string agent = GetParam();
+  const std::string path = (std::filesystem::temp_directory_path() /
+                            ("ahead_llm_run_" + agent + "_" + std::to_string(getpid()) + ".rec"))
+                               .string();
+  firmware::EpisodeOutcome recorded;
+  {
+    FakeModel model(Mode::kValid);
+    firmware::EpisodeOptions options;  // lockstep
+    options.agent = agent;
+    options.params.sim.episode_limit_s = 15.0;
+    options.params.backend = "openai";
+    options.params.openai.base_url = model.server().base_url();
+    options.params.openai.brain_model = kBrainModel;
+    options.params.openai.cerebellum_model = kCerebellumModel;
+    options.params.openai.api_key_env = "AHEAD_TEST_LOOP_UNSET_KEY";
+    options.params.openai.total_timeout_ms = 2000;
+    options.record_run_path = path;
+    firmware::SimEpisode run;
+    std::string error;
+    ASSERT_TRUE(run.setup(scenario("circle_crossing"), options, &error)) << error;
+    ASSERT_TRUE(run.start());
+    while (run.step()) {
+    }
+    std::this_thread::sleep_for(500ms);  // let the last request finish (see run_lockstep)
+    recorded = run.finish();
+    ASSERT_EQ(recorded.record_error, "");
+    ASSERT_GT(model.cerebellum_calls(), 0);
+  }
+  ASSERT_GE(recorded.planner.plans_selected, 2u);
+  ASSERT_EQ(recorded.brain_requests.failures + recorded.cerebellum_requests.failures, 0u);
+
+  firmware::ReplayReport report;
+  std::string error;
+  ASSERT_TRUE(firmware::replay_run(path, false, report, error)) << error;
+  EXPECT_TRUE(report.header.llm);
+  EXPECT_EQ(report.divergence, "");
+  EXPECT_EQ(report.replayed_ticks, recorded.ticks);
+  EXPECT_EQ(report.recorded_ticks, recorded.ticks);
+  std::filesystem::remove(path);
+}
+
+INSTANTIATE_TEST_SUITE_P(Agents, LlmRunRecording, ::testing::Values("ahead", "ahead-serial"),
+                         [](const ::testing::TestParamInfo<const char*>& agent) {
+                           return std::string(agent.param) == "ahead" ? "parallel" : "serial";
+                         });
 
 }  // namespace
 }  // namespace ahead::planning
