@@ -162,6 +162,55 @@ rt::Status ReplayHal::read_panorama(hal::PanoramaFrame& frame) noexcept {
   return rt::Status::ok();
 }
 
+ReplayTiming::ReplayTiming(const RunRecording& recording, ReplayHal& hal) : hal_(hal) {
+  for (size_t i = 0; i < recording.ticks.size(); ++i) {
+    const TickRecord& t = recording.ticks[i];
+    clock_reads_.insert(clock_reads_.end(), t.clock_reads.begin(), t.clock_reads.begin() + t.clock_read_count);
+    polls_.insert(polls_.end(), t.polls.begin(), t.polls.begin() + t.poll_count);
+    poll_ticks_.insert(poll_ticks_.end(), t.poll_count, i);
+  }
+}
+
+int64_t ReplayTiming::next_clock_read() noexcept {
+  if (next_read_ < clock_reads_.size()) return last_read_ = clock_reads_[next_read_++];
+  // The shutdown after the last tick reads on; before it, the replay has left the recording.
+  if (!hal_.finished()) hal_.diverge("the replay read the loop's clock more often than the recorded run");
+  return last_read_;
+}
+
+rt::PollOutcome ReplayTiming::replay_poll(uint32_t channel) noexcept {
+  if (hal_.finished()) return rt::PollOutcome::kNotDone;  // the shutdown's
+  if (next_poll_ >= polls_.size() || poll_ticks_[next_poll_] != hal_.tick_index()) {
+    hal_.diverge("tick " + std::to_string(hal_.tick_index()) + " of the recording: the replay polled worker channel " +
+                 std::to_string(channel) + " where the recorded run made no (further) poll");
+    return rt::PollOutcome::kNotDone;
+  }
+  const uint32_t recorded_channel = polls_[next_poll_] & 0x3f;
+  const auto outcome = static_cast<rt::PollOutcome>(polls_[next_poll_] >> 6);
+  if (recorded_channel != channel || outcome == rt::PollOutcome::kDied) {
+    hal_.diverge("the replay polled worker channel " + std::to_string(channel) + " where the recorded run " +
+                 (outcome == rt::PollOutcome::kDied ? "saw a worker die on channel " : "polled channel ") +
+                 std::to_string(recorded_channel));
+    return rt::PollOutcome::kNotDone;
+  }
+  ++next_poll_;
+  return outcome;
+}
+
+void ReplayTiming::end_tick() noexcept {
+  if (hal_.finished() || next_poll_ >= polls_.size() || poll_ticks_[next_poll_] != hal_.tick_index()) return;
+  hal_.diverge("tick " + std::to_string(hal_.tick_index()) + " of the recording: the recorded run made worker polls "
+               "the replay did not (the next on channel " + std::to_string(polls_[next_poll_] & 0x3f) + ")");
+}
+
+bool ReplayTiming::replay_died(uint32_t channel) noexcept {
+  if (next_poll_ >= polls_.size() || poll_ticks_[next_poll_] != hal_.tick_index() ||
+      polls_[next_poll_] != (channel | static_cast<uint32_t>(rt::PollOutcome::kDied) << 6))
+    return false;
+  ++next_poll_;
+  return true;
+}
+
 void ReplayHal::end_tick() noexcept {
   if (finished()) return;
   const TickRecord& tick = recording_.ticks[tick_];

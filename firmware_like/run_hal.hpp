@@ -9,6 +9,7 @@
 #include "firmware_like/run_record.hpp"
 #include "hal/base.hpp"
 #include "hal/sensors.hpp"
+#include "rt/worker_channel.hpp"
 
 namespace ahead::firmware {
 
@@ -82,6 +83,42 @@ class ReplayHal final : public hal::Sensors, public hal::Base {
   size_t call_ = 0;  // next call of that tick
   size_t next_frame_ = 0;
   std::string divergence_;
+};
+
+// A real-time run's worker polls, to the recorder.
+class RecordingPollTrace final : public rt::PollTrace {
+ public:
+  explicit RecordingPollTrace(RunRecorder& recorder) : recorder_(recorder) {}
+  bool replaying() const noexcept override { return false; }
+  void note(uint32_t channel, rt::PollOutcome outcome) noexcept override { recorder_.note_poll(channel, outcome); }
+  rt::PollOutcome replay_poll(uint32_t) noexcept override { return rt::PollOutcome::kNotDone; }
+  bool replay_died(uint32_t) noexcept override { return false; }
+
+ private:
+  RunRecorder& recorder_;
+};
+
+// A real-time recording's timing, replayed: the loop's clock reads in their order, and
+// the worker decisions' outcomes, each in the tick it was taken. Running out of either
+// before the last tick, or a decision about another channel (or of another kind, or in
+// another tick) than the recording's, is a divergence.
+class ReplayTiming final : public rt::PollTrace {
+ public:
+  ReplayTiming(const RunRecording& recording, ReplayHal& hal);
+  bool replaying() const noexcept override { return true; }
+  void note(uint32_t, rt::PollOutcome) noexcept override {}
+  rt::PollOutcome replay_poll(uint32_t channel) noexcept override;
+  bool replay_died(uint32_t channel) noexcept override;
+  int64_t next_clock_read() noexcept;
+  void end_tick() noexcept;  // before ReplayHal::end_tick(): every decision of the tick was taken
+
+ private:
+  ReplayHal& hal_;
+  std::vector<int64_t> clock_reads_;
+  std::vector<uint8_t> polls_;
+  std::vector<size_t> poll_ticks_;  // the recorded tick (index) of each: decisions stay in their tick
+  size_t next_read_ = 0, next_poll_ = 0;
+  int64_t last_read_ = 0;
 };
 
 // "tick 12 (t=0.650 s)": where a replay differs.

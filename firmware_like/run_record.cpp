@@ -127,7 +127,7 @@ void encode_tick(const TickRecord& t, std::vector<uint8_t>& out) {
   ByteWriter w(out);
   w.put(t.tick);
   w.put(t.release_ns);
-  w.put(t.calls_overflowed);
+  w.put(t.overflowed);
   w.put(static_cast<uint8_t>(t.call_count));
   for (uint32_t i = 0; i < t.call_count; ++i) {
     const HalCall& c = t.calls[i];
@@ -151,6 +151,10 @@ void encode_tick(const TickRecord& t, std::vector<uint8_t>& out) {
       default: break;
     }
   }
+  w.put(static_cast<uint8_t>(t.clock_read_count));
+  for (uint32_t i = 0; i < t.clock_read_count; ++i) w.put(t.clock_reads[i]);
+  w.put(static_cast<uint8_t>(t.poll_count));
+  for (uint32_t i = 0; i < t.poll_count; ++i) w.put(t.polls[i]);
   const TickOutputs& o = t.outputs;
   w.put(o.paths_digest);
   w.put(o.tracks_digest);
@@ -166,7 +170,7 @@ void encode_tick(const TickRecord& t, std::vector<uint8_t>& out) {
 
 bool decode_tick(ByteReader& r, TickRecord& t) {
   uint8_t calls = 0;
-  if (!r.get(t.tick) || !r.get(t.release_ns) || !r.get(t.calls_overflowed) || !r.get(calls) ||
+  if (!r.get(t.tick) || !r.get(t.release_ns) || !r.get(t.overflowed) || !r.get(calls) ||
       calls > kMaxHalCallsPerTick)
     return false;
   t.call_count = calls;
@@ -191,6 +195,17 @@ bool decode_tick(ByteReader& r, TickRecord& t) {
       default: break;
     }
     if (!ok) return false;
+  }
+  uint8_t reads = 0, polls = 0;
+  if (!r.get(reads) || reads > kMaxClockReadsPerTick) return false;
+  t.clock_read_count = reads;
+  for (uint32_t i = 0; i < reads; ++i) {
+    if (!r.get(t.clock_reads[i])) return false;
+  }
+  if (!r.get(polls) || polls > kMaxPollsPerTick) return false;
+  t.poll_count = polls;
+  for (uint32_t i = 0; i < polls; ++i) {
+    if (!r.get(t.polls[i])) return false;
   }
   TickOutputs& o = t.outputs;
   return r.get(o.paths_digest) && r.get(o.tracks_digest) && r.get(o.sogm_digest) && r.get(o.risk_digest) &&
@@ -376,10 +391,28 @@ bool RunRecorder::open(const std::string& path, const std::string& header_yaml, 
 void RunRecorder::note_call(const HalCall& call) noexcept {
   TickRecord& r = current_.record;
   if (r.call_count == kMaxHalCallsPerTick) {
-    r.calls_overflowed = true;
+    r.overflowed = true;
     return;
   }
   r.calls[r.call_count++] = call;
+}
+
+void RunRecorder::note_clock_read(int64_t value_ns) noexcept {
+  TickRecord& r = current_.record;
+  if (r.clock_read_count == kMaxClockReadsPerTick) {
+    r.overflowed = true;
+    return;
+  }
+  r.clock_reads[r.clock_read_count++] = value_ns;
+}
+
+void RunRecorder::note_poll(uint32_t channel, rt::PollOutcome outcome) noexcept {
+  TickRecord& r = current_.record;
+  if (r.poll_count == kMaxPollsPerTick || channel >= kMaxTracedChannels) {
+    r.overflowed = true;
+    return;
+  }
+  r.polls[r.poll_count++] = static_cast<uint8_t>(channel | static_cast<uint32_t>(outcome) << 6);
 }
 
 void RunRecorder::note_frame(const hal::PanoramaFrame& frame) noexcept {

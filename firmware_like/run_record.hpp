@@ -35,6 +35,7 @@
 #include "rt/fixed_string.hpp"
 #include "rt/spsc_ring.hpp"
 #include "rt/status.hpp"
+#include "rt/worker_channel.hpp"
 
 namespace ahead::firmware {
 
@@ -79,15 +80,25 @@ struct TickOutputs {
 };
 
 inline constexpr size_t kMaxHalCallsPerTick = 8;
+inline constexpr size_t kMaxClockReadsPerTick = 64;
+inline constexpr size_t kMaxPollsPerTick = 64;
+// A traced worker decision's byte: channel | outcome (rt::PollOutcome) << 6.
+inline constexpr uint32_t kMaxTracedChannels = 64;
 
 // The HAL calls since the previous tick's record (the first tick's include the enable()
-// of the start) and the tick's outputs.
+// of the start) and the tick's outputs. A real-time run also records its timing: every
+// value the loop's clock gave, and each worker poll with a request in flight (whether it
+// found the result), so a replay takes the same timing decisions (rt::PollTrace).
 struct TickRecord {
   uint64_t tick = 0;
   int64_t release_ns = 0;
   uint32_t call_count = 0;
-  bool calls_overflowed = false;  // more than kMaxHalCallsPerTick: the recording is unusable from here
+  bool overflowed = false;  // past a capacity below: the recording is unusable from here
   std::array<HalCall, kMaxHalCallsPerTick> calls{};
+  uint32_t clock_read_count = 0;
+  std::array<int64_t, kMaxClockReadsPerTick> clock_reads{};
+  uint32_t poll_count = 0;
+  std::array<uint8_t, kMaxPollsPerTick> polls{};
   TickOutputs outputs;
 };
 
@@ -136,6 +147,8 @@ class RunRecorder {
   // Loop side (allocation-free): calls and frames go into the current tick's record.
   void note_call(const HalCall& call) noexcept;
   void note_frame(const hal::PanoramaFrame& frame) noexcept;
+  void note_clock_read(int64_t value_ns) noexcept;  // real time: the loop's clock
+  void note_poll(uint32_t channel, rt::PollOutcome outcome) noexcept;
   // Completes the current tick and hands it to the writer.
   void end_tick(uint64_t tick, int64_t release_ns, const TickOutputs& outputs) noexcept;
 

@@ -121,7 +121,7 @@ bool replay_run(const std::string& path, bool allow_truncated, ReplayReport& rep
     while (!recording.ticks.empty() && recording.ticks.back().tick >= report.lost_ticks_from) recording.ticks.pop_back();
   }
   for (size_t i = 0; i < recording.ticks.size(); ++i) {
-    if (recording.ticks[i].calls_overflowed) {  // its calls are incomplete: replay what came before
+    if (recording.ticks[i].overflowed) {  // its calls are incomplete: replay what came before
       recording.ticks.resize(i);
       break;
     }
@@ -136,6 +136,7 @@ bool replay_run(const std::string& path, bool allow_truncated, ReplayReport& rep
   options.faults = h.faults;
   options.replay = &recording;
   options.replay_mission = h.mission;
+  options.replay_timing = h.real_time;
   if (h.llm) options.params.backend = "replay:" + path;  // the recording's own exchanges (set-up reads them from it)
   sim::Episode episode;
   episode.id = h.episode_id;

@@ -70,19 +70,29 @@ class EpisodeClock final : public rt::Clock {
     origin_ns_ = -1;
     simulated_.reset_ns(start_ns);
   }
+  // Run recordings: a real-time run notes every value the loop reads; a replay of one
+  // reads the recorded values instead, so the schedule, the overrun verdicts and the
+  // deadlines come out as they did. Set-up time.
+  void record_to(RunRecorder* recorder) noexcept { recorder_ = recorder; }
+  void replay_from(ReplayTiming* timing) noexcept { replay_ = timing; }
+
   int64_t now_ns() const noexcept override {
-    if (!paced_) return simulated_.now_ns();
-    return origin_ns_ < 0 ? start_ns_ : start_ns_ + rt::monotonic_now_ns() - origin_ns_;
+    if (replay_ != nullptr) return replay_->next_clock_read();
+    const int64_t now = unrecorded_now_ns();
+    if (recorder_ != nullptr) recorder_->note_clock_read(now);
+    return now;
   }
   int64_t sleep_until_ns(int64_t deadline_ns) noexcept override {
-    if (!paced_) return simulated_.sleep_until_ns(deadline_ns);
-    if (origin_ns_ < 0) origin_ns_ = rt::monotonic_now_ns();  // the episode's time starts now
-    return monotonic_.sleep_until_ns(deadline_ns - start_ns_ + origin_ns_) - origin_ns_ + start_ns_;
+    if (replay_ != nullptr) return replay_->next_clock_read();
+    const int64_t woke = unrecorded_sleep_until_ns(deadline_ns);
+    if (recorder_ != nullptr) recorder_->note_clock_read(woke);
+    return woke;
   }
   bool is_real_time() const noexcept override { return paced_; }
   // Fault injection (stage-overrun): time a stage spends computing; lockstep moves the
-  // simulated clock, paced real time really waits.
+  // simulated clock, paced real time really waits (a replay reads the time it took).
   void spend_ns(int64_t delta_ns) noexcept {
+    if (replay_ != nullptr) return;
     if (!paced_) {
       simulated_.advance_ns(delta_ns);
     } else {
@@ -91,11 +101,37 @@ class EpisodeClock final : public rt::Clock {
   }
 
  private:
+  friend class UnrecordedClock;
+  int64_t unrecorded_now_ns() const noexcept {
+    if (!paced_) return simulated_.now_ns();
+    return origin_ns_ < 0 ? start_ns_ : start_ns_ + rt::monotonic_now_ns() - origin_ns_;
+  }
+  int64_t unrecorded_sleep_until_ns(int64_t deadline_ns) noexcept {
+    if (!paced_) return simulated_.sleep_until_ns(deadline_ns);
+    if (origin_ns_ < 0) origin_ns_ = rt::monotonic_now_ns();  // the episode's time starts now
+    return monotonic_.sleep_until_ns(deadline_ns - start_ns_ + origin_ns_) - origin_ns_ + start_ns_;
+  }
+
   rt::SimulatedClock simulated_;
   rt::MonotonicClock monotonic_;
+  RunRecorder* recorder_ = nullptr;
+  ReplayTiming* replay_ = nullptr;
   bool paced_ = false;
   int64_t start_ns_ = 0;
   int64_t origin_ns_ = -1;  // paced: CLOCK_MONOTONIC at the episode's start (-1: not yet)
+};
+
+// The episode's clock for what is not the loop's schedule (a real base stamping its
+// frames): the same time, never recorded, so those reads do not enter a recording.
+class UnrecordedClock final : public rt::Clock {
+ public:
+  explicit UnrecordedClock(EpisodeClock& clock) : clock_(clock) {}
+  int64_t now_ns() const noexcept override { return clock_.unrecorded_now_ns(); }
+  int64_t sleep_until_ns(int64_t deadline_ns) noexcept override { return clock_.unrecorded_sleep_until_ns(deadline_ns); }
+  bool is_real_time() const noexcept override { return clock_.is_real_time(); }
+
+ private:
+  EpisodeClock& clock_;
 };
 
 // The world: advances the simulation at the start of each tick to the tick's release,
@@ -398,9 +434,9 @@ struct TickOutputSources {
 // compared with the recording's (the first difference is the replay's verdict).
 class RecordStage final : public rt::Stage {
  public:
-  RecordStage(const TickOutputSources& sources, RunRecorder* recorder, ReplayHal* replay,
+  RecordStage(const TickOutputSources& sources, RunRecorder* recorder, ReplayHal* replay, ReplayTiming* timing,
               const RunRecording* recording)
-      : sources_(sources), recorder_(recorder), replay_(replay), recording_(recording) {}
+      : sources_(sources), recorder_(recorder), replay_(replay), timing_(timing), recording_(recording) {}
   void run(const rt::TickInfo& tick) noexcept override {
     const TickOutputs out = collect();
     if (recorder_ != nullptr) {
@@ -409,6 +445,7 @@ class RecordStage final : public rt::Stage {
     }
     if (replay_->finished()) return;
     compare(recording_->ticks[replay_->tick_index()], out);
+    if (timing_ != nullptr) timing_->end_tick();
     replay_->end_tick();
     if (!replay_->diverged()) ++matched_;
   }
@@ -475,6 +512,7 @@ class RecordStage final : public rt::Stage {
   TickOutputSources sources_;
   RunRecorder* recorder_;
   ReplayHal* replay_;
+  ReplayTiming* timing_;
   const RunRecording* recording_;
   uint64_t matched_ = 0;
   const perception::Sogm* last_sogm_ = nullptr;
@@ -486,6 +524,7 @@ class RecordStage final : public rt::Stage {
 
 struct SimEpisode::Impl {
   EpisodeClock clock;
+  UnrecordedClock unrecorded_clock{clock};
   rt::MonotonicClock stage_timer;
   rt::Executive executive{clock};
   sim::SimWorld world;
@@ -502,6 +541,8 @@ struct SimEpisode::Impl {
   std::unique_ptr<RecordingSensors> recording_sensors;
   std::unique_ptr<ReplayHal> replay_hal;  // replay
   std::unique_ptr<rt::Stage> replay_step_stage;
+  std::unique_ptr<RecordingPollTrace> poll_trace;  // a real-time run's worker polls, recorded
+  std::unique_ptr<ReplayTiming> replay_timing;     // ... and replayed
   std::unique_ptr<RecordStage> record_stage;
   std::unique_ptr<perception::Perception> perception;
   planning::RouteFollower route_follower;
@@ -561,7 +602,7 @@ const planning::RiskSet* SimEpisode::risk() const { return impl_->pra_stage ? &i
 const planning::HierarchicalController* SimEpisode::controller() const { return impl_->controller.get(); }
 const rt::Executive& SimEpisode::executive() const { return impl_->executive; }
 void SimEpisode::reset_loop_stats() { impl_->executive.reset_stats(); }
-const rt::Clock& SimEpisode::clock() const { return impl_->clock; }
+const rt::Clock& SimEpisode::clock() const { return impl_->unrecorded_clock; }
 FailsafeState SimEpisode::failsafe_state() const {
   return impl_->supervisor_stage ? impl_->supervisor_stage->supervisor().state() : FailsafeState::kNominal;
 }
@@ -604,6 +645,11 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
     m.base = m.replay_hal.get();
     m.sensors = m.replay_hal.get();
     m.mission = options.replay_mission;
+    if (options.replay_timing) {  // the workers as in real time, their polls as recorded
+      m.replay_timing = std::make_unique<ReplayTiming>(*options.replay, *m.replay_hal);
+      m.clock.replay_from(m.replay_timing.get());
+      m.options.worker_timing = rt::TimingMode::kRealTime;
+    }
   } else if (rt::Status s = m.world.configure(params.sim, episode, options.seed); !s) {
     if (error) *error = s.message();
     return s;
@@ -641,7 +687,13 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
     m.base = m.recording_base.get();
     m.recording_sensors = std::make_unique<RecordingSensors>(*m.sensors, *m.recorder);
     m.sensors = m.recording_sensors.get();
+    if (options.paced_real_time) {  // the timing decisions a replay must take the same way
+      m.clock.record_to(m.recorder.get());
+      m.poll_trace = std::make_unique<RecordingPollTrace>(*m.recorder);
+    }
   }
+  rt::PollTrace* const poll_trace =
+      m.poll_trace ? static_cast<rt::PollTrace*>(m.poll_trace.get()) : m.replay_timing.get();
   if (!m.replay_hal) m.world.schedule_faults(options.faults.data(), options.faults.size());
   m.loop_faults.clear();
   for (const sim::FaultInjection& f : options.faults) {
@@ -676,6 +728,7 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
     m.perception = std::make_unique<perception::Perception>();
     m.perception->configure(params.perception, m.camera, m.limits);
     m.perception->start(m.options.worker_timing);
+    m.perception->mapping_worker().set_poll_trace(poll_trace, 1 + kMaxPaths);  // after the planners' channels
     perception::Perception& p = *m.perception;
     m.perception_input_stage = std::make_unique<PerceptionInputStage>(m.readings, /* -> */ p.input());
     stages[Task::kPerceptionInput] = m.perception_input_stage.get();
@@ -732,6 +785,7 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
       for (size_t k = 0; k < cerebellum_workers; ++k)
         cerebellum.push_back(std::make_unique<planning::LlmCerebellumPolicy>(*m.backend));
     }
+    m.workers.set_poll_trace(poll_trace);
     m.workers.start(timing, m.mission, std::move(brain), std::move(cerebellum));
     planning::ControllerParams controller = params.controller;
     controller.use_cerebellum = agent.cerebellum;
@@ -771,7 +825,8 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
     if (m.pra_stage) outputs.risk = &m.risk;
     outputs.controller = m.controller.get();
     outputs.supervisor = m.supervisor_stage.get();
-    m.record_stage = std::make_unique<RecordStage>(outputs, m.recorder.get(), m.replay_hal.get(), options.replay);
+    m.record_stage = std::make_unique<RecordStage>(outputs, m.recorder.get(), m.replay_hal.get(), m.replay_timing.get(),
+                                                   options.replay);
     stages[Task::kRecord] = m.record_stage.get();
   }
   if (rt::Status s = stages.register_with(m.executive, params.stage_budget_ns); !s) {

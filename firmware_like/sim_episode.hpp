@@ -84,6 +84,7 @@ struct EpisodeOptions {
   // of the simulator; every tick's outputs are checked against it. The world is unused.
   const RunRecording* replay = nullptr;
   hal::Mission replay_mission;  // ... and the recording's mission
+  bool replay_timing = false;   // ... a real-time recording: its clock reads and worker polls
 };
 
 // One stage's compute time in an episode, measured on CLOCK_MONOTONIC in every mode.

@@ -43,6 +43,7 @@ class MappingWorker {
   bool healthy() const noexcept { return channel_.worker_alive(); }  // lockstep: deterministically
   const std::string& fault() const { return fault_; }
   void inject_throw() noexcept { inject_throw_.store(true, std::memory_order_release); }  // fault injection
+  void set_poll_trace(rt::PollTrace* trace, uint32_t channel) noexcept { channel_.set_poll_trace(trace, channel); }
   uint64_t refused() const { return channel_.refused(); }
 
  private:

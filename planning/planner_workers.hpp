@@ -157,6 +157,13 @@ class PlannerWorkers {
   // answers never become visible; real time: the threads block until stop()).
   void inject_throw() noexcept { inject_throw_.store(true, std::memory_order_release); }
   void inject_hang() noexcept;
+  // Real time, for record and replay (rt::PollTrace): channel 0 the Brain's, 1 + k the
+  // Cerebellum's. Set-up time.
+  void set_poll_trace(rt::PollTrace* trace) noexcept {
+    brain_channel_.set_poll_trace(trace, 0);
+    for (size_t k = 0; k < cerebellum_channels_.size(); ++k)
+      cerebellum_channels_[k].set_poll_trace(trace, static_cast<uint32_t>(1 + k));
+  }
 
   // Loop side.
   BrainChannel& brain_channel() { return brain_channel_; }

@@ -23,6 +23,24 @@ namespace ahead::rt {
 
 enum class TimingMode : uint8_t { kRealTime, kLockstep };
 
+// Real time's timing-dependent decisions of a channel, for bit-exact replay of a
+// recorded run: what a poll() with a request in flight found (the result not done yet,
+// done, or the channel closed by a dying worker), and the first worker_alive() that
+// found the worker gone. Recording notes each; replay answers them from the recording,
+// waiting for the replay's worker where the recording says it had finished (or died).
+// Loop thread only.
+enum class PollOutcome : uint8_t { kNotDone = 0, kTook = 1, kClosed = 2, kDied = 3 };
+class PollTrace {
+ public:
+  virtual ~PollTrace() = default;
+  virtual bool replaying() const noexcept = 0;
+  virtual void note(uint32_t channel, PollOutcome outcome) noexcept = 0;  // recording
+  // Replay: the recorded outcome of this channel's poll (kNotDone, kTook or kClosed).
+  virtual PollOutcome replay_poll(uint32_t channel) noexcept = 0;
+  // Replay: true (and consumed) when the recording's next decision is this channel's death.
+  virtual bool replay_died(uint32_t channel) noexcept = 0;
+};
+
 template <typename Request, typename Result>
 class WorkerChannel {
   static_assert(std::is_trivially_copyable_v<Request> && std::is_trivially_copyable_v<Result>);
@@ -34,10 +52,16 @@ class WorkerChannel {
   void configure(TimingMode mode, int64_t modelled_latency_ns, int64_t worker_poll_ns = 1'000'000) {
     state_.store(kIdle);
     closed_.store(false);
-    hung_ = dead_seen_ = in_flight_ = false;
+    hung_ = dead_seen_ = in_flight_ = death_traced_ = false;
     mode_ = mode;
     latency_ns_ = modelled_latency_ns;
     poll_ns_ = worker_poll_ns;
+  }
+
+  // Real time: trace the polls (recording or replay); null: none. Set-up time.
+  void set_poll_trace(PollTrace* trace, uint32_t channel) noexcept {
+    trace_ = trace;
+    trace_channel_ = channel;
   }
 
   // Loop side ---------------------------------------------------------------------
@@ -67,6 +91,7 @@ class WorkerChannel {
   bool poll(int64_t now_ns, Result& out) noexcept {
     uint32_t s = state_.load(std::memory_order_acquire);
     if (s == kIdle) return false;
+    if (trace_ != nullptr && mode_ == TimingMode::kRealTime) s = traced_state(s);
     if (s == kClosed) {  // died; with a request in flight, seen dead when its answer was due
       if (in_flight_ && (mode_ == TimingMode::kRealTime || now_ns >= submitted_ns_ + latency_ns_)) dead_seen_ = true;
       return false;
@@ -98,7 +123,22 @@ class WorkerChannel {
   // channel. Lockstep: when poll() met the closed channel where the request's answer was
   // due, so the moment is the same on every run.
   bool worker_alive() const noexcept {
-    return mode_ == TimingMode::kLockstep ? !dead_seen_ : !closed_.load(std::memory_order_acquire);
+    if (mode_ == TimingMode::kLockstep) return !dead_seen_;
+    if (trace_ == nullptr) return !closed_.load(std::memory_order_acquire);
+    if (!trace_->replaying()) {
+      const bool alive = !closed_.load(std::memory_order_acquire);
+      if (!alive && !death_traced_) trace_->note(trace_channel_, PollOutcome::kDied);
+      death_traced_ = death_traced_ || !alive;
+      return alive;
+    }
+    if (!death_traced_ && trace_->replay_died(trace_channel_)) {
+      death_traced_ = true;
+      // The replay's worker dies on the same request; until it has, submit() would not refuse.
+      for (int i = 0; i < 10'000 && !closed_.load(std::memory_order_acquire); ++i) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      }
+    }
+    return !death_traced_;
   }
   // From now on no result becomes visible (fault injection: a hung worker). Loop side.
   void hang() noexcept { hung_ = true; }
@@ -107,6 +147,26 @@ class WorkerChannel {
   uint64_t refused() const noexcept { return refused_; }
 
   // Worker side -------------------------------------------------------------------
+ private:
+  // Real time with a trace: the state poll() acts on, noted (recording) or the recorded
+  // one (replay: waiting for the replay's worker to finish or die where the recorded run
+  // found it so; kNotDone reads as working whatever the worker is at).
+  uint32_t traced_state(uint32_t s) noexcept {
+    if (!trace_->replaying()) {
+      trace_->note(trace_channel_, s == kDone     ? PollOutcome::kTook
+                                   : s == kClosed ? PollOutcome::kClosed
+                                                  : PollOutcome::kNotDone);
+      return s;
+    }
+    if (trace_->replay_poll(trace_channel_) == PollOutcome::kNotDone) return kWorking;
+    while (s != kDone && s != kClosed) {
+      state_.wait(s, std::memory_order_acquire);
+      s = state_.load(std::memory_order_acquire);
+    }
+    return s;
+  }
+
+ public:
   // Waits for a request (polling in real-time mode, so the loop never makes a wake-up
   // syscall); null when stop is set.
   const Request* wait_for_request(const std::atomic<bool>& stop) noexcept {
@@ -156,7 +216,10 @@ class WorkerChannel {
   std::atomic<uint32_t> state_{kIdle};
   std::atomic<uint32_t> wakeups_{0};
   std::atomic<bool> closed_{false};
-  bool hung_ = false;       // loop side only
+  bool hung_ = false;
+  PollTrace* trace_ = nullptr;
+  uint32_t trace_channel_ = 0;
+  mutable bool death_traced_ = false;  // worker_alive() traced the worker's death (loop side)       // loop side only
   bool dead_seen_ = false;  // loop side only
   bool in_flight_ = false;  // loop side: submitted, answer not taken yet
   TimingMode mode_ = TimingMode::kRealTime;

@@ -155,13 +155,15 @@ TEST(RunRecording, AChangedCommandIsCaughtAtItsTick) {
   std::string error;
   ASSERT_TRUE(load_run_recording(path, false, recording, error)) << error;
   // Tick 60's send_velocity is its last HAL call; its command (stamp, linear, angular,
-  // stop) sits just before the outputs (4 digests, context, index, action, value, state,
-  // command: 8 * 5 + 4 + 1 + 4 + 1 + 25 bytes) at the record's end.
+  // stop) sits just before the timing counts (0 and 0 in lockstep) and the outputs (4
+  // digests, context, index, action, value, state, command: 8 * 5 + 4 + 1 + 4 + 1 + 25
+  // bytes) at the record's end.
   const TickRecord& tick = recording.ticks[60];
   ASSERT_EQ(tick.calls[tick.call_count - 1].kind, HalCallKind::kSendVelocity);
+  ASSERT_EQ(tick.clock_read_count + tick.poll_count, 0u);
   const RawRecord r = tick_record(bytes, 60);
   const size_t outputs = 8 * 5 + 4 + 1 + 4 + 1 + 25;
-  const size_t linear_at = r.offset + 8 + r.size - outputs - 25 + 8;  // after the command's stamp
+  const size_t linear_at = r.offset + 8 + r.size - outputs - 2 - 25 + 8;  // after the command's stamp
   bytes[linear_at + 7] ^= 0x40;                                       // the double's exponent
   fix_crc(bytes, r);
   write_bytes(path, bytes);
