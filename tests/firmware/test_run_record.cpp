@@ -16,6 +16,7 @@
 
 #include "firmware_like/run_replay.hpp"
 #include "firmware_like/sim_episode.hpp"
+#include "firmware_like/task_table.hpp"
 #include "tests/support/alloc_counter.hpp"
 #include "tests/support/builtin_scenario.hpp"
 
@@ -125,6 +126,54 @@ TEST(RunRecording, ARunWithInjectedFaultsReplays) {
   EXPECT_EQ(report.divergence, "");
   EXPECT_EQ(report.replayed_ticks, recorded.ticks);
   EXPECT_EQ(report.header.faults.size(), 3u);
+  std::filesystem::remove(path);
+}
+
+// Real time: the timing is recorded with the inputs (every clock read, which polls found
+// a worker's answer, when a worker was seen dead), so a run with cycle slips, dropped
+// results and a dying worker replays bit-exact, however the host ran it.
+TEST(RunRecording, ARealTimeRunReplaysItsTimingBitExact) {
+  const std::string path = temp_path("real_time");
+  EpisodeOptions options;
+  options.agent = "ahead";
+  options.paced_real_time = true;
+  options.params.sim.episode_limit_s = 6.0;
+  // 1.5 x 40 ms of agent time on every tick from 2 s: past the 50 ms period (slips).
+  options.params.stage_budget_ns[static_cast<size_t>(Task::kAgent)] = 40'000'000;
+  options.params.tick_deadline_ns = 50'000'000;
+  options.record_run_path = path;
+  for (const char* text : {"stage-overrun@2", "worker-throw@3"}) {
+    sim::FaultInjection f;
+    std::string error;
+    ASSERT_TRUE(sim::parse_fault_injection(text, f, error)) << error;
+    options.faults.push_back(f);
+  }
+  EpisodeOutcome recorded;
+  {
+    SimEpisode run;
+    std::string error;
+    ASSERT_TRUE(run.setup(test::builtin_scenario("corridor_oncoming"), options, &error)) << error;
+    recorded = run.run();
+  }
+  ASSERT_EQ(recorded.record_error, "");
+  EXPECT_GT(recorded.cycle_slips, 0u);
+  EXPECT_GT(recorded.stage_overruns, 0u);
+  EXPECT_GT(recorded.brain_requests.failures, 0u);  // the worker died
+  ReplayReport report;
+  std::string error;
+  ASSERT_TRUE(replay_run(path, false, report, error)) << error;
+  EXPECT_TRUE(report.header.real_time);
+  EXPECT_EQ(report.divergence, "");
+  EXPECT_EQ(report.replayed_ticks, recorded.ticks);
+  RunRecording recording;
+  ASSERT_TRUE(load_run_recording(path, false, recording, error)) << error;
+  size_t reads = 0, polls = 0;
+  for (const TickRecord& t : recording.ticks) {
+    reads += t.clock_read_count;
+    polls += t.poll_count;
+  }
+  EXPECT_GT(reads, recording.ticks.size() * 10);
+  EXPECT_GT(polls, 0u);
   std::filesystem::remove(path);
 }
 

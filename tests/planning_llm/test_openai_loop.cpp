@@ -697,6 +697,41 @@ TEST_P(LlmRunRecording, ReplaysBitIdenticalWithoutTheServer) {
   std::filesystem::remove(path);
 }
 
+// In real time the answers come back when the server sends them, at no fixed tick: the
+// recording holds which poll found each, and the replay waits for its own there.
+TEST(LlmRunRecordingRealTime, ReplaysTheAnswersAtTheTicksTheyCameBack) {
+  const std::string path =
+      (std::filesystem::temp_directory_path() / ("ahead_llm_rt_run_" + std::to_string(getpid()) + ".rec")).string();
+  firmware::EpisodeOutcome recorded;
+  {
+    FakeModel model(Mode::kValid, 120ms, 60ms);
+    firmware::EpisodeOptions options;
+    options.agent = "ahead";
+    options.paced_real_time = true;
+    options.params.sim.episode_limit_s = 6.0;
+    options.params.backend = "openai";
+    options.params.openai.base_url = model.server().base_url();
+    options.params.openai.brain_model = kBrainModel;
+    options.params.openai.cerebellum_model = kCerebellumModel;
+    options.params.openai.api_key_env = "AHEAD_TEST_LOOP_UNSET_KEY";
+    options.params.openai.total_timeout_ms = 2000;
+    options.record_run_path = path;
+    firmware::SimEpisode run;
+    std::string error;
+    ASSERT_TRUE(run.setup(scenario("circle_crossing"), options, &error)) << error;
+    recorded = run.run();
+    ASSERT_EQ(recorded.record_error, "");
+  }
+  ASSERT_GE(recorded.planner.plans_selected, 2u);
+  firmware::ReplayReport report;
+  std::string error;
+  ASSERT_TRUE(firmware::replay_run(path, false, report, error)) << error;
+  EXPECT_TRUE(report.header.real_time);
+  EXPECT_EQ(report.divergence, "");
+  EXPECT_EQ(report.replayed_ticks, recorded.ticks);
+  std::filesystem::remove(path);
+}
+
 INSTANTIATE_TEST_SUITE_P(Agents, LlmRunRecording, ::testing::Values("ahead", "ahead-serial"),
                          [](const ::testing::TestParamInfo<const char*>& agent) {
                            return std::string(agent.param) == "ahead" ? "parallel" : "serial";

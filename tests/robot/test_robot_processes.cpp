@@ -143,10 +143,16 @@ class RobotProcesses : public ::testing::Test {
 
 TEST_F(RobotProcesses, TheControllerDrivesTheEmulatedBaseToTheGoal) {
   start_emulator();
-  start_robot("empty_corridor", {"--agent", "ahead", "--can-log", path("robot.log")});
+  start_robot("empty_corridor",
+              {"--agent", "ahead", "--can-log", path("robot.log"), "--record-run", path("robot.rec")});
   const int code = wait_exit(robot_, 120s);
   robot_ = -1;
   EXPECT_EQ(code, 0) << outputs();
+  // The run re-runs from its recording alone (no base, no bus), in its real-time timing.
+  const pid_t replay = spawn({AHEAD_CLI, "replay", path("robot.rec")}, path("replay.out"));
+  EXPECT_EQ(wait_exit(replay, 60s), 0) << read_text(path("replay.out"));
+  EXPECT_NE(read_text(path("replay.out")).find("(recorded in real time)"), std::string::npos);
+  EXPECT_NE(read_text(path("replay.out")).find("bit-identical"), std::string::npos) << read_text(path("replay.out"));
   const nlohmann::json j = nlohmann::json::parse(read_text(path("robot.json")), nullptr, false);
   ASSERT_FALSE(j.is_discarded()) << outputs();
   EXPECT_TRUE(j.value("success", false)) << j.dump(2);
