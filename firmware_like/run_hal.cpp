@@ -199,8 +199,10 @@ rt::PollOutcome ReplayTiming::replay_poll(uint32_t channel) noexcept {
 
 void ReplayTiming::end_tick() noexcept {
   if (hal_.finished() || next_poll_ >= polls_.size() || poll_ticks_[next_poll_] != hal_.tick_index()) return;
-  hal_.diverge("tick " + std::to_string(hal_.tick_index()) + " of the recording: the recorded run made worker polls "
-               "the replay did not (the next on channel " + std::to_string(polls_[next_poll_] & 0x3f) + ")");
+  hal_.diverge("tick " + std::to_string(hal_.tick_index()) +
+               " of the recording: the recorded run made worker polls "
+               "the replay did not (the next on channel " +
+               std::to_string(polls_[next_poll_] & 0x3f) + ")");
 }
 
 bool ReplayTiming::replay_died(uint32_t channel) noexcept {

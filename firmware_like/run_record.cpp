@@ -89,7 +89,8 @@ class ByteReader {
     } else {
       if (size_ - at_ < sizeof(T)) return false;
       std::make_unsigned_t<T> u = 0;
-      for (size_t i = 0; i < sizeof(T); ++i) u |= static_cast<decltype(u)>(static_cast<decltype(u)>(data_[at_ + i]) << (8 * i));
+      for (size_t i = 0; i < sizeof(T); ++i)
+        u |= static_cast<decltype(u)>(static_cast<decltype(u)>(data_[at_ + i]) << (8 * i));
       at_ += sizeof(T);
       value = static_cast<T>(u);
     }
@@ -170,15 +171,13 @@ void encode_tick(const TickRecord& t, std::vector<uint8_t>& out) {
 
 bool decode_tick(ByteReader& r, TickRecord& t) {
   uint8_t calls = 0;
-  if (!r.get(t.tick) || !r.get(t.release_ns) || !r.get(t.overflowed) || !r.get(calls) ||
-      calls > kMaxHalCallsPerTick)
+  if (!r.get(t.tick) || !r.get(t.release_ns) || !r.get(t.overflowed) || !r.get(calls) || calls > kMaxHalCallsPerTick)
     return false;
   t.call_count = calls;
   for (uint32_t i = 0; i < t.call_count; ++i) {
     HalCall& c = t.calls[i];
     if (!r.get(c.kind) || !r.get(c.status) || !r.get_text(c.message)) return false;
-    if (c.kind < HalCallKind::kEnable || c.kind > HalCallKind::kSendVelocity ||
-        c.status > rt::StatusCode::kDataError)
+    if (c.kind < HalCallKind::kEnable || c.kind > HalCallKind::kSendVelocity || c.status > rt::StatusCode::kDataError)
       return false;
     bool ok = true;
     switch (c.kind) {
@@ -209,8 +208,8 @@ bool decode_tick(ByteReader& r, TickRecord& t) {
   }
   TickOutputs& o = t.outputs;
   return r.get(o.paths_digest) && r.get(o.tracks_digest) && r.get(o.sogm_digest) && r.get(o.risk_digest) &&
-         r.get(o.plan_context) && r.get(o.primitive_index) && r.get(o.primitive_action) &&
-         r.get(o.primitive_value) && r.get(o.failsafe_state) && decode_command(r, o.command) && r.remaining() == 0;
+         r.get(o.plan_context) && r.get(o.primitive_index) && r.get(o.primitive_action) && r.get(o.primitive_value) &&
+         r.get(o.failsafe_state) && decode_command(r, o.command) && r.remaining() == 0;
 }
 
 // Float depth compresses far better with its bytes split into planes (sign/exponent
@@ -327,7 +326,8 @@ bool decode_frame(const RecordedFrame& recorded, hal::PanoramaFrame& frame, std:
   const size_t count = per_view * static_cast<size_t>(frame.spec.views);
   static thread_local std::vector<uint8_t> planes;
   planes.resize(count * 4);
-  const size_t n = ZSTD_decompress(planes.data(), planes.size(), recorded.compressed.data(), recorded.compressed.size());
+  const size_t n =
+      ZSTD_decompress(planes.data(), planes.size(), recorded.compressed.data(), recorded.compressed.size());
   if (ZSTD_isError(n) || n != planes.size()) {
     error = "frame " + std::to_string(recorded.sequence) + ": " +
             (ZSTD_isError(n) ? std::string(ZSTD_getErrorName(n)) : "size differs from the camera's");
@@ -428,8 +428,8 @@ void RunRecorder::note_frame(const hal::PanoramaFrame& frame) noexcept {
       s.pose = frame.pose;
       const size_t per_view = static_cast<size_t>(camera_.width_px * camera_.height_px);
       for (int v = 0; v < camera_.views; ++v) {
-        std::memcpy(s.depth.data() + static_cast<size_t>(v) * per_view, frame.depth_m[static_cast<size_t>(v)].ptr<float>(),
-                    per_view * sizeof(float));
+        std::memcpy(s.depth.data() + static_cast<size_t>(v) * per_view,
+                    frame.depth_m[static_cast<size_t>(v)].ptr<float>(), per_view * sizeof(float));
       }
       current_.frame_slot_mask |= 1u << slot;
       return;
@@ -520,7 +520,8 @@ void RunRecorder::write_tick(const QueuedTick& queued) {
     split_planes(s.depth.data(), s.depth.size(), scratch_);
     // Everything is copied out of the slot: the loop may reuse it from here.
     slots_in_use_.fetch_and(~(1u << i), std::memory_order_acq_rel);
-    const size_t n = ZSTD_compress(compressed_.data(), compressed_.size(), scratch_.data(), scratch_.size(), kZstdLevel);
+    const size_t n =
+        ZSTD_compress(compressed_.data(), compressed_.size(), scratch_.data(), scratch_.size(), kZstdLevel);
     if (ZSTD_isError(n)) {
       fail(std::string("frame compression: ") + ZSTD_getErrorName(n));
       continue;

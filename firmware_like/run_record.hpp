@@ -159,8 +159,8 @@ class RunRecorder {
   // reason) when a write failed at any time.
   bool close(const std::string& end_yaml, std::string& error);
 
-  uint64_t ticks_lost() const { return ticks_lost_; }       // real time: the ring was full
-  uint64_t frames_lost() const { return frames_lost_; }     // ... or no frame slot was free
+  uint64_t ticks_lost() const { return ticks_lost_; }    // real time: the ring was full
+  uint64_t frames_lost() const { return frames_lost_; }  // ... or no frame slot was free
   uint64_t bytes_written() const { return bytes_written_.load(); }
 
  private:

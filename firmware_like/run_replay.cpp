@@ -40,7 +40,8 @@ std::string run_header_yaml(const RunHeader& h) {
   out << YAML::Key << "instruction" << YAML::Value << std::string(h.mission.instruction.view());
   out << YAML::Key << "route_hint" << YAML::Value << h.mission.route_hint_enabled;
   out << YAML::Key << "route" << YAML::Value << YAML::Flow << YAML::BeginSeq;
-  for (const hal::Point2& p : h.mission.route) out << YAML::Flow << YAML::BeginSeq << exact(p.x_m) << exact(p.y_m) << YAML::EndSeq;
+  for (const hal::Point2& p : h.mission.route)
+    out << YAML::Flow << YAML::BeginSeq << exact(p.x_m) << exact(p.y_m) << YAML::EndSeq;
   out << YAML::EndSeq << YAML::EndMap;
   out << YAML::Key << "faults" << YAML::Value << YAML::Flow << YAML::BeginSeq;
   for (const sim::FaultInjection& f : h.faults) out << fault_text(f);
@@ -118,7 +119,8 @@ bool replay_run(const std::string& path, bool allow_truncated, ReplayReport& rep
   // A real-time run that lost records replays up to the first tick it lost.
   if (!recording.lost_from_tick.empty()) {
     report.lost_ticks_from = recording.lost_from_tick.front();
-    while (!recording.ticks.empty() && recording.ticks.back().tick >= report.lost_ticks_from) recording.ticks.pop_back();
+    while (!recording.ticks.empty() && recording.ticks.back().tick >= report.lost_ticks_from)
+      recording.ticks.pop_back();
   }
   for (size_t i = 0; i < recording.ticks.size(); ++i) {
     if (recording.ticks[i].overflowed) {  // its calls are incomplete: replay what came before

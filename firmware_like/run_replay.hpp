@@ -34,9 +34,9 @@ std::string run_header_yaml(const RunHeader& header);
 struct ReplayReport {
   RunHeader header;
   uint64_t recorded_ticks = 0;
-  uint64_t replayed_ticks = 0;   // ticks whose outputs matched
-  std::string divergence;        // the first difference ("tick N (t=...): ..."); empty: none
-  std::string end_yaml;          // the recording's end record (its metrics); empty: cut short
+  uint64_t replayed_ticks = 0;  // ticks whose outputs matched
+  std::string divergence;       // the first difference ("tick N (t=...): ..."); empty: none
+  std::string end_yaml;         // the recording's end record (its metrics); empty: cut short
   bool truncated = false;
   uint64_t last_good_offset = 0;
   uint64_t lost_ticks_from = 0;  // a real-time recording lost ticks from here (0: none)
@@ -46,7 +46,6 @@ struct ReplayReport {
 // Loads and replays a recording. false with a one-line error when the file cannot be
 // used (unreadable, corrupt, cut short without allow_truncated); true when it ran, with
 // report.divergence telling whether every tick matched.
-[[nodiscard]] bool replay_run(const std::string& path, bool allow_truncated, ReplayReport& report,
-                              std::string& error);
+[[nodiscard]] bool replay_run(const std::string& path, bool allow_truncated, ReplayReport& report, std::string& error);
 
 }  // namespace ahead::firmware

@@ -127,7 +127,9 @@ class UnrecordedClock final : public rt::Clock {
  public:
   explicit UnrecordedClock(EpisodeClock& clock) : clock_(clock) {}
   int64_t now_ns() const noexcept override { return clock_.unrecorded_now_ns(); }
-  int64_t sleep_until_ns(int64_t deadline_ns) noexcept override { return clock_.unrecorded_sleep_until_ns(deadline_ns); }
+  int64_t sleep_until_ns(int64_t deadline_ns) noexcept override {
+    return clock_.unrecorded_sleep_until_ns(deadline_ns);
+  }
   bool is_real_time() const noexcept override { return clock_.is_real_time(); }
 
  private:
@@ -640,8 +642,8 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
       if (error) *error = "a replay runs in lockstep on the recording's HAL only";
       return {rt::StatusCode::kInvalidArgument, "replay options"};
     }
-    m.replay_hal = std::make_unique<ReplayHal>(*options.replay, params.sim.camera, params.sim.base,
-                                               params.sim.command_timeout_ns);
+    m.replay_hal =
+        std::make_unique<ReplayHal>(*options.replay, params.sim.camera, params.sim.base, params.sim.command_timeout_ns);
     m.base = m.replay_hal.get();
     m.sensors = m.replay_hal.get();
     m.mission = options.replay_mission;
@@ -988,7 +990,8 @@ EpisodeOutcome SimEpisode::finish() {
                   metrics.stopped ? "true" : "false", metrics.collisions, metrics.collisions_human, metrics.NE_m,
                   static_cast<unsigned long long>(m.recorder->ticks_lost()), out.interrupted ? "true" : "false");
     out.record_ticks_lost = m.recorder->ticks_lost();
-    if (!m.recorder->close(end, out.record_error)) spdlog::error("{}: --record-run: {}", m.log_source, out.record_error);
+    if (!m.recorder->close(end, out.record_error))
+      spdlog::error("{}: --record-run: {}", m.log_source, out.record_error);
     out.record_bytes = m.recorder->bytes_written();
   }
   return out;

@@ -79,7 +79,7 @@ class HierarchicalController {
   const ControllerStats& stats() const { return stats_; }
   bool executing() const { return executor_.active() || follower_.active(); }
   const MotionExecutor& executor() const { return executor_; }  // the script being run (tests)
-  uint64_t plan_context() const { return plan_context_; }        // the plan's context (0: none yet)
+  uint64_t plan_context() const { return plan_context_; }       // the plan's context (0: none yet)
   const DecisionContext& last_context() const { return contexts_[latest_slot_]; }
 
  private:

@@ -220,8 +220,8 @@ class WorkerChannel {
   PollTrace* trace_ = nullptr;
   uint32_t trace_channel_ = 0;
   mutable bool death_traced_ = false;  // worker_alive() traced the worker's death (loop side)       // loop side only
-  bool dead_seen_ = false;  // loop side only
-  bool in_flight_ = false;  // loop side: submitted, answer not taken yet
+  bool dead_seen_ = false;             // loop side only
+  bool in_flight_ = false;             // loop side: submitted, answer not taken yet
   TimingMode mode_ = TimingMode::kRealTime;
   int64_t latency_ns_ = 0;
   int64_t poll_ns_ = 1'000'000;

@@ -213,7 +213,7 @@ TEST(RunRecording, AChangedCommandIsCaughtAtItsTick) {
   const RawRecord r = tick_record(bytes, 60);
   const size_t outputs = 8 * 5 + 4 + 1 + 4 + 1 + 25;
   const size_t linear_at = r.offset + 8 + r.size - outputs - 2 - 25 + 8;  // after the command's stamp
-  bytes[linear_at + 7] ^= 0x40;                                       // the double's exponent
+  bytes[linear_at + 7] ^= 0x40;                                           // the double's exponent
   fix_crc(bytes, r);
   write_bytes(path, bytes);
   ReplayReport report;

@@ -657,9 +657,9 @@ class LlmRunRecording : public ::testing::TestWithParam<const char*> {};
 
 TEST_P(LlmRunRecording, ReplaysBitIdenticalWithoutTheServer) {
   const std::string agent = GetParam();
-  const std::string path = (std::filesystem::temp_directory_path() /
-                            ("ahead_llm_run_" + agent + "_" + std::to_string(getpid()) + ".rec"))
-                               .string();
+  const std::string path =
+      (std::filesystem::temp_directory_path() / ("ahead_llm_run_" + agent + "_" + std::to_string(getpid()) + ".rec"))
+          .string();
   firmware::EpisodeOutcome recorded;
   {
     FakeModel model(Mode::kValid);

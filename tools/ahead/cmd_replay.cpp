@@ -40,8 +40,9 @@ int run_replay_command(const ReplayCliOptions& o) {
                 static_cast<unsigned long long>(report.last_good_offset));
   }
   if (report.lost_ticks_from > 0) {
-    std::printf("  the recording lost ticks from tick %llu on (real time, the writer fell behind): replaying up to it\n",
-                static_cast<unsigned long long>(report.lost_ticks_from));
+    std::printf(
+        "  the recording lost ticks from tick %llu on (real time, the writer fell behind): replaying up to it\n",
+        static_cast<unsigned long long>(report.lost_ticks_from));
   }
   const bool identical = report.divergence.empty();
   if (identical) {
