@@ -129,6 +129,7 @@ rt::Status ReplayHal::send_velocity(const hal::VelocityCommand& command) noexcep
 }
 
 rt::Status ReplayHal::read_odometry(hal::OdometrySample& out) noexcept {
+  if (finished()) return rt::Status::ok();  // (the caller's sample stays)
   const HalCall* c = next(HalCallKind::kReadOdometry);
   if (c == nullptr) return {rt::StatusCode::kUnavailable, "replay diverged"};
   out = c->odometry;
@@ -136,6 +137,7 @@ rt::Status ReplayHal::read_odometry(hal::OdometrySample& out) noexcept {
 }
 
 rt::Status ReplayHal::read_status(hal::BaseStatus& out) noexcept {
+  if (finished()) return rt::Status::ok();
   const HalCall* c = next(HalCallKind::kReadStatus);
   if (c == nullptr) return {rt::StatusCode::kUnavailable, "replay diverged"};
   out = c->base_status;
@@ -143,6 +145,7 @@ rt::Status ReplayHal::read_status(hal::BaseStatus& out) noexcept {
 }
 
 rt::Status ReplayHal::read_panorama(hal::PanoramaFrame& frame) noexcept {
+  if (finished()) return {rt::StatusCode::kUnavailable, "no new panorama (the recording has ended)"};
   const HalCall* c = next(HalCallKind::kReadPanorama);
   if (c == nullptr) return {rt::StatusCode::kUnavailable, "replay diverged"};
   if (!status_of(*c)) return status_of(*c);
@@ -162,33 +165,40 @@ rt::Status ReplayHal::read_panorama(hal::PanoramaFrame& frame) noexcept {
   return rt::Status::ok();
 }
 
-ReplayTiming::ReplayTiming(const RunRecording& recording, ReplayHal& hal) : hal_(hal) {
-  for (size_t i = 0; i < recording.ticks.size(); ++i) {
-    const TickRecord& t = recording.ticks[i];
+ReplayTiming::ReplayTiming(const RunRecording& recording, ReplayHal& hal) : recording_(recording), hal_(hal) {
+  for (const TickRecord& t : recording.ticks) {
     clock_reads_.insert(clock_reads_.end(), t.clock_reads.begin(), t.clock_reads.begin() + t.clock_read_count);
     polls_.insert(polls_.end(), t.polls.begin(), t.polls.begin() + t.poll_count);
-    poll_ticks_.insert(poll_ticks_.end(), t.poll_count, i);
+    reads_end_.push_back(clock_reads_.size());
+    polls_end_.push_back(polls_.size());
   }
 }
 
+std::string ReplayTiming::tick_text() const {
+  return hal_.finished() ? std::string("after the last tick") : describe_tick(recording_.ticks[hal_.tick_index()]);
+}
+
 int64_t ReplayTiming::next_clock_read() noexcept {
-  if (next_read_ < clock_reads_.size()) return last_read_ = clock_reads_[next_read_++];
-  // The shutdown after the last tick reads on; before it, the replay has left the recording.
-  if (!hal_.finished()) hal_.diverge("the replay read the loop's clock more often than the recorded run");
-  return last_read_;
+  if (hal_.finished()) return last_read_;  // the shutdown reads on
+  if (next_read_ >= reads_end_[hal_.tick_index()]) {
+    hal_.diverge(tick_text() + ": the replay read the loop's clock more often than the recorded run");
+    return last_read_;
+  }
+  return last_read_ = clock_reads_[next_read_++];
 }
 
 rt::PollOutcome ReplayTiming::replay_poll(uint32_t channel) noexcept {
   if (hal_.finished()) return rt::PollOutcome::kNotDone;  // the shutdown's
-  if (next_poll_ >= polls_.size() || poll_ticks_[next_poll_] != hal_.tick_index()) {
-    hal_.diverge("tick " + std::to_string(hal_.tick_index()) + " of the recording: the replay polled worker channel " +
-                 std::to_string(channel) + " where the recorded run made no (further) poll");
+  if (next_poll_ >= polls_end_[hal_.tick_index()]) {
+    hal_.diverge(tick_text() + ": the replay polled worker channel " + std::to_string(channel) +
+                 " where the recorded run made no further worker poll");
     return rt::PollOutcome::kNotDone;
   }
   const uint32_t recorded_channel = polls_[next_poll_] & 0x3f;
   const auto outcome = static_cast<rt::PollOutcome>(polls_[next_poll_] >> 6);
   if (recorded_channel != channel || outcome == rt::PollOutcome::kDied) {
-    hal_.diverge("the replay polled worker channel " + std::to_string(channel) + " where the recorded run " +
+    hal_.diverge(tick_text() + ": the replay polled worker channel " + std::to_string(channel) +
+                 " where the recorded run " +
                  (outcome == rt::PollOutcome::kDied ? "saw a worker die on channel " : "polled channel ") +
                  std::to_string(recorded_channel));
     return rt::PollOutcome::kNotDone;
@@ -197,20 +207,29 @@ rt::PollOutcome ReplayTiming::replay_poll(uint32_t channel) noexcept {
   return outcome;
 }
 
-void ReplayTiming::end_tick() noexcept {
-  if (hal_.finished() || next_poll_ >= polls_.size() || poll_ticks_[next_poll_] != hal_.tick_index()) return;
-  hal_.diverge("tick " + std::to_string(hal_.tick_index()) +
-               " of the recording: the recorded run made worker polls "
-               "the replay did not (the next on channel " +
-               std::to_string(polls_[next_poll_] & 0x3f) + ")");
-}
-
 bool ReplayTiming::replay_died(uint32_t channel) noexcept {
-  if (next_poll_ >= polls_.size() || poll_ticks_[next_poll_] != hal_.tick_index() ||
+  if (hal_.finished() || next_poll_ >= polls_end_[hal_.tick_index()] ||
       polls_[next_poll_] != (channel | static_cast<uint32_t>(rt::PollOutcome::kDied) << 6))
     return false;
   ++next_poll_;
   return true;
+}
+
+void ReplayTiming::replay_stuck(uint32_t channel) noexcept {
+  hal_.diverge(tick_text() + ": the replay's worker on channel " + std::to_string(channel) + " did not answer within " +
+               std::to_string(rt::PollTrace::kReplayWaitMs / 1000) + " s where the recorded one had");
+}
+
+void ReplayTiming::end_tick() noexcept {
+  if (hal_.finished()) return;
+  const size_t t = hal_.tick_index();
+  if (next_read_ != reads_end_[t]) {
+    hal_.diverge(tick_text() + ": the replay read the loop's clock " + std::to_string(reads_end_[t] - next_read_) +
+                 " times less than the recorded run");
+  } else if (next_poll_ != polls_end_[t]) {
+    hal_.diverge(tick_text() + ": the recorded run made worker polls the replay did not (the next on channel " +
+                 std::to_string(polls_[next_poll_] & 0x3f) + ")");
+  }
 }
 
 void ReplayHal::end_tick() noexcept {

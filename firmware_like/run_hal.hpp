@@ -45,7 +45,8 @@ class RecordingBase final : public hal::Base {
 // Serves the recording's calls in order. A call that is not the recording's next (another
 // kind, another command) or one past the tick's calls is a divergence: it is answered
 // kUnavailable and described once (divergence()); the caller ends the run. After the
-// last tick every call succeeds (the shutdown's zero and disable).
+// last tick every base call succeeds unchecked (the shutdown's zero and disable) and no
+// new panorama comes.
 class ReplayHal final : public hal::Sensors, public hal::Base {
  public:
   ReplayHal(const RunRecording& recording, const hal::CameraSpec& camera, const hal::BaseLimits& limits,
@@ -93,15 +94,16 @@ class RecordingPollTrace final : public rt::PollTrace {
   void note(uint32_t channel, rt::PollOutcome outcome) noexcept override { recorder_.note_poll(channel, outcome); }
   rt::PollOutcome replay_poll(uint32_t) noexcept override { return rt::PollOutcome::kNotDone; }
   bool replay_died(uint32_t) noexcept override { return false; }
+  void replay_stuck(uint32_t) noexcept override {}
 
  private:
   RunRecorder& recorder_;
 };
 
-// A real-time recording's timing, replayed: the loop's clock reads in their order, and
-// the worker decisions' outcomes, each in the tick it was taken. Running out of either
-// before the last tick, or a decision about another channel (or of another kind, or in
-// another tick) than the recording's, is a divergence.
+// A real-time recording's timing, replayed: the loop's clock reads in their order and the
+// worker decisions' outcomes, each in the tick it was taken. A tick that reads the clock
+// or takes decisions more or fewer times than the recorded one, or a decision about
+// another channel (or of another kind), is a divergence.
 class ReplayTiming final : public rt::PollTrace {
  public:
   ReplayTiming(const RunRecording& recording, ReplayHal& hal);
@@ -109,14 +111,17 @@ class ReplayTiming final : public rt::PollTrace {
   void note(uint32_t, rt::PollOutcome) noexcept override {}
   rt::PollOutcome replay_poll(uint32_t channel) noexcept override;
   bool replay_died(uint32_t channel) noexcept override;
+  void replay_stuck(uint32_t channel) noexcept override;
   int64_t next_clock_read() noexcept;
-  void end_tick() noexcept;  // before ReplayHal::end_tick(): every decision of the tick was taken
+  void end_tick() noexcept;  // before ReplayHal::end_tick(): every read and decision of the tick was made
 
  private:
+  std::string tick_text() const;
+  const RunRecording& recording_;
   ReplayHal& hal_;
   std::vector<int64_t> clock_reads_;
   std::vector<uint8_t> polls_;
-  std::vector<size_t> poll_ticks_;  // the recorded tick (index) of each: decisions stay in their tick
+  std::vector<size_t> reads_end_, polls_end_;  // per recorded tick: reads / decisions up to its end
   size_t next_read_ = 0, next_poll_ = 0;
   int64_t last_read_ = 0;
 };

@@ -420,6 +420,10 @@ void RunRecorder::note_frame(const hal::PanoramaFrame& frame) noexcept {
   for (;;) {
     const uint32_t used = slots_in_use_.load(std::memory_order_acquire);
     const uint32_t reserved = used | current_.frame_slot_mask;
+    if (current_.frame_slot_mask == ~0u) {  // this tick alone read more frames than there are slots
+      current_.record.overflowed = true;
+      return;
+    }
     if (~reserved != 0) {
       const int slot = std::countr_zero(~reserved);
       FrameSlot& s = slots_[static_cast<size_t>(slot)];
@@ -539,17 +543,23 @@ void RunRecorder::writer_loop() {
   for (;;) {
     const bool stopping = stop_.load(std::memory_order_acquire);
     bool wrote = false;
+    // The exchanges queued before a tick was pushed go first: a file cut after that tick
+    // still holds every answer it used.
+    const auto write_lines = [&] {
+      {
+        std::lock_guard lock(planner_mutex_);
+        lines.swap(planner_lines_);
+      }
+      for (const std::string& line : lines) write_record(RunRecordType::kPlannerExchange, line);
+      wrote = wrote || !lines.empty();
+      lines.clear();
+    };
     while (ring_->try_pop(*tick)) {
+      write_lines();
       write_tick(*tick);
       wrote = true;
     }
-    {
-      std::lock_guard lock(planner_mutex_);
-      lines.swap(planner_lines_);
-    }
-    for (const std::string& line : lines) write_record(RunRecordType::kPlannerExchange, line);
-    wrote = wrote || !lines.empty();
-    lines.clear();
+    write_lines();
     if (wrote) file_.flush();  // a crash loses at most what was still queued
     if (stopping) return;
     std::unique_lock lock(wake_mutex_);

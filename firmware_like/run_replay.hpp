@@ -19,7 +19,7 @@ struct RunHeader {
   std::string agent;
   uint64_t seed = 0;
   std::string episode_id;
-  bool real_time = false;   // paced on the monotonic clock (its timing is not replayed)
+  bool real_time = false;   // paced on the monotonic clock (its timing recorded and replayed)
   bool perception = false;  // ran even where the agent does not need it
   bool llm = false;         // the planners asked an LLM (their exchanges are in the file)
   Parameters params;        // every tunable, resolved
@@ -39,7 +39,11 @@ struct ReplayReport {
   std::string end_yaml;         // the recording's end record (its metrics); empty: cut short
   bool truncated = false;
   uint64_t last_good_offset = 0;
-  uint64_t lost_ticks_from = 0;  // a real-time recording lost ticks from here (0: none)
+  bool lost_ticks = false;       // a real-time recording lost ticks from ...
+  uint64_t lost_ticks_from = 0;  // ... this tick on: replayed up to it
+  bool overflowed = false;       // a tick past a recording capacity: replayed up to it
+  uint64_t overflowed_tick = 0;
+  uint64_t ticks_in_file = 0;  // before the cuts above
   double wall_s = 0.0;
 };
 

@@ -669,6 +669,10 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
     m.base = m.real_base.get();
   }
   if (!options.record_run_path.empty()) {
+    if (options.worker_timing == rt::TimingMode::kRealTime && !options.paced_real_time) {
+      if (error) *error = "--record-run: real-time workers on the lockstep clock cannot be replayed";
+      return {rt::StatusCode::kInvalidArgument, "run recording"};
+    }
     RunHeader header;
     header.agent = options.agent;
     header.seed = options.seed;
@@ -933,8 +937,9 @@ EpisodeOutcome SimEpisode::finish() {
   }
   out.tick_worst_ns = m.executive.tick_compute().max_ns();
   out.cycle_slips = m.executive.cycle_slips();
-  if (!m.replay_hal) out.metrics = m.world.metrics();
-  if (m.replay_hal) {
+  if (!m.replay_hal) {
+    out.metrics = m.world.metrics();
+  } else {
     out.replay_ticks = m.record_stage->matched();
     out.replay_divergence = m.replay_hal->divergence();
     if (out.replay_divergence.empty() && !m.replay_hal->finished() && !out.interrupted &&

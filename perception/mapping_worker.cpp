@@ -14,7 +14,8 @@ void MappingWorker::start(const MappingParams& params, rt::TimingMode mode) {
   stop_.store(false);
   last_submit_ns_ = INT64_MIN / 2;
   version_ = 0;
-  inject_throw_.store(false);
+  throw_from_job_.store(UINT64_MAX);
+  jobs_taken_ = 0;
   fault_.clear();
   thread_ = std::thread([this] { run(); });
   running_ = true;
@@ -63,7 +64,10 @@ void MappingWorker::on_death(const char* what) noexcept {
 
 void MappingWorker::loop() {
   while (const MappingRequest* request = channel_.wait_for_request(stop_)) {
-    if (inject_throw_.exchange(false)) throw std::runtime_error("injected fault (worker-throw)");
+    if (++jobs_taken_ >= throw_from_job_.load(std::memory_order_acquire)) {
+      throw_from_job_.store(UINT64_MAX);
+      throw std::runtime_error("injected fault (worker-throw)");
+    }
     mapper_.integrate(request->pose, request->points.data(), request->count);
     StaticGrid& grid = channel_.result_buffer();
     mapper_.extract(request->pose.x_m, request->pose.y_m, grid);

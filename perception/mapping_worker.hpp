@@ -42,7 +42,9 @@ class MappingWorker {
   // the channel is closed, the last grid stays). fault(): why (non-RT, once healthy() is false).
   bool healthy() const noexcept { return channel_.worker_alive(); }  // lockstep: deterministically
   const std::string& fault() const { return fault_; }
-  void inject_throw() noexcept { inject_throw_.store(true, std::memory_order_release); }  // fault injection
+  // Fault injection: the first request submitted from now on throws in the thread (by its
+  // number, so a recorded real-time run and its replay fail on the same one).
+  void inject_throw() noexcept { throw_from_job_.store(channel_.submitted() + 1, std::memory_order_release); }
   void set_poll_trace(rt::PollTrace* trace, uint32_t channel) noexcept { channel_.set_poll_trace(trace, channel); }
   uint64_t refused() const { return channel_.refused(); }
 
@@ -56,8 +58,9 @@ class MappingWorker {
   rt::WorkerChannel<MappingRequest, StaticGrid> channel_;
   std::thread thread_;
   std::atomic<bool> stop_{false};
-  std::atomic<bool> inject_throw_{false};
-  std::string fault_;  // written by the dying thread, read after the join
+  std::atomic<uint64_t> throw_from_job_{UINT64_MAX};
+  uint64_t jobs_taken_ = 0;  // the thread's
+  std::string fault_;        // written by the dying thread, read after the join
   int64_t last_submit_ns_ = INT64_MIN / 2;
   uint64_t version_ = 0;
   bool running_ = false;

@@ -59,8 +59,10 @@ void PlannerWorkers::start(const PlannerTiming& timing, const hal::Mission& miss
   cerebellum_ = std::move(cerebellum_policies);
   decision_.clear();
   stop_.store(false);
-  inject_throw_.store(false);
-  inject_hang_.store(false);
+  brain_throw_from_job_.store(kNever);
+  for (auto& h : hang_from_job_) h.store(kNever);
+  brain_jobs_ = 0;
+  cerebellum_jobs_.fill(0);
   diverged_.store(false);
   {
     std::lock_guard lock(requests_mutex_);
@@ -118,16 +120,20 @@ int64_t PlannerWorkers::oldest_request_age_ns(int64_t now_ns) const noexcept {
 }
 
 void PlannerWorkers::inject_hang() noexcept {
-  inject_hang_.store(true, std::memory_order_release);
-  if (timing_.mode != rt::TimingMode::kLockstep) return;
-  brain_channel_.hang();
-  for (auto& c : cerebellum_channels_) c.hang();
+  if (timing_.mode == rt::TimingMode::kLockstep) {
+    brain_channel_.hang();
+    for (auto& c : cerebellum_channels_) c.hang();
+    return;
+  }
+  hang_from_job_[0].store(brain_channel_.submitted() + 1, std::memory_order_release);
+  for (size_t k = 0; k < kMaxPaths; ++k)
+    hang_from_job_[1 + k].store(cerebellum_channels_[k].submitted() + 1, std::memory_order_release);
 }
 
-void PlannerWorkers::maybe_inject() {
-  if (inject_hang_.load(std::memory_order_acquire) && timing_.mode == rt::TimingMode::kRealTime) {
-    while (!stop_.load(std::memory_order_acquire)) stop_.wait(false, std::memory_order_acquire);
-  }
+void PlannerWorkers::maybe_hang(size_t channel, uint64_t job) {
+  if (timing_.mode != rt::TimingMode::kRealTime || job < hang_from_job_[channel].load(std::memory_order_acquire))
+    return;
+  while (!stop_.load(std::memory_order_acquire)) stop_.wait(false, std::memory_order_acquire);
 }
 
 template <class Body, class Channel>
@@ -197,8 +203,12 @@ void PlannerWorkers::brain_loop() {
     BrainDecision d;
     PlannerAck& ack = brain_channel_.result_buffer();
     ack.context_id = context->id;
-    if (inject_throw_.exchange(false)) throw std::runtime_error("injected fault (worker-throw)");
-    maybe_inject();
+    const uint64_t job = ++brain_jobs_;
+    if (job >= brain_throw_from_job_.load(std::memory_order_acquire)) {
+      brain_throw_from_job_.store(kNever);
+      throw std::runtime_error("injected fault (worker-throw)");
+    }
+    maybe_hang(0, job);
     if (stop_.load(std::memory_order_acquire)) return;
     ack.status = brain_->decide(*context, d);
     {
@@ -229,6 +239,7 @@ void PlannerWorkers::cerebellum_loop(size_t first, size_t count) {
     const CerebellumRequest* request = channel.wait_for_request(stop_);
     if (request == nullptr) return;
     const auto t0 = std::chrono::steady_clock::now();
+    const uint64_t job = ++cerebellum_jobs_[k];
     PlannerAck& ack = channel.result_buffer();
     ack.context_id = request->context_id;
     if (!request->has_option) {
@@ -238,7 +249,7 @@ void PlannerWorkers::cerebellum_loop(size_t first, size_t count) {
       record.context_id = request->context_id;
       record.path_index = request->option_index;
       record.path = request->option.path;
-      maybe_inject();
+      maybe_hang(1 + k, job);
       if (stop_.load(std::memory_order_acquire)) return;
       ack.status = policy.write(*request, record.script);
       if (ack.status == PlannerStatus::kOk) scripts_.write(k, record);

@@ -152,10 +152,14 @@ class PlannerWorkers {
   // Age of the oldest request in flight at now_ns (0: none).
   int64_t oldest_request_age_ns(int64_t now_ns) const noexcept;
 
-  // Fault injection (loop side). throw_next: the Brain worker's next request throws
-  // inside its thread. hang: requests from now on never come back (lockstep: their
-  // answers never become visible; real time: the threads block until stop()).
-  void inject_throw() noexcept { inject_throw_.store(true, std::memory_order_release); }
+  // Fault injection (loop side). throw: the Brain worker throws inside its thread on the
+  // first request submitted from now on. hang: requests from now on never come back
+  // (lockstep: their answers never become visible; real time: the threads block on them
+  // until stop()). Both pick the request by its number, not by when the worker happens to
+  // take it, so a recorded real-time run and its replay fail on the same request.
+  void inject_throw() noexcept {
+    brain_throw_from_job_.store(brain_channel_.submitted() + 1, std::memory_order_release);
+  }
   void inject_hang() noexcept;
   // Real time, for record and replay (rt::PollTrace): channel 0 the Brain's, 1 + k the
   // Cerebellum's. Set-up time.
@@ -187,7 +191,9 @@ class PlannerWorkers {
   template <class Channel>
   void on_death(const char* role, const char* what, Channel* channels, size_t count,
                 PlannerRequestStats& stats) noexcept;
-  void maybe_inject();  // worker side: blocks while an injected hang lasts (real time)
+  // Worker side, real time: blocks until stop() when job (1, 2, ... of channel: 0 the
+  // Brain's, 1 + k the Cerebellum's) is at or past an injected hang.
+  void maybe_hang(size_t channel, uint64_t job);
   // Under requests_mutex_: counts the request and latches a replay divergence.
   void count_request(PlannerStatus status, const std::string& detail, PlannerRequestStats& stats);
 
@@ -200,8 +206,11 @@ class PlannerWorkers {
   ScriptPool scripts_;
   std::vector<std::thread> threads_;
   std::atomic<bool> stop_{false};
-  std::atomic<bool> inject_throw_{false};
-  std::atomic<bool> inject_hang_{false};
+  static constexpr uint64_t kNever = UINT64_MAX;
+  std::atomic<uint64_t> brain_throw_from_job_{kNever};
+  std::array<std::atomic<uint64_t>, 1 + kMaxPaths> hang_from_job_{};  // real time; kNever: none
+  uint64_t brain_jobs_ = 0;                                           // Brain thread
+  std::array<uint64_t, kMaxPaths> cerebellum_jobs_{};                 // each channel's thread
   std::atomic<bool> diverged_{false};
   static_assert(std::atomic<bool>::is_always_lock_free);
   std::string fault_;                  // under requests_mutex_

@@ -39,6 +39,10 @@ class PollTrace {
   virtual PollOutcome replay_poll(uint32_t channel) noexcept = 0;
   // Replay: true (and consumed) when the recording's next decision is this channel's death.
   virtual bool replay_died(uint32_t channel) noexcept = 0;
+  // Replay: the replay's worker did not answer (or die) within kReplayWaitMs where the
+  // recorded one had: a divergence.
+  virtual void replay_stuck(uint32_t channel) noexcept = 0;
+  static constexpr int kReplayWaitMs = 10'000;
 };
 
 template <typename Request, typename Result>
@@ -91,7 +95,8 @@ class WorkerChannel {
   bool poll(int64_t now_ns, Result& out) noexcept {
     uint32_t s = state_.load(std::memory_order_acquire);
     if (s == kIdle) return false;
-    if (trace_ != nullptr && mode_ == TimingMode::kRealTime) s = traced_state(s);
+    if (trace_ != nullptr && mode_ == TimingMode::kRealTime) [[unlikely]]
+      s = traced_state(s);
     if (s == kClosed) {  // died; with a request in flight, seen dead when its answer was due
       if (in_flight_ && (mode_ == TimingMode::kRealTime || now_ns >= submitted_ns_ + latency_ns_)) dead_seen_ = true;
       return false;
@@ -124,7 +129,19 @@ class WorkerChannel {
   // due, so the moment is the same on every run.
   bool worker_alive() const noexcept {
     if (mode_ == TimingMode::kLockstep) return !dead_seen_;
-    if (trace_ == nullptr) return !closed_.load(std::memory_order_acquire);
+    if (trace_ != nullptr) [[unlikely]]
+      return traced_alive();
+    return !closed_.load(std::memory_order_acquire);
+  }
+  // From now on no result becomes visible (fault injection: a hung worker). Loop side.
+  void hang() noexcept { hung_ = true; }
+  int64_t submitted_ns() const noexcept { return submitted_ns_; }
+  uint64_t submitted() const noexcept { return submitted_; }
+  uint64_t refused() const noexcept { return refused_; }
+
+ private:
+  // Real time with a trace (out of line: the loop's usual path stays short).
+  [[gnu::noinline]] bool traced_alive() const noexcept {
     if (!trace_->replaying()) {
       const bool alive = !closed_.load(std::memory_order_acquire);
       if (!alive && !death_traced_) trace_->note(trace_channel_, PollOutcome::kDied);
@@ -134,24 +151,16 @@ class WorkerChannel {
     if (!death_traced_ && trace_->replay_died(trace_channel_)) {
       death_traced_ = true;
       // The replay's worker dies on the same request; until it has, submit() would not refuse.
-      for (int i = 0; i < 10'000 && !closed_.load(std::memory_order_acquire); ++i) {
-        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      if (!replay_wait([this] { return closed_.load(std::memory_order_acquire); })) {
+        trace_->replay_stuck(trace_channel_);
       }
     }
     return !death_traced_;
   }
-  // From now on no result becomes visible (fault injection: a hung worker). Loop side.
-  void hang() noexcept { hung_ = true; }
-  int64_t submitted_ns() const noexcept { return submitted_ns_; }
-  uint64_t submitted() const noexcept { return submitted_; }
-  uint64_t refused() const noexcept { return refused_; }
-
-  // Worker side -------------------------------------------------------------------
- private:
   // Real time with a trace: the state poll() acts on, noted (recording) or the recorded
   // one (replay: waiting for the replay's worker to finish or die where the recorded run
   // found it so; kNotDone reads as working whatever the worker is at).
-  uint32_t traced_state(uint32_t s) noexcept {
+  [[gnu::noinline]] uint32_t traced_state(uint32_t s) noexcept {
     if (!trace_->replaying()) {
       trace_->note(trace_channel_, s == kDone     ? PollOutcome::kTook
                                    : s == kClosed ? PollOutcome::kClosed
@@ -159,14 +168,27 @@ class WorkerChannel {
       return s;
     }
     if (trace_->replay_poll(trace_channel_) == PollOutcome::kNotDone) return kWorking;
-    while (s != kDone && s != kClosed) {
-      state_.wait(s, std::memory_order_acquire);
-      s = state_.load(std::memory_order_acquire);
+    if (!replay_wait([&] {
+          s = state_.load(std::memory_order_acquire);
+          return s == kDone || s == kClosed;
+        })) {
+      trace_->replay_stuck(trace_channel_);
+      return kWorking;
     }
     return s;
   }
+  // Replay only (not real time): polls done() for up to PollTrace::kReplayWaitMs.
+  template <typename Done>
+  static bool replay_wait(Done done) noexcept {
+    for (int i = 0; i < PollTrace::kReplayWaitMs * 10; ++i) {
+      if (done()) return true;
+      std::this_thread::sleep_for(std::chrono::microseconds(100));
+    }
+    return done();
+  }
 
  public:
+  // Worker side -------------------------------------------------------------------
   // Waits for a request (polling in real-time mode, so the loop never makes a wake-up
   // syscall); null when stop is set.
   const Request* wait_for_request(const std::atomic<bool>& stop) noexcept {
@@ -216,10 +238,10 @@ class WorkerChannel {
   std::atomic<uint32_t> state_{kIdle};
   std::atomic<uint32_t> wakeups_{0};
   std::atomic<bool> closed_{false};
-  bool hung_ = false;
-  PollTrace* trace_ = nullptr;
+  bool hung_ = false;           // loop side only
+  PollTrace* trace_ = nullptr;  // real time: record or replay (loop side)
   uint32_t trace_channel_ = 0;
-  mutable bool death_traced_ = false;  // worker_alive() traced the worker's death (loop side)       // loop side only
+  mutable bool death_traced_ = false;  // worker_alive() traced the worker's death (loop side)
   bool dead_seen_ = false;             // loop side only
   bool in_flight_ = false;             // loop side: submitted, answer not taken yet
   TimingMode mode_ = TimingMode::kRealTime;

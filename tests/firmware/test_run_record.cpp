@@ -142,7 +142,7 @@ TEST(RunRecording, ARealTimeRunReplaysItsTimingBitExact) {
   options.params.stage_budget_ns[static_cast<size_t>(Task::kAgent)] = 40'000'000;
   options.params.tick_deadline_ns = 50'000'000;
   options.record_run_path = path;
-  for (const char* text : {"stage-overrun@2", "worker-throw@3"}) {
+  for (const char* text : {"stage-overrun@2", "worker-throw@3", "llm-hang@4"}) {
     sim::FaultInjection f;
     std::string error;
     ASSERT_TRUE(sim::parse_fault_injection(text, f, error)) << error;
@@ -246,7 +246,12 @@ TEST(RunRecording, AChangedOdometryChangesTheOutputsFromItsTickOn) {
       patched = true;
       break;
     }
-    at += c.kind == HalCallKind::kReadStatus ? 11 : c.kind == HalCallKind::kReadPanorama ? 8 : 25;
+    switch (c.kind) {  // the payload by kind (docs/replay.md)
+      case HalCallKind::kReadStatus: at += 11; break;
+      case HalCallKind::kReadPanorama: at += 8; break;
+      case HalCallKind::kSendVelocity: at += 25; break;
+      default: break;  // enable, disable, clear_faults: none
+    }
   }
   ASSERT_TRUE(patched);
   fix_crc(patched_bytes, r);
