@@ -275,12 +275,12 @@ bool load_run_recording(const std::string& path, bool allow_truncated, RunRecord
       return false;
     }
     ByteReader p(payload, size);
-    const std::string text(reinterpret_cast<const char*>(payload), size);
+    const auto text = [&] { return std::string(reinterpret_cast<const char*>(payload), size); };
     bool ok = true;
     switch (type) {
-      case RunRecordType::kHeader: out.header_yaml = text; break;
-      case RunRecordType::kEnd: out.end_yaml = text; break;
-      case RunRecordType::kPlannerExchange: out.planner_lines.push_back(text); break;
+      case RunRecordType::kHeader: out.header_yaml = text(); break;
+      case RunRecordType::kEnd: out.end_yaml = text(); break;
+      case RunRecordType::kPlannerExchange: out.planner_lines.push_back(text()); break;
       case RunRecordType::kGap: {
         uint64_t first_lost = 0;
         ok = p.get(first_lost);

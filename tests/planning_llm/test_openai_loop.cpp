@@ -533,17 +533,24 @@ struct LockstepRun {
   hal::Pose2D final_pose;
 };
 
-LockstepRun run_lockstep(const sim::Episode& episode, const std::string& backend, const std::string& base_url,
-                         const std::string& record_path) {
-  firmware::EpisodeOptions options;  // lockstep: bit-identical for a seed
+// An episode of agent "ahead" (lockstep: bit-identical for a seed) on backend, asking
+// the test server at base_url when that is openai.
+firmware::EpisodeOptions llm_episode_options(const std::string& backend, const std::string& base_url, double limit_s) {
+  firmware::EpisodeOptions options;
   options.agent = "ahead";
-  options.params.sim.episode_limit_s = 8.0;
+  options.params.sim.episode_limit_s = limit_s;
   options.params.backend = backend;
   options.params.openai.base_url = base_url;
   options.params.openai.brain_model = kBrainModel;
   options.params.openai.cerebellum_model = kCerebellumModel;
   options.params.openai.api_key_env = "AHEAD_TEST_LOOP_UNSET_KEY";
   options.params.openai.total_timeout_ms = 2000;
+  return options;
+}
+
+LockstepRun run_lockstep(const sim::Episode& episode, const std::string& backend, const std::string& base_url,
+                         const std::string& record_path) {
+  firmware::EpisodeOptions options = llm_episode_options(backend, base_url, 8.0);
   options.record_path = record_path;
   LockstepRun r;
   firmware::SimEpisode run;
@@ -663,15 +670,8 @@ TEST_P(LlmRunRecording, ReplaysBitIdenticalWithoutTheServer) {
   firmware::EpisodeOutcome recorded;
   {
     FakeModel model(Mode::kValid);
-    firmware::EpisodeOptions options;  // lockstep
+    firmware::EpisodeOptions options = llm_episode_options("openai", model.server().base_url(), 15.0);
     options.agent = agent;
-    options.params.sim.episode_limit_s = 15.0;
-    options.params.backend = "openai";
-    options.params.openai.base_url = model.server().base_url();
-    options.params.openai.brain_model = kBrainModel;
-    options.params.openai.cerebellum_model = kCerebellumModel;
-    options.params.openai.api_key_env = "AHEAD_TEST_LOOP_UNSET_KEY";
-    options.params.openai.total_timeout_ms = 2000;
     options.record_run_path = path;
     firmware::SimEpisode run;
     std::string error;
@@ -705,16 +705,8 @@ TEST(LlmRunRecordingRealTime, ReplaysTheAnswersAtTheTicksTheyCameBack) {
   firmware::EpisodeOutcome recorded;
   {
     FakeModel model(Mode::kValid, 120ms, 60ms);
-    firmware::EpisodeOptions options;
-    options.agent = "ahead";
+    firmware::EpisodeOptions options = llm_episode_options("openai", model.server().base_url(), 6.0);
     options.paced_real_time = true;
-    options.params.sim.episode_limit_s = 6.0;
-    options.params.backend = "openai";
-    options.params.openai.base_url = model.server().base_url();
-    options.params.openai.brain_model = kBrainModel;
-    options.params.openai.cerebellum_model = kCerebellumModel;
-    options.params.openai.api_key_env = "AHEAD_TEST_LOOP_UNSET_KEY";
-    options.params.openai.total_timeout_ms = 2000;
     options.record_run_path = path;
     firmware::SimEpisode run;
     std::string error;
