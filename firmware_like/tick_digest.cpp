@@ -23,9 +23,7 @@ class Hasher {
       word(std::bit_cast<uint64_t>(value));
     } else if constexpr (std::is_same_v<T, float>) {
       word(std::bit_cast<uint32_t>(value));
-    } else if constexpr (std::is_enum_v<T>) {
-      word(static_cast<uint64_t>(value));
-    } else {
+    } else {  // integers, bools and enums
       word(static_cast<uint64_t>(value));
     }
   }

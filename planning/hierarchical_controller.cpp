@@ -34,6 +34,7 @@ void HierarchicalController::reset(const hal::Mission& mission) noexcept {
   visible_brain_ = 0;
   decision_ = BrainDecision{};
   visible_cerebellum_ = {};
+  for (ScriptRecord& r : visible_scripts_) r = ScriptRecord{};
   used_decision_ = plan_context_ = cerebellum_context_ = 0;
   plan_start_ns_ = 0;
   plan_level_ = RiskLevel::kNone;
@@ -70,6 +71,13 @@ void HierarchicalController::poll_workers(int64_t now_ns) noexcept {
   for (size_t k = 0; k < kMaxPaths; ++k) {
     if (!workers_.cerebellum_channel(k).poll(now_ns, ack)) continue;
     visible_cerebellum_[k] = std::max(visible_cerebellum_[k], ack.context_id);
+    // Keep the script now, as the Brain's decision above: the worker's next context
+    // overwrites its slot in wall time, before that answer is visible. The worker is idle
+    // on this channel until the next submit, so the slot holds this answer's script whole.
+    ScriptRecord record;
+    if (ack.status == PlannerStatus::kOk && workers_.scripts().try_read(k, record) == rt::SlotRead::kOk) {
+      visible_scripts_[k] = record;
+    }
     if (planner_failed(ack.status)) ++stats_.cerebellum_errors;
     if (ack.status == PlannerStatus::kReplayMismatch) ++stats_.replay_mismatches;
   }
@@ -207,11 +215,10 @@ bool HierarchicalController::try_select(int64_t now_ns, const hal::OdometrySampl
       used_decision_ = d.context_id;
       return false;
     }
-    ScriptRecord record;
-    if (workers_.scripts().try_read(d.choice, record) != rt::SlotRead::kOk) return false;  // busy or empty: next tick
-    if (record.context_id != d.context_id || record.context_id > visible_cerebellum_[d.choice]) {
-      // Not there (yet): give the decision up if the slot moved on or its Cerebellum
-      // finished this context without a script; else wait for it.
+    const ScriptRecord& record = visible_scripts_[d.choice];
+    if (record.context_id != d.context_id) {
+      // Not there (yet): give the decision up if the path's Cerebellum has answered a
+      // newer context or finished this one without a script; else wait for it.
       if (record.context_id > d.context_id || visible_cerebellum_[d.choice] >= d.context_id)
         used_decision_ = d.context_id;
       return false;

@@ -127,8 +127,9 @@ class HierarchicalController {
   uint64_t visible_brain_ = 0;  // newest context whose Brain answer is visible
   BrainDecision decision_;      // that answer (read from the word when it became visible)
   std::array<uint64_t, kMaxPaths> visible_cerebellum_{};
-  uint64_t used_decision_ = 0;       // newest Brain decision turned into a plan
-  uint64_t cerebellum_context_ = 0;  // newest context the Cerebellum workers got
+  std::array<ScriptRecord, kMaxPaths> visible_scripts_{};  // each path's newest visible script
+  uint64_t used_decision_ = 0;                             // newest Brain decision turned into a plan
+  uint64_t cerebellum_context_ = 0;                        // newest context the Cerebellum workers got
   uint64_t plan_context_ = 0;
   int64_t plan_start_ns_ = 0;
   RiskLevel plan_level_ = RiskLevel::kNone;

@@ -239,7 +239,9 @@ std::unique_ptr<LlmBackend> make_recording_backend(std::unique_ptr<LlmBackend> i
     error = "cannot open " + jsonl_path + " for appending";
     return nullptr;
   }
-  return make_recording_backend(std::move(inner), [file](std::string line) { *file << line << '\n' << std::flush; });
+  return make_recording_backend(std::move(inner), [file](const std::string& line) {
+    *file << line << '\n' << std::flush;
+  });
 }
 
 std::unique_ptr<LlmBackend> make_recording_backend(std::unique_ptr<LlmBackend> inner, ExchangeSink sink) {
