@@ -194,7 +194,7 @@ rt::PollOutcome ReplayTiming::replay_poll(uint32_t channel) noexcept {
                  " where the recorded run made no further worker poll");
     return rt::PollOutcome::kNotDone;
   }
-  const uint32_t recorded_channel = polls_[next_poll_] & 0x3f;
+  const uint32_t recorded_channel = polls_[next_poll_] & (kMaxTracedChannels - 1);
   const auto outcome = static_cast<rt::PollOutcome>(polls_[next_poll_] >> 6);
   if (recorded_channel != channel || outcome == rt::PollOutcome::kDied) {
     hal_.diverge(tick_text() + ": the replay polled worker channel " + std::to_string(channel) +
@@ -228,7 +228,7 @@ void ReplayTiming::end_tick() noexcept {
                  " times less than the recorded run");
   } else if (next_poll_ != polls_end_[t]) {
     hal_.diverge(tick_text() + ": the recorded run made worker polls the replay did not (the next on channel " +
-                 std::to_string(polls_[next_poll_] & 0x3f) + ")");
+                 std::to_string(polls_[next_poll_] & (kMaxTracedChannels - 1)) + ")");
   }
 }
 

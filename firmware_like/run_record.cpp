@@ -7,6 +7,7 @@
 #include <bit>
 #include <chrono>
 #include <cstring>
+#include <exception>
 #include <iterator>
 
 namespace ahead::firmware {
@@ -384,7 +385,18 @@ bool RunRecorder::open(const std::string& path, const std::string& header_yaml, 
   ring_ = std::make_unique<rt::SpscRing<QueuedTick, kRingTicks>>();
   current_ = QueuedTick{};
   stop_ = false;
-  writer_ = std::thread([this] { writer_loop(); });
+  writer_dead_ = false;
+  writer_ = std::thread([this] {
+    try {  // the exception barrier: a failed writer ends the recording, never the run
+      writer_loop();
+    } catch (const std::exception& e) {
+      fail(std::string("the writer thread failed: ") + e.what());
+      writer_dead_.store(true, std::memory_order_release);
+    } catch (...) {
+      fail("the writer thread failed");
+      writer_dead_.store(true, std::memory_order_release);
+    }
+  });
   return true;
 }
 
@@ -438,7 +450,7 @@ void RunRecorder::note_frame(const hal::PanoramaFrame& frame) noexcept {
       current_.frame_slot_mask |= 1u << slot;
       return;
     }
-    if (!lockstep_) {  // every slot waits for the writer: this frame is lost (the tick goes too)
+    if (!lockstep_ || writer_dead_.load(std::memory_order_acquire)) {  // this frame is lost (the tick goes too)
       ++frames_lost_;
       current_.frame_lost = true;
       return;
@@ -464,7 +476,7 @@ void RunRecorder::end_tick(uint64_t tick, int64_t release_ns, const TickOutputs&
   // The writer owns the slots from here; mark them before the ring publishes the tick.
   slots_in_use_.fetch_or(current_.frame_slot_mask, std::memory_order_acq_rel);
   while (!ring_->try_push(current_)) {
-    if (!lockstep_) {
+    if (!lockstep_ || writer_dead_.load(std::memory_order_acquire)) {
       slots_in_use_.fetch_and(~current_.frame_slot_mask, std::memory_order_acq_rel);
       return lose();
     }
@@ -484,22 +496,17 @@ void RunRecorder::fail(const std::string& why) {
   if (error_.empty()) error_ = why;
 }
 
-void RunRecorder::write_record(RunRecordType type, const std::vector<uint8_t>& payload) {
+void RunRecorder::write_record(RunRecordType type, const uint8_t* payload, size_t size) {
   std::vector<uint8_t> head;
   ByteWriter w(head);
   w.put(static_cast<uint32_t>(type));
-  w.put(static_cast<uint32_t>(payload.size()));
-  file_.write(reinterpret_cast<const char*>(head.data()), static_cast<std::streamsize>(head.size()));
-  file_.write(reinterpret_cast<const char*>(payload.data()), static_cast<std::streamsize>(payload.size()));
-  std::vector<uint8_t> crc;
-  ByteWriter(crc).put(crc_of(payload.data(), payload.size()));
-  file_.write(reinterpret_cast<const char*>(crc.data()), 4);
-  bytes_written_ += head.size() + payload.size() + 4;
+  w.put(static_cast<uint32_t>(size));
+  w.put(crc_of(payload, size));  // (written after the payload)
+  file_.write(reinterpret_cast<const char*>(head.data()), 8);
+  file_.write(reinterpret_cast<const char*>(payload), static_cast<std::streamsize>(size));
+  file_.write(reinterpret_cast<const char*>(head.data()) + 8, 4);
+  bytes_written_ += 12 + size;
   if (!file_) fail("a write failed (disk full?)");
-}
-
-void RunRecorder::write_record(RunRecordType type, const std::string& payload) {
-  write_record(type, std::vector<uint8_t>(payload.begin(), payload.end()));
 }
 
 void RunRecorder::write_tick(const QueuedTick& queued) {

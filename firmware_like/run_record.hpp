@@ -181,8 +181,13 @@ class RunRecorder {
   };
   void writer_loop();
   void write_tick(const QueuedTick& queued);
-  void write_record(RunRecordType type, const std::vector<uint8_t>& payload);
-  void write_record(RunRecordType type, const std::string& payload);
+  void write_record(RunRecordType type, const uint8_t* payload, size_t size);
+  void write_record(RunRecordType type, const std::vector<uint8_t>& payload) {
+    write_record(type, payload.data(), payload.size());
+  }
+  void write_record(RunRecordType type, const std::string& payload) {
+    write_record(type, reinterpret_cast<const uint8_t*>(payload.data()), payload.size());
+  }
   void fail(const std::string& why);
 
   hal::CameraSpec camera_;
@@ -190,7 +195,8 @@ class RunRecorder {
   std::ofstream file_;
   std::thread writer_;
   std::atomic<bool> stop_{false};
-  std::mutex wake_mutex_;  // the writer sleeps on it between polls; the loop never takes it
+  std::atomic<bool> writer_dead_{false};  // the writer threw: the loop stops waiting for it
+  std::mutex wake_mutex_;                 // the writer sleeps on it between polls; the loop never takes it
   std::condition_variable wake_;
 
   // Loop side.

@@ -116,19 +116,28 @@ bool replay_run(const std::string& path, bool allow_truncated, ReplayReport& rep
   report.truncated = recording.truncated;
   report.last_good_offset = recording.last_good_offset;
   report.end_yaml = recording.end_yaml;
+  report.ticks_in_file = recording.ticks.size();
   // A real-time run that lost records replays up to the first tick it lost.
   if (!recording.lost_from_tick.empty()) {
+    report.lost_ticks = true;
     report.lost_ticks_from = recording.lost_from_tick.front();
     while (!recording.ticks.empty() && recording.ticks.back().tick >= report.lost_ticks_from)
       recording.ticks.pop_back();
   }
   for (size_t i = 0; i < recording.ticks.size(); ++i) {
-    if (recording.ticks[i].overflowed) {  // its calls are incomplete: replay what came before
+    if (recording.ticks[i].overflowed) {  // its record is incomplete: replay what came before
+      report.overflowed = true;
+      report.overflowed_tick = recording.ticks[i].tick;
       recording.ticks.resize(i);
       break;
     }
   }
   report.recorded_ticks = recording.ticks.size();
+  if (recording.ticks.empty()) {
+    error = path + ": no tick to replay (" + std::to_string(report.ticks_in_file) + " in the file" +
+            (report.lost_ticks || report.overflowed ? ", none before its first loss or overflow)" : ")");
+    return false;
+  }
 
   EpisodeOptions options;
   options.agent = h.agent;

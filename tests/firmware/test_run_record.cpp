@@ -292,6 +292,21 @@ TEST(RunRecording, ACutShortFileIsAnErrorOrReplaysUpToItsLastWholeRecord) {
   std::filesystem::remove(path);
 }
 
+TEST(RunRecording, AFileWithNoWholeTickIsAnError) {
+  const std::string path = temp_path("no_tick");
+  record(path, "doorway", "route-follower", 3.0);
+  std::vector<uint8_t> bytes = read_bytes(path);
+  const RawRecord header = raw_records(bytes).at(0);
+  ASSERT_EQ(header.type, static_cast<uint32_t>(RunRecordType::kHeader));
+  bytes.resize(header.offset + 12 + header.size + 3);  // the header, then a record cut short
+  write_bytes(path, bytes);
+  ReplayReport report;
+  std::string error;
+  EXPECT_FALSE(replay_run(path, true, report, error));
+  EXPECT_NE(error.find("no tick to replay (0 in the file)"), std::string::npos) << error;
+  std::filesystem::remove(path);
+}
+
 TEST(RunRecording, ACorruptFileIsAClearError) {
   const std::string path = temp_path("corrupt");
   record(path, "doorway", "route-follower", 3.0);

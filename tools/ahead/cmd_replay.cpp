@@ -39,10 +39,21 @@ int run_replay_command(const ReplayCliOptions& o) {
     std::printf("  the file is cut short after byte %llu: replaying the whole ticks before it\n",
                 static_cast<unsigned long long>(report.last_good_offset));
   }
-  if (report.lost_ticks_from > 0) {
+  if (report.lost_ticks) {
     std::printf(
         "  the recording lost ticks from tick %llu on (real time, the writer fell behind): replaying up to it\n",
         static_cast<unsigned long long>(report.lost_ticks_from));
+  }
+  if (report.overflowed) {
+    std::printf(
+        "  tick %llu is past a recording capacity (HAL calls, clock reads or frames per tick): replaying up "
+        "to it\n",
+        static_cast<unsigned long long>(report.overflowed_tick));
+  }
+  if (report.recorded_ticks < report.ticks_in_file) {
+    std::printf("  %llu of the file's %llu ticks are replayable\n",
+                static_cast<unsigned long long>(report.recorded_ticks),
+                static_cast<unsigned long long>(report.ticks_in_file));
   }
   const bool identical = report.divergence.empty();
   if (identical) {
@@ -65,6 +76,9 @@ int run_replay_command(const ReplayCliOptions& o) {
                               {"replayed_ticks", report.replayed_ticks},
                               {"identical", identical},
                               {"divergence", report.divergence},
+                              {"ticks_in_file", report.ticks_in_file},
+                              {"lost_ticks_from", report.lost_ticks ? nlohmann::json(report.lost_ticks_from) : nullptr},
+                              {"overflowed_tick", report.overflowed ? nlohmann::json(report.overflowed_tick) : nullptr},
                               {"truncated", report.truncated},
                               {"last_good_offset", report.last_good_offset},
                               {"wall_s", report.wall_s}};
