@@ -6,18 +6,22 @@ find_package(spdlog REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
 
 add_library(ahead_firmware
   config.cpp
   executive_bench.cpp
   failsafe.cpp
   log_drain.cpp
+  mcap.cpp
   parameters.cpp
   run_hal.cpp
   run_record.cpp
   run_replay.cpp
+  run_view.cpp
   sim_episode.cpp
   tick_digest.cpp)
 target_link_libraries(ahead_firmware
   PUBLIC ahead_rt ahead_hal ahead_can_base ahead_sim_hal ahead_perception ahead_planning ahead_llm
-  PRIVATE yaml-cpp spdlog::spdlog ZLIB::ZLIB PkgConfig::ZSTD ahead_warnings)
+  PRIVATE yaml-cpp spdlog::spdlog ZLIB::ZLIB PkgConfig::ZSTD nlohmann_json::nlohmann_json ${OpenCV_LIBS} ahead_warnings)

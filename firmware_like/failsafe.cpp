@@ -48,9 +48,8 @@ void FailsafeSupervisor::reset() noexcept {
 }
 
 void FailsafeSupervisor::enter(FailsafeState to, FailsafeReason reason, int64_t now_ns) noexcept {
-  if (stats_.transitions < FailsafeStats::kMaxLogged) {
-    stats_.log[static_cast<size_t>(stats_.transitions)] = {now_ns, state_, to, reason};
-  }
+  stats_.last = {now_ns, state_, to, reason};
+  if (stats_.transitions < FailsafeStats::kMaxLogged) stats_.log[static_cast<size_t>(stats_.transitions)] = stats_.last;
   ++stats_.transitions;
   state_ = to;
   // Back to NOMINAL: a late tick now holds what was just sent (about zero), not the

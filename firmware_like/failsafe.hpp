@@ -77,6 +77,7 @@ struct FailsafeStats {
   static constexpr size_t kMaxLogged = 32;
   uint64_t transitions = 0;
   std::array<FailsafeTransition, kMaxLogged> log{};  // the first kMaxLogged transitions
+  FailsafeTransition last;                           // the newest (valid when transitions > 0)
   uint64_t late_commands = 0;                        // agent commands not used (overrun, tick deadline)
   uint64_t held_commands = 0;                        // ticks that repeated the last valid command instead
   uint64_t invalid_commands = 0;                     // non-finite agent commands (never sent)

@@ -228,6 +228,19 @@ std::vector<ParamSpec> make_table() {
       integer("emulator.battery_dv", AHEAD_FIELD(base_firmware.battery_dv), "0.1 V", 0, 65535,
               "battery voltage the emulated base reports"),
 
+      // MCAP run recordings' viewing channels (`--record-run FILE.mcap`, docs/visualize.md).
+      integer("record.view0_every_frames", AHEAD_FIELD(record_view.view0_every_frames), "", 0, 1000,
+              "camera view 0's RGB and depth images every this many panoramas (0: none)"),
+      integer("record.views_every_frames", AHEAD_FIELD(record_view.views_every_frames), "", 0, 1000,
+              "the other camera views' images every this many panoramas (0: none)"),
+      integer("record.sogm_every_forecasts", AHEAD_FIELD(record_view.sogm_every_forecasts), "", 0, 1000,
+              "the SOGM grids (every channel and step) every this many forecasts (0: none)"),
+      seconds("record.map_period_s", AHEAD_FIELD(record_view.map_period_ns), 0.05, 600.0,
+              "the static map when it changed, at most this often"),
+      integer("record.chunk_kib", AHEAD_FIELD(record_view.chunk_kib), "KiB", 16, 65536,
+              "MCAP chunk size (uncompressed); chunks also close every second, so a crash loses at most the "
+              "open chunk"),
+
       // The failsafe supervisor (firmware_like/failsafe.hpp): NOMINAL -> DEGRADED -> SAFE_STOP.
       milliseconds("safety.max_odometry_age_ms", AHEAD_FIELD(failsafe.max_odometry_age_ns), 1.0, 10000.0,
                    "older odometry (against the tick's release) degrades the loop; the reflex fails closed"),

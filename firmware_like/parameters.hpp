@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "firmware_like/failsafe.hpp"
+#include "firmware_like/run_view.hpp"
 #include "firmware_like/task_table.hpp"
 #include "hal/can_base.hpp"
 #include "perception/pipeline.hpp"
@@ -59,6 +60,7 @@ struct Parameters {
   hal::CanBaseParams can_base;                     // the CAN base driver (`ahead robot`)
   int64_t can_connect_timeout_ns = 1'000'000'000;  // `ahead robot`: the base must answer within this
   sim::BaseFirmwareParams base_firmware;           // the emulated base (`ahead base-emulator`)
+  RecordViewParams record_view;                    // `--record-run FILE.mcap`: the viewing channels
 };
 
 // Copies the shared values (robot radius and limits, person radius) into every module's

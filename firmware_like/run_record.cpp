@@ -227,6 +227,84 @@ uint32_t crc_of(const uint8_t* data, size_t size) {
   return static_cast<uint32_t>(crc32(0L, data, static_cast<uInt>(size)));
 }
 
+// One record into the recording; false: malformed.
+bool apply_record(RunRecordType type, const uint8_t* payload, size_t size, RunRecording& out) {
+  ByteReader p(payload, size);
+  const auto text = [&] { return std::string(reinterpret_cast<const char*>(payload), size); };
+  switch (type) {
+    case RunRecordType::kHeader: out.header_yaml = text(); return true;
+    case RunRecordType::kEnd: out.end_yaml = text(); return true;
+    case RunRecordType::kPlannerExchange: out.planner_lines.push_back(text()); return true;
+    case RunRecordType::kGap: {
+      uint64_t first_lost = 0;
+      out.lost_from_tick.push_back(first_lost);
+      return p.get(out.lost_from_tick.back());
+    }
+    case RunRecordType::kTick: {
+      TickRecord tick;
+      const bool ok = decode_tick(p, tick);
+      out.ticks.push_back(tick);
+      return ok;
+    }
+    case RunRecordType::kFrame: {
+      RecordedFrame frame;
+      const bool ok = p.get(frame.sequence) && p.get(frame.stamp_ns) && p.get_pose(frame.pose);
+      frame.compressed.assign(p.here(), p.here() + p.remaining());
+      out.frames.push_back(std::move(frame));
+      return ok;
+    }
+  }
+  return false;
+}
+
+constexpr char kMcapMagic[8] = {'\x89', 'M', 'C', 'A', 'P', '0', '\r', '\n'};
+constexpr std::string_view kReplayTopic = "/ahead/replay";
+constexpr std::string_view kReplayEncoding = "ahead-run-record-v1";
+// The replay channel's schema: its binary layout, for a reader of the file.
+constexpr std::string_view kReplaySchema =
+    "AHead run record (docs/replay.md). Each message: u32 record type (1 header YAML, 2 frame, 3 tick, "
+    "4 planner exchange JSON line, 5 gap, 6 end YAML), then the record's payload as in the native AHEADRUN "
+    "format (little-endian); `ahead replay FILE.mcap` re-executes the run from these messages alone.";
+
+bool load_mcap_recording(const std::string& path, bool allow_truncated, RunRecording& out, std::string& error) {
+  uint64_t index = 0;
+  mcap::ReadSummary summary;
+  const auto on_message = [&](const mcap::Channel& channel, const mcap::MessageView& m, std::string& why) {
+    if (channel.topic != kReplayTopic) return true;
+    ++index;
+    ByteReader r(m.data, m.size);
+    RunRecordType type{};
+    if (!r.get(type) || !apply_record(type, r.here(), r.remaining(), out)) {
+      why = path + ": message " + std::to_string(index) + " of " + std::string(kReplayTopic) + ": malformed record";
+      return false;
+    }
+    return true;
+  };
+  if (!mcap::read_file(path, on_message, summary, error)) return false;
+  out.truncated = summary.truncated;
+  out.last_good_offset = summary.last_good_offset;
+  if (index == 0) {
+    error = path + ": an MCAP file without the " + std::string(kReplayTopic) +
+            " channel's records (not recorded by `--record-run`, or cut short before its first chunk)";
+    return false;
+  }
+  if (out.header_yaml.empty()) {
+    error = path + ": no header record";
+    return false;
+  }
+  if (out.truncated && !allow_truncated) {
+    error = path + ": the file is cut short: its last whole record ends at byte " +
+            std::to_string(out.last_good_offset) + " (" + std::to_string(out.ticks.size()) +
+            " whole ticks before it; replay them with --allow-truncated)";
+    return false;
+  }
+  return true;
+}
+
+bool is_mcap_path(const std::string& path) {
+  return path.size() >= 5 && path.compare(path.size() - 5, 5, ".mcap") == 0;
+}
+
 }  // namespace
 
 // ---- reading ----
@@ -239,10 +317,17 @@ bool load_run_recording(const std::string& path, bool allow_truncated, RunRecord
     error = "cannot open " + path;
     return false;
   }
+  char magic[8] = {};
+  file.read(magic, sizeof magic);
+  if (file.gcount() == sizeof magic && std::memcmp(magic, kMcapMagic, sizeof magic) == 0) {
+    file.close();
+    return load_mcap_recording(path, allow_truncated, out, error);
+  }
+  file.seekg(0);
   const std::vector<uint8_t> bytes{std::istreambuf_iterator<char>(file), std::istreambuf_iterator<char>()};
   const auto at = [&](uint64_t offset) { return path + ": at byte " + std::to_string(offset) + ": "; };
   if (bytes.size() < 12 || std::memcmp(bytes.data(), kMagic, 8) != 0) {
-    error = path + ": not a run recording (no AHEADRUN magic)";
+    error = path + ": not a run recording (neither AHEADRUN nor MCAP magic)";
     return false;
   }
   ByteReader head(bytes.data() + 8, 4);
@@ -275,35 +360,7 @@ bool load_run_recording(const std::string& path, bool allow_truncated, RunRecord
       error = at(offset) + "CRC mismatch (the file is corrupt)";
       return false;
     }
-    ByteReader p(payload, size);
-    const auto text = [&] { return std::string(reinterpret_cast<const char*>(payload), size); };
-    bool ok = true;
-    switch (type) {
-      case RunRecordType::kHeader: out.header_yaml = text(); break;
-      case RunRecordType::kEnd: out.end_yaml = text(); break;
-      case RunRecordType::kPlannerExchange: out.planner_lines.push_back(text()); break;
-      case RunRecordType::kGap: {
-        uint64_t first_lost = 0;
-        ok = p.get(first_lost);
-        out.lost_from_tick.push_back(first_lost);
-        break;
-      }
-      case RunRecordType::kTick: {
-        TickRecord tick;
-        ok = decode_tick(p, tick);
-        out.ticks.push_back(tick);
-        break;
-      }
-      case RunRecordType::kFrame: {
-        RecordedFrame frame;
-        ok = p.get(frame.sequence) && p.get(frame.stamp_ns) && p.get_pose(frame.pose);
-        frame.compressed.assign(p.here(), p.here() + p.remaining());
-        out.frames.push_back(std::move(frame));
-        break;
-      }
-      default: ok = false;
-    }
-    if (!ok) {
+    if (!apply_record(type, payload, size, out)) {
       error = at(offset) + "malformed record of type " + std::to_string(static_cast<uint32_t>(type));
       return false;
     }
@@ -359,24 +416,45 @@ RunRecorder::~RunRecorder() {
 }
 
 bool RunRecorder::open(const std::string& path, const std::string& header_yaml, const hal::CameraSpec& camera,
-                       bool lockstep, std::string& error) {
+                       bool lockstep, const RecordViewParams& view, std::string& error) {
   camera_ = camera;
   lockstep_ = lockstep;
-  file_.open(path, std::ios::binary | std::ios::trunc);
-  if (!file_) {
-    error = "cannot create " + path;
-    return false;
-  }
-  file_.write(kMagic, sizeof kMagic);
-  std::vector<uint8_t> version;
-  ByteWriter(version).put(kRunRecordVersion);
-  file_.write(reinterpret_cast<const char*>(version.data()), static_cast<std::streamsize>(version.size()));
-  bytes_written_ = 12;
-  write_record(RunRecordType::kHeader, header_yaml);
-  file_.flush();
-  if (!file_) {
-    error = "cannot write " + path;
-    return false;
+  view_params_ = view;
+  if (is_mcap_path(path)) {
+    mcap_ = std::make_unique<mcap::Writer>();
+    mcap::WriterOptions options;
+    options.chunk_bytes = static_cast<size_t>(view.chunk_kib) * 1024;
+    if (!mcap_->open(path, options, error)) return false;
+    replay_channel_ = mcap_->add_channel(mcap_->add_schema("ahead.RunRecord", kReplayEncoding, kReplaySchema),
+                                         std::string(kReplayTopic), std::string(kReplayEncoding));
+    view_encoder_.declare(*mcap_, camera);
+    write_record(RunRecordType::kHeader, header_yaml);
+    mcap_->flush_chunk();
+    if (mcap_->failed()) {
+      error = mcap_->error();
+      return false;
+    }
+    if (!open_view(camera)) {
+      error = "cannot allocate the viewing channels' buffers";
+      return false;
+    }
+  } else {
+    file_.open(path, std::ios::binary | std::ios::trunc);
+    if (!file_) {
+      error = "cannot create " + path;
+      return false;
+    }
+    file_.write(kMagic, sizeof kMagic);
+    std::vector<uint8_t> version;
+    ByteWriter(version).put(kRunRecordVersion);
+    file_.write(reinterpret_cast<const char*>(version.data()), static_cast<std::streamsize>(version.size()));
+    bytes_written_ = 12;
+    write_record(RunRecordType::kHeader, header_yaml);
+    file_.flush();
+    if (!file_) {
+      error = "cannot write " + path;
+      return false;
+    }
   }
   const size_t floats = static_cast<size_t>(camera.views * camera.width_px * camera.height_px);
   for (FrameSlot& s : slots_) s.depth.assign(floats, 0.0f);
@@ -398,6 +476,56 @@ bool RunRecorder::open(const std::string& path, const std::string& header_yaml, 
     }
   });
   return true;
+}
+
+bool RunRecorder::open_view(const hal::CameraSpec& camera) {
+  current_view_ = std::make_unique<ViewTick>();
+  view_ring_ = std::make_unique<rt::SpscRing<ViewTick, kViewRingTicks>>();
+  image_slots_.assign(kImageSlots, ImageSlot{});
+  for (ImageSlot& s : image_slots_) {
+    s.rgb.create(camera.height_px, camera.width_px, CV_8UC3);
+    s.depth_m.create(camera.height_px, camera.width_px, CV_32FC1);
+  }
+  sogm_slots_.clear();
+  for (size_t i = 0; i < kSogmSlots; ++i) sogm_slots_.push_back(std::make_unique<SogmSlot>());
+  map_slots_.clear();
+  for (size_t i = 0; i < kMapSlots; ++i) map_slots_.push_back(std::make_unique<MapSlot>());
+  return true;
+}
+
+uint8_t RunRecorder::acquire_view_slot(const std::atomic<uint64_t>& in_use, uint64_t reserved, size_t count) noexcept {
+  const uint64_t all = count >= 64 ? ~0ull : (1ull << count) - 1;
+  for (;;) {
+    const uint64_t taken = (in_use.load(std::memory_order_acquire) | reserved) & all;
+    if (taken != all) return static_cast<uint8_t>(std::countr_zero(~taken));
+    // Real time never waits for the viewing channels; lockstep does, unless this tick
+    // alone fills the pool (or the writer is gone).
+    if (!lockstep_ || (reserved & all) == all || writer_dead_.load(std::memory_order_acquire)) {
+      ++view_items_lost_;
+      return kNoSlot;
+    }
+    std::this_thread::yield();
+  }
+}
+
+void RunRecorder::note_forecast(const perception::Sogm& sogm) noexcept {
+  if (!view_ring_ || view_params_.sogm_every_forecasts == 0) return;
+  if (forecasts_++ % view_params_.sogm_every_forecasts != 0 || current_view_->sogm_slot != kNoSlot) return;
+  const uint8_t slot = acquire_view_slot(sogm_in_use_, 0, kSogmSlots);
+  if (slot == kNoSlot) return;
+  sogm_slots_[slot]->sogm = sogm;
+  current_view_->sogm_slot = slot;
+}
+
+void RunRecorder::note_static_map(const perception::StaticGrid& map, int64_t now_ns) noexcept {
+  if (!view_ring_ || map.version == 0 || map.version == last_map_version_ || current_view_->map_slot != kNoSlot) return;
+  if (last_map_ns_ >= 0 && now_ns - last_map_ns_ < view_params_.map_period_ns) return;
+  const uint8_t slot = acquire_view_slot(maps_in_use_, 0, kMapSlots);
+  if (slot == kNoSlot) return;
+  map_slots_[slot]->map = map;
+  current_view_->map_slot = slot;
+  last_map_version_ = map.version;
+  last_map_ns_ = now_ns;
 }
 
 void RunRecorder::note_call(const HalCall& call) noexcept {
@@ -429,6 +557,23 @@ void RunRecorder::note_poll(uint32_t channel, rt::PollOutcome outcome) noexcept 
 
 void RunRecorder::note_frame(const hal::PanoramaFrame& frame) noexcept {
   if (!ring_) return;
+  if (view_ring_ && frame.sequence != last_viewed_sequence_) {  // the camera views due for viewing
+    last_viewed_sequence_ = frame.sequence;
+    const uint64_t n = viewed_frames_++;
+    for (int v = 0; v < camera_.views; ++v) {
+      const uint32_t every = v == 0 ? view_params_.view0_every_frames : view_params_.views_every_frames;
+      if (every == 0 || n % every != 0) continue;
+      const uint8_t slot = acquire_view_slot(images_in_use_, current_view_->image_slots, kImageSlots);
+      if (slot == kNoSlot) continue;
+      ImageSlot& s = image_slots_[slot];
+      s.view = static_cast<uint8_t>(v);
+      s.frame_sequence = frame.sequence;
+      s.stamp_ns = frame.stamp_ns;
+      frame.rgb[static_cast<size_t>(v)].copyTo(s.rgb);  // same size and type: no allocation
+      frame.depth_m[static_cast<size_t>(v)].copyTo(s.depth_m);
+      current_view_->image_slots |= 1ull << slot;
+    }
+  }
   for (;;) {
     const uint32_t used = slots_in_use_.load(std::memory_order_acquire);
     const uint32_t reserved = used | current_.frame_slot_mask;
@@ -461,6 +606,11 @@ void RunRecorder::note_frame(const hal::PanoramaFrame& frame) noexcept {
 
 void RunRecorder::end_tick(uint64_t tick, int64_t release_ns, const TickOutputs& outputs) noexcept {
   if (!ring_) return;
+  end_replay_tick(tick, release_ns, outputs);
+  if (view_ring_) push_view();
+}
+
+void RunRecorder::end_replay_tick(uint64_t tick, int64_t release_ns, const TickOutputs& outputs) noexcept {
   current_.record.tick = tick;
   current_.record.release_ns = release_ns;
   current_.record.outputs = outputs;
@@ -486,6 +636,37 @@ void RunRecorder::end_tick(uint64_t tick, int64_t release_ns, const TickOutputs&
   current_ = QueuedTick{};
 }
 
+void RunRecorder::push_view() noexcept {
+  ViewTick& v = *current_view_;
+  const auto mark = [](std::atomic<uint64_t>& in_use, uint64_t bits, bool set) {
+    if (set) {
+      in_use.fetch_or(bits, std::memory_order_acq_rel);
+    } else {
+      in_use.fetch_and(~bits, std::memory_order_acq_rel);
+    }
+  };
+  const auto bit = [](uint8_t slot) { return slot == kNoSlot ? 0ull : 1ull << slot; };
+  const auto mark_all = [&](bool set) {
+    mark(images_in_use_, v.image_slots, set);
+    mark(sogm_in_use_, bit(v.sogm_slot), set);
+    mark(maps_in_use_, bit(v.map_slot), set);
+  };
+  mark_all(true);  // the writer owns the slots from here
+  while (!view_ring_->try_push(v)) {
+    if (!lockstep_ || writer_dead_.load(std::memory_order_acquire)) {
+      mark_all(false);
+      ++view_ticks_lost_;
+      view_items_lost_ +=
+          static_cast<uint64_t>(std::popcount(v.image_slots)) + (v.sogm_slot != kNoSlot) + (v.map_slot != kNoSlot);
+      break;
+    }
+    std::this_thread::yield();
+  }
+  v.image_slots = 0;
+  v.sogm_slot = kNoSlot;
+  v.map_slot = kNoSlot;
+}
+
 void RunRecorder::planner_exchange(std::string line) {
   std::lock_guard lock(planner_mutex_);
   planner_lines_.push_back(std::move(line));
@@ -497,6 +678,16 @@ void RunRecorder::fail(const std::string& why) {
 }
 
 void RunRecorder::write_record(RunRecordType type, const uint8_t* payload, size_t size) {
+  if (mcap_) {
+    std::vector<uint8_t> message;
+    ByteWriter(message).put(static_cast<uint32_t>(type));
+    message.insert(message.end(), payload, payload + size);
+    const auto t = static_cast<uint64_t>(std::max<int64_t>(record_time_ns_, 0));
+    mcap_->write_message(replay_channel_, t, t, message.data(), message.size());
+    if (mcap_->failed()) fail("a write failed: " + mcap_->error());
+    bytes_written_ = mcap_->bytes_written();
+    return;
+  }
   std::vector<uint8_t> head;
   ByteWriter w(head);
   w.put(static_cast<uint32_t>(type));
@@ -524,6 +715,7 @@ void RunRecorder::write_tick(const QueuedTick& queued) {
   std::sort(slots.begin(), slots.end(), [&](size_t a, size_t b) { return slots_[a].sequence < slots_[b].sequence; });
   for (size_t i : slots) {
     const FrameSlot& s = slots_[i];
+    record_time_ns_ = s.stamp_ns;
     ByteWriter w(payload);
     w.put(s.sequence);
     w.put(s.stamp_ns);
@@ -540,13 +732,39 @@ void RunRecorder::write_tick(const QueuedTick& queued) {
     payload.insert(payload.end(), compressed_.begin(), compressed_.begin() + static_cast<std::ptrdiff_t>(n));
     write_record(RunRecordType::kFrame, payload);
   }
+  record_time_ns_ = queued.record.release_ns;
   encode_tick(queued.record, payload);
   write_record(RunRecordType::kTick, payload);
 }
 
+void RunRecorder::write_view(const ViewTick& view) {
+  std::array<const ImageSlot*, kImageSlots> images{};
+  size_t count = 0;
+  for (uint64_t bits = view.image_slots; bits != 0; bits &= bits - 1) {
+    images[count++] = &image_slots_[static_cast<size_t>(std::countr_zero(bits))];
+  }
+  std::sort(images.begin(), images.begin() + static_cast<std::ptrdiff_t>(count),
+            [](const ImageSlot* a, const ImageSlot* b) { return a->view < b->view; });
+  view_encoder_.encode(view, images.data(), count,
+                       view.sogm_slot != kNoSlot ? sogm_slots_[view.sogm_slot].get() : nullptr,
+                       view.map_slot != kNoSlot ? map_slots_[view.map_slot].get() : nullptr, *mcap_);
+  images_in_use_.fetch_and(~view.image_slots, std::memory_order_acq_rel);
+  if (view.sogm_slot != kNoSlot) sogm_in_use_.fetch_and(~(1ull << view.sogm_slot), std::memory_order_acq_rel);
+  if (view.map_slot != kNoSlot) maps_in_use_.fetch_and(~(1ull << view.map_slot), std::memory_order_acq_rel);
+  if (mcap_->failed()) fail("a write failed: " + mcap_->error());
+  bytes_written_ = mcap_->bytes_written();
+}
+
 void RunRecorder::writer_loop() {
   auto tick = std::make_unique<QueuedTick>();
+  auto view = std::make_unique<ViewTick>();
   std::vector<std::string> lines;
+  int64_t chunk_opened_ns = rt::monotonic_now_ns();
+  const auto account_cpu = [this] {
+    timespec cpu{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &cpu);
+    writer_cpu_ns_.store(static_cast<int64_t>(cpu.tv_sec) * 1'000'000'000 + cpu.tv_nsec);
+  };
   for (;;) {
     const bool stopping = stop_.load(std::memory_order_acquire);
     bool wrote = false;
@@ -567,8 +785,27 @@ void RunRecorder::writer_loop() {
       wrote = true;
     }
     write_lines();
-    if (wrote) file_.flush();  // a crash loses at most what was still queued
-    if (stopping) return;
+    // The viewing channels after the replay records, one tick at a time while the replay
+    // ring is empty: under load they fall behind first.
+    while (view_ring_ && ring_->size() == 0 && view_ring_->try_pop(*view)) {
+      write_view(*view);
+      wrote = true;
+    }
+    if (mcap_) {
+      // A crash loses at most the open chunk: it is closed at least once a second.
+      const int64_t now = rt::monotonic_now_ns();
+      if (now - chunk_opened_ns >= 1'000'000'000 || stopping) {
+        mcap_->flush_chunk();
+        chunk_opened_ns = now;
+      }
+    } else if (wrote) {
+      file_.flush();  // a crash loses at most what was still queued
+    }
+    if (stopping && ring_->size() == 0 && (!view_ring_ || view_ring_->size() == 0)) {
+      account_cpu();
+      return;
+    }
+    if (stopping) continue;
     std::unique_lock lock(wake_mutex_);
     wake_.wait_for(lock, std::chrono::milliseconds(5));
   }
@@ -586,8 +823,15 @@ bool RunRecorder::close(const std::string& end_yaml, std::string& error) {
     write_record(RunRecordType::kGap, payload);
   }
   write_record(RunRecordType::kEnd, end_yaml);
-  file_.close();
-  if (!file_) fail("closing the file failed");
+  if (mcap_) {
+    if (view_ring_) view_encoder_.encode_metrics(end_yaml, *mcap_);
+    std::string why;
+    if (!mcap_->close(why)) fail("closing the file failed: " + why);
+    bytes_written_ = mcap_->bytes_written();
+  } else {
+    file_.close();
+    if (!file_) fail("closing the file failed");
+  }
   std::lock_guard lock(error_mutex_);
   error = error_;
   return error_.empty();

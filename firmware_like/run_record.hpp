@@ -13,10 +13,18 @@
 // record (YAML: ticks, metrics). A file cut short (a crash) reads up to its last whole
 // record. docs/replay.md describes every field.
 //
+// A path ending in ".mcap" gives an MCAP file instead (docs/visualize.md): the same
+// records, each a message on the channel /ahead/replay (u32 type | payload; the chunks'
+// CRCs replace the records'), and the viewing channels in Foxglove's schemas
+// (firmware_like/run_view.hpp). A file cut short reads up to its last whole chunk.
+//
 // The loop side is allocation-free and wait-free after open(): it fills a tick record
 // in place and hands it to a writer thread through an rt::SpscRing, frames through a
 // pool of preallocated slots. Lockstep waits for the writer when the ring is full (the
-// results do not depend on it); real time drops the tick and marks a gap instead.
+// results do not depend on it); real time drops the tick and marks a gap instead. The
+// viewing channels have a ring and slots of their own, which the writer serves after the
+// replay records: under load they fall behind first, and real time drops and counts
+// them, never waiting.
 #pragma once
 
 #include <array>
@@ -30,6 +38,8 @@
 #include <thread>
 #include <vector>
 
+#include "firmware_like/mcap.hpp"
+#include "firmware_like/run_view.hpp"
 #include "hal/base.hpp"
 #include "hal/camera.hpp"
 #include "rt/fixed_string.hpp"
@@ -140,16 +150,23 @@ class RunRecorder {
 
   // Set-up: creates the file, writes the header, allocates the frame slots and starts
   // the writer thread. lockstep: the loop waits for a full ring (else drops and marks).
+  // view: what an MCAP file's viewing channels show (unused for the native format).
   [[nodiscard]] bool open(const std::string& path, const std::string& header_yaml, const hal::CameraSpec& camera,
-                          bool lockstep, std::string& error);
+                          bool lockstep, const RecordViewParams& view, std::string& error);
   bool is_open() const { return writer_.joinable(); }
+  bool viewing() const { return view_ring_ != nullptr; }  // an MCAP file with its viewing channels
 
   // Loop side (allocation-free): calls and frames go into the current tick's record.
   void note_call(const HalCall& call) noexcept;
   void note_frame(const hal::PanoramaFrame& frame) noexcept;
   void note_clock_read(int64_t value_ns) noexcept;  // real time: the loop's clock
   void note_poll(uint32_t channel, rt::PollOutcome outcome) noexcept;
-  // Completes the current tick and hands it to the writer.
+  // Viewing (MCAP) only: the tick's view, filled in place before end_tick; the SOGM of
+  // every forecast and the static map when it changes (each copied when due).
+  ViewTick& view_tick() noexcept { return *current_view_; }
+  void note_forecast(const perception::Sogm& sogm) noexcept;
+  void note_static_map(const perception::StaticGrid& map, int64_t now_ns) noexcept;
+  // Completes the current tick and hands it (and its view) to the writer.
   void end_tick(uint64_t tick, int64_t release_ns, const TickOutputs& outputs) noexcept;
 
   // Any non-RT thread (the planner workers): one exchange, a JSON line.
@@ -162,6 +179,10 @@ class RunRecorder {
   uint64_t ticks_lost() const { return ticks_lost_; }    // real time: the ring was full
   uint64_t frames_lost() const { return frames_lost_; }  // ... or no frame slot was free
   uint64_t bytes_written() const { return bytes_written_.load(); }
+  // Viewing: ticks and items (camera views, grids) real time dropped (ring or slots full).
+  uint64_t view_ticks_lost() const { return view_ticks_lost_; }
+  uint64_t view_items_lost() const { return view_items_lost_; }
+  int64_t writer_cpu_ns() const { return writer_cpu_ns_.load(); }  // the writer thread's CPU time (after close)
 
  private:
   static constexpr size_t kRingTicks = 256;
@@ -179,8 +200,16 @@ class RunRecorder {
     bool gap_before = false;       // ticks were lost just before this one ...
     uint64_t first_lost_tick = 0;  // ... from this one on
   };
+  static constexpr size_t kViewRingTicks = 64;
+  static constexpr size_t kImageSlots = 64;
+  static constexpr size_t kSogmSlots = 3;
+  static constexpr size_t kMapSlots = 2;
   void writer_loop();
   void write_tick(const QueuedTick& queued);
+  void write_view(const ViewTick& view);
+  void end_replay_tick(uint64_t tick, int64_t release_ns, const TickOutputs& outputs) noexcept;
+  void push_view() noexcept;
+  uint8_t acquire_view_slot(const std::atomic<uint64_t>& in_use, uint64_t reserved, size_t count) noexcept;
   void write_record(RunRecordType type, const uint8_t* payload, size_t size);
   void write_record(RunRecordType type, const std::vector<uint8_t>& payload) {
     write_record(type, payload.data(), payload.size());
@@ -189,10 +218,14 @@ class RunRecorder {
     write_record(type, reinterpret_cast<const uint8_t*>(payload.data()), payload.size());
   }
   void fail(const std::string& why);
+  bool open_view(const hal::CameraSpec& camera);
 
   hal::CameraSpec camera_;
   bool lockstep_ = true;
-  std::ofstream file_;
+  std::ofstream file_;                  // the native format
+  std::unique_ptr<mcap::Writer> mcap_;  // or MCAP
+  uint16_t replay_channel_ = 0;
+  int64_t record_time_ns_ = 0;  // writer: the run's time of the record being written (MCAP log time)
   std::thread writer_;
   std::atomic<bool> stop_{false};
   std::atomic<bool> writer_dead_{false};  // the writer threw: the loop stops waiting for it
@@ -207,6 +240,21 @@ class RunRecorder {
   std::unique_ptr<rt::SpscRing<QueuedTick, kRingTicks>> ring_;
   std::array<FrameSlot, kFrameSlots> slots_;
   std::atomic<uint32_t> slots_in_use_{0};  // bit per slot: filled by the loop, freed by the writer
+
+  // Viewing (MCAP): the same scheme, a bit per slot.
+  RecordViewParams view_params_;
+  std::unique_ptr<ViewTick> current_view_;
+  std::unique_ptr<rt::SpscRing<ViewTick, kViewRingTicks>> view_ring_;
+  std::vector<ImageSlot> image_slots_;
+  std::vector<std::unique_ptr<SogmSlot>> sogm_slots_;
+  std::vector<std::unique_ptr<MapSlot>> map_slots_;
+  std::atomic<uint64_t> images_in_use_{0}, sogm_in_use_{0}, maps_in_use_{0};
+  uint64_t viewed_frames_ = 0, last_viewed_sequence_ = ~0ull, forecasts_ = 0;
+  uint64_t last_map_version_ = 0;
+  int64_t last_map_ns_ = -1;
+  uint64_t view_ticks_lost_ = 0, view_items_lost_ = 0;
+  RunViewEncoder view_encoder_;  // writer thread
+  std::atomic<int64_t> writer_cpu_ns_{0};
 
   // Other threads.
   std::mutex planner_mutex_;

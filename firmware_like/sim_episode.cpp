@@ -424,12 +424,16 @@ class ReplayStepStage final : public rt::Stage {
   ReplayHal& hal_;
 };
 
-// What the record stage reads: the outputs compared on replay.
+// What the record stage reads: the outputs compared on replay, and for an MCAP
+// recording's viewing channels also the odometry, the stage times and the simulator's truth.
 struct TickOutputSources {
   const perception::Perception* perception = nullptr;
   const planning::RiskOutput* risk = nullptr;  // null: no PRA
   const planning::HierarchicalController* controller = nullptr;
   const SupervisorStage* supervisor = nullptr;
+  const hal::OdometrySample* odometry = nullptr;
+  const rt::Executive* executive = nullptr;
+  const sim::SimWorld* world = nullptr;  // null: no simulated people (a replay)
 };
 
 // The last stage of a recorded or replayed tick: the tick's outputs, to the recorder or
@@ -442,6 +446,7 @@ class RecordStage final : public rt::Stage {
   void run(const rt::TickInfo& tick) noexcept override {
     const TickOutputs out = collect();
     if (recorder_ != nullptr) {
+      if (recorder_->viewing()) fill_view(tick, out);
       recorder_->end_tick(tick.tick, tick.release_ns, out);
       return;
     }
@@ -462,7 +467,8 @@ class RecordStage final : public rt::Stage {
       o.tracks_digest = digest(p.tracks);
       // The SOGM changes only when the forecast commits (a buffer swap, a new stamp).
       const perception::Sogm& sogm = p.sogm();
-      if (&sogm != last_sogm_ || sogm.stamp_ns != last_sogm_stamp_) {
+      sogm_changed_ = &sogm != last_sogm_ || sogm.stamp_ns != last_sogm_stamp_;
+      if (sogm_changed_) {
         last_sogm_ = &sogm;
         last_sogm_stamp_ = sogm.stamp_ns;
         last_sogm_digest_ = digest(sogm);
@@ -481,6 +487,60 @@ class RecordStage final : public rt::Stage {
     o.failsafe_state = static_cast<uint8_t>(sources_.supervisor->supervisor().state());
     o.command = sources_.supervisor->last_sent();
     return o;
+  }
+
+  // The tick as the viewing channels show it, in the recorder's buffers (no allocation).
+  void fill_view(const rt::TickInfo& tick, const TickOutputs& out) noexcept {
+    ViewTick& v = recorder_->view_tick();
+    v.tick = tick.tick;
+    v.release_ns = tick.release_ns;
+    v.odometry = *sources_.odometry;
+    v.command = out.command;
+    v.failsafe_state = out.failsafe_state;
+    const FailsafeStats& failsafe = sources_.supervisor->supervisor().stats();
+    v.failsafe_transitions = failsafe.transitions;
+    v.last_transition = failsafe.last;
+    const rt::Executive& executive = *sources_.executive;
+    v.stage_count = static_cast<uint32_t>(executive.stage_count());
+    for (size_t i = 0; i < executive.stage_count(); ++i) {
+      const rt::StageStats& stats = executive.stage_stats(i);
+      v.stage_names[i] = executive.stage_spec(i).name;
+      v.stage_time_ns[i] = stats.runs > 0 && stats.last_tick == tick.tick ? stats.last_time_ns : -1;
+    }
+    if (sources_.perception != nullptr) {
+      const perception::PerceptionOutputs p = sources_.perception->outputs();
+      v.has_perception = true;
+      v.tracks = p.tracks;
+      v.paths = p.paths;
+      if (sogm_changed_) recorder_->note_forecast(p.sogm());
+      recorder_->note_static_map(sources_.perception->static_map(), tick.release_ns);
+    }
+    if (sources_.risk != nullptr) {
+      v.has_risk = true;
+      v.risk = sources_.risk->newest();
+    }
+    if (const planning::HierarchicalController* c = sources_.controller) {
+      v.has_plan = true;
+      v.plan_context = c->plan_context();
+      v.brain = c->brain_decision();
+      v.script = c->executor().script();
+      v.plan_direction.clear();
+      if (const planning::DecisionContext* context = c->plan_context_record()) {
+        v.plan_reason = context->reason;
+        if (v.brain.context_id == context->id && v.brain.choice < context->options.size())
+          v.plan_direction = context->options[v.brain.choice].path.direction;
+      }
+    }
+    if (sources_.world != nullptr) {
+      const std::span<const sim::PersonState> people = sources_.world->people();
+      v.has_truth = true;
+      v.truth_count = static_cast<uint32_t>(std::min(people.size(), kMaxTruthPeople));
+      for (uint32_t i = 0; i < v.truth_count; ++i) {
+        const sim::PersonState& q = people[i];
+        v.truth[i] = {q.position_m, q.velocity_mps, static_cast<float>(q.radius_m), static_cast<float>(q.height_m),
+                      q.id};
+      }
+    }
   }
 
   void compare(const TickRecord& recorded, const TickOutputs& o) {
@@ -519,6 +579,7 @@ class RecordStage final : public rt::Stage {
   uint64_t matched_ = 0;
   const perception::Sogm* last_sogm_ = nullptr;
   int64_t last_sogm_stamp_ = 0;
+  bool sogm_changed_ = false;
   uint64_t last_sogm_digest_ = 0;
 };
 
@@ -685,7 +746,8 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
     header.faults = options.faults;
     m.recorder = std::make_unique<RunRecorder>();
     std::string why;
-    if (!m.recorder->open(options.record_run_path, run_header_yaml(header), m.camera, !options.paced_real_time, why)) {
+    if (!m.recorder->open(options.record_run_path, run_header_yaml(header), m.camera, !options.paced_real_time,
+                          params.record_view, why)) {
       if (error) *error = "--record-run: " + why;
       return {rt::StatusCode::kIoError, "run recording"};
     }
@@ -831,6 +893,9 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
     if (m.pra_stage) outputs.risk = &m.risk;
     outputs.controller = m.controller.get();
     outputs.supervisor = m.supervisor_stage.get();
+    outputs.odometry = &m.readings.odometry;
+    outputs.executive = &m.executive;
+    if (!m.replay_hal) outputs.world = &m.world;
     m.record_stage = std::make_unique<RecordStage>(outputs, m.recorder.get(), m.replay_hal.get(), m.replay_timing.get(),
                                                    options.replay);
     stages[Task::kRecord] = m.record_stage.get();
@@ -998,6 +1063,9 @@ EpisodeOutcome SimEpisode::finish() {
     if (!m.recorder->close(end, out.record_error))
       spdlog::error("{}: --record-run: {}", m.log_source, out.record_error);
     out.record_bytes = m.recorder->bytes_written();
+    out.record_view_ticks_lost = m.recorder->view_ticks_lost();
+    out.record_view_items_lost = m.recorder->view_items_lost();
+    out.record_writer_cpu_s = rt::ns_to_s(m.recorder->writer_cpu_ns());
   }
   return out;
 }

@@ -126,6 +126,9 @@ struct EpisodeOutcome {
   // --record-run: what the recorder lost (real time, ring full) and its error, if any.
   uint64_t record_ticks_lost = 0;
   uint64_t record_bytes = 0;
+  uint64_t record_view_ticks_lost = 0;  // MCAP: viewing ticks and items real time dropped (never the replay's)
+  uint64_t record_view_items_lost = 0;
+  double record_writer_cpu_s = 0.0;  // the recorder's writer thread's CPU time
   std::string record_error;
   // Replay: ticks whose outputs were checked, and the first difference (empty: none).
   uint64_t replay_ticks = 0;

@@ -160,7 +160,7 @@ inline constexpr std::array<TaskRow, kTaskCount> kRows = {{
     // the recorder, or checked against the recording. Runs last: it sees the tick's command.
     {Task::kRecord,
      {.name = "record"},
-     /* reads */ kPaths | kTracks | kSogm | kRisk | kCommand,
+     /* reads */ kWorld | kReadings | kPaths | kTracks | kSogm | kStaticMap | kRisk | kCommand,
      /* writes */ {}},
 }};
 

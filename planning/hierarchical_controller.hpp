@@ -81,6 +81,11 @@ class HierarchicalController {
   const MotionExecutor& executor() const { return executor_; }  // the script being run (tests)
   uint64_t plan_context() const { return plan_context_; }       // the plan's context (0: none yet)
   const DecisionContext& last_context() const { return contexts_[latest_slot_]; }
+  const BrainDecision& brain_decision() const { return decision_; }  // the newest Brain answer the loop has seen
+  // The context of the plan being executed (null: none, or no longer kept).
+  const DecisionContext* plan_context_record() const {
+    return plan_context_ == 0 ? nullptr : context_by_id(plan_context_);
+  }
 
  private:
   bool decision_due(int64_t now_ns, const hal::OdometrySample& odometry,

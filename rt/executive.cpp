@@ -80,6 +80,8 @@ bool Executive::step() noexcept {
       group_ran = true;
     }
     ++stats.runs;
+    stats.last_time_ns = stage_ns;
+    stats.last_tick = tick_;
     stats.time_ns.add(static_cast<double>(stage_ns));
     stats.time_hist.record(stage_ns);
     if (overrun || (entry.spec.budget_ns > 0 && stage_ns > entry.spec.budget_ns)) ++stats.misses;

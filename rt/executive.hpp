@@ -65,9 +65,11 @@ struct StageSpec {
 
 struct StageStats {
   uint64_t runs = 0;
-  uint64_t misses = 0;    // runs past the budget on the measuring or the schedule clock
-  uint64_t overruns = 0;  // runs past the budget on the schedule clock: result dropped or previous kept
-  RunningStats time_ns;   // stage time (run() + commit()) on the measuring clock
+  uint64_t misses = 0;       // runs past the budget on the measuring or the schedule clock
+  uint64_t overruns = 0;     // runs past the budget on the schedule clock: result dropped or previous kept
+  RunningStats time_ns;      // stage time (run() + commit()) on the measuring clock
+  int64_t last_time_ns = 0;  // ... of its newest run, in tick last_tick
+  uint64_t last_tick = 0;
   LatencyHistogram time_hist;
 };
 

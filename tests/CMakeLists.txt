@@ -41,3 +41,10 @@ add_subdirectory(planning_llm)
 add_subdirectory(firmware)
 add_subdirectory(robot)
 add_subdirectory(timing)
+
+# An MCAP recording read back by an independent reader (npm's @mcap/core) and validated
+# against npm's @foxglove/schemas (tests/mcap_check); tools/test installs node and the
+# packages into build/mcap_check (tools/lib.sh), else the test is skipped with the reason.
+add_test(NAME McapIndependentReader
+  COMMAND bash ${CMAKE_SOURCE_DIR}/tests/mcap_check/record_and_check.sh $<TARGET_FILE:ahead> ${CMAKE_BINARY_DIR}/mcap_check)
+set_tests_properties(McapIndependentReader PROPERTIES LABELS cli SKIP_RETURN_CODE 77 TIMEOUT 600)

@@ -25,3 +25,15 @@ ahead_add_test(run_record_tests
   SOURCES test_run_record.cpp $<TARGET_OBJECTS:ahead_test_support>
   LIBS ahead_firmware ahead_sim_hal ZLIB::ZLIB
   LABELS integration)
+
+# MCAP run recordings (--record-run FILE.mcap): the file format, replay from it, viewing channels.
+ahead_add_test(mcap_tests
+  SOURCES test_mcap.cpp
+  LIBS ahead_firmware ZLIB::ZLIB
+  LABELS unit)
+find_package(nlohmann_json 3 REQUIRED)
+# The recorder's writer thread and its slot hand-offs: TSan reruns it.
+ahead_add_test(mcap_recording_tests
+  SOURCES test_mcap_recording.cpp $<TARGET_OBJECTS:ahead_test_support>
+  LIBS ahead_firmware ahead_sim_hal nlohmann_json::nlohmann_json
+  LABELS tsan)

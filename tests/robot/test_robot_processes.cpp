@@ -144,15 +144,25 @@ class RobotProcesses : public ::testing::Test {
 TEST_F(RobotProcesses, TheControllerDrivesTheEmulatedBaseToTheGoal) {
   start_emulator();
   start_robot("empty_corridor",
-              {"--agent", "ahead", "--can-log", path("robot.log"), "--record-run", path("robot.rec")});
+              {"--agent", "ahead", "--can-log", path("robot.log"), "--record-run", path("robot.mcap")});
   const int code = wait_exit(robot_, 120s);
   robot_ = -1;
   EXPECT_EQ(code, 0) << outputs();
-  // The run re-runs from its recording alone (no base, no bus), in its real-time timing.
-  const pid_t replay = spawn({AHEAD_CLI, "replay", path("robot.rec")}, path("replay.out"));
+  // The run re-runs from its MCAP recording alone (no base, no bus), in its real-time timing.
+  const pid_t replay = spawn({AHEAD_CLI, "replay", path("robot.mcap")}, path("replay.out"));
   EXPECT_EQ(wait_exit(replay, 60s), 0) << read_text(path("replay.out"));
   EXPECT_NE(read_text(path("replay.out")).find("(recorded in real time)"), std::string::npos);
   EXPECT_NE(read_text(path("replay.out")).find("bit-identical"), std::string::npos) << read_text(path("replay.out"));
+  // ... and shows the run: the base's odometry, the commands, the world's people.
+  const pid_t info = spawn({AHEAD_CLI, "mcap-info", path("robot.mcap"), "--json", path("info.json")}, path("info.out"));
+  ASSERT_EQ(wait_exit(info, 60s), 0) << read_text(path("info.out"));
+  const nlohmann::json channels = nlohmann::json::parse(read_text(path("info.json")), nullptr, false)["channels"];
+  std::map<std::string, uint64_t> messages;
+  for (const nlohmann::json& c : channels) messages[c["topic"].get<std::string>()] = c["messages"].get<uint64_t>();
+  for (const char* topic :
+       {"/odom", "/tf", "/control/command", "/camera/rgb/0", "/perception/paths", "/sim/truth/people"})
+    EXPECT_GT(messages[topic], 0u) << topic << "\n" << read_text(path("info.out"));
+  EXPECT_EQ(messages["/odom"], messages["/control/command"]);
   const nlohmann::json j = nlohmann::json::parse(read_text(path("robot.json")), nullptr, false);
   ASSERT_FALSE(j.is_discarded()) << outputs();
   EXPECT_TRUE(j.value("success", false)) << j.dump(2);

@@ -131,7 +131,9 @@ void add_episode_command(CLI::App& app, int& exit_code) {
   cmd->add_option("--json", o->json_path, "Write the metrics as JSON");
   cmd->add_option(
       "--record-run", o->record_run,
-      "Record every HAL call, LLM exchange and tick output to FILE (ahead replay FILE re-runs it bit for bit)");
+      "Record every HAL call, LLM exchange and tick output to FILE (ahead replay FILE re-runs it bit for bit); "
+      "FILE.mcap: an MCAP file that Foxglove also opens (camera, people, paths, SOGM, risk, decisions, stage times: "
+      "docs/visualize.md)");
   cmd->add_flag("--list-scenarios", o->list, "List the built-in scenarios and exit");
   cmd->add_flag("--no-route-hint", o->no_route_hint, "Do not give agents the route (sim.route_hint=false)");
   cmd->add_flag("--people-see-robot", o->people_see_robot, "People avoid the robot (sim.crowd.see_robot=true)");

@@ -1,9 +1,13 @@
 // `ahead replay FILE`: re-runs the controller from a run recording (`--record-run`) on the
 // recorded HAL, without the simulator or an LLM, and checks that every tick's outputs are
 // bit-identical to the recorded ones; prints the first tick that differs.
+// `ahead mcap-info FILE`: an MCAP file's channels, message counts and duration.
 #include <cstdio>
+#include <map>
 #include <memory>
 #include <string>
+
+#include "firmware_like/mcap.hpp"
 
 #include "firmware_like/run_replay.hpp"
 #include "tools/ahead/commands.hpp"
@@ -90,6 +94,67 @@ int run_replay_command(const ReplayCliOptions& o) {
   return identical ? kExitOk : kExitFailure;
 }
 
+struct McapInfoCliOptions {
+  std::string path;
+  std::string json_path;
+};
+
+// Reads the file from the start (as a replay does), so a cut-short file lists what it holds.
+int run_mcap_info_command(const McapInfoCliOptions& o) {
+  if (const std::string why = output_folder_error(o.json_path); !why.empty()) {
+    std::fprintf(stderr, "ahead mcap-info: %s\n", why.c_str());
+    return kExitBadInput;
+  }
+  std::map<uint16_t, uint64_t> counts, bytes;
+  mcap::ReadSummary summary;
+  std::string error;
+  const auto count = [&](const mcap::Channel& channel, const mcap::MessageView& m, std::string&) {
+    ++counts[channel.id];
+    bytes[channel.id] += m.size;
+    return true;
+  };
+  if (!mcap::read_file(o.path, count, summary, error)) {
+    std::fprintf(stderr, "ahead mcap-info: %s\n", error.c_str());
+    return kExitBadInput;
+  }
+  std::map<uint16_t, std::string> schema_names;
+  for (const mcap::Schema& s : summary.schemas) schema_names[s.id] = s.name;
+  const double duration_s = static_cast<double>(summary.last_log_time_ns - summary.first_log_time_ns) * 1e-9;
+  std::printf("%s: profile '%s', library '%s', %llu messages, %.3f s (log time %.3f .. %.3f s)%s\n", o.path.c_str(),
+              summary.profile.c_str(), summary.library.c_str(), static_cast<unsigned long long>(summary.message_count),
+              duration_s, static_cast<double>(summary.first_log_time_ns) * 1e-9,
+              static_cast<double>(summary.last_log_time_ns) * 1e-9,
+              summary.truncated
+                  ? ("; CUT SHORT: whole records up to byte " + std::to_string(summary.last_good_offset)).c_str()
+                  : "");
+  std::printf("  %-32s %-26s %-20s %9s %12s\n", "topic", "schema", "encoding", "messages", "bytes");
+  nlohmann::json channels = nlohmann::json::array();
+  for (const mcap::Channel& c : summary.channels) {
+    const std::string schema = schema_names.count(c.schema_id) != 0 ? schema_names[c.schema_id] : "";
+    std::printf("  %-32s %-26s %-20s %9llu %12llu\n", c.topic.c_str(), schema.c_str(), c.message_encoding.c_str(),
+                static_cast<unsigned long long>(counts[c.id]), static_cast<unsigned long long>(bytes[c.id]));
+    channels.push_back({{"topic", c.topic},
+                        {"schema", schema},
+                        {"encoding", c.message_encoding},
+                        {"messages", counts[c.id]},
+                        {"bytes", bytes[c.id]}});
+  }
+  if (!o.json_path.empty()) {
+    const nlohmann::json j = {{"file", o.path},
+                              {"messages", summary.message_count},
+                              {"duration_s", duration_s},
+                              {"complete", summary.complete},
+                              {"truncated", summary.truncated},
+                              {"last_good_offset", summary.last_good_offset},
+                              {"channels", channels}};
+    if (!write_json_file(o.json_path, j, error)) {
+      std::fprintf(stderr, "ahead mcap-info: %s\n", error.c_str());
+      return kExitFailure;
+    }
+  }
+  return kExitOk;
+}
+
 }  // namespace
 
 void add_replay_command(CLI::App& app, int& exit_code) {
@@ -103,6 +168,13 @@ void add_replay_command(CLI::App& app, int& exit_code) {
                 "Replay a file cut short (a crashed run) up to its last whole record");
   cmd->add_option("--json", o->json_path, "Write the verdict as JSON");
   cmd->callback([o, &exit_code] { exit_code = run_replay_command(*o); });
+
+  auto info = std::make_shared<McapInfoCliOptions>();
+  CLI::App* info_cmd = app.add_subcommand(
+      "mcap-info", "List an MCAP file's channels (topic, schema, encoding), message counts and duration");
+  info_cmd->add_option("file", info->path, "The MCAP file (e.g. ahead episode --record-run FILE.mcap)")->required();
+  info_cmd->add_option("--json", info->json_path, "Write the listing as JSON");
+  info_cmd->callback([info, &exit_code] { exit_code = run_mcap_info_command(*info); });
 }
 
 }  // namespace ahead::cli

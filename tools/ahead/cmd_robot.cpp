@@ -307,8 +307,11 @@ void add_robot_commands(CLI::App& app, int& exit_code) {
   add_one_episode_options(cmd, o->episode, "ahead");
   cmd->add_option("--can-log", o->can_log, "Write every frame sent and received in candump's -L log format");
   cmd->add_option("--json", o->json_path, "Write the metrics, the safety layer's and the bus's counts as JSON");
-  cmd->add_option("--record-run", o->record_run,
-                  "Record every HAL call, LLM exchange and tick output to FILE (ahead replay FILE re-runs it)");
+  cmd->add_option(
+      "--record-run", o->record_run,
+      "Record every HAL call, LLM exchange and tick output to FILE (ahead replay FILE re-runs it bit for bit); "
+      "FILE.mcap: an MCAP file that Foxglove also opens (camera, people, paths, SOGM, risk, decisions, stage times: "
+      "docs/visualize.md)");
   cmd->add_option("--exit-after-safe-stop", o->safe_stop_exit_s,
                   "End the run once SAFE_STOP has held this long, seconds (-1: run to the episode's end)")
       ->capture_default_str();

@@ -148,13 +148,20 @@ bool report_run_recording(const std::string& path, const firmware::EpisodeOutcom
     return false;
   }
   const double minutes = outcome.metrics.time_s / 60.0;
-  std::printf("  --record-run %s: %llu ticks, %.1f MB (%.1f MB per simulated minute)%s\n", path.c_str(),
-              static_cast<unsigned long long>(outcome.ticks), static_cast<double>(outcome.record_bytes) * 1e-6,
-              minutes > 0 ? static_cast<double>(outcome.record_bytes) * 1e-6 / minutes : 0.0,
-              outcome.record_ticks_lost > 0 ? (", " + std::to_string(outcome.record_ticks_lost) +
-                                               " ticks lost (the writer fell behind): replay stops before them")
-                                                  .c_str()
-                                            : "");
+  std::printf(
+      "  --record-run %s: %llu ticks, %.1f MB (%.1f MB per simulated minute), writer thread %.2f s CPU%s\n",
+      path.c_str(), static_cast<unsigned long long>(outcome.ticks), static_cast<double>(outcome.record_bytes) * 1e-6,
+      minutes > 0 ? static_cast<double>(outcome.record_bytes) * 1e-6 / minutes : 0.0, outcome.record_writer_cpu_s,
+      outcome.record_ticks_lost > 0 ? (", " + std::to_string(outcome.record_ticks_lost) +
+                                       " ticks lost (the writer fell behind): replay stops before them")
+                                          .c_str()
+                                    : "");
+  if (outcome.record_view_ticks_lost + outcome.record_view_items_lost > 0) {
+    std::printf(
+        "  viewing channels: %llu ticks and %llu images/grids dropped (real time; the replay channel is whole)\n",
+        static_cast<unsigned long long>(outcome.record_view_ticks_lost),
+        static_cast<unsigned long long>(outcome.record_view_items_lost));
+  }
   return true;
 }
 
