@@ -591,8 +591,14 @@ class LinearReader {
       Cursor header_in{header, sizeof header};
       const auto opcode = static_cast<Opcode>(header_in.get<uint8_t>());
       const uint64_t content_bytes = header_in.get<uint64_t>();
-      // A length past the end of the file: cut short (a corrupt length reads the same).
+      // A length past the end of the file: cut short, unless the file still ends with the
+      // closing magic (then it was written whole and the length is corrupt).
       if (offset_ + sizeof header > file_bytes_ || content_bytes > file_bytes_ - offset_ - sizeof header) {
+        if (ends_with_magic()) {
+          record_offset_ = offset_;
+          return fail("a record length of " + std::to_string(content_bytes) +
+                      " bytes runs past the end of a file that ends with the closing magic (a corrupt length)");
+        }
         return truncated();
       }
       content_.resize(content_bytes);
@@ -632,6 +638,16 @@ class LinearReader {
     out_.truncated = true;
     return true;
   }
+  bool ends_with_magic() {
+    uint8_t tail[sizeof kMagic] = {};
+    const long here = std::ftell(file_);
+    const bool ok = file_bytes_ >= 2 * sizeof kMagic &&
+                    std::fseek(file_, static_cast<long>(file_bytes_ - sizeof kMagic), SEEK_SET) == 0 &&
+                    std::fread(tail, 1, sizeof tail, file_) == sizeof tail &&
+                    std::memcmp(tail, kMagic, sizeof tail) == 0;
+    (void)std::fseek(file_, here, SEEK_SET);
+    return ok;
+  }
   // A short read is the end of the file (it may still be being written).
   bool read_whole(void* data, size_t size) { return std::fread(data, 1, size, file_) == size; }
 
@@ -670,6 +686,7 @@ class LinearReader {
                   std::to_string(data_crc_) + ")");
     }
     seen_data_end_ = true;
+    out_.data_end = true;
     data_end_end_offset_ = offset_ + kRecordHeaderBytes + content_.size();
     return true;
   }

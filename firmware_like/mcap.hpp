@@ -117,6 +117,7 @@ struct ReadSummary {
   std::vector<Channel> channels;
   bool complete = false;          // Footer and closing magic seen
   bool truncated = false;         // the file ends inside a record, or before its Data End/Footer/magic
+  bool data_end = false;          // Data End seen: every data record is here (a cut in the summary loses none)
   uint64_t last_good_offset = 0;  // end of the last whole top-level record (after the closing magic when complete)
   uint64_t message_count = 0;     // messages delivered
   uint64_t first_log_time_ns = 0, last_log_time_ns = 0;  // earliest and latest log time delivered (0: none)

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <cctype>
 #include <chrono>
 #include <cstring>
 #include <exception>
@@ -259,7 +260,7 @@ bool apply_record(RunRecordType type, const uint8_t* payload, size_t size, RunRe
 
 constexpr char kMcapMagic[8] = {'\x89', 'M', 'C', 'A', 'P', '0', '\r', '\n'};
 constexpr std::string_view kReplayTopic = "/ahead/replay";
-constexpr std::string_view kReplayEncoding = "ahead-run-record-v1";
+const std::string kReplayEncoding = "ahead-run-record-v" + std::to_string(kRunRecordVersion);
 // The replay channel's schema: its binary layout, for a reader of the file.
 constexpr std::string_view kReplaySchema =
     "AHead run record (docs/replay.md). Each message: u32 record type (1 header YAML, 2 frame, 3 tick, "
@@ -271,6 +272,11 @@ bool load_mcap_recording(const std::string& path, bool allow_truncated, RunRecor
   mcap::ReadSummary summary;
   const auto on_message = [&](const mcap::Channel& channel, const mcap::MessageView& m, std::string& why) {
     if (channel.topic != kReplayTopic) return true;
+    if (channel.message_encoding != kReplayEncoding) {
+      why = path + ": its " + std::string(kReplayTopic) + " channel's encoding is '" + channel.message_encoding +
+            "'; this build reads '" + kReplayEncoding + "'";
+      return false;
+    }
     ++index;
     ByteReader r(m.data, m.size);
     RunRecordType type{};
@@ -281,7 +287,8 @@ bool load_mcap_recording(const std::string& path, bool allow_truncated, RunRecor
     return true;
   };
   if (!mcap::read_file(path, on_message, summary, error)) return false;
-  out.truncated = summary.truncated;
+  // Cut in the summary: every record is there (the summary only repeats and indexes them).
+  out.truncated = summary.truncated && !summary.data_end;
   out.last_good_offset = summary.last_good_offset;
   if (index == 0) {
     error = path + ": an MCAP file without the " + std::string(kReplayTopic) +
@@ -302,7 +309,10 @@ bool load_mcap_recording(const std::string& path, bool allow_truncated, RunRecor
 }
 
 bool is_mcap_path(const std::string& path) {
-  return path.size() >= 5 && path.compare(path.size() - 5, 5, ".mcap") == 0;
+  if (path.size() < 5) return false;
+  std::string extension = path.substr(path.size() - 5);
+  for (char& c : extension) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return extension == ".mcap";
 }
 
 }  // namespace
@@ -509,7 +519,7 @@ uint8_t RunRecorder::acquire_view_slot(const std::atomic<uint64_t>& in_use, uint
 }
 
 void RunRecorder::note_forecast(const perception::Sogm& sogm) noexcept {
-  if (!view_ring_ || view_params_.sogm_every_forecasts == 0) return;
+  if (!view_ring_ || view_params_.sogm_every_forecasts == 0 || sogm.stamp_ns == 0) return;  // 0: none yet
   if (forecasts_++ % view_params_.sogm_every_forecasts != 0 || current_view_->sogm_slot != kNoSlot) return;
   const uint8_t slot = acquire_view_slot(sogm_in_use_, 0, kSogmSlots);
   if (slot == kNoSlot) return;
@@ -745,9 +755,17 @@ void RunRecorder::write_view(const ViewTick& view) {
   }
   std::sort(images.begin(), images.begin() + static_cast<std::ptrdiff_t>(count),
             [](const ImageSlot* a, const ImageSlot* b) { return a->view < b->view; });
-  view_encoder_.encode(view, images.data(), count,
-                       view.sogm_slot != kNoSlot ? sogm_slots_[view.sogm_slot].get() : nullptr,
-                       view.map_slot != kNoSlot ? map_slots_[view.map_slot].get() : nullptr, *mcap_);
+  // A failure here (an encoder, a PNG) stops the viewing channels, never the replay's.
+  if (!viewing_failed_) {
+    try {
+      view_encoder_.encode(view, images.data(), count,
+                           view.sogm_slot != kNoSlot ? sogm_slots_[view.sogm_slot].get() : nullptr,
+                           view.map_slot != kNoSlot ? map_slots_[view.map_slot].get() : nullptr, *mcap_);
+    } catch (const std::exception& e) {
+      viewing_failed_ = true;
+      fail(std::string("the viewing channels stopped (the replay channel goes on): ") + e.what());
+    }
+  }
   images_in_use_.fetch_and(~view.image_slots, std::memory_order_acq_rel);
   if (view.sogm_slot != kNoSlot) sogm_in_use_.fetch_and(~(1ull << view.sogm_slot), std::memory_order_acq_rel);
   if (view.map_slot != kNoSlot) maps_in_use_.fetch_and(~(1ull << view.map_slot), std::memory_order_acq_rel);
@@ -779,10 +797,19 @@ void RunRecorder::writer_loop() {
       wrote = wrote || !lines.empty();
       lines.clear();
     };
+    // A crash loses at most the open chunk: it is closed at least once a second.
+    const auto close_chunk_when_due = [&](bool now_anyway) {
+      const int64_t now = rt::monotonic_now_ns();
+      if (mcap_ && (now - chunk_opened_ns >= 1'000'000'000 || now_anyway)) {
+        mcap_->flush_chunk();
+        chunk_opened_ns = now;
+      }
+    };
     while (ring_->try_pop(*tick)) {
       write_lines();
       write_tick(*tick);
       wrote = true;
+      close_chunk_when_due(false);
     }
     write_lines();
     // The viewing channels after the replay records, one tick at a time while the replay
@@ -790,14 +817,10 @@ void RunRecorder::writer_loop() {
     while (view_ring_ && ring_->size() == 0 && view_ring_->try_pop(*view)) {
       write_view(*view);
       wrote = true;
+      close_chunk_when_due(false);
     }
     if (mcap_) {
-      // A crash loses at most the open chunk: it is closed at least once a second.
-      const int64_t now = rt::monotonic_now_ns();
-      if (now - chunk_opened_ns >= 1'000'000'000 || stopping) {
-        mcap_->flush_chunk();
-        chunk_opened_ns = now;
-      }
+      close_chunk_when_due(stopping);
     } else if (wrote) {
       file_.flush();  // a crash loses at most what was still queued
     }
@@ -824,7 +847,13 @@ bool RunRecorder::close(const std::string& end_yaml, std::string& error) {
   }
   write_record(RunRecordType::kEnd, end_yaml);
   if (mcap_) {
-    if (view_ring_) view_encoder_.encode_metrics(end_yaml, *mcap_);
+    if (view_ring_ && !viewing_failed_) {
+      try {
+        view_encoder_.encode_metrics(end_yaml, *mcap_);
+      } catch (const std::exception& e) {
+        fail(std::string("/sim/metrics: ") + e.what());
+      }
+    }
     std::string why;
     if (!mcap_->close(why)) fail("closing the file failed: " + why);
     bytes_written_ = mcap_->bytes_written();

@@ -254,6 +254,7 @@ class RunRecorder {
   int64_t last_map_ns_ = -1;
   uint64_t view_ticks_lost_ = 0, view_items_lost_ = 0;
   RunViewEncoder view_encoder_;  // writer thread
+  bool viewing_failed_ = false;  // writer thread: the encoder threw, later views are dropped
   std::atomic<int64_t> writer_cpu_ns_{0};
 
   // Other threads.

@@ -59,7 +59,7 @@ constexpr std::string_view kFailsafeSchema = R"json({"title":"ahead.Failsafe","t
 "required":["timestamp","state","from","reason","transitions"]})json";
 
 constexpr std::string_view kStageTimesSchema = R"json({"title":"ahead.StageTimes","type":"object",
-"description":"Compute time of each stage that ran this tick, in microseconds on CLOCK_MONOTONIC (the record stage's own is the previous tick's)",
+"description":"Compute time of each stage that ran this tick before the record stage, in microseconds on CLOCK_MONOTONIC; tick_us: their sum without the simulator's stages (sim, sim_camera)",
 "properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0,"maximum":999999999}},"required":["sec","nsec"]},
 "tick":{"type":"integer","minimum":0},"stages_us":{"type":"object","additionalProperties":{"type":"number","minimum":0}},
 "tick_us":{"type":"number","minimum":0}},
@@ -147,8 +147,8 @@ std::string base64(const uint8_t* data, size_t size) {
   std::string out;
   out.reserve((size + 2) / 3 * 4);
   for (size_t i = 0; i < size; i += 3) {
-    const uint32_t n = static_cast<uint32_t>(data[i]) << 16 | (i + 1 < size ? static_cast<uint32_t>(data[i + 1]) << 8 : 0) |
-                       (i + 2 < size ? data[i + 2] : 0u);
+    const uint32_t n = static_cast<uint32_t>(data[i]) << 16 |
+                       (i + 1 < size ? static_cast<uint32_t>(data[i + 1]) << 8 : 0) | (i + 2 < size ? data[i + 2] : 0u);
     out.push_back(kAlphabet[(n >> 18) & 63]);
     out.push_back(kAlphabet[(n >> 12) & 63]);
     out.push_back(i + 1 < size ? kAlphabet[(n >> 6) & 63] : '=');
@@ -223,18 +223,34 @@ void RunViewEncoder::write_json(uint16_t channel, int64_t stamp_ns, const std::s
   writer.write_message(channel, t, t, reinterpret_cast<const uint8_t*>(text.data()), text.size());
 }
 
-void RunViewEncoder::encode(const ViewTick& v, const ImageSlot* const* images, size_t image_count,
-                            const SogmSlot* sogm, const MapSlot* map, mcap::Writer& writer) {
+void RunViewEncoder::encode(const ViewTick& v, const ImageSlot* const* images, size_t image_count, const SogmSlot* sogm,
+                            const MapSlot* map, mcap::Writer& writer) {
   const int64_t t = v.release_ns;
   last_release_ns_ = t;
   const auto put = [&](uint16_t channel, const json& message) { write_json(channel, t, message.dump(), writer); };
   const hal::Pose2D& p = v.odometry.pose;
-  put(tf_, {{"transforms",
-             json::array({{{"timestamp", stamp(t)},
-                           {"parent_frame_id", "odom"},
-                           {"child_frame_id", "base_link"},
-                           {"translation", vec3(p.x_m, p.y_m, 0.0)},
-                           {"rotation", yaw_quaternion(p.yaw_rad)}}})}});
+  json transforms = json::array({{{"timestamp", stamp(t)},
+                                  {"parent_frame_id", "odom"},
+                                  {"child_frame_id", "base_link"},
+                                  {"translation", vec3(p.x_m, p.y_m, 0.0)},
+                                  {"rotation", yaw_quaternion(p.yaw_rad)}}});
+  // The cameras' optical frames (z along the view, x right, y down) once a second: fixed
+  // on the robot, so a viewer that seeks finds them within a second.
+  if (v.tick % 20 == 0) {
+    for (int view = 0; view < camera_.views; ++view) {
+      const double half = 0.5 * camera_.view_yaw_rad(view), s = std::sin(half), c = std::cos(half);
+      // yaw(view) x optical, the optical rotation being (x, y, z, w) = (-1/2, 1/2, -1/2, 1/2).
+      const double ox = -0.5, oy = 0.5, oz = -0.5, ow = 0.5;
+      transforms.push_back(
+          {{"timestamp", stamp(t)},
+           {"parent_frame_id", "base_link"},
+           {"child_frame_id", "camera_" + std::to_string(view)},
+           {"translation", vec3(0.0, 0.0, camera_.camera_height_m)},
+           {"rotation",
+            {{"x", c * ox - s * oy}, {"y", c * oy + s * ox}, {"z", c * oz + s * ow}, {"w", c * ow - s * oz}}}});
+    }
+  }
+  put(tf_, {{"transforms", std::move(transforms)}});
   put(odom_, {{"timestamp", stamp(t)},
               {"frame_id", "odom"},
               {"body_frame_id", "base_link"},
@@ -260,23 +276,23 @@ void RunViewEncoder::encode(const ViewTick& v, const ImageSlot* const* images, s
     if (v.stage_time_ns[i] < 0 || v.stage_names[i] == nullptr) continue;
     const double us = static_cast<double>(v.stage_time_ns[i]) * 1e-3;
     stages[v.stage_names[i]] = us;
-    tick_us += us;
+    if ((v.simulator_stages & (1u << i)) == 0) tick_us += us;
   }
   put(stages_, {{"timestamp", stamp(t)}, {"tick", v.tick}, {"stages_us", stages}, {"tick_us", tick_us}});
 
-  if (v.has_perception && v.tracks.stamp_ns != last_tracks_stamp_ns_) {
+  // Stamp 0: nothing computed yet.
+  if (v.has_perception && v.tracks.stamp_ns > 0 && v.tracks.stamp_ns != last_tracks_stamp_ns_) {
     last_tracks_stamp_ns_ = v.tracks.stamp_ns;
     json entities = json::array();
     for (const perception::Track& k : v.tracks.tracks) {
       if (!k.confirmed) continue;
-      entities.push_back(person_entity(t, "track " + std::to_string(k.id), k.position.x_m, k.position.y_m,
-                                       k.velocity_mps.x_m, k.velocity_mps.y_m, k.radius_m, 1.7,
-                                       k.moving ? rgba(1.0, 0.3, 0.2, 0.8) : rgba(0.9, 0.6, 0.1, 0.8),
-                                       std::to_string(k.id)));
+      entities.push_back(person_entity(
+          t, "track " + std::to_string(k.id), k.position.x_m, k.position.y_m, k.velocity_mps.x_m, k.velocity_mps.y_m,
+          k.radius_m, 1.7, k.moving ? rgba(1.0, 0.3, 0.2, 0.8) : rgba(0.9, 0.6, 0.1, 0.8), std::to_string(k.id)));
     }
     put(people_, scene(t, std::move(entities)));
   }
-  if (v.has_perception && v.paths.stamp_ns != last_paths_stamp_ns_) {
+  if (v.has_perception && v.paths.stamp_ns > 0 && v.paths.stamp_ns != last_paths_stamp_ns_) {
     last_paths_stamp_ns_ = v.paths.stamp_ns;
     json entities = json::array();
     for (const perception::CandidatePath& c : v.paths.paths) {
@@ -320,7 +336,7 @@ void RunViewEncoder::encode(const ViewTick& v, const ImageSlot* const* images, s
     }
     put(paths_, scene(t, std::move(entities)));
   }
-  if (v.has_risk && v.risk.stamp_ns != last_risk_stamp_ns_) {
+  if (v.has_risk && v.risk.stamp_ns > 0 && v.risk.stamp_ns != last_risk_stamp_ns_) {
     last_risk_stamp_ns_ = v.risk.stamp_ns;
     json paths = json::array();
     for (const planning::PathRisk& r : v.risk.paths) {
@@ -330,7 +346,8 @@ void RunViewEncoder::encode(const ViewTick& v, const ImageSlot* const* images, s
       }
       json sources = json::array();
       for (size_t s = 0; s < planning::kObstacleSources; ++s) {
-        if (r.summary.sources[s]) sources.push_back(planning::obstacle_source_name(static_cast<planning::ObstacleSource>(s)));
+        if (r.summary.sources[s])
+          sources.push_back(planning::obstacle_source_name(static_cast<planning::ObstacleSource>(s)));
       }
       json events = json::array();
       for (const planning::RiskEvent& e : r.events) {
@@ -359,15 +376,19 @@ void RunViewEncoder::encode(const ViewTick& v, const ImageSlot* const* images, s
   if (v.has_plan && v.plan_context != 0 && v.plan_context != last_plan_context_) {
     last_plan_context_ = v.plan_context;
     json script = json::array();
-    for (const planning::Primitive& q : v.script) script.push_back({{"action", planning::action_name(q.action)}, {"value", q.value}});
-    const char* brain = v.brain.kind == planning::BrainDecision::Kind::kPath   ? "path"
+    for (const planning::Primitive& q : v.script)
+      script.push_back({{"action", planning::action_name(q.action)}, {"value", q.value}});
+    // The Brain's answer when it is this plan's (a fallback plan has none).
+    const bool answered = v.brain.context_id == v.plan_context;
+    const char* brain = !answered                                              ? "none"
+                        : v.brain.kind == planning::BrainDecision::Kind::kPath ? "path"
                         : v.brain.kind == planning::BrainDecision::Kind::kStop ? "stop"
                                                                                : "none";
     put(decision_, {{"timestamp", stamp(t)},
                     {"context_id", v.plan_context},
                     {"reason", planning::decision_reason_name(v.plan_reason)},
                     {"brain", brain},
-                    {"choice", v.brain.choice},
+                    {"choice", answered ? v.brain.choice : 0},
                     {"direction", std::string(v.plan_direction.view())},
                     {"script", std::move(script)}});
   }

@@ -31,11 +31,11 @@ namespace ahead::firmware {
 
 // How much of a run the viewing channels show (the parameter table's record.*).
 struct RecordViewParams {
-  uint32_t view0_every_frames = 1;         // camera view 0's images every this many panoramas (0: none)
-  uint32_t views_every_frames = 10;        // the other views' (0: none)
-  uint32_t sogm_every_forecasts = 5;       // the SOGM grids every this many forecasts (0: none)
-  int64_t map_period_ns = 1'000'000'000;   // the static map when it changed, at most this often
-  uint32_t chunk_kib = 1024;               // MCAP chunk size: a crash loses at most the open chunk
+  uint32_t view0_every_frames = 1;        // camera view 0's images every this many panoramas (0: none)
+  uint32_t views_every_frames = 10;       // the other views' (0: none)
+  uint32_t sogm_every_forecasts = 5;      // the SOGM grids every this many forecasts (0: none)
+  int64_t map_period_ns = 1'000'000'000;  // the static map when it changed, at most this often
+  uint32_t chunk_kib = 1024;              // MCAP chunk size: a crash loses at most the open chunk
 };
 
 // A simulated person as the simulator has it (truth, not what perception sees).
@@ -62,6 +62,7 @@ struct ViewTick {
   uint32_t stage_count = 0;
   std::array<const char*, rt::Executive::kMaxStages> stage_names{};  // static storage
   std::array<int64_t, rt::Executive::kMaxStages> stage_time_ns{};    // -1: not run this tick
+  uint32_t simulator_stages = 0;  // bit per stage: the simulated HAL's work (not the controller's)
   bool has_perception = false;
   perception::TrackSet tracks;
   perception::PathSet paths;
@@ -70,11 +71,11 @@ struct ViewTick {
   bool has_plan = false;  // a hierarchical agent's plan
   uint64_t plan_context = 0;
   planning::DecisionReason plan_reason = planning::DecisionReason::kStart;
-  planning::BrainDecision brain;             // the newest Brain answer the loop used
-  rt::FixedString<63> plan_direction;        // D_k of the chosen path
-  planning::Script script;                   // the script being executed
-  bool has_truth = false;                    // the simulated HAL's people
-  uint32_t truth_count = 0;                  // (at most kMaxTruthPeople kept)
+  planning::BrainDecision brain;       // the newest Brain answer the loop used
+  rt::FixedString<63> plan_direction;  // D_k of the chosen path
+  planning::Script script;             // the script being executed
+  bool has_truth = false;              // the simulated HAL's people
+  uint32_t truth_count = 0;            // (at most kMaxTruthPeople kept)
   std::array<TruthPerson, kMaxTruthPeople> truth{};
   uint64_t image_slots = 0;  // the recorder's image slots holding this tick's camera views (a bit each)
   uint8_t sogm_slot = kNoSlot;

@@ -506,6 +506,7 @@ class RecordStage final : public rt::Stage {
       const rt::StageStats& stats = executive.stage_stats(i);
       v.stage_names[i] = executive.stage_spec(i).name;
       v.stage_time_ns[i] = stats.runs > 0 && stats.last_tick == tick.tick ? stats.last_time_ns : -1;
+      if (executive.stage_spec(i).simulator) v.simulator_stages |= 1u << i;
     }
     if (sources_.perception != nullptr) {
       const perception::PerceptionOutputs p = sources_.perception->outputs();
@@ -525,6 +526,7 @@ class RecordStage final : public rt::Stage {
       v.brain = c->brain_decision();
       v.script = c->executor().script();
       v.plan_direction.clear();
+      v.plan_reason = planning::DecisionReason::kStart;
       if (const planning::DecisionContext* context = c->plan_context_record()) {
         v.plan_reason = context->reason;
         if (v.brain.context_id == context->id && v.brain.choice < context->options.size())

@@ -4,7 +4,9 @@
 // Foxglove's schemas); a file cut short is a clear error naming its last whole record or
 // replays up to it; the replay channel does not depend on the host; recording allocates
 // nothing on the loop.
+#include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -59,6 +61,33 @@ Messages read_messages(const std::string& path) {
   };
   EXPECT_TRUE(mcap::read_file(path, keep, out.summary, error)) << error;
   return out;
+}
+
+std::vector<uint8_t> base64_decode(const std::string& text) {
+  std::vector<uint8_t> out;
+  uint32_t bits = 0;
+  int count = 0;
+  for (char ch : text) {
+    if (ch == '=') break;
+    const char* alphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    const char* at = std::strchr(alphabet, ch);
+    if (at == nullptr || ch == 0) {
+      ADD_FAILURE() << "not base64: " << ch;
+      return {};
+    }
+    bits = bits << 6 | static_cast<uint32_t>(at - alphabet);
+    count += 6;
+    if (count >= 8) {
+      count -= 8;
+      out.push_back(static_cast<uint8_t>(bits >> count));
+    }
+  }
+  return out;
+}
+
+int64_t stamp_ns(const nlohmann::json& message) {
+  return message.at("timestamp").at("sec").get<int64_t>() * 1'000'000'000 +
+         message.at("timestamp").at("nsec").get<int64_t>();
 }
 
 std::vector<uint8_t> read_bytes(const std::string& path) {
@@ -134,6 +163,34 @@ TEST(McapRecording, ReplaysBitIdenticalFromTheFileAndShowsTheRun) {
   }
   EXPECT_DOUBLE_EQ(last_odom.at("pose").at("position").at("x").get<double>(), last_pose.x_m);
   EXPECT_DOUBLE_EQ(last_odom.at("pose").at("position").at("y").get<double>(), last_pose.y_m);
+  const nlohmann::json rotation = nlohmann::json::parse(m.by_topic.at("/tf").back())["transforms"][0]["rotation"];
+  EXPECT_NEAR(rotation.at("z").get<double>(), std::sin(0.5 * last_pose.yaw_rad), 1e-12);
+  EXPECT_NEAR(rotation.at("w").get<double>(), std::cos(0.5 * last_pose.yaw_rad), 1e-12);
+  // The depth images are the panoramas the loop read (the replay channel's frames): the
+  // slots were not overwritten before the writer encoded them.
+  hal::PanoramaFrame frame;
+  frame.allocate(hal::CameraSpec{});
+  size_t same_images = 0;
+  const std::vector<std::string>& depth = m.by_topic.at("/camera/depth/0");
+  for (const std::string& text : depth) {
+    const nlohmann::json image = nlohmann::json::parse(text);
+    const std::vector<uint8_t> data = base64_decode(image.at("data").get<std::string>());
+    for (const RecordedFrame& f : recording.frames) {
+      if (f.stamp_ns != stamp_ns(image)) continue;
+      ASSERT_TRUE(decode_frame(f, frame, error)) << error;
+      const cv::Mat& d = frame.depth_m[0];
+      ASSERT_EQ(data.size(), static_cast<size_t>(d.rows * d.cols * 2));
+      bool same = true;
+      for (int i = 0; i < d.rows * d.cols && same; ++i) {
+        const float metres = d.ptr<float>()[i];
+        const uint16_t mm =
+            std::isfinite(metres) && metres > 0 ? static_cast<uint16_t>(std::min(metres * 1000.0f, 65535.0f)) : 0;
+        same = (data[2 * static_cast<size_t>(i)] | data[2 * static_cast<size_t>(i) + 1] << 8) == mm;
+      }
+      same_images += same;
+    }
+  }
+  EXPECT_EQ(same_images, depth.size());
   size_t same_commands = 0;
   for (size_t i = 0; i < recording.ticks.size(); ++i) {
     const nlohmann::json c = nlohmann::json::parse(m.by_topic.at("/control/command")[i]);
@@ -157,6 +214,10 @@ TEST(McapRecording, ARealTimeRunReplaysBitExact) {
   EXPECT_TRUE(report.header.real_time);
   EXPECT_EQ(report.divergence, "");
   EXPECT_EQ(report.replayed_ticks, recorded.ticks);
+  // Real time drops views rather than wait (counted); here the writer kept up.
+  const Messages m = read_messages(path);
+  EXPECT_EQ(m.by_topic.at("/odom").size() + recorded.record_view_ticks_lost, recorded.ticks);
+  EXPECT_GT(m.by_topic.at("/camera/rgb/0").size(), recorded.ticks / 3);
   std::filesystem::remove(path);
 }
 
@@ -190,6 +251,27 @@ TEST(McapRecording, ACutShortFileIsAnErrorOrReplaysUpToItsLastWholeChunk) {
     if (r.opcode == 0x06) chunks.push_back(r);
   }
   ASSERT_GE(chunks.size(), 4u) << "expected several chunks (the recorder closes one at least every 1 MiB)";
+  RunRecording recording;
+  std::string error;
+  // Cut in the summary section (after Data End): every record is there; it replays as is.
+  size_t data_end = 0;
+  for (const TopRecord& r : records) {
+    if (r.opcode == 0x0F) data_end = r.end;
+  }
+  ASSERT_GT(data_end, 0u);
+  std::vector<uint8_t> in_summary(bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(data_end + 20));
+  write_bytes(path, in_summary);
+  ASSERT_TRUE(load_run_recording(path, false, recording, error)) << error;
+  EXPECT_EQ(recording.ticks.size(), recorded.ticks);
+  EXPECT_NE(recording.end_yaml, "");
+  // A corrupt length inside a whole file (it still ends with the closing magic) is an
+  // error, not a cut: --allow-truncated must not replay a silent prefix.
+  std::vector<uint8_t> corrupt = bytes;
+  corrupt[chunks[2].offset + 8] ^= 0x40;  // the length's top byte
+  write_bytes(path, corrupt);
+  EXPECT_FALSE(load_run_recording(path, true, recording, error));
+  EXPECT_NE(error.find("corrupt length"), std::string::npos) << error;
+
   const TopRecord& cut_in = chunks[chunks.size() / 2];
   const size_t cut = cut_in.offset + (cut_in.end - cut_in.offset) / 2;
   size_t last_good = 8;
@@ -198,11 +280,8 @@ TEST(McapRecording, ACutShortFileIsAnErrorOrReplaysUpToItsLastWholeChunk) {
   }
   bytes.resize(cut);
   write_bytes(path, bytes);
-  RunRecording recording;
-  std::string error;
   EXPECT_FALSE(load_run_recording(path, false, recording, error));
-  EXPECT_NE(error.find("cut short: its last whole record ends at byte " + std::to_string(last_good)),
-            std::string::npos)
+  EXPECT_NE(error.find("cut short: its last whole record ends at byte " + std::to_string(last_good)), std::string::npos)
       << error;
   EXPECT_NE(error.find("--allow-truncated"), std::string::npos) << error;
   ReplayReport report;
