@@ -2,12 +2,13 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <zlib.h>
 #include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstring>
+
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
 
 #include "firmware_like/foxglove_schemas.inc"
 
@@ -156,6 +157,55 @@ std::string base64(const uint8_t* data, size_t size) {
   }
   return out;
 }
+
+}  // namespace
+
+// Written here rather than by OpenCV's codecs, whose start-up (GDAL among its plugins)
+// takes locks in an order ThreadSanitizer reports; this small a need does not warrant them.
+void encode_png(const cv::Mat& bgr, std::vector<uint8_t>& raw, std::vector<uint8_t>& png) {
+  const auto w = static_cast<uint32_t>(bgr.cols), h = static_cast<uint32_t>(bgr.rows);
+  raw.clear();
+  raw.reserve(static_cast<size_t>(h) * (1 + 3 * static_cast<size_t>(w)));
+  for (uint32_t r = 0; r < h; ++r) {
+    raw.push_back(0);  // filter: none
+    const uint8_t* row = bgr.ptr<uint8_t>(static_cast<int>(r));
+    for (uint32_t c = 0; c < w; ++c) raw.insert(raw.end(), {row[3 * c + 2], row[3 * c + 1], row[3 * c]});
+  }
+  const auto put32 = [&](uint32_t v) {
+    for (int shift = 24; shift >= 0; shift -= 8) png.push_back(static_cast<uint8_t>(v >> shift));
+  };
+  const auto chunk = [&](const char* type, const uint8_t* data, size_t size) {
+    put32(static_cast<uint32_t>(size));
+    const size_t start = png.size();
+    png.insert(png.end(), type, type + 4);
+    png.insert(png.end(), data, data + size);
+    put32(static_cast<uint32_t>(crc32(0L, png.data() + start, static_cast<uInt>(size + 4))));
+  };
+  png.assign({0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'});
+  const uint8_t header[13] = {static_cast<uint8_t>(w >> 24),
+                              static_cast<uint8_t>(w >> 16),
+                              static_cast<uint8_t>(w >> 8),
+                              static_cast<uint8_t>(w),
+                              static_cast<uint8_t>(h >> 24),
+                              static_cast<uint8_t>(h >> 16),
+                              static_cast<uint8_t>(h >> 8),
+                              static_cast<uint8_t>(h),
+                              8,  // bit depth
+                              2,  // colour type: RGB
+                              0,
+                              0,
+                              0};
+  chunk("IHDR", header, sizeof header);
+  uLongf size = compressBound(static_cast<uLong>(raw.size()));
+  std::vector<uint8_t> deflated(size);
+  if (compress2(deflated.data(), &size, raw.data(), static_cast<uLong>(raw.size()), 1) != Z_OK) {
+    throw std::runtime_error("PNG: zlib compress2 failed");
+  }
+  chunk("IDAT", deflated.data(), size);
+  chunk("IEND", nullptr, 0);
+}
+
+namespace {
 
 // An occupancy window on the world lattice as a Grid of UINT8 (probability x 255).
 template <size_t N>
@@ -407,15 +457,14 @@ void RunViewEncoder::encode(const ViewTick& v, const ImageSlot* const* images, s
     const ImageSlot& s = *images[i];
     const std::string frame = "camera_" + std::to_string(s.view);
     std::vector<uint8_t> png;
-    if (cv::imencode(".png", s.rgb, png)) {
-      write_json(rgb_[s.view], s.stamp_ns,
-                 json{{"timestamp", stamp(s.stamp_ns)},
-                      {"frame_id", frame},
-                      {"data", base64(png.data(), png.size())},
-                      {"format", "png"}}
-                     .dump(),
-                 writer);
-    }
+    encode_png(s.rgb, bytes_, png);
+    write_json(rgb_[s.view], s.stamp_ns,
+               json{{"timestamp", stamp(s.stamp_ns)},
+                    {"frame_id", frame},
+                    {"data", base64(png.data(), png.size())},
+                    {"format", "png"}}
+                   .dump(),
+               writer);
     // Depth as 16UC1 millimetres (0: no return), a quarter of the float's size in the file.
     const int w = s.depth_m.cols, h = s.depth_m.rows;
     bytes_.resize(static_cast<size_t>(w * h) * 2);

@@ -97,6 +97,10 @@ struct MapSlot {
   perception::StaticGrid map;
 };
 
+// An 8-bit BGR image (CV_8UC3) as a PNG file's bytes (RGB, filter 0, zlib level 1); raw
+// is scratch. Throws std::runtime_error when zlib fails.
+void encode_png(const cv::Mat& bgr, std::vector<uint8_t>& raw, std::vector<uint8_t>& png);
+
 // The writer thread's side: declares the channels, turns ViewTicks into messages.
 class RunViewEncoder {
  public:

@@ -35,5 +35,5 @@ find_package(nlohmann_json 3 REQUIRED)
 # The recorder's writer thread and its slot hand-offs: TSan reruns it.
 ahead_add_test(mcap_recording_tests
   SOURCES test_mcap_recording.cpp $<TARGET_OBJECTS:ahead_test_support>
-  LIBS ahead_firmware ahead_sim_hal nlohmann_json::nlohmann_json
+  LIBS ahead_firmware ahead_sim_hal nlohmann_json::nlohmann_json ZLIB::ZLIB
   LABELS tsan)

@@ -4,6 +4,8 @@
 // Foxglove's schemas); a file cut short is a clear error naming its last whole record or
 // replays up to it; the replay channel does not depend on the host; recording allocates
 // nothing on the loop.
+#include <zlib.h>
+
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -203,6 +205,52 @@ TEST(McapRecording, ReplaysBitIdenticalFromTheFileAndShowsTheRun) {
   EXPECT_EQ(decision.at("reason").get<std::string>(), "start");
   EXPECT_FALSE(decision.at("script").empty());
   std::filesystem::remove(path);
+}
+
+// The camera channels' PNG, read back by the format's rules (zlib, chunk CRCs): RGB order.
+TEST(McapRecording, ThePngEncoderWritesTheImagesPixelsInRgbOrder) {
+  cv::Mat bgr(3, 5, CV_8UC3);
+  for (int r = 0; r < bgr.rows; ++r) {
+    for (int c = 0; c < bgr.cols; ++c) bgr.at<cv::Vec3b>(r, c) = cv::Vec3b(10 * c, 100 + r, 200);  // B, G, R
+  }
+  std::vector<uint8_t> raw, png;
+  encode_png(bgr, raw, png);
+  ASSERT_GT(png.size(), 8u + 25 + 12 + 12);
+  EXPECT_EQ(std::memcmp(png.data(), "\x89PNG\r\n\x1a\n", 8), 0);
+  const auto u32 = [&](size_t at) {
+    return static_cast<uint32_t>(png[at]) << 24 | static_cast<uint32_t>(png[at + 1]) << 16 |
+           static_cast<uint32_t>(png[at + 2]) << 8 | png[at + 3];
+  };
+  std::vector<uint8_t> idat;
+  std::vector<std::string> types;
+  for (size_t at = 8; at + 12 <= png.size();) {
+    const uint32_t size = u32(at);
+    const std::string type(reinterpret_cast<const char*>(&png[at + 4]), 4);
+    types.push_back(type);
+    EXPECT_EQ(u32(at + 8 + size), static_cast<uint32_t>(crc32(0L, &png[at + 4], size + 4))) << type;
+    if (type == "IHDR") {
+      EXPECT_EQ(u32(at + 8), 5u);
+      EXPECT_EQ(u32(at + 12), 3u);
+      EXPECT_EQ(png[at + 16], 8);  // bit depth
+      EXPECT_EQ(png[at + 17], 2);  // RGB
+    }
+    if (type == "IDAT") idat.insert(idat.end(), &png[at + 8], &png[at + 8] + size);
+    at += 12 + size;
+  }
+  EXPECT_EQ(types, (std::vector<std::string>{"IHDR", "IDAT", "IEND"}));
+  std::vector<uint8_t> pixels(3 * (1 + 3 * 5));
+  uLongf size = pixels.size();
+  ASSERT_EQ(uncompress(pixels.data(), &size, idat.data(), idat.size()), Z_OK);
+  ASSERT_EQ(size, pixels.size());
+  for (int r = 0; r < 3; ++r) {
+    EXPECT_EQ(pixels[r * 16], 0) << "filter byte";
+    for (int c = 0; c < 5; ++c) {
+      const uint8_t* rgb = &pixels[r * 16 + 1 + 3 * c];
+      EXPECT_EQ(rgb[0], 200);
+      EXPECT_EQ(rgb[1], 100 + r);
+      EXPECT_EQ(rgb[2], 10 * c);
+    }
+  }
 }
 
 TEST(McapRecording, ARealTimeRunReplaysBitExact) {
