@@ -48,3 +48,10 @@ add_subdirectory(timing)
 add_test(NAME McapIndependentReader
   COMMAND bash ${CMAKE_SOURCE_DIR}/tests/mcap_check/record_and_check.sh $<TARGET_FILE:ahead> ${CMAKE_BINARY_DIR}/mcap_check)
 set_tests_properties(McapIndependentReader PROPERTIES LABELS cli SKIP_RETURN_CODE 77 TIMEOUT 600)
+
+# `ahead eval` on a cluster (docs/cluster.md): tools/cluster/eval.sbatch on a real
+# single-node Slurm (installed and started by the test as root, else skipped with the
+# reason) and tools/cluster/eval-parallel on this machine; byte-identical to one process.
+add_test(NAME SlurmEval COMMAND bash ${CMAKE_SOURCE_DIR}/tests/cluster/slurm_eval.sh $<TARGET_FILE:ahead> ${CMAKE_SOURCE_DIR})
+add_test(NAME ParallelEval COMMAND bash ${CMAKE_SOURCE_DIR}/tests/cluster/parallel_eval.sh $<TARGET_FILE:ahead> ${CMAKE_SOURCE_DIR})
+set_tests_properties(SlurmEval ParallelEval PROPERTIES LABELS cluster SKIP_RETURN_CODE 77 TIMEOUT 900 RUN_SERIAL TRUE)

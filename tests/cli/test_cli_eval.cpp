@@ -123,18 +123,41 @@ TEST(CliEval, MergeRefusesMissingShardsAndShardsOfDifferentRuns) {
   ASSERT_EQ(run_cli(kSmallRun + " --seed 9 --shard 1/2 --out " + (dir / "b1").string()).exit_code, 0);
   CliRun r = run_cli("eval-merge " + (dir / "a0").string() + " --out " + (dir / "m1").string());
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.output.find("shard missing"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("shard 1/2 is missing"), std::string::npos) << r.output;
   r = run_cli("eval-merge " + (dir / "a0").string() + " " + (dir / "b1").string() + " --out " + (dir / "m2").string());
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("different run"), std::string::npos) << r.output;
   r = run_cli("eval-merge " + (dir / "nothing").string() + " --out " + (dir / "m3").string());
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.output.find("cannot read"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("nothing: no results.jsonl"), std::string::npos) << r.output;
   std::ofstream(dir / "a0/results.jsonl", std::ios::app) << "{\"agent\": \n";
   r = run_cli("eval-merge " + (dir / "a0").string() + " --out " + (dir / "m4").string());
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("malformed JSON"), std::string::npos) << r.output;
   for (const char* m : {"m1", "m2", "m3", "m4"}) EXPECT_FALSE(fs::exists(dir / m / "summary.json")) << m;
+  fs::remove_all(dir);
+}
+
+// --resume (the cluster scripts' reruns): a folder with this run's complete results is
+// skipped; another run, or results cut short, run again.
+TEST(CliEval, ResumeSkipsOnlyAFolderThatHoldsThisRunsCompleteResults) {
+  const fs::path dir = fresh_test_dir();
+  const std::string out = " --out " + (dir / "s0").string();
+  ASSERT_EQ(run_cli(kSmallRun + " --shard 0/2 --resume" + out).exit_code, 0);
+  const std::string results = run_content((dir / "s0/results.jsonl").string());
+  CliRun r = run_cli(kSmallRun + " --shard 0/2 --resume" + out);
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("already holds this run's"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find(" agents = "), std::string::npos) << "nothing ran:\n" << r.output;
+  r = run_cli(kSmallRun + " --shard 1/2 --resume" + out);  // another shard: runs
+  EXPECT_EQ(r.output.find("already holds this run's"), std::string::npos) << r.output;
+  ASSERT_EQ(run_cli(kSmallRun + " --shard 0/2" + out).exit_code, 0);
+  // A results file cut short (a killed task) is not complete.
+  std::string cut = results.substr(0, results.rfind('\n', results.size() - 2) + 1);
+  std::ofstream(dir / "s0/results.jsonl", std::ios::trunc) << cut;
+  r = run_cli(kSmallRun + " --shard 0/2 --resume" + out);
+  EXPECT_EQ(r.output.find("already holds this run's"), std::string::npos) << r.output;
+  EXPECT_EQ(run_content((dir / "s0/results.jsonl").string()), results);
   fs::remove_all(dir);
 }
 

@@ -44,6 +44,7 @@ struct EvalOptions {
   std::string agents = "all";
   int jobs = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   std::string shard;  // "I/N"
+  bool resume = false;
   std::string out_dir = "eval-out";
   bool no_pictures = false;
   ConfigCliOptions config;
@@ -192,6 +193,21 @@ const nlohmann::json* worst_of(const std::vector<nlohmann::json>& records, const
   return worst;
 }
 
+// --resume: the folder holds this run's results already (its summary, written after the
+// results, with the same configuration and shard, and one results line per run).
+bool holds_complete_run(const std::string& dir, const nlohmann::json& config, size_t runs) {
+  try {
+    std::ifstream summary(dir + "/summary.json");
+    if (!summary || nlohmann::json::parse(summary).at("config") != config) return false;
+  } catch (const std::exception&) {
+    return false;
+  }
+  std::ifstream results(dir + "/results.jsonl");
+  size_t lines = 0;
+  for (std::string line; std::getline(results, line);) lines += line.empty() ? 0 : 1;
+  return results.eof() && lines == runs;
+}
+
 int run_eval(const EvalOptions& o) {
   // Everything that can be wrong is checked before any work starts.
   std::vector<std::string> agents;
@@ -219,6 +235,25 @@ int run_eval(const EvalOptions& o) {
   for (size_t e = 0; e < set.episodes.size(); ++e) {
     if (static_cast<int>(e % static_cast<size_t>(shard_count)) != shard_index) continue;
     for (const std::string& a : agents) tasks.push_back({e, a});
+  }
+  const nlohmann::json config = {
+      {"episodes", o.episodes},
+      {"file", set.file},
+      {"sample", o.sample},
+      {"seed", o.seed},
+      {"agents", agents},
+      {"backend", base.params.backend},
+      {"shard", o.shard},
+      {"loaded", set.episodes.size()},
+      {"excluded", set.excluded},
+      {"records", set.records},
+      {"brain_latency_s", static_cast<double>(base.params.planner_timing.brain_latency_ns) / 1e9},
+      {"cerebellum_latency_s", static_cast<double>(base.params.planner_timing.cerebellum_latency_ns) / 1e9},
+      {"config_digest", firmware::config_digest(base.params)}};
+  if (o.resume && holds_complete_run(o.out_dir, config, tasks.size())) {
+    std::printf("ahead eval: %s already holds this run's %zu results%s: skipped (--resume)\n", o.out_dir.c_str(),
+                tasks.size(), o.shard.empty() ? "" : (" (shard " + o.shard + ")").c_str());
+    return kExitOk;
   }
   spdlog::info("ahead eval: {} episodes (of {} loaded; {} records, {} excluded) x {} agents = {} runs, {} jobs{}",
                tasks.size() / agents.size(), loaded, set.records, set.excluded, agents.size(), tasks.size(), o.jobs,
@@ -252,20 +287,6 @@ int run_eval(const EvalOptions& o) {
   if (!write_file_atomically(o.out_dir + "/results.jsonl", lines, error)) return fail(error);
   // The effective configuration beside the results; its digest identifies it in the summary.
   if (!write_file_atomically(o.out_dir + "/config.yaml", firmware::dump_config(base.params), error)) return fail(error);
-  const nlohmann::json config = {
-      {"episodes", o.episodes},
-      {"file", set.file},
-      {"sample", o.sample},
-      {"seed", o.seed},
-      {"agents", agents},
-      {"backend", base.params.backend},
-      {"shard", o.shard},
-      {"loaded", set.episodes.size()},
-      {"excluded", set.excluded},
-      {"records", set.records},
-      {"brain_latency_s", static_cast<double>(base.params.planner_timing.brain_latency_ns) / 1e9},
-      {"cerebellum_latency_s", static_cast<double>(base.params.planner_timing.cerebellum_latency_ns) / 1e9},
-      {"config_digest", firmware::config_digest(base.params)}};
   if (!write_eval_reports(o.out_dir, records, agents, config, error)) return fail(error);
   // Throughput depends on the host: its own file, so summary.json stays byte-identical.
   double total_sim = 0, total_wall = 0;
@@ -327,10 +348,17 @@ int run_merge(const MergeOptions& o) {
   nlohmann::json config;
   std::string config_yaml_dir;  // the first shard: its config.yaml goes to the merged folder
   std::vector<std::string> agents;
+  // Shards without results are collected and named together (a cluster run that lost tasks).
+  std::vector<std::string> missing;
+  std::set<int> shards_seen;
+  int shard_count = 0;  // N of the shards' I/N (0: none sharded)
   for (const std::string& dir : o.dirs) {
     const std::string path = dir + "/results.jsonl";
     std::ifstream in(path);
-    if (!in) return fail_merge("cannot read " + path);
+    if (!in || !std::filesystem::exists(dir + "/summary.json")) {
+      missing.push_back(dir + (in ? ": no summary.json (the shard did not finish)" : ": no results.jsonl"));
+      continue;
+    }
     std::string line;
     int n = 0;
     while (std::getline(in, line)) {
@@ -359,6 +387,12 @@ int run_merge(const MergeOptions& o) {
     } catch (const std::exception&) {
       return fail_merge("" + dir + "/summary.json: missing or malformed");
     }
+    const std::string shard = shard_config.value("shard", "");
+    int shard_index = 0, count = 1;
+    if (!shard.empty() && parse_shard(shard, shard_index, count)) {
+      shard_count = count;
+      shards_seen.insert(shard_index);
+    }
     shard_config.erase("shard");
     if (config.is_null()) {
       config = shard_config;
@@ -371,6 +405,17 @@ int run_merge(const MergeOptions& o) {
       return fail_merge("" + dir + " is from a different run (config differs: " + shard_config.dump() + " vs " +
                         config.dump() + ")");
     }
+  }
+  // Every shard I/N of the run not among those merged, by number.
+  for (int i = 0; i < shard_count; ++i) {
+    if (shards_seen.count(i) == 0)
+      missing.push_back("shard " + std::to_string(i) + "/" + std::to_string(shard_count) + " is missing");
+  }
+  if (!missing.empty()) {
+    std::string list;
+    for (const std::string& m : missing) list += (list.empty() ? "" : "; ") + m;
+    return fail_merge(std::to_string(missing.size()) + " missing: " + list +
+                      " (rerun them: tools/cluster/eval.sbatch and eval-parallel skip the complete shards)");
   }
   // The order one unsharded run writes: by episode, then agents in the order they ran.
   agents = config.value("agents", agents);
@@ -419,6 +464,9 @@ void add_eval_commands(CLI::App& app, int& exit_code) {
   eval->add_option("--shard", o->shard, "Run only shard I of N (episode index mod N == I), e.g. 0/4");
   eval->add_option("--out", o->out_dir, "Output folder")->capture_default_str();
   eval->add_flag("--no-pictures", o->no_pictures, "Skip the worst-episode pictures");
+  eval->add_flag("--resume", o->resume,
+                 "Skip the run when --out already holds its complete results (the same configuration, shard and "
+                 "number of runs): a cluster run that lost tasks is finished by rerunning it");
   add_config_options(eval, o->config);
   add_planner_options(eval, o->config);
   eval->callback([o, &exit_code] { exit_code = run_eval(*o); });
