@@ -6,7 +6,7 @@ get_filename_component(AHEAD_DEFAULT_DATA_DIR ${CMAKE_SOURCE_DIR}/../shared/data
 configure_file(ahead/version.hpp.in ${CMAKE_BINARY_DIR}/generated/ahead/version.hpp @ONLY)
 
 add_library(ahead_cli_support STATIC ahead/output.cpp ahead/report.cpp ahead/episode_source.cpp ahead/bench_common.cpp
-  ahead/config_options.cpp ahead/eval_report.cpp ahead/episode_report.cpp)
+  ahead/config_options.cpp ahead/eval_report.cpp ahead/eval_stats.cpp ahead/episode_report.cpp)
 target_include_directories(ahead_cli_support PRIVATE ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(ahead_cli_support PUBLIC CLI11::CLI11 nlohmann_json::nlohmann_json ahead_sim_hal ahead_firmware opencv_imgcodecs spdlog::spdlog PRIVATE ahead_warnings)
 

@@ -5,3 +5,9 @@ ahead_add_test(cli_tests
   LABELS cli)
 target_compile_definitions(cli_tests PRIVATE AHEAD_CLI="$<TARGET_FILE:ahead>")
 add_dependencies(cli_tests ahead)
+
+# The eval's bootstrap intervals and paired comparison (tools/ahead/eval_stats.hpp).
+ahead_add_test(eval_stats_tests
+  SOURCES test_eval_stats.cpp
+  LIBS ahead_cli_support nlohmann_json::nlohmann_json
+  LABELS unit)

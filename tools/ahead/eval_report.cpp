@@ -8,6 +8,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "rt/random.hpp"
+#include "tools/ahead/eval_stats.hpp"
 #include "tools/ahead/output.hpp"
 
 namespace ahead::cli {
@@ -22,6 +24,28 @@ const std::vector<std::string>& eval_agents() {
                                                   "ahead-no-pra-no-cerebellum"};
   return agents;
 }
+
+namespace {
+
+// The metrics with confidence intervals, each an episode's value (outcomes as 0/1).
+struct EpisodeMetric {
+  const char* key;
+  double (*of)(const nlohmann::json& record);
+};
+constexpr EpisodeMetric kIntervalMetrics[] = {
+    {"SR", [](const nlohmann::json& r) { return r.at("success").get<bool>() ? 1.0 : 0.0; }},
+    {"CR", [](const nlohmann::json& r) { return r.at("collisions").get<int>() > 0 ? 1.0 : 0.0; }},
+    {"CR_h", [](const nlohmann::json& r) { return r.at("collisions_human").get<int>() > 0 ? 1.0 : 0.0; }},
+    {"NE", [](const nlohmann::json& r) { return r.at("NE").get<double>(); }},
+    {"SPL", [](const nlohmann::json& r) { return r.at("SPL").get<double>(); }},
+};
+// Fixed: the intervals are part of the report, which is the same for a seed.
+constexpr uint64_t kBootstrapSeed = 0x5eed'b007'57a7'5ULL;
+constexpr const char* kPairedReference = "ahead";  // the method the others are compared with
+double round4(double v) { return std::round(v * 1e4) / 1e4; }
+nlohmann::json interval_json(const Interval& i) { return nlohmann::json::array({round4(i.low), round4(i.high)}); }
+
+}  // namespace
 
 nlohmann::json summarize(const std::vector<nlohmann::json>& records, const std::vector<std::string>& agents) {
   nlohmann::json out = nlohmann::json::object();
@@ -56,7 +80,15 @@ nlohmann::json summarize(const std::vector<nlohmann::json>& records, const std::
       failsafe += r.value("failsafe_transitions", 0);
     }
     if (n == 0) continue;
-    auto round4 = [](double v) { return std::round(v * 1e4) / 1e4; };
+    nlohmann::json intervals = nlohmann::json::object();
+    for (size_t m = 0; m < std::size(kIntervalMetrics); ++m) {
+      std::vector<double> values;
+      for (const nlohmann::json& r : records) {
+        if (r.at("agent") == agent) values.push_back(kIntervalMetrics[m].of(r));
+      }
+      intervals[kIntervalMetrics[m].key] =
+          interval_json(bootstrap_mean_interval(values, rt::derive_seed(kBootstrapSeed, m)));
+    }
     out[agent] = {{"episodes", static_cast<int>(n)},
                   {"NE", round4(ne / n)},
                   {"TCR", round4(tcr / n)},
@@ -74,9 +106,93 @@ nlohmann::json summarize(const std::vector<nlohmann::json>& records, const std::
                   {"fallbacks", round4(fallbacks / n)},
                   {"reflex_stops", round4(reflex / n)},
                   {"deadline_misses", static_cast<int64_t>(misses)},
-                  {"failsafe_transitions", static_cast<int64_t>(failsafe)}};
+                  {"failsafe_transitions", static_cast<int64_t>(failsafe)},
+                  {"ci95", std::move(intervals)}};
   }
   return out;
+}
+
+nlohmann::json compare_paired(const std::vector<nlohmann::json>& records, const std::vector<std::string>& agents,
+                              const std::string& reference) {
+  nlohmann::json out = nlohmann::json::object();
+  if (std::find(agents.begin(), agents.end(), reference) == agents.end()) return out;
+  std::map<size_t, const nlohmann::json*> mine;
+  for (const nlohmann::json& r : records) {
+    if (r.at("agent") == reference) mine[r.at("episode_index").get<size_t>()] = &r;
+  }
+  for (const std::string& other : agents) {
+    if (other == reference) continue;
+    std::vector<double> sr_a, sr_b, crh_a, crh_b;
+    int only_reference = 0, only_other = 0;
+    for (const nlohmann::json& r : records) {
+      if (r.at("agent") != other) continue;
+      const auto it = mine.find(r.at("episode_index").get<size_t>());
+      if (it == mine.end()) continue;
+      const nlohmann::json& a = *it->second;
+      sr_a.push_back(kIntervalMetrics[0].of(a));
+      sr_b.push_back(kIntervalMetrics[0].of(r));
+      crh_a.push_back(kIntervalMetrics[2].of(a));
+      crh_b.push_back(kIntervalMetrics[2].of(r));
+      only_reference += sr_a.back() > sr_b.back();
+      only_other += sr_b.back() > sr_a.back();
+    }
+    if (sr_a.empty()) continue;
+    const auto mean_difference = [](const std::vector<double>& a, const std::vector<double>& b) {
+      double sum = 0.0;
+      for (size_t i = 0; i < a.size(); ++i) sum += a[i] - b[i];
+      return sum / static_cast<double>(a.size());
+    };
+    out[reference + " vs " + other] = {
+        {"episodes", sr_a.size()},
+        {"only_" + reference, only_reference},
+        {"only_other", only_other},
+        {"SR_diff", round4(mean_difference(sr_a, sr_b))},
+        {"SR_diff_ci95", interval_json(paired_difference_interval(sr_a, sr_b, rt::derive_seed(kBootstrapSeed, 100)))},
+        {"CR_h_diff", round4(mean_difference(crh_a, crh_b))},
+        {"CR_h_diff_ci95",
+         interval_json(paired_difference_interval(crh_a, crh_b, rt::derive_seed(kBootstrapSeed, 102)))}};
+  }
+  return out;
+}
+
+std::string render_statistics(const nlohmann::json& s, const nlohmann::json& paired,
+                              const std::vector<std::string>& agents) {
+  std::string t = "\n95 % confidence intervals (percentile bootstrap over episodes, 2000 resamples):\n\n";
+  t += "| Agent | SR | CR | CR_h | NE (m) | SPL |\n|---|---|---|---|---|---|\n";
+  char row[256];
+  const auto cell = [](const nlohmann::json& i) {
+    char text[48];
+    std::snprintf(text, sizeof text, "%.2f-%.2f", i[0].get<double>(), i[1].get<double>());
+    return std::string(text);
+  };
+  for (const std::string& agent : agents) {
+    if (!s.contains(agent) || !s[agent].contains("ci95")) continue;
+    const nlohmann::json& c = s[agent]["ci95"];
+    std::snprintf(row, sizeof row, "| %s | %s | %s | %s | %s | %s |\n", agent.c_str(), cell(c["SR"]).c_str(),
+                  cell(c["CR"]).c_str(), cell(c["CR_h"]).c_str(), cell(c["NE"]).c_str(), cell(c["SPL"]).c_str());
+    t += row;
+  }
+  if (paired.empty()) return t;
+  t += "\nPaired by episode (A = the first agent named; a difference whose interval contains 0 does not separate "
+       "them):\n\n| Pair | episodes | only A solved | only B solved | SR A-B [95 % CI] | CR_h A-B [95 % CI] |\n"
+       "|---|---|---|---|---|---|\n";
+  for (const std::string& agent : agents) {  // in the table's order (the object's keys are sorted)
+    const std::string pair = std::string(kPairedReference) + " vs " + agent;
+    if (!paired.contains(pair)) continue;
+    const nlohmann::json& p = paired[pair];
+    const auto difference = [&](const char* key) {
+      const nlohmann::json& i = p[std::string(key) + "_ci95"];
+      char text[96];
+      std::snprintf(text, sizeof text, "%+.3f [%+.3f, %+.3f]%s", p[key].get<double>(), i[0].get<double>(),
+                    i[1].get<double>(), i[0].get<double>() <= 0.0 && 0.0 <= i[1].get<double>() ? " (0 inside)" : "");
+      return std::string(text);
+    };
+    std::snprintf(row, sizeof row, "| %s | %d | %d | %d | %s | %s |\n", pair.c_str(), p["episodes"].get<int>(),
+                  p[std::string("only_") + kPairedReference].get<int>(), p["only_other"].get<int>(),
+                  difference("SR_diff").c_str(), difference("CR_h_diff").c_str());
+    t += row;
+  }
+  return t;
 }
 
 std::string render_table(const nlohmann::json& s, const std::vector<std::string>& agents, const std::string& title) {
@@ -155,13 +271,18 @@ bool write_metric_plots(const std::string& path, const nlohmann::json& s, const 
 bool write_eval_reports(const std::string& dir, const std::vector<nlohmann::json>& records,
                         const std::vector<std::string>& agents, const nlohmann::json& config, std::string& error) {
   const nlohmann::json agents_summary = summarize(records, agents);
-  const nlohmann::json summary = {{"config", config}, {"agents", agents_summary}};
+  const nlohmann::json paired = compare_paired(records, agents, kPairedReference);
+  const nlohmann::json summary = {{"config", config}, {"agents", agents_summary}, {"paired", paired}};
   if (!write_json_file(dir + "/summary.json", summary, error)) return false;
   std::string title = "AHead eval: " + config.value("episodes", std::string("?"));
   if (config.contains("sample") && config["sample"].get<int>() > 0)
     title += ", sample " + std::to_string(config["sample"].get<int>());
   title += ", seed " + std::to_string(config.value("seed", 0ULL));
-  if (!write_file_atomically(dir + "/table.md", render_table(agents_summary, agents, title), error)) return false;
+  if (!write_file_atomically(
+          dir + "/table.md",
+          render_table(agents_summary, agents, title) + render_statistics(agents_summary, paired, agents), error)) {
+    return false;
+  }
   return write_metric_plots(dir + "/metrics.png", agents_summary, agents, error);
 }
 

@@ -15,6 +15,16 @@ const std::vector<std::string>& eval_agents();
 // summary.json's "agents" object: HA-VLN metrics (NE, TCR, CR, SR), the human-only
 // variants and the social and planner figures, per agent, from the records.
 nlohmann::json summarize(const std::vector<nlohmann::json>& records, const std::vector<std::string>& agents);
+// summary.json's "paired" object: reference against each other agent on the episodes
+// both ran ("<reference> vs <agent>": episodes, only_<reference>, only_other (solved by
+// one of the two), SR_diff, CR_h_diff and their 95 % paired-bootstrap intervals); empty
+// when reference did not run.
+nlohmann::json compare_paired(const std::vector<nlohmann::json>& records, const std::vector<std::string>& agents,
+                              const std::string& reference);
+// table.md's statistics: every agent's intervals, then the comparisons of "ahead" with
+// the others (compare_paired's), in the agents' order.
+std::string render_statistics(const nlohmann::json& agents_summary, const nlohmann::json& paired,
+                              const std::vector<std::string>& agents);
 // The paper's Table 1/2 layout, then human-only and social columns.
 std::string render_table(const nlohmann::json& agents_summary, const std::vector<std::string>& agents,
                          const std::string& title);
