@@ -10,8 +10,8 @@
 
 #include "firmware_like/sim_episode.hpp"
 #include "firmware_like/task_table.hpp"
-#include "tests/support/alloc_counter.hpp"
 #include "tests/support/builtin_scenario.hpp"
+#include "tests/support/episode_heap_ops.hpp"
 
 namespace ahead::firmware {
 namespace {
@@ -109,21 +109,13 @@ TEST(ClosedLoop, EveryAgentIsBitIdenticalForASeed) {
 
 TEST(ClosedLoop, AheadLoopAllocatesNothingAfterStart) {
   if (!test::allocation_counting_supported()) GTEST_SKIP() << "allocation counting needs the plain allocator";
-  SimEpisode run;
   EpisodeOptions options;
   options.agent = "ahead";
-  ASSERT_TRUE(run.setup(scenario("doorway"), options));
-  ASSERT_TRUE(run.start());
-  for (int i = 0; i < 20; ++i) run.step();  // warm-up
-  test::start_counting_heap_ops();
-  int ticks = 0;
-  while (run.step()) ++ticks;
-  const test::HeapOps ops = test::stop_counting_heap_ops();
-  const EpisodeOutcome out = run.finish();
-  EXPECT_GT(ticks, 200);
-  EXPECT_EQ(ops.allocations, 0u);
-  EXPECT_EQ(ops.frees, 0u);
-  EXPECT_GT(out.planner.plans_selected, 2u);  // the planner threads worked meanwhile
+  const test::EpisodeHeapOps counted = test::count_episode_heap_ops(scenario("doorway"), options);
+  EXPECT_GT(counted.counted_ticks, 200);
+  EXPECT_EQ(counted.ops.allocations, 0u);
+  EXPECT_EQ(counted.ops.frees, 0u);
+  EXPECT_GT(counted.outcome.planner.plans_selected, 2u);  // the planner threads worked meanwhile
 }
 
 }  // namespace

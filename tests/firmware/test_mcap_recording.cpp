@@ -22,8 +22,8 @@
 #include "firmware_like/mcap.hpp"
 #include "firmware_like/run_replay.hpp"
 #include "firmware_like/sim_episode.hpp"
-#include "tests/support/alloc_counter.hpp"
 #include "tests/support/builtin_scenario.hpp"
+#include "tests/support/episode_heap_ops.hpp"
 
 namespace ahead::firmware {
 namespace {
@@ -354,21 +354,14 @@ TEST(McapRecording, ACutShortFileIsAnErrorOrReplaysUpToItsLastWholeChunk) {
 TEST(McapRecording, RecordingAllocatesNothingOnTheLoopThread) {
   if (!test::allocation_counting_supported()) GTEST_SKIP() << "allocation counting needs the plain allocator";
   const std::string path = temp_path("alloc");
-  SimEpisode run;
   EpisodeOptions options;
   options.agent = "ahead";
   options.record_run_path = path;
-  ASSERT_TRUE(run.setup(test::builtin_scenario("doorway"), options));
-  ASSERT_TRUE(run.start());
-  for (int i = 0; i < 20; ++i) run.step();  // warm-up
-  test::start_counting_heap_ops();
-  int ticks = 0;
-  while (run.step()) ++ticks;
-  const test::HeapOps ops = test::stop_counting_heap_ops();
-  const EpisodeOutcome out = run.finish();
-  EXPECT_GT(ticks, 200);
-  EXPECT_EQ(ops.allocations, 0u);
-  EXPECT_EQ(ops.frees, 0u);
+  const test::EpisodeHeapOps counted = test::count_episode_heap_ops(test::builtin_scenario("doorway"), options);
+  const EpisodeOutcome& out = counted.outcome;
+  EXPECT_GT(counted.counted_ticks, 200);
+  EXPECT_EQ(counted.ops.allocations, 0u);
+  EXPECT_EQ(counted.ops.frees, 0u);
   EXPECT_EQ(out.record_error, "");
   const Messages m = read_messages(path);
   EXPECT_EQ(m.by_topic.at("/odom").size(), out.ticks);  // lockstep waits: nothing dropped
