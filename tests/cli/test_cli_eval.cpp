@@ -152,6 +152,11 @@ TEST(CliEval, ResumeSkipsOnlyAFolderThatHoldsThisRunsCompleteResults) {
   r = run_cli(kSmallRun + " --shard 1/2 --resume" + out);  // another shard: runs
   EXPECT_EQ(r.output.find("already holds this run's"), std::string::npos) << r.output;
   ASSERT_EQ(run_cli(kSmallRun + " --shard 0/2" + out).exit_code, 0);
+  r = run_cli(kSmallRun + " --seed 9 --shard 0/2 --resume" + out);  // another run, as many runs: runs
+  EXPECT_EQ(r.output.find("already holds this run's"), std::string::npos) << r.output;
+  EXPECT_NE(run_content((dir / "s0/results.jsonl").string()), results);
+  ASSERT_EQ(run_cli(kSmallRun + " --shard 0/2" + out).exit_code, 0);
+  EXPECT_EQ(run_content((dir / "s0/results.jsonl").string()), results);
   // A results file cut short (a killed task) is not complete.
   std::string cut = results.substr(0, results.rfind('\n', results.size() - 2) + 1);
   std::ofstream(dir / "s0/results.jsonl", std::ios::trunc) << cut;

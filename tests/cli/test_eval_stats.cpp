@@ -19,8 +19,8 @@ TEST(EvalStats, ABernoulliMeansIntervalMatchesTheNormalApproximation) {
   for (size_t i = 0; i < 120; ++i) outcomes[i] = 1.0;  // SR 0.6 over 200 episodes
   const Interval i = bootstrap_mean_interval(outcomes, 1);
   const double half = 1.96 * std::sqrt(0.6 * 0.4 / 200.0);  // 0.068
-  EXPECT_NEAR(i.low, 0.6 - half, 0.015);
-  EXPECT_NEAR(i.high, 0.6 + half, 0.015);
+  EXPECT_NEAR(i.low, 0.6 - half, 0.006);                    // a 90 % interval (0.545) would be outside
+  EXPECT_NEAR(i.high, 0.6 + half, 0.006);
   EXPECT_TRUE(i.contains(0.6));
   // Eight episodes (the built-in suite) cannot tell 0.75 from 0.88.
   const Interval eight = bootstrap_mean_interval({1, 1, 1, 1, 1, 1, 0, 0}, 1);
@@ -56,6 +56,16 @@ TEST(EvalStats, PairedIntervalsResampleEpisodesTogether) {
   EXPECT_LT(ia.low, ib.high) << "unpaired, the two SR intervals overlap";
 }
 
+// Exact binomial tail values (computed independently: 2 * sum C(n, i) / 2^n).
+TEST(EvalStats, McNemarsExactPValue) {
+  EXPECT_NEAR(mcnemar_exact_p(4, 0), 0.125, 1e-12);  // an interval can exclude 0 here
+  EXPECT_NEAR(mcnemar_exact_p(17, 9), 0.16863754391670227, 1e-12);
+  EXPECT_NEAR(mcnemar_exact_p(25, 7), 0.0021024015732109547, 1e-12);
+  EXPECT_NEAR(mcnemar_exact_p(1, 4), 0.375, 1e-12);
+  EXPECT_EQ(mcnemar_exact_p(13, 13), 1.0);
+  EXPECT_EQ(mcnemar_exact_p(0, 0), 1.0);
+}
+
 nlohmann::json record(const std::string& agent, size_t episode, bool success, int human_collisions) {
   return {{"agent", agent},
           {"episode", "e" + std::to_string(episode)},
@@ -87,6 +97,7 @@ TEST(EvalStats, ThePairedComparisonCountsTheEpisodesOnlyOneAgentSolved) {
   EXPECT_EQ(p["only_other"].get<int>(), 1);  // episode 35
   EXPECT_DOUBLE_EQ(p["SR_diff"].get<double>(), 3.0 / 40.0);
   EXPECT_DOUBLE_EQ(p["CR_h_diff"].get<double>(), -4.0 / 40.0);
+  EXPECT_NEAR(p["SR_mcnemar_p"].get<double>(), 0.375, 1e-4);
   const nlohmann::json& ci = p["SR_diff_ci95"];
   EXPECT_LE(ci[0].get<double>(), 0.075);
   EXPECT_GE(ci[1].get<double>(), 0.075);

@@ -99,29 +99,37 @@ t0=$(date +%s.%N)
 "$ahead" eval "${eval_args[@]}" --jobs 1 --out "$work/single" >/dev/null
 t1=$(date +%s.%N)
 
-# Submits the array and waits for it and the merge job; prints the array's wall seconds.
+# Submits the array and waits for it and the merge job; prints the array's wall seconds
+# (diagnostics go to stderr: this runs inside $(...)).
 submit_and_wait() {
   rm -f "$work/slurm/merge.jobid"
-  local start array merge
+  local start array merge="" active=""
   start=$(date +%s.%N)
   array=$(cd "$work" && AHEAD_BIN="$ahead" sbatch --parsable --array=0-3 --cpus-per-task=1 \
-    --output="$work/task-%a.out" "$repo/tools/cluster/eval.sbatch" "${eval_args[@]}" --out "$work/slurm")
+    --output="$work/task-%a.out" "$repo/tools/cluster/eval.sbatch" "${eval_args[@]}" --out "$work/slurm") || {
+    echo "FAIL: sbatch refused the array" >&2
+    return 1
+  }
   for _ in $(seq 600); do
-    [[ -s "$work/slurm/merge.jobid" ]] && merge=$(cat "$work/slurm/merge.jobid") &&
-      [[ -z "$(squeue -h -j "${array%%;*},$merge" 2>/dev/null)" ]] && break
+    [[ -s "$work/slurm/merge.jobid" ]] && merge=$(cat "$work/slurm/merge.jobid")
+    # Jobs still pending, running or completing (finished ones may stay listed a while).
+    active=$(squeue -h -t PD,R,CG,CF -j "${array%%;*}${merge:+,$merge}" 2>/dev/null || true)
+    [[ -n "$merge" && -z "$active" ]] && break
     sleep 1
   done
-  [[ -n "${merge:-}" && -z "$(squeue -h -j "${array%%;*},$merge" 2>/dev/null)" ]] || {
-    echo "FAIL: the jobs did not finish in 600 s"; squeue; cat "$work"/task-*.out; exit 1; }
+  if [[ -z "$merge" || -n "$active" ]]; then
+    { echo "FAIL: the jobs did not finish in 600 s"; squeue; cat "$work"/task-*.out; } >&2
+    return 1
+  fi
   awk -v a="$(date +%s.%N)" -v b="$start" 'BEGIN { printf "%.1f", a - b }'
 }
-array_s=$(submit_and_wait)
+array_s=$(submit_and_wait) || exit 1
 python3 "$repo/tests/cluster/same_results.py" "$work/single" "$work/slurm" || { echo "FAIL: the results differ from the single-process eval"; exit 1; }
 echo "slurm: 4-task array + merge identical to one process (but host timing); wall: array $array_s s, single process $(awk -v a="$t1" -v b="$t0" 'BEGIN { printf "%.1f", a - b }') s"
 
 # A lost task: its folder gone. The rerun runs only that shard.
 rm -rf "$work/slurm/shard-2" "$work/slurm/results.jsonl" "$work/slurm/summary.json" "$work"/task-*.out
-rerun_s=$(submit_and_wait)
+rerun_s=$(submit_and_wait) || exit 1
 for i in 0 1 3; do
   grep -q "already holds this run's" "$work/task-$i.out" || { echo "FAIL: shard $i ran again"; cat "$work/task-$i.out"; exit 1; }
 done

@@ -255,6 +255,9 @@ int run_eval(const EvalOptions& o) {
                 tasks.size(), o.shard.empty() ? "" : (" (shard " + o.shard + ")").c_str());
     return kExitOk;
   }
+  // The summary is written after the results: without it the folder is incomplete (a
+  // run killed between the two writes never leaves new results beside an old summary).
+  std::filesystem::remove(o.out_dir + "/summary.json", ec);
   spdlog::info("ahead eval: {} episodes (of {} loaded; {} records, {} excluded) x {} agents = {} runs, {} jobs{}",
                tasks.size() / agents.size(), loaded, set.records, set.excluded, agents.size(), tasks.size(), o.jobs,
                o.shard.empty() ? "" : ", shard " + o.shard);
@@ -390,6 +393,10 @@ int run_merge(const MergeOptions& o) {
     const std::string shard = shard_config.value("shard", "");
     int shard_index = 0, count = 1;
     if (!shard.empty() && parse_shard(shard, shard_index, count)) {
+      if (shard_count != 0 && count != shard_count) {
+        return fail_merge(dir + " is shard " + shard + ", the others are of " + std::to_string(shard_count) +
+                          " shards");
+      }
       shard_count = count;
       shards_seen.insert(shard_index);
     }
@@ -406,16 +413,16 @@ int run_merge(const MergeOptions& o) {
                         config.dump() + ")");
     }
   }
-  // Every shard I/N of the run not among those merged, by number.
-  for (int i = 0; i < shard_count; ++i) {
+  // Every shard I/N of the run not among those merged, by number (when no folder was
+  // missing: those are named already).
+  for (int i = 0; i < shard_count && missing.empty(); ++i) {
     if (shards_seen.count(i) == 0)
       missing.push_back("shard " + std::to_string(i) + "/" + std::to_string(shard_count) + " is missing");
   }
   if (!missing.empty()) {
     std::string list;
     for (const std::string& m : missing) list += (list.empty() ? "" : "; ") + m;
-    return fail_merge(std::to_string(missing.size()) + " missing: " + list +
-                      " (rerun them: tools/cluster/eval.sbatch and eval-parallel skip the complete shards)");
+    return fail_merge(list + " (rerun them: tools/cluster/eval.sbatch and eval-parallel skip the complete shards)");
   }
   // The order one unsharded run writes: by episode, then agents in the order they ran.
   agents = config.value("agents", agents);

@@ -147,6 +147,7 @@ nlohmann::json compare_paired(const std::vector<nlohmann::json>& records, const 
         {"only_" + reference, only_reference},
         {"only_other", only_other},
         {"SR_diff", round4(mean_difference(sr_a, sr_b))},
+        {"SR_mcnemar_p", round4(mcnemar_exact_p(only_reference, only_other))},
         {"SR_diff_ci95", interval_json(paired_difference_interval(sr_a, sr_b, rt::derive_seed(kBootstrapSeed, 100)))},
         {"CR_h_diff", round4(mean_difference(crh_a, crh_b))},
         {"CR_h_diff_ci95",
@@ -174,8 +175,9 @@ std::string render_statistics(const nlohmann::json& s, const nlohmann::json& pai
   }
   if (paired.empty()) return t;
   t += "\nPaired by episode (A = the first agent named; a difference whose interval contains 0 does not separate "
-       "them):\n\n| Pair | episodes | only A solved | only B solved | SR A-B [95 % CI] | CR_h A-B [95 % CI] |\n"
-       "|---|---|---|---|---|---|\n";
+       "them; McNemar: the exact two-sided p of the only-A against the only-B episodes):\n\n| Pair | episodes | only A "
+       "solved | only B solved | SR A-B [95 % CI] | McNemar p | CR_h A-B [95 % CI] |\n"
+       "|---|---|---|---|---|---|---|\n";
   for (const std::string& agent : agents) {  // in the table's order (the object's keys are sorted)
     const std::string pair = std::string(kPairedReference) + " vs " + agent;
     if (!paired.contains(pair)) continue;
@@ -187,9 +189,9 @@ std::string render_statistics(const nlohmann::json& s, const nlohmann::json& pai
                     i[1].get<double>(), i[0].get<double>() <= 0.0 && 0.0 <= i[1].get<double>() ? " (0 inside)" : "");
       return std::string(text);
     };
-    std::snprintf(row, sizeof row, "| %s | %d | %d | %d | %s | %s |\n", pair.c_str(), p["episodes"].get<int>(),
+    std::snprintf(row, sizeof row, "| %s | %d | %d | %d | %s | %.3f | %s |\n", pair.c_str(), p["episodes"].get<int>(),
                   p[std::string("only_") + kPairedReference].get<int>(), p["only_other"].get<int>(),
-                  difference("SR_diff").c_str(), difference("CR_h_diff").c_str());
+                  difference("SR_diff").c_str(), p["SR_mcnemar_p"].get<double>(), difference("CR_h_diff").c_str());
     t += row;
   }
   return t;

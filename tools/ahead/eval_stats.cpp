@@ -26,9 +26,21 @@ Interval bootstrap_mean_interval(const std::vector<double>& values, uint64_t see
 
 Interval paired_difference_interval(const std::vector<double>& a, const std::vector<double>& b, uint64_t seed,
                                     int resamples) {
-  std::vector<double> difference(std::min(a.size(), b.size()));
+  if (a.size() != b.size()) return {};
+  std::vector<double> difference(a.size());
   for (size_t i = 0; i < difference.size(); ++i) difference[i] = a[i] - b[i];
   return bootstrap_mean_interval(difference, seed, resamples);
+}
+
+double mcnemar_exact_p(int only_a, int only_b) {
+  const int n = only_a + only_b, k = std::min(only_a, only_b);
+  if (n <= 0) return 1.0;
+  // 2 P(X <= k), X ~ Binomial(n, 1/2), summed in logs (n can be in the thousands).
+  double tail = 0.0;
+  for (int i = 0; i <= k; ++i) {
+    tail += std::exp(std::lgamma(n + 1.0) - std::lgamma(i + 1.0) - std::lgamma(n - i + 1.0) - n * std::log(2.0));
+  }
+  return std::min(1.0, 2.0 * tail);
 }
 
 }  // namespace ahead::cli

@@ -23,7 +23,14 @@ Interval bootstrap_mean_interval(const std::vector<double>& values, uint64_t see
 
 // a[i] and b[i] belong to the same episode i: the interval of mean(a - b), episodes
 // resampled together.
+// a and b of different lengths: {0, 0}.
 Interval paired_difference_interval(const std::vector<double>& a, const std::vector<double>& b, uint64_t seed,
                                     int resamples = kBootstrapResamples);
+
+// The exact McNemar test of a paired 0/1 outcome: the two-sided p-value of `only_a`
+// episodes only A solved against `only_b` only B solved (binomial, p = 1/2, over the
+// discordant episodes); 1 when there are none. A small count of discordant episodes can
+// make a bootstrap interval exclude 0 while this p stays large.
+double mcnemar_exact_p(int only_a, int only_b);
 
 }  // namespace ahead::cli

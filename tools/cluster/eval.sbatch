@@ -43,17 +43,33 @@ done
 [[ -n "$out" ]] || { echo "eval.sbatch: --out DIR is required (the merged report's folder)" >&2; exit 2; }
 [[ -x "$ahead" ]] || { echo "eval.sbatch: no ahead binary at $ahead (set AHEAD_BIN)" >&2; exit 2; }
 count=${SLURM_ARRAY_TASK_COUNT:?eval.sbatch: Slurm did not set SLURM_ARRAY_TASK_COUNT}
-index=$((SLURM_ARRAY_TASK_ID - ${SLURM_ARRAY_TASK_MIN:-0}))
+first=${SLURM_ARRAY_TASK_MIN:-0} last=${SLURM_ARRAY_TASK_MAX:-$((count - 1))}
+if [[ $((last - first + 1)) -ne $count ]]; then
+  echo "eval.sbatch: the array's ids must be contiguous (e.g. --array=0-3), got $count tasks from $first to $last;" \
+    "to finish a run that lost tasks, resubmit the whole array (complete shards are skipped)" >&2
+  exit 2
+fi
+index=$((SLURM_ARRAY_TASK_ID - first))
 mkdir -p "$out"
-if [[ $index -eq 0 ]]; then
-  # The merge waits for every task of this array; it never runs if one fails (rerun).
+if [[ $index -eq 0 && ${SLURM_RESTART_COUNT:-0} -eq 0 ]]; then  # once, also when Slurm requeues the task
+  # The merge waits for every task of this array; if one fails it is cancelled
+  # (--kill-on-invalid-dep) and the rerun submits a new one. In the job's own partition,
+  # account and QOS. A script, not --wrap: --wrap runs /bin/sh, and %q is bash's quoting.
   shards=()
   for ((i = 0; i < count; ++i)); do shards+=("$out/shard-$i"); done
-  merge=$(printf '%q ' "$ahead" eval-merge "${shards[@]}" --out "$out")
-  sbatch --parsable --job-name=ahead-eval-merge --dependency="afterok:$SLURM_ARRAY_JOB_ID" \
-    --output="$out/merge-%j.out" --time="${AHEAD_MERGE_TIME:-00:20:00}" --cpus-per-task=1 \
-    --wrap="$merge" >"$out/merge.jobid"
-  echo "eval.sbatch: merge job $(cat "$out/merge.jobid") after array job $SLURM_ARRAY_JOB_ID"
+  printf '#!/usr/bin/env bash\nexec %s\n' "$(printf '%q ' "$ahead" eval-merge "${shards[@]}" --out "$out")" \
+    >"$out/merge.sh"
+  where=()
+  [[ -n "${SLURM_JOB_PARTITION:-}" ]] && where+=(--partition="$SLURM_JOB_PARTITION")
+  [[ -n "${SLURM_JOB_ACCOUNT:-}" ]] && where+=(--account="$SLURM_JOB_ACCOUNT")
+  [[ -n "${SLURM_JOB_QOS:-}" ]] && where+=(--qos="$SLURM_JOB_QOS")
+  if sbatch --parsable --job-name=ahead-eval-merge --dependency="afterok:$SLURM_ARRAY_JOB_ID" \
+    --kill-on-invalid-dep=yes "${where[@]}" --output="$out/merge-%j.out" \
+    --time="${AHEAD_MERGE_TIME:-00:20:00}" --cpus-per-task=1 "$out/merge.sh" >"$out/merge.jobid"; then
+    echo "eval.sbatch: merge job $(cat "$out/merge.jobid") after array job $SLURM_ARRAY_JOB_ID"
+  else  # the shards still run; the merge can be run by hand afterwards
+    echo "eval.sbatch: could not submit the merge job; after the array, run: bash $out/merge.sh" >&2
+  fi
 fi
 echo "eval.sbatch: shard $index/$count on $(hostname) -> $out/shard-$index"
 exec "$ahead" eval "${args[@]}" --shard "$index/$count" --out "$out/shard-$index" --resume
