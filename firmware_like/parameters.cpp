@@ -237,9 +237,13 @@ std::vector<ParamSpec> make_table() {
               "the SOGM grids (every channel and step) every this many forecasts (0: none)"),
       seconds("record.map_period_s", AHEAD_FIELD(record_view.map_period_ns), 0.05, 600.0,
               "the static map when it changed, at most this often"),
-      integer("record.chunk_kib", AHEAD_FIELD(record_view.chunk_kib), "KiB", 16, 65536,
-              "MCAP chunk size (uncompressed); chunks also close every second, so a crash loses at most the "
-              "open chunk"),
+      seconds("record.chunk_close_s", AHEAD_FIELD(record_view.chunk_close_ns), 0.05, 60.0,
+              "an open MCAP chunk is closed (and flushed to the file) after this long at the latest: a crash loses "
+              "at most this much of the recording"),
+      integer(
+          "record.chunk_kib", AHEAD_FIELD(record_view.chunk_kib), "KiB", 16, 65536,
+          "MCAP chunk size (uncompressed); chunks also close after record.chunk_close_s, so a crash loses at most the "
+          "open chunk"),
 
       // The failsafe supervisor (firmware_like/failsafe.hpp): NOMINAL -> DEGRADED -> SAFE_STOP.
       milliseconds("safety.max_odometry_age_ms", AHEAD_FIELD(failsafe.max_odometry_age_ns), 1.0, 10000.0,

@@ -444,10 +444,7 @@ bool RunRecorder::open(const std::string& path, const std::string& header_yaml, 
       error = mcap_->error();
       return false;
     }
-    if (!open_view(camera)) {
-      error = "cannot allocate the viewing channels' buffers";
-      return false;
-    }
+    open_view(camera);
   } else {
     file_.open(path, std::ios::binary | std::ios::trunc);
     if (!file_) {
@@ -488,7 +485,7 @@ bool RunRecorder::open(const std::string& path, const std::string& header_yaml, 
   return true;
 }
 
-bool RunRecorder::open_view(const hal::CameraSpec& camera) {
+void RunRecorder::open_view(const hal::CameraSpec& camera) {
   current_view_ = std::make_unique<ViewTick>();
   view_ring_ = std::make_unique<rt::SpscRing<ViewTick, kViewRingTicks>>();
   image_slots_.assign(kImageSlots, ImageSlot{});
@@ -500,7 +497,6 @@ bool RunRecorder::open_view(const hal::CameraSpec& camera) {
   for (size_t i = 0; i < kSogmSlots; ++i) sogm_slots_.push_back(std::make_unique<SogmSlot>());
   map_slots_.clear();
   for (size_t i = 0; i < kMapSlots; ++i) map_slots_.push_back(std::make_unique<MapSlot>());
-  return true;
 }
 
 uint8_t RunRecorder::acquire_view_slot(const std::atomic<uint64_t>& in_use, uint64_t reserved, size_t count) noexcept {
@@ -797,10 +793,10 @@ void RunRecorder::writer_loop() {
       wrote = wrote || !lines.empty();
       lines.clear();
     };
-    // A crash loses at most the open chunk: it is closed at least once a second.
+    // A crash loses at most the open chunk: it is closed at least every record.chunk_close_s.
     const auto close_chunk_when_due = [&](bool now_anyway) {
       const int64_t now = rt::monotonic_now_ns();
-      if (mcap_ && (now - chunk_opened_ns >= 1'000'000'000 || now_anyway)) {
+      if (mcap_ && (now - chunk_opened_ns >= view_params_.chunk_close_ns || now_anyway)) {
         mcap_->flush_chunk();
         chunk_opened_ns = now;
       }

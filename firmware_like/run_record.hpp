@@ -218,7 +218,7 @@ class RunRecorder {
     write_record(type, reinterpret_cast<const uint8_t*>(payload.data()), payload.size());
   }
   void fail(const std::string& why);
-  bool open_view(const hal::CameraSpec& camera);
+  void open_view(const hal::CameraSpec& camera);
 
   hal::CameraSpec camera_;
   bool lockstep_ = true;

@@ -19,6 +19,8 @@ namespace {
 using nlohmann::json;
 
 // Our own messages, as JSON Schemas (the file declares them; viewers show the fields).
+constexpr uint64_t kCameraFramesEveryTicks = 20;  // the cameras' fixed transforms in /tf: 1 Hz at 20 Hz ticks
+
 constexpr std::string_view kRiskSchema = R"json({"title":"ahead.RiskReport","type":"object",
 "description":"The PRA's output for one forecast: per candidate path its tactical summary S_k and timed risk events R_k",
 "properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0,"maximum":999999999}},"required":["sec","nsec"]},
@@ -286,7 +288,7 @@ void RunViewEncoder::encode(const ViewTick& v, const ImageSlot* const* images, s
                                   {"rotation", yaw_quaternion(p.yaw_rad)}}});
   // The cameras' optical frames (z along the view, x right, y down) once a second: fixed
   // on the robot, so a viewer that seeks finds them within a second.
-  if (v.tick % 20 == 0) {
+  if (v.tick % kCameraFramesEveryTicks == 0) {
     for (int view = 0; view < camera_.views; ++view) {
       const double half = 0.5 * camera_.view_yaw_rad(view), s = std::sin(half), c = std::cos(half);
       // yaw(view) x optical, the optical rotation being (x, y, z, w) = (-1/2, 1/2, -1/2, 1/2).

@@ -9,7 +9,6 @@
 
 #include <array>
 #include <cstdint>
-#include <memory>
 #include <string>
 #include <vector>
 
@@ -31,11 +30,12 @@ namespace ahead::firmware {
 
 // How much of a run the viewing channels show (the parameter table's record.*).
 struct RecordViewParams {
-  uint32_t view0_every_frames = 1;        // camera view 0's images every this many panoramas (0: none)
-  uint32_t views_every_frames = 10;       // the other views' (0: none)
-  uint32_t sogm_every_forecasts = 5;      // the SOGM grids every this many forecasts (0: none)
-  int64_t map_period_ns = 1'000'000'000;  // the static map when it changed, at most this often
-  uint32_t chunk_kib = 1024;              // MCAP chunk size: a crash loses at most the open chunk
+  uint32_t view0_every_frames = 1;         // camera view 0's images every this many panoramas (0: none)
+  uint32_t views_every_frames = 10;        // the other views' (0: none)
+  uint32_t sogm_every_forecasts = 5;       // the SOGM grids every this many forecasts (0: none)
+  int64_t map_period_ns = 1'000'000'000;   // the static map when it changed, at most this often
+  uint32_t chunk_kib = 1024;               // MCAP chunk size: a crash loses at most the open chunk
+  int64_t chunk_close_ns = 1'000'000'000;  // ... which is also closed after this long (wall time)
 };
 
 // A simulated person as the simulator has it (truth, not what perception sees).
