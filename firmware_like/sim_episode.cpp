@@ -336,7 +336,8 @@ class HierarchicalStage final : public CommandStage {
 };
 
 // The baselines: route guidance from the shared candidate paths (the offline Brain's
-// route progress, without risk), velocity sampling toward it.
+// route progress, without risk, with its blocked-path recovery: a stalled direction costs
+// more, and a stall near the goal STOPs), velocity sampling toward it.
 class SamplingStage final : public CommandStage {
  public:
   SamplingStage(const SensorReadings& readings, const hal::Mission& mission,
@@ -365,6 +366,7 @@ class SamplingStage final : public CommandStage {
     const perception::PathSet& paths = perception_.paths;
     if (perception_.scan.fresh && !paths.paths.empty()) {  // re-choose the guidance path
       planning::DecisionContext context;
+      context.stamp_ns = odometry.stamp_ns;  // the Brain's stall clock (blocked-path recovery, as AHead's)
       context.pose = pose;
       context.risk_available = false;
       for (const perception::CandidatePath& path : paths.paths) {
@@ -373,6 +375,10 @@ class SamplingStage final : public CommandStage {
         context.options.push_back(option);
       }
       const planning::BrainDecision d = brain_.decide(context, mission_, memory_);
+      if (d.kind == planning::BrainDecision::Kind::kStop) {  // stalled near the goal (someone stands there)
+        command_.stop_episode = true;
+        return;
+      }
       if (d.kind == planning::BrainDecision::Kind::kPath) {
         guide_path_ = paths.paths[d.choice];
         has_guide_ = true;

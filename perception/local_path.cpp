@@ -56,6 +56,35 @@ void LocalPlanner::plan(const hal::Pose2D& pose, double speed_mps, const Waypoin
   }
 }
 
+void measure_lateral_free_space(const LocalGrid& grid, const hal::Pose2D& pose, CandidatePath& path) noexcept {
+  for (size_t l = 0; l < kKeypoints; ++l) {
+    Keypoint& k = path.keypoints[l];
+    // The path's direction at the keypoint: from the one before (the robot for the
+    // first) to the one after (itself for the last).
+    const Point2 before = l == 0 ? Point2{pose.x_m, pose.y_m} : path.keypoints[l - 1].position;
+    const Point2 after = l + 1 < kKeypoints ? path.keypoints[l + 1].position : k.position;
+    double ux = after.x_m - before.x_m, uy = after.y_m - before.y_m;
+    const double length = std::hypot(ux, uy);
+    if (length < 1e-6) {
+      ux = std::cos(pose.yaw_rad);
+      uy = std::sin(pose.yaw_rad);
+    } else {
+      ux /= length;
+      uy /= length;
+    }
+    auto free_towards = [&](double side) {
+      double free = 0.0;
+      for (double d = kSogmCellM * 0.5; d <= kLateralFreeMaxM + 1e-9; d += kSogmCellM * 0.5) {
+        if (!grid.traversable(k.position.x_m - side * uy * d, k.position.y_m + side * ux * d)) break;
+        free = d;
+      }
+      return free;
+    };
+    k.free_left_m = free_towards(1.0);
+    k.free_right_m = free_towards(-1.0);
+  }
+}
+
 void build_path_set(const LocalPlanner& planner, const hal::Pose2D& pose, double speed_mps, int64_t stamp_ns,
                     uint64_t frame_sequence, const rt::FixedVector<Waypoint, kMaxPaths>& waypoints,
                     PathSet& out) noexcept {

@@ -7,6 +7,7 @@
 
 #include "hal/types.hpp"
 #include "perception/types.hpp"
+#include "perception/local_grid.hpp"
 #include "perception/waypoint_predictor.hpp"
 
 namespace ahead::perception {
@@ -29,6 +30,9 @@ class LocalPlanner {
   PathParams params_;
   hal::BaseLimits limits_;
 };
+
+// Fills each keypoint's free_left_m / free_right_m from the grid (steps of a grid cell).
+void measure_lateral_free_space(const LocalGrid& grid, const hal::Pose2D& pose, CandidatePath& path) noexcept;
 
 // Builds the path set for a frame: one path per waypoint, ids 0..K-1.
 void build_path_set(const LocalPlanner& planner, const hal::Pose2D& pose, double speed_mps, int64_t stamp_ns,

@@ -67,6 +67,8 @@ void WaypointStage::run(const rt::TickInfo&) noexcept {
   predictors_[1 - committed_].predict(scan_.depth(), waypoints_);
   build_path_set(planner_, in_.frame->pose, in_.odometry.linear_mps, in_.frame->stamp_ns, in_.frame->sequence,
                  waypoints_, candidate_);
+  for (CandidatePath& path : candidate_.paths)
+    measure_lateral_free_space(predictors_[1 - committed_].grid(), in_.frame->pose, path);
 }
 
 void WaypointStage::commit() noexcept {

@@ -19,7 +19,12 @@ struct Keypoint {
   Point2 position;
   double arrival_s = 0.0;  // at the planned speed, from the path's start
   double s_m = 0.0;        // arc length along the path
+  // How far the robot's centre could move sideways from the keypoint (perpendicular to
+  // the path there; left positive) and stay in the scan's traversable free space, up to
+  // kLateralFreeMaxM: the room a detour has (people are not counted: they move).
+  double free_left_m = 0.0, free_right_m = 0.0;
 };
+inline constexpr double kLateralFreeMaxM = 1.5;
 
 // A candidate path toward one waypoint (the option D_k the Brain chooses among).
 struct CandidatePath {

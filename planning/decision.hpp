@@ -14,7 +14,7 @@
 
 namespace ahead::planning {
 
-enum class DecisionReason : uint8_t { kStart, kWaypointReached, kRiskRising, kMaxAge, kScriptDone, kNoPlan };
+enum class DecisionReason : uint8_t { kStart, kWaypointReached, kRiskRising, kMaxAge, kScriptDone, kNoPlan, kBlocked };
 const char* decision_reason_name(DecisionReason reason);
 
 // One candidate as the planners see it: the path (keypoints, D_k) and its risk (S_k, R_k).
@@ -24,6 +24,13 @@ struct PathOption {
   rt::FixedVector<RiskEvent, kMaxEventsPerPath> events;
 };
 
+// A tracked person near the robot at the context's time (world frame), for detours.
+struct PersonNearby {
+  hal::Point2 position;
+  hal::Point2 velocity_mps;
+};
+inline constexpr size_t kMaxContextPeople = 8;  // the nearest ones
+
 struct DecisionContext {
   uint64_t id = 0;  // increases with every context the loop publishes; 0 = none
   int64_t stamp_ns = 0;
@@ -32,6 +39,7 @@ struct DecisionContext {
   double speed_mps = 0.0;
   bool risk_available = true;  // false in the "without PRA" ablation: S_k, R_k withheld
   rt::FixedVector<PathOption, kMaxPaths> options;
+  rt::FixedVector<PersonNearby, kMaxContextPeople> people;  // nearest first
 };
 
 // The Brain's answer as one atomic word: context id (48 bits) | choice (8) | kind (8).

@@ -5,6 +5,17 @@
 
 namespace ahead::planning {
 
+const char* fallback_reason_name(FallbackReason reason) {
+  switch (reason) {
+    case FallbackReason::kScriptDone: return "script_done";
+    case FallbackReason::kBlocked: return "blocked";
+    case FallbackReason::kHeld: return "held";
+    case FallbackReason::kInvalidated: return "invalidated";
+    case FallbackReason::kExpired: return "expired";
+  }
+  return "?";
+}
+
 HierarchicalController::HierarchicalController(PlannerWorkers& workers, const ControllerParams& params,
                                                const hal::BaseLimits& limits)
     : workers_(workers),
@@ -41,6 +52,9 @@ void HierarchicalController::reset(const hal::Mission& mission) noexcept {
   has_plan_direction_ = false;
   in_fallback_ = false;
   fallback_since_ns_ = 0;
+  plan_end_ = FallbackReason::kScriptDone;
+  plan_end_ns_ = 0;
+  held_ns_ = 0;
   reflex_holding_ = false;
   last_risk_stamp_ = 0;
 }
@@ -119,12 +133,18 @@ bool HierarchicalController::decision_due(int64_t now_ns, const hal::OdometrySam
       if (level > plan_level_ && level >= RiskLevel::kMedium) {
         decision_pending_ = true;
         pending_reason_ = DecisionReason::kRiskRising;
-        // A new high-risk event on the plan: it is no longer valid (safe fallback until
-        // the planners answer the new context).
+        // A new high-risk event on the plan: a script that would meet it is no longer
+        // valid (safe fallback until the planners answer the new context, or the newest
+        // script for the same direction takes over); one that keeps clear of it runs on.
+        // The path follower (no Cerebellum) has no timeline to check: always dropped.
         if (level == RiskLevel::kHigh) {
-          executor_.clear();
-          follower_.clear();
-          ++stats_.plans_invalidated;
+          const double behind_s = static_cast<double>(now_ns - risk->stamp_ns) * 1e-9;
+          if (follower_.active() || script_meets_events(pose, risk->paths[same], paths.paths[same], behind_s)) {
+            end_plan(FallbackReason::kInvalidated, now_ns);
+            ++stats_.plans_invalidated;
+          } else {
+            ++stats_.plans_kept;
+          }
         }
       }
       plan_level_ = std::max(plan_level_, level);
@@ -157,6 +177,19 @@ void HierarchicalController::publish_context(int64_t now_ns, const hal::Odometry
     }
     ctx.options.push_back(option);
   }
+  // The nearest tracked people (insertion by distance; at most kMaxTracks of them).
+  ctx.people.clear();
+  std::array<std::pair<double, size_t>, kMaxTracks> by_distance{};
+  size_t tracked = 0;
+  for (size_t i = 0; i < perception.tracks.tracks.size() && tracked < by_distance.size(); ++i) {
+    const perception::Track& t = perception.tracks.tracks[i];
+    by_distance[tracked++] = {std::hypot(t.position.x_m - ctx.pose.x_m, t.position.y_m - ctx.pose.y_m), i};
+  }
+  std::sort(by_distance.begin(), by_distance.begin() + static_cast<std::ptrdiff_t>(tracked));
+  for (size_t j = 0; j < tracked && !ctx.people.full(); ++j) {
+    const perception::Track& t = perception.tracks.tracks[by_distance[j].second];
+    ctx.people.push_back({t.position, t.velocity_mps});
+  }
   latest_slot_ = slot;
   last_context_ns_ = now_ns;
   decision_pending_ = false;
@@ -178,10 +211,107 @@ void HierarchicalController::publish_context(int64_t now_ns, const hal::Odometry
     r.has_option = k < ctx.options.size();
     r.option_index = static_cast<uint8_t>(k);
     if (r.has_option) r.option = ctx.options[k];
+    r.people = ctx.people;
     workers_.cerebellum_channel(k).submit(now_ns);
   }
   cerebellum_context_ = ctx.id;
   ++stats_.cerebellum_rounds;
+}
+
+// Walks the rest of the running script from the robot's pose at the executor's speeds
+// and checks it against the path's people events (level medium or more): true where a
+// point of it comes within invalidate_radius_m of an event's keypoints inside the event's
+// window (widened by invalidate_margin_s). behind_s: how old the risk set is.
+bool HierarchicalController::script_meets_events(const hal::Pose2D& pose, const PathRisk& risk,
+                                                 const perception::CandidatePath& path, double behind_s) const noexcept {
+  const Script& script = executor_.script();
+  const ExecutorParams& ex = params_.executor;
+  double t_s = 0.0, x = pose.x_m, y = pose.y_m, heading = pose.yaw_rad;
+  auto meets = [&](double px, double py, double at_s) {
+    for (const RiskEvent& e : risk.events) {
+      if (e.source == ObstacleSource::kStatic || e.level < RiskLevel::kMedium) continue;
+      const double from = e.t_start_s - behind_s - params_.invalidate_margin_s;
+      const double until = e.t_end_s - behind_s + params_.invalidate_margin_s;
+      if (at_s < from || (at_s > until && e.t_end + 1u < kSogmSteps)) continue;  // a lasting event never ends
+      for (size_t l = e.s_start; l <= e.s_end && l < kKeypoints; ++l) {
+        const hal::Point2& k = path.keypoints[l].position;
+        if (std::hypot(k.x_m - px, k.y_m - py) < params_.invalidate_radius_m) return true;
+      }
+    }
+    return false;
+  };
+  if (meets(x, y, 0.0)) return true;
+  for (size_t i = executor_.primitive_index(); i < script.size(); ++i) {
+    const Primitive& p = script[i];
+    const hal::Pose2D& target = executor_.target(i);
+    if (p.action == Action::kWait) {
+      t_s += p.value;
+    } else if (p.action == Action::kTurnLeft || p.action == Action::kTurnRight) {
+      t_s += std::abs(hal::wrap_angle(target.yaw_rad - heading)) / ex.turn_radps;
+      heading = target.yaw_rad;
+    } else if (p.action == Action::kForward) {
+      const double length = std::hypot(target.x_m - x, target.y_m - y);
+      const int steps = std::max(1, static_cast<int>(std::ceil(length / 0.1)));
+      for (int j = 1; j <= steps; ++j) {
+        const double f = static_cast<double>(j) / steps;
+        if (meets(x + f * (target.x_m - x), y + f * (target.y_m - y), t_s + f * length / ex.cruise_mps)) return true;
+      }
+      t_s += length / ex.cruise_mps;
+      x = target.x_m;
+      y = target.y_m;
+      heading = target.yaw_rad;
+    }
+  }
+  return false;
+}
+
+// No plan and the Brain has not answered yet: the newest script written for the plan's
+// direction (a path to within 1 m of its waypoint) on a context at least as new as the
+// end of the plan runs in its place: it saw what ended the plan, and the Brain chose that
+// direction. The Brain's answer, when it comes, is selected as usual.
+bool HierarchicalController::try_handover(int64_t now_ns, const hal::OdometrySample& odometry) noexcept {
+  if (!params_.use_cerebellum || !has_plan_direction_ || executing()) return false;
+  const ScriptRecord* best = nullptr;
+  const DecisionContext* best_context = nullptr;
+  for (const ScriptRecord& record : visible_scripts_) {
+    if (record.context_id <= plan_context_ || record.script.empty() || (best && record.context_id <= best->context_id))
+      continue;
+    const DecisionContext* ctx = context_by_id(record.context_id);
+    if (ctx == nullptr || ctx->stamp_ns < plan_end_ns_ || now_ns - ctx->stamp_ns > params_.max_answer_age_ns) continue;
+    if (std::hypot(record.path.waypoint.x_m - plan_waypoint_.x_m, record.path.waypoint.y_m - plan_waypoint_.y_m) >= 1.0)
+      continue;
+    best = &record;
+    best_context = ctx;
+  }
+  if (best == nullptr) return false;
+  executor_.start(best->script, best_context->pose, odometry);
+  plan_context_ = best->context_id;
+  plan_start_ns_ = best_context->stamp_ns;
+  plan_level_ = best->path_index < best_context->options.size() ? best_context->options[best->path_index].summary.level
+                                                                 : RiskLevel::kNone;
+  held_ns_ = 0;
+  ++stats_.handovers;
+  return true;
+}
+
+void HierarchicalController::plan_finished(int64_t now_ns, bool blocked) noexcept {
+  stats_.plans_blocked += blocked;
+  plan_end_ = blocked ? FallbackReason::kBlocked : FallbackReason::kScriptDone;
+  plan_end_ns_ = now_ns;
+  decision_pending_ = true;
+  pending_reason_ = blocked ? DecisionReason::kBlocked : DecisionReason::kScriptDone;
+}
+
+// The reflex's hold of a plan, tick by tick: once it has lasted hold_patience_ns without a
+// break the plan is given up as blocked (someone stands in its way), and decided again.
+void HierarchicalController::give_up_if_held_too_long(int64_t now_ns, double dt_s, bool hold) noexcept {
+  held_ns_ = hold ? held_ns_ + static_cast<int64_t>(dt_s * 1e9) : 0;
+  if (held_ns_ < params_.hold_patience_ns || !executing()) return;
+  end_plan(FallbackReason::kHeld, now_ns);
+  ++stats_.plans_held;
+  held_ns_ = 0;
+  decision_pending_ = true;
+  pending_reason_ = DecisionReason::kBlocked;
 }
 
 bool HierarchicalController::try_select(int64_t now_ns, const hal::OdometrySample& odometry,
@@ -223,6 +353,10 @@ bool HierarchicalController::try_select(int64_t now_ns, const hal::OdometrySampl
         used_decision_ = d.context_id;
       return false;
     }
+    if (executor_.active() && plan_context_ == d.context_id) {  // handed over already: runs on
+      used_decision_ = d.context_id;
+      return true;
+    }
     if (executing()) ++stats_.plan_revisions;
     follower_.clear();
     executor_.start(record.script, ctx->pose, odometry);
@@ -232,6 +366,7 @@ bool HierarchicalController::try_select(int64_t now_ns, const hal::OdometrySampl
     follower_.start(option.path);
   }
   used_decision_ = plan_context_ = d.context_id;
+  held_ns_ = 0;
   plan_start_ns_ = ctx->stamp_ns;  // a plan's age counts from what it was planned on
   plan_level_ = option.summary.level;
   plan_waypoint_ = option.path.waypoint;
@@ -269,11 +404,11 @@ hal::VelocityCommand HierarchicalController::step(int64_t now_ns, double dt_s, c
     publish_context(now_ns, odometry, perception, risk);
   }
   if (executing() && now_ns - plan_start_ns_ > params_.max_plan_age_ns) {  // too old to trust
-    executor_.clear();
-    follower_.clear();
+    end_plan(FallbackReason::kExpired, now_ns);
     decision_pending_ = true;
     pending_reason_ = DecisionReason::kMaxAge;
   }
+  try_handover(now_ns, odometry);
 
   if (executor_.active()) {
     MotionExecutor::Output out = executor_.advance(odometry);
@@ -282,17 +417,14 @@ hal::VelocityCommand HierarchicalController::step(int64_t now_ns, double dt_s, c
       stats_.reflex_stops += hold;
       note_reflex(now_ns, hold);
       out = executor_.command(odometry, dt_s, hold);
+      give_up_if_held_too_long(now_ns, dt_s, hold);
     }
     if (out.stop_episode) {
       cmd.stop_episode = true;
       return cmd;
     }
     cmd = out.command;
-    if (out.done) {
-      stats_.plans_blocked += out.blocked;
-      decision_pending_ = true;
-      pending_reason_ = DecisionReason::kScriptDone;
-    }
+    if (out.done) plan_finished(now_ns, out.blocked);
   } else if (follower_.active()) {
     bool done = false, blocked = false;
     cmd = follower_.step(odometry, dt_s, done, blocked);
@@ -302,11 +434,8 @@ hal::VelocityCommand HierarchicalController::step(int64_t now_ns, double dt_s, c
       ++stats_.reflex_stops;
       cmd.linear_mps = cmd.angular_radps = 0.0;
     }
-    if (done) {
-      stats_.plans_blocked += blocked;
-      decision_pending_ = true;
-      pending_reason_ = DecisionReason::kScriptDone;
-    }
+    if (done) plan_finished(now_ns, blocked);
+    give_up_if_held_too_long(now_ns, dt_s, hold);
   }
 
   if (executing() || stats_.plans_selected == 0) {  // (before the first plan: the start-up wait)
@@ -319,7 +448,11 @@ hal::VelocityCommand HierarchicalController::step(int64_t now_ns, double dt_s, c
     in_fallback_ = true;
     fallback_since_ns_ = now_ns;
     ++stats_.fallbacks;
-    if (log_) log_->push(rt::LogLevel::kDebug, now_ns, "fallback {}: no valid plan, waiting", stats_.fallbacks);
+    ++stats_.fallbacks_by_reason[static_cast<size_t>(plan_end_)];
+    if (log_) {
+      log_->push(rt::LogLevel::kDebug, now_ns, "fallback {} ({}): no valid plan, waiting", stats_.fallbacks,
+                 fallback_reason_name(plan_end_));
+    }
   } else if (now_ns - fallback_since_ns_ >= params_.fallback_stop_after_ns &&
              now_ns - fallback_since_ns_ - static_cast<int64_t>(dt_s * 1e9) < params_.fallback_stop_after_ns) {
     ++stats_.fallback_stops;

@@ -27,6 +27,18 @@
 
 namespace ahead::planning {
 
+// Why the safe fallback (WAIT in place) was entered: what ended the plan before the
+// next one was ready. Counted per reason (ControllerStats::fallbacks_by_reason).
+enum class FallbackReason : uint8_t {
+  kScriptDone,   // the script finished before the next plan was selected
+  kBlocked,      // the executor gave a primitive up (it took far longer than it should)
+  kHeld,         // the safety reflex held the plan longer than hold_patience_ns
+  kInvalidated,  // a new high-risk event on the plan that the rest of its script would meet
+  kExpired,      // the plan was older than max_plan_age_ns
+};
+inline constexpr size_t kFallbackReasons = 5;
+const char* fallback_reason_name(FallbackReason reason);  // "script_done", "blocked", ...
+
 struct ControllerParams {
   int64_t max_decision_age_ns = 3'000'000'000;
   int64_t min_decision_interval_ns = 500'000'000;
@@ -34,6 +46,13 @@ struct ControllerParams {
   int64_t max_plan_age_ns = 12'000'000'000;         // a plan older than this (from its context's stamp) is dropped
   int64_t max_answer_age_ns = 5'000'000'000;        // an answer for an older context is never executed
   int64_t fallback_stop_after_ns = 10'000'000'000;  // WAIT this long in fallback, then STOP
+  // A plan the safety reflex holds this long without a break is given up (the way is
+  // blocked: someone stands in it), so the Brain decides again instead of waiting on it.
+  int64_t hold_patience_ns = 4'000'000'000;
+  // A new high-risk event invalidates the running script only where the rest of it
+  // would come within this of the event's keypoints during its window (plus margin).
+  double invalidate_radius_m = 0.6;
+  double invalidate_margin_s = 0.5;
   double switch_angle_rad = std::numbers::pi / 4;   // a new choice this different is a Brain switch
   bool use_cerebellum = true;
   bool risk_available = true;
@@ -53,7 +72,11 @@ struct ControllerStats {
   uint64_t plan_revisions = 0;     // a running plan replaced by a newer one
   uint64_t plans_blocked = 0;      // abandoned by the executor (the way stayed blocked)
   uint64_t plans_invalidated = 0;  // dropped for a new high-risk event on them
+  uint64_t plans_kept = 0;         // a new high-risk event the rest of the script keeps clear of
+  uint64_t plans_held = 0;         // given up after the reflex held them hold_patience_ns
+  uint64_t handovers = 0;          // no Brain answer yet: the newest script for the plan's direction took over
   uint64_t fallbacks = 0;          // entries into the safe fallback
+  std::array<uint64_t, kFallbackReasons> fallbacks_by_reason{};
   uint64_t fallback_ticks = 0;
   uint64_t fallback_stops = 0;      // fallbacks that lasted into STOP
   uint64_t reflex_stops = 0;        // ticks the safety reflex held the robot
@@ -94,6 +117,17 @@ class HierarchicalController {
                        const perception::PerceptionOutputs& perception, const RiskSet* risk) noexcept;
   void poll_workers(int64_t now_ns) noexcept;
   bool try_select(int64_t now_ns, const hal::OdometrySample& odometry, bool& stop_episode) noexcept;
+  bool try_handover(int64_t now_ns, const hal::OdometrySample& odometry) noexcept;
+  bool script_meets_events(const hal::Pose2D& pose, const PathRisk& risk, const perception::CandidatePath& path,
+                           double behind_s) const noexcept;
+  void plan_finished(int64_t now_ns, bool blocked) noexcept;
+  void give_up_if_held_too_long(int64_t now_ns, double dt_s, bool hold) noexcept;
+  void end_plan(FallbackReason why, int64_t now_ns) noexcept {
+    executor_.clear();
+    follower_.clear();
+    plan_end_ = why;
+    plan_end_ns_ = now_ns;
+  }
   bool reflex_hold(const perception::PerceptionOutputs& perception, const hal::Pose2D& pose,
                    const hal::VelocityCommand& command) noexcept {
     if (!inputs_fresh_) {  // fail closed: what the reflex would judge against is out of date
@@ -142,6 +176,9 @@ class HierarchicalController {
   bool has_plan_direction_ = false;
   double plan_bearing_rad_ = 0.0;
   bool in_fallback_ = false;
+  FallbackReason plan_end_ = FallbackReason::kScriptDone;  // what ended the last plan
+  int64_t plan_end_ns_ = 0;
+  int64_t held_ns_ = 0;                                    // the reflex's current hold of the plan
   int64_t fallback_since_ns_ = 0;
   bool reflex_holding_ = false;  // for logging the start of a hold only
   bool inputs_fresh_ = true;     // this tick's

@@ -54,6 +54,7 @@ class MotionExecutor {
   bool active() const { return active_; }
   const Script& script() const { return script_; }
   size_t primitive_index() const { return index_; }
+  const hal::Pose2D& target(size_t i) const { return targets_[i]; }  // the world pose after primitive i
   const Primitive* current() const { return active_ && index_ < script_.size() ? &script_[index_] : nullptr; }
 
  private:

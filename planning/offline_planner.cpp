@@ -14,6 +14,7 @@ const char* decision_reason_name(DecisionReason reason) {
     case DecisionReason::kMaxAge: return "decision too old";
     case DecisionReason::kScriptDone: return "script done";
     case DecisionReason::kNoPlan: return "no executable plan";
+    case DecisionReason::kBlocked: return "the way is blocked";
   }
   return "?";
 }
@@ -89,10 +90,21 @@ BrainDecision OfflineBrain::decide(const DecisionContext& ctx, const hal::Missio
   const double x = ctx.pose.x_m, y = ctx.pose.y_m;
   advance_route_index(mission, x, y, params_.subgoal_reached_m, memory.route_index);
   const double remaining = route_distance_m(mission, memory.route_index, x, y);
-  if (!route.empty() && std::hypot(route.back().x_m - x, route.back().y_m - y) < params_.stop_distance_m) {
+  if (!memory.has_progress || remaining <= memory.best_remaining_m - params_.progress_step_m) {
+    memory.has_progress = true;
+    memory.best_remaining_m = remaining;
+    memory.progress_stamp_ns = ctx.stamp_ns;
+  }
+  memory.stall_ns = ctx.stamp_ns - memory.progress_stamp_ns;
+  const double stall_s = static_cast<double>(memory.stall_ns) * 1e-9;
+  const double goal_m = route.empty() ? 0.0 : std::hypot(route.back().x_m - x, route.back().y_m - y);
+  if (!route.empty() && (goal_m < params_.stop_distance_m ||
+                         (goal_m < params_.blocked_stop_distance_m && stall_s >= params_.blocked_stop_after_s))) {
     d.kind = BrainDecision::Kind::kStop;
     return d;
   }
+  const double stall_cost_m =
+      std::clamp((stall_s - params_.stall_grace_s) * params_.stall_cost_mps, 0.0, params_.stall_cost_max_m);
   if (ctx.options.empty()) return d;  // kNone: nothing to choose
   double best_score = -1e18;
   for (size_t k = 0; k < ctx.options.size(); ++k) {
@@ -103,7 +115,7 @@ BrainDecision OfflineBrain::decide(const DecisionContext& ctx, const hal::Missio
     const double bearing = std::atan2(path.waypoint.y_m - y, path.waypoint.x_m - x);
     if (memory.has_previous &&
         std::abs(hal::wrap_angle(bearing - memory.previous_bearing_rad)) < params_.hysteresis_angle_rad) {
-      score += params_.hysteresis_bonus_m;
+      score += stall_cost_m > 0.0 ? -stall_cost_m : params_.hysteresis_bonus_m;
     }
     if (score > best_score) {
       best_score = score;
@@ -132,10 +144,67 @@ struct Timeline {
 
 }  // namespace
 
+bool OfflineCerebellum::plan_detour(const DecisionContext& ctx, const perception::CandidatePath& path, size_t first,
+                                    size_t last, std::array<hal::Point2, kKeypoints>& keypoints) const noexcept {
+  const OfflineCerebellumParams& p = params_;
+  // The sideways shift each side needs (left positive): past every person near the
+  // event's keypoints by detour_clearance_m.
+  double need_left = 0.0, need_right = 0.0, room_left = perception::kLateralFreeMaxM,
+         room_right = perception::kLateralFreeMaxM;
+  bool anyone = false;
+  // The path's left normal at each keypoint (as perception measured its free space).
+  std::array<hal::Point2, kKeypoints> normal{};
+  for (size_t l = 0; l < kKeypoints; ++l) {
+    const hal::Point2 before = l == 0 ? hal::Point2{ctx.pose.x_m, ctx.pose.y_m} : path.keypoints[l - 1].position;
+    const hal::Point2 after = l + 1 < kKeypoints ? path.keypoints[l + 1].position : path.keypoints[l].position;
+    const double length = std::max(1e-6, std::hypot(after.x_m - before.x_m, after.y_m - before.y_m));
+    normal[l] = {-(after.y_m - before.y_m) / length, (after.x_m - before.x_m) / length};
+  }
+  for (size_t l = first; l <= last; ++l) {
+    const double ux = normal[l].y_m, uy = -normal[l].x_m;
+    const hal::Point2& k = path.keypoints[l].position;
+    for (const PersonNearby& person : ctx.people) {
+      const double dx = person.position.x_m - k.x_m, dy = person.position.y_m - k.y_m;
+      if (std::hypot(dx, dy) > p.detour_reach_m || std::abs(dx * ux + dy * uy) > p.detour_clearance_m) continue;
+      const double lateral = dx * normal[l].x_m + dy * normal[l].y_m;
+      need_left = std::max(need_left, lateral + p.detour_clearance_m);
+      need_right = std::max(need_right, p.detour_clearance_m - lateral);
+      anyone = true;
+    }
+    room_left = std::min(room_left, path.keypoints[l].free_left_m);
+    room_right = std::min(room_right, path.keypoints[l].free_right_m);
+  }
+  if (!anyone) return false;  // nobody to pass (the event is the forecast's spread): nothing to gain
+  const bool left_fits = need_left <= room_left, right_fits = need_right <= room_right;
+  if (!left_fits && !right_fits) return false;
+  const double shift = left_fits && (!right_fits || need_left <= need_right) ? need_left : -need_right;
+  auto moved = [&](size_t l, double s) {
+    return hal::Point2{path.keypoints[l].position.x_m + s * normal[l].x_m,
+                       path.keypoints[l].position.y_m + s * normal[l].y_m};
+  };
+  // The shifted keypoints must keep the clearance from everyone (not only those passed).
+  for (size_t l = first; l <= last; ++l) {
+    const hal::Point2 q = moved(l, shift);
+    for (const PersonNearby& person : ctx.people) {
+      if (std::hypot(person.position.x_m - q.x_m, person.position.y_m - q.y_m) < p.detour_clearance_m) return false;
+    }
+  }
+  for (size_t l = first; l <= last; ++l) keypoints[l] = moved(l, shift);
+  // Half the shift at the neighbours, where they have room (a smoother way in and out).
+  for (const size_t l : {first - 1, last + 1}) {  // (first - 1 wraps past kKeypoints when first is 0)
+    if (l >= kKeypoints) continue;
+    const perception::Keypoint& k = path.keypoints[l];
+    if ((shift > 0 ? k.free_left_m : k.free_right_m) >= std::abs(shift) * 0.5) keypoints[l] = moved(l, shift * 0.5);
+  }
+  return true;
+}
+
 Script OfflineCerebellum::write(const DecisionContext& ctx, size_t option) const noexcept {
   const PathOption& opt = ctx.options[option];
   const perception::CandidatePath& path = opt.path;
   const OfflineCerebellumParams& p = params_;
+  std::array<hal::Point2, kKeypoints> keypoints{};  // where the script drives (a detour moves some)
+  for (size_t l = 0; l < kKeypoints; ++l) keypoints[l] = path.keypoints[l].position;
   // Risk zones of people events: the robot must not be in [enter, leave] of the path
   // during [from, until] (seconds from the context).
   struct Zone {
@@ -146,6 +215,14 @@ Script OfflineCerebellum::write(const DecisionContext& ctx, size_t option) const
   if (ctx.risk_available) {
     for (const RiskEvent& e : opt.events) {
       if (e.source == ObstacleSource::kStatic) continue;
+      // An event waiting cannot clear, or only after detour_patience_s: drive around it.
+      const bool lasts = e.t_end + 1u == kSogmSteps;
+      const double entry_s =  // when the robot would reach the padded segment
+          path.keypoints[std::min<size_t>(e.s_start, kKeypoints - 1)].arrival_s - p.zone_padding_m / p.cruise_mps;
+      if ((lasts || e.t_end_s + p.event_margin_s - entry_s > p.detour_patience_s) &&
+          plan_detour(ctx, path, e.s_start, std::min<size_t>(e.s_end, kKeypoints - 1), keypoints)) {
+        continue;
+      }
       zones.push_back({std::max(0.0, e.s_start_m - p.zone_padding_m), e.s_end_m + p.zone_padding_m,
                        e.t_start_s - p.event_margin_s, e.t_end_s + p.event_margin_s, e.t_end + 1u == kSogmSteps});
     }
@@ -190,17 +267,17 @@ Script OfflineCerebellum::write(const DecisionContext& ctx, size_t option) const
     };
     size_t far = l;
     for (size_t m = l + 1; m < kKeypoints; ++m) {
-      const double h = quantised_heading(path.keypoints[m].position);
+      const double h = quantised_heading(keypoints[m]);
       const double ux = std::cos(h), uy = std::sin(h);
       bool straight = true;
       for (size_t i = l; i <= m && straight; ++i) {
-        const auto& q = path.keypoints[i].position;
+        const auto& q = keypoints[i];
         straight = std::abs((q.x_m - x) * uy - (q.y_m - y) * ux) <= p.leg_tolerance_m;
       }
       if (!straight) break;
       far = m;
     }
-    const auto& kp = path.keypoints[far].position;
+    const auto& kp = keypoints[far];
     l = far + 1;
     const double dx = kp.x_m - x, dy = kp.y_m - y;
     const double distance = std::hypot(dx, dy);

@@ -36,6 +36,7 @@ DecisionContext CerebellumRequest::as_context() const noexcept {
   context.speed_mps = speed_mps;
   context.risk_available = risk_available;
   context.options.push_back(option);
+  context.people = people;
   return context;
 }
 

@@ -63,6 +63,7 @@ struct CerebellumRequest {
   bool has_option = false;
   uint8_t option_index = 0;
   PathOption option;
+  rt::FixedVector<PersonNearby, kMaxContextPeople> people;
   // The one-option context the Cerebellum policies plan in (its option is index 0).
   DecisionContext as_context() const noexcept;
 };

@@ -10,9 +10,9 @@
 namespace ahead::planning {
 namespace {
 
-std::string format(const char* fmt, double a, double b = 0, double c = 0) {
+std::string format(const char* fmt, double a, double b = 0, double c = 0, double d = 0, double e = 0) {
   char buf[160];
-  std::snprintf(buf, sizeof buf, fmt, a, b, c);
+  std::snprintf(buf, sizeof buf, fmt, a, b, c, d, e);
   return buf;
 }
 
@@ -118,7 +118,8 @@ std::string render_cerebellum_prompt(const DecisionContext& ctx, size_t k) {
     const auto& p = o.path.keypoints[l];
     const double dx = p.position.x_m - ctx.pose.x_m, dy = p.position.y_m - ctx.pose.y_m;
     keypoints += std::to_string(l + 1) + ": " +
-                 format("(%.2f, %.2f) at %.1f s", c * dx + s * dy, -s * dx + c * dy, p.arrival_s) +
+                 format("(%.2f, %.2f) at %.1f s, free %.2f m left / %.2f m right", c * dx + s * dy, -s * dx + c * dy,
+                        p.arrival_s, p.free_left_m, p.free_right_m) +
                  (l + 1 < kKeypoints ? "\n" : "");
   }
   std::string events;
@@ -132,8 +133,22 @@ std::string render_cerebellum_prompt(const DecisionContext& ctx, size_t k) {
     if (events.empty()) events = "none\n";
     events.pop_back();
   }
-  return render_template(cerebellum_template(),
-                         {{"keypoints", keypoints}, {"events", events}, {"action_space", action_space_text()}});
+  std::string people;
+  for (const PersonNearby& person : ctx.people) {
+    const double dx = person.position.x_m - ctx.pose.x_m, dy = person.position.y_m - ctx.pose.y_m;
+    const double vx = person.velocity_mps.x_m, vy = person.velocity_mps.y_m;
+    people += format("- at (%.2f, %.2f), velocity (%.2f, %.2f)\n", c * dx + s * dy, -s * dx + c * dy, c * vx + s * vy,
+                     -s * vx + c * vy);
+  }
+  if (people.empty()) people = "none seen\n";
+  people.pop_back();
+  const OfflineCerebellumParams detour;  // the offline Cerebellum's limits, stated for the LLM
+  return render_template(cerebellum_template(), {{"keypoints", keypoints},
+                                                 {"people", people},
+                                                 {"events", events},
+                                                 {"detour_patience", format("%.0f s", detour.detour_patience_s)},
+                                                 {"detour_clearance", format("%.1f m", detour.detour_clearance_m)},
+                                                 {"action_space", action_space_text()}});
 }
 
 }  // namespace ahead::planning

@@ -96,6 +96,7 @@ rt::Status SimWorld::configure(const SimConfig& config, const Episode& episode, 
   for (auto& trail : trace_.people)
     trail.reserve(static_cast<size_t>(config.episode_limit_s / config.trail_sample_s) + 8);
   trace_.robot.push_back(plant_.pose());
+  drifted_pose_ = plant_.pose();
   next_trail_sample_s_ = 0.0;
   return rt::Status::ok();
 }
@@ -117,6 +118,17 @@ void SimWorld::advance(double dt_s, const DiscreteAction* discrete, const hal::O
   }
   time_ns_ += static_cast<int64_t>(std::llround(dt_s * 1e9));
   const hal::Pose2D pose = plant_.pose();
+  if (config_.odometry_drift.enabled()) {  // this step's motion in the robot's frame, mis-measured
+    const double c = std::cos(before.yaw_rad), s = std::sin(before.yaw_rad);
+    const double dx = pose.x_m - before.x_m, dy = pose.y_m - before.y_m;
+    const double scale = 1.0 + config_.odometry_drift.scale_error;
+    const double forward = (c * dx + s * dy) * scale, lateral = (-s * dx + c * dy) * scale;
+    const double cd = std::cos(drifted_pose_.yaw_rad), sd = std::sin(drifted_pose_.yaw_rad);
+    drifted_pose_.x_m += cd * forward - sd * lateral;
+    drifted_pose_.y_m += sd * forward + cd * lateral;
+    drifted_pose_.yaw_rad = hal::wrap_angle(drifted_pose_.yaw_rad + hal::wrap_angle(pose.yaw_rad - before.yaw_rad) +
+                                            config_.odometry_drift.yaw_bias_radps * dt_s);
+  }
   const double linear = discrete ? motion.actual_m / dt_s : plant_.linear_mps();
   const double angular = discrete ? hal::wrap_angle(pose.yaw_rad - before.yaw_rad) / dt_s : plant_.angular_radps();
   metrics_.record_step(start_s, dt_s, pose, motion, linear, angular, crowd_.people());
@@ -226,6 +238,9 @@ rt::Status SimWorld::read_panorama(hal::PanoramaFrame& frame) noexcept {
   if (camera_nan_) {
     for (int v = 0; v < frame.spec.views; ++v) frame.depth_m[static_cast<size_t>(v)].setTo(std::nanf(""));
   }
+  // A real robot stamps its frames with its odometry: under drift the pose they carry is
+  // the drifted one (the camera still sees from the true pose).
+  if (config_.odometry_drift.enabled()) frame.pose = drifted_pose_;
   last_frame_ns_ = due;
   frame.stamp_ns = time_ns_;
   frame.sequence = ++frame_sequence_;
@@ -286,7 +301,7 @@ rt::Status SimWorld::read_odometry(hal::OdometrySample& out) noexcept {
     return rt::Status::ok();  // a frozen driver still answers: only the stamp tells
   }
   out.stamp_ns = time_ns_;
-  out.pose = plant_.pose();
+  out.pose = config_.odometry_drift.enabled() ? drifted_pose_ : plant_.pose();
   out.linear_mps = plant_.linear_mps();
   out.angular_radps = plant_.angular_radps();
   return rt::Status::ok();

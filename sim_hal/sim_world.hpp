@@ -24,12 +24,22 @@
 
 namespace ahead::sim {
 
+// Odometry drift: the pose the base reports integrates its motion with a gyro bias and a
+// wheel-scale error, so it wanders from the true pose (the camera still sees from the
+// true one). Zero (default): odometry is the true pose.
+struct OdometryDrift {
+  double yaw_bias_radps = 0.0;  // heading error per second
+  double scale_error = 0.0;     // travelled distance reads (1 + this) times the true one
+  bool enabled() const { return yaw_bias_radps != 0.0 || scale_error != 0.0; }
+};
+
 struct SimConfig {
   int64_t period_ns = 50'000'000;          // lockstep step = control period (20 Hz)
   int64_t camera_period_ns = 100'000'000;  // a new panorama every 100 ms (10 Hz)
   double episode_limit_s = 125.0;          // 500 HA-VLN steps of 0.25 s
   hal::CameraSpec camera;
   DepthNoise depth_noise;
+  OdometryDrift odometry_drift;
   hal::BaseLimits base;
   int64_t command_timeout_ns = 500'000'000;  // the base's own watchdog (hal/base.hpp)
   CrowdParams crowd;
@@ -137,6 +147,7 @@ class SimWorld final : public hal::Sensors, public hal::Base, public hal::Missio
   // Injected faults: scheduled, and those started.
   std::array<FaultInjection, kMaxFaultInjections> faults_{};
   size_t fault_count_ = 0;
+  hal::Pose2D drifted_pose_;  // the reported pose under odometry_drift
   bool odometry_frozen_ = false, camera_frozen_ = false, camera_nan_ = false;
   hal::OdometrySample frozen_odometry_;
 };

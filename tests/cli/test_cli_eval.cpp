@@ -6,6 +6,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
@@ -166,6 +167,64 @@ TEST(CliEval, ResumeSkipsOnlyAFolderThatHoldsThisRunsCompleteResults) {
   fs::remove_all(dir);
 }
 
+TEST(CliEval, RepeatRunsEachEpisodeWithItsOwnCrowdSeedAndTheOptionsAreRecorded) {
+  const fs::path dir = fresh_test_dir();
+  const CliRun r = run_cli(
+      "eval --episodes builtin --sample 2 --repeat 2 --agents ahead --people-see-robot --depth-noise 0.01 "
+      "--depth-dropout 0.02 --odometry-drift 0.001,0.01 --no-pictures --jobs 2 --out " +
+      dir.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::vector<nlohmann::json> records = read_records(dir / "results.jsonl");
+  ASSERT_EQ(records.size(), 4u);
+  std::set<uint64_t> seeds;
+  for (size_t i = 0; i < records.size(); ++i) {
+    const std::string id = records[i].at("episode").get<std::string>();
+    EXPECT_EQ(id.substr(id.size() - 2), i % 2 == 0 ? "#1" : "#2") << id;
+    seeds.insert(records[i].at("seed").get<uint64_t>());
+    // Every fallback has a reason, counted per reason.
+    uint64_t by_reason = 0;
+    for (const auto& [reason, count] : records[i].at("fallback_reasons").items()) by_reason += count.get<uint64_t>();
+    EXPECT_EQ(by_reason, records[i].at("fallbacks").get<uint64_t>()) << id;
+  }
+  EXPECT_EQ(seeds.size(), 4u) << "each copy its own crowd seed";
+  const nlohmann::json config = nlohmann::json::parse(read_file(dir / "summary.json")).at("config");
+  EXPECT_EQ(config.at("repeat").get<int>(), 2);
+  EXPECT_TRUE(config.at("people_see_robot").get<bool>());
+  EXPECT_DOUBLE_EQ(config.at("depth_noise_per_m").get<double>(), 0.01);
+  EXPECT_DOUBLE_EQ(config.at("depth_dropout").get<double>(), 0.02);
+  EXPECT_DOUBLE_EQ(config.at("odometry_yaw_bias_radps").get<double>(), 0.001);
+  EXPECT_DOUBLE_EQ(config.at("odometry_scale_error").get<double>(), 0.01);
+  const std::string table = read_file(dir / "table.md");
+  EXPECT_NE(table.find("2 crowd seeds each, people see the robot, depth noise 0.01/m"), std::string::npos) << table;
+  fs::remove_all(dir);
+}
+
+TEST(CliEval, ACrowdDensitySweepRunsTheSameEpisodesAtEachDensity) {
+  const fs::path dir = fresh_test_dir();
+  const CliRun r = run_cli(
+      "eval --episodes ha-r2r-de:HA_val_seen.json --sample 2 --agents reactive --crowd-density 0,0.1 --no-pictures "
+      "--out " +
+      dir.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  for (const char* file : {"density.json", "density.md", "density.png", "density-0/summary.json",
+                           "density-0.1/summary.json"}) {
+    EXPECT_TRUE(fs::exists(dir / file)) << file;
+  }
+  const nlohmann::json sweep = nlohmann::json::parse(read_file(dir / "density.json"));
+  ASSERT_EQ(sweep.size(), 2u);
+  EXPECT_EQ(sweep[1].at("crowd_density_per_m2").get<double>(), 0.1);
+  // The same episodes, more people at the higher density.
+  const std::vector<nlohmann::json> sparse = read_records(dir / "density-0" / "results.jsonl"),
+                                    dense = read_records(dir / "density-0.1" / "results.jsonl");
+  ASSERT_EQ(sparse.size(), dense.size());
+  for (size_t i = 0; i < sparse.size(); ++i) {
+    EXPECT_EQ(sparse[i].at("episode"), dense[i].at("episode"));
+    EXPECT_LT(sparse[i].at("people").get<int>(), dense[i].at("people").get<int>());
+  }
+  EXPECT_NE(read_file(dir / "density.md").find("| 0.1 | reactive |"), std::string::npos);
+  fs::remove_all(dir);
+}
+
 TEST(CliEval, BadInputIsAClearErrorWithExitTwoBeforeAnyWork) {
   const fs::path dir = fresh_test_dir();
   const fs::path out = dir / "out";
@@ -185,6 +244,11 @@ TEST(CliEval, BadInputIsAClearErrorWithExitTwoBeforeAnyWork) {
       {"eval --jobs 0", "--jobs"},
       {"eval --sample -1", "--sample"},
       {"eval --backend teleport", "teleport"},
+      {"eval --repeat 0", "--repeat"},
+      {"eval --crowd-density 0.05", "built-in scenarios have their own"},
+      {"eval --episodes ha-r2r-de:HA_val_seen.json --crowd-density 2", "outside [0, 1]"},
+      {"eval --depth-noise 5", "sim.depth_noise.stddev_per_m"},
+      {"eval --odometry-drift 0.001,x", "sim.odometry_drift.scale_error"},
   };
   for (const Case& c : cases) {
     const CliRun r = run_cli(c.args + " --out " + out.string());

@@ -806,8 +806,8 @@ TEST(CerebellumPrompt, KeypointsInTheRobotFrameEventsAndTheActionSpace) {
   const std::string prompt = render_cerebellum_prompt(scene.context, 0);
   EXPECT_EQ(prompt.find("{{"), std::string::npos);
   // The robot faces +y: the path straight along +y is straight ahead (x forward, y left).
-  EXPECT_EQ(line_starting(prompt, "1: "), "1: (0.25, 0.00) at 0.5 s");
-  EXPECT_EQ(line_starting(prompt, "8: "), "8: (2.00, 0.00) at 4.0 s");
+  EXPECT_EQ(line_starting(prompt, "1: "), "1: (0.25, 0.00) at 0.5 s, free 0.00 m left / 0.00 m right");
+  EXPECT_EQ(line_starting(prompt, "8: "), "8: (2.00, 0.00) at 4.0 s, free 0.00 m left / 0.00 m right");
   EXPECT_EQ(line_starting(prompt, "9: "), "");
   EXPECT_EQ(line_starting(prompt, "- event 1 "),
             "- event 1 [high]: moving person crosses keypoints 3-5 (0.8-1.2 m) between 1.0 s and 2.0 s");

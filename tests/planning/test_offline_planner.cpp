@@ -93,7 +93,8 @@ TEST(OfflineBrain, HysteresisStopsFlipFloppingBetweenNearEqualOptions) {
   const hal::Mission mission = mission_to({{10.0, 0.0}});
   ASSERT_GT(std::abs(std::atan2(1.3, 2.0) * 2), OfflineBrainParams{}.hysteresis_angle_rad);
   // The lead alternates by about 0.1 m each decision.
-  auto run = [&](const OfflineBrainParams& params) {
+  auto run = [&](OfflineBrainParams params) {
+    params.stall_grace_s = 1e9;  // the robot stands still here: no blocked-path recovery, hysteresis alone
     const OfflineBrain brain(params);
     BrainMemory memory;
     std::vector<int> choices;
@@ -526,6 +527,150 @@ TEST(OfflineCerebellum, SameInputSameScript) {
     EXPECT_EQ(a[i].action, b[i].action);
     EXPECT_EQ(std::memcmp(&a[i].value, &b[i].value, sizeof(float)), 0);
   }
+}
+
+
+// ---------------------------------------------------------------------------------
+// Blocked-path recovery (Brain) and detours (Cerebellum).
+
+TEST(OfflineBrain, AStallNearTheGoalStopsAfterItsPatienceAndOnlyThen) {
+  const hal::Mission mission = mission_to({{10.0, 0.0}});
+  const OfflineBrainParams params;
+  const OfflineBrain brain(params);
+  auto decide_at = [&](const hal::Pose2D& pose, BrainMemory& memory, double t_s) {
+    DecisionContext ctx = context_at(1, pose, {option_of(straight_path(pose, 0.0, 1.0))});
+    ctx.stamp_ns = static_cast<int64_t>(t_s * 1e9);
+    return brain.decide(ctx, mission, memory).kind;
+  };
+  const hal::Pose2D near{8.5, 0.0, 0.0}, far{7.5, 0.0, 0.0};  // 1.5 m (inside 2 m) and 2.5 m from the goal
+  BrainMemory memory;
+  for (double t = 0.0; t < params.blocked_stop_after_s; t += 1.0)
+    EXPECT_EQ(decide_at(near, memory, t), BrainDecision::Kind::kPath) << t;
+  EXPECT_EQ(decide_at(near, memory, params.blocked_stop_after_s), BrainDecision::Kind::kStop);
+  BrainMemory far_memory;  // farther than blocked_stop_distance_m: never
+  for (double t = 0.0; t <= 60.0; t += 1.0) EXPECT_EQ(decide_at(far, far_memory, t), BrainDecision::Kind::kPath) << t;
+  // Progress resets the stall: moving closer each second never stops early.
+  BrainMemory moving;
+  for (int i = 0; i < 5; ++i) {
+    EXPECT_EQ(decide_at({6.0 + 0.5 * i, 0.0, 0.0}, moving, i * 2.0), BrainDecision::Kind::kPath) << i;
+  }
+}
+
+TEST(OfflineBrain, AStalledDirectionCostsMoreUntilAnotherCandidateWins) {
+  const hal::Mission mission = mission_to({{10.0, 0.0}});
+  const OfflineBrainParams params;
+  const OfflineBrain brain(params);
+  BrainMemory memory;
+  // Ahead: 2 m of progress; to the left: 1 m. The robot stands still (someone blocks it).
+  auto options_at = [&](double t_s) {
+    DecisionContext ctx = context_at(1, kOrigin, {to(2.0, 0.0), to(1.0, 1.5)});
+    ctx.stamp_ns = static_cast<int64_t>(t_s * 1e9);
+    return ctx;
+  };
+  double switched_at = -1.0;
+  for (double t = 0.0; t <= 30.0 && switched_at < 0.0; t += 0.5) {
+    if (brain.decide(options_at(t), mission, memory).choice == 1) switched_at = t;
+  }
+  // The gap is about 1 m of progress: the stalled direction loses it after the grace
+  // and (1 m) / stall_cost_mps, not before the grace.
+  const double gap = progress(mission, 2.0, 0.0) - progress(mission, 1.0, 1.5);
+  ASSERT_GT(gap, 0.5);
+  EXPECT_GT(switched_at, params.stall_grace_s);
+  EXPECT_LE(switched_at, params.stall_grace_s + gap / params.stall_cost_mps + 0.5);
+}
+
+// Dead-reckoned positions of the robot along a script, every 5 cm of its FORWARDs.
+std::vector<hal::Point2> driven_points(const Script& script, hal::Pose2D pose = kOrigin) {
+  std::vector<hal::Point2> points{{pose.x_m, pose.y_m}};
+  for (const Primitive& p : script) {
+    if (p.action == Action::kForward) {
+      for (double d = 0.05; d <= p.value + 1e-9; d += 0.05) {
+        points.push_back({pose.x_m + d * std::cos(pose.yaw_rad), pose.y_m + d * std::sin(pose.yaw_rad)});
+      }
+    }
+    Script one;
+    one.push_back(p);
+    pose = end_pose(one, pose);
+  }
+  return points;
+}
+
+double closest_to(const std::vector<hal::Point2>& points, const hal::Point2& q) {
+  double best = INFINITY;
+  for (const hal::Point2& p : points) best = std::min(best, std::hypot(p.x_m - q.x_m, p.y_m - q.y_m));
+  return best;
+}
+
+// The corridor with the room beside each keypoint that perception measured.
+PathOption corridor_with_room(double left_m, double right_m, std::initializer_list<RiskEvent> events) {
+  PathOption o = option_of(kCorridor, RiskLevel::kHigh, events);
+  for (perception::Keypoint& k : o.path.keypoints) {
+    k.free_left_m = left_m;
+    k.free_right_m = right_m;
+  }
+  return o;
+}
+
+Script write_with_people(const PathOption& option, std::initializer_list<hal::Point2> people,
+                         const OfflineCerebellumParams& params = {}) {
+  DecisionContext ctx = context_at(1, kOrigin, {option});
+  for (const hal::Point2& p : people) ctx.people.push_back({p, {0.0, 0.0}});
+  const Script s = OfflineCerebellum(params).write(ctx, 0);
+  EXPECT_EQ(validate_script(s), ScriptError::kNone);
+  return s;
+}
+
+// A person standing on the corridor at 2.25 m: an event that outlasts the forecast.
+const hal::Point2 kStanding{2.25, 0.0};
+const RiskEvent kStandingEvent =
+    event_on(kCorridor, 1, RiskLevel::kHigh, ObstacleSource::kMovable, 3, 5, 0, kSogmSteps - 1);
+
+TEST(OfflineCerebellum, AnEventThatOutlastsTheForecastIsPassedOnTheSideWithRoom) {
+  const OfflineCerebellumParams params;
+  for (const double side : {1.0, -1.0}) {  // room on the left, then on the right
+    const PathOption option = corridor_with_room(side > 0 ? 1.5 : 0.2, side > 0 ? 0.2 : 1.5, {kStandingEvent});
+    const Script s = write_with_people(option, {kStanding});
+    const std::vector<hal::Point2> points = driven_points(s);
+    // Past the person (not waiting before them), never closer than the clearance less
+    // the script's 15 deg / 0.25 m quantisation, and on the side with room.
+    EXPECT_GT(points.back().x_m, kStanding.x_m + 0.5) << text(s);
+    EXPECT_GT(closest_to(points, kStanding), params.detour_clearance_m - 0.2) << text(s);
+    double passing_y = 0.0;
+    for (const hal::Point2& p : points) {
+      if (std::abs(p.x_m - kStanding.x_m) < 0.1) passing_y = p.y_m;
+    }
+    EXPECT_GT(passing_y * side, 0.5) << text(s);
+    EXPECT_EQ(count(s, Action::kWait), 0u) << text(s);
+  }
+}
+
+TEST(OfflineCerebellum, WithoutRoomOnEitherSideTheLastingEventIsApproachedAndWaitedFor) {
+  const Script s = write_with_people(corridor_with_room(0.3, 0.3, {kStandingEvent}), {kStanding});
+  ASSERT_FALSE(s.empty());
+  EXPECT_EQ(s.back().action, Action::kWait) << text(s);
+  EXPECT_LT(forward_sum(s), kStandingEvent.s_start_m) << text(s);
+  // Nobody near the event (the forecast's spread, no tracked person): nothing to pass.
+  const Script nobody = write_with_people(corridor_with_room(1.5, 1.5, {kStandingEvent}), {});
+  EXPECT_EQ(nobody.back().action, Action::kWait) << text(nobody);
+  // Someone else where the detour would go: not taken.
+  const Script crowded = write_with_people(corridor_with_room(1.5, 0.0, {kStandingEvent}), {kStanding, {2.25, 0.9}});
+  EXPECT_EQ(crowded.back().action, Action::kWait) << text(crowded);
+}
+
+TEST(OfflineCerebellum, AWaitLongerThanThePatienceIsDrivenAroundAShorterOneWaited) {
+  // Someone on the corridor's first metres until 3.5 s: a wait of about 3 s, waited out
+  // by default (within the patience)...
+  const RiskEvent crossing = event_on(kCorridor, 1, RiskLevel::kHigh, ObstacleSource::kDynamic, 1, 3, 0, 6);
+  const hal::Point2 someone{1.5, 0.0};
+  const PathOption option = corridor_with_room(1.5, 1.5, {crossing});
+  const Script waited = write_with_people(option, {someone});
+  EXPECT_GT(count(waited, Action::kWait), 0u) << text(waited);
+  // ... and driven around when the patience is shorter than the wait.
+  OfflineCerebellumParams impatient;
+  impatient.detour_patience_s = 0.5;
+  const Script around = write_with_people(option, {someone}, impatient);
+  EXPECT_EQ(count(around, Action::kWait), 0u) << text(around);
+  EXPECT_GT(closest_to(driven_points(around), someone), impatient.detour_clearance_m - 0.2) << text(around);
 }
 
 }  // namespace

@@ -83,6 +83,36 @@ TEST(SimWorld, DrivingIntoAWallForOneSecondCountsFourCollisions) {
   EXPECT_EQ(m.collisions, m.collisions_wall);
 }
 
+TEST(SimWorld, OdometryDriftMovesTheReportedPoseAwayFromTheTruthAndOnlyWithDrift) {
+  const Episode e = testing::room_episode(12, 12, {1.0, 6.0, 0.0}, Point2{11, 6});
+  auto drive = [&](const OdometryDrift& drift, hal::Pose2D& reported, hal::Pose2D& truth, hal::Pose2D& framed) {
+    SimConfig config;
+    config.odometry_drift = drift;
+    SimWorld world;
+    ASSERT_TRUE(world.configure(config, e, 1));
+    ASSERT_TRUE(world.enable());
+    for (int i = 0; i < 200; ++i) {  // 10 s at 0.5 m/s, turning gently
+      EXPECT_TRUE(world.send_velocity({.linear_mps = 0.5, .angular_radps = 0.05}));
+      world.step();
+    }
+    hal::OdometrySample odometry;
+    ASSERT_TRUE(world.read_odometry(odometry));
+    reported = odometry.pose;
+    truth = world.trace().robot.back();
+    hal::PanoramaFrame frame;
+    frame.allocate(config.camera);
+    ASSERT_TRUE(world.read_panorama(frame));
+    framed = frame.pose;
+  };
+  hal::Pose2D reported, truth, framed;
+  drive({}, reported, truth, framed);  // no drift: odometry is the truth, bit for bit
+  EXPECT_TRUE(reported.x_m == truth.x_m && reported.y_m == truth.y_m && reported.yaw_rad == truth.yaw_rad);
+  drive({.yaw_bias_radps = 0.01, .scale_error = 0.05}, reported, truth, framed);
+  EXPECT_NEAR(hal::wrap_angle(reported.yaw_rad - truth.yaw_rad), 0.1, 0.01);  // 0.01 rad/s for 10 s
+  EXPECT_GT(std::hypot(reported.x_m - truth.x_m, reported.y_m - truth.y_m), 0.2);  // 5 % of about 5 m, and more
+  EXPECT_TRUE(framed.x_m == reported.x_m && framed.y_m == reported.y_m) << "frames carry the odometry pose";
+}
+
 TEST(SimWorld, DiscreteActionsFollowHaVlnAndTakeAQuarterSecond) {
   const Episode e = testing::room_episode(6, 6, {1.0, 3.0, 0.0}, Point2{2.0, 3.0});
   SimWorld world;

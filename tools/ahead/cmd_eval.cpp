@@ -12,6 +12,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <string>
@@ -47,6 +48,10 @@ struct EvalOptions {
   bool resume = false;
   std::string out_dir = "eval-out";
   bool no_pictures = false;
+  int repeat = 1;                    // each episode with this many crowd seeds
+  std::vector<double> crowd_density;  // a sweep: the same episodes at each density (people/m^2)
+  bool people_see_robot = false;
+  std::optional<std::string> depth_noise, depth_dropout, odometry_drift;  // sensor noise (parameter shorthands)
   ConfigCliOptions config;
 };
 
@@ -158,6 +163,10 @@ nlohmann::json run_task(const sim::Episode& episode, size_t episode_index, const
   const planning::ControllerStats& p = out.planner;
   const double minutes = out.metrics.time_s / 60.0;
   j["fallbacks"] = p.fallbacks;
+  nlohmann::json reasons = nlohmann::json::object();
+  for (size_t r = 0; r < planning::kFallbackReasons; ++r)
+    reasons[planning::fallback_reason_name(static_cast<planning::FallbackReason>(r))] = p.fallbacks_by_reason[r];
+  j["fallback_reasons"] = std::move(reasons);
   j["fallback_time_s"] =
       static_cast<double>(p.fallback_ticks) * static_cast<double>(options.params.sim.period_ns) * 1e-9;
   j["reflex_stops"] = p.reflex_stops;
@@ -168,6 +177,9 @@ nlohmann::json run_task(const sim::Episode& episode, size_t episode_index, const
   j["plan_revisions"] = p.plan_revisions;
   j["plans_blocked"] = p.plans_blocked;
   j["plans_invalidated"] = p.plans_invalidated;
+  j["plans_kept"] = p.plans_kept;
+  j["plans_held"] = p.plans_held;
+  j["handovers"] = p.handovers;
   j["planner_errors"] = p.brain_errors + p.cerebellum_errors;
   j["decision_latency_p50_s"] = p.decision_latency.count() ? p.decision_latency.percentile_ns(0.5) * 1e-9 : 0.0;
   j["decision_latency_max_s"] = p.decision_latency.count() ? p.decision_latency.max_ns() * 1e-9 : 0.0;
@@ -208,18 +220,34 @@ bool holds_complete_run(const std::string& dir, const nlohmann::json& config, si
   return results.eof() && lines == runs;
 }
 
+// The eval options that are parameters: --people-see-robot and the sensor noise.
+std::vector<firmware::ParamOverride> eval_parameter_flags(const EvalOptions& o) {
+  std::vector<firmware::ParamOverride> flags;
+  if (o.people_see_robot) flags.push_back({"--people-see-robot", "sim.crowd.see_robot", "true"});
+  if (o.depth_noise) flags.push_back({"--depth-noise", "sim.depth_noise.stddev_per_m", *o.depth_noise});
+  if (o.depth_dropout) flags.push_back({"--depth-dropout", "sim.depth_noise.dropout_prob", *o.depth_dropout});
+  if (o.odometry_drift) {  // YAW_RADPS[,SCALE]
+    const size_t comma = o.odometry_drift->find(',');
+    flags.push_back({"--odometry-drift", "sim.odometry_drift.yaw_bias_radps", o.odometry_drift->substr(0, comma)});
+    if (comma != std::string::npos)
+      flags.push_back({"--odometry-drift", "sim.odometry_drift.scale_error", o.odometry_drift->substr(comma + 1)});
+  }
+  return flags;
+}
+
 int run_eval(const EvalOptions& o) {
   // Everything that can be wrong is checked before any work starts.
   std::vector<std::string> agents;
   std::string error;
   if (!parse_agents(o.agents, agents, error)) return fail(error);
+  if (o.repeat < 1) return fail("--repeat must be at least 1");
   int shard_index = 0, shard_count = 1;
   if (!parse_shard(o.shard, shard_index, shard_count))
     return fail("--shard '" + o.shard + "': expected I/N with 0 <= I < N");
   if (o.jobs < 1) return fail("--jobs must be at least 1");
   if (o.sample < 0) return fail("--sample must be >= 0");
   firmware::EpisodeOptions base;
-  if (!load_cli_parameters(o.config, {}, base.params, error)) return fail(error);
+  if (!load_cli_parameters(o.config, eval_parameter_flags(o), base.params, error)) return fail(error);
   base.record_path = o.config.record_path;
   base.seed = o.seed;
   EpisodeSet set;
@@ -227,6 +255,17 @@ int run_eval(const EvalOptions& o) {
   const size_t loaded = set.episodes.size();
   sample_episodes(set, o.sample, o.seed);
   if (set.episodes.empty()) return fail("no episodes to run (" + std::to_string(set.excluded) + " excluded)");
+  if (o.repeat > 1) {  // each episode N times in a row; each copy has its own index, so its own crowd seed
+    std::vector<sim::Episode> repeated;
+    repeated.reserve(set.episodes.size() * static_cast<size_t>(o.repeat));
+    for (const sim::Episode& e : set.episodes) {
+      for (int r = 1; r <= o.repeat; ++r) {
+        repeated.push_back(e);
+        repeated.back().id += "#" + std::to_string(r);
+      }
+    }
+    set.episodes = std::move(repeated);
+  }
   std::error_code ec;
   std::filesystem::create_directories(o.out_dir, ec);
   if (ec || !std::filesystem::is_directory(o.out_dir)) return fail("cannot create output folder " + o.out_dir);
@@ -236,7 +275,7 @@ int run_eval(const EvalOptions& o) {
     if (static_cast<int>(e % static_cast<size_t>(shard_count)) != shard_index) continue;
     for (const std::string& a : agents) tasks.push_back({e, a});
   }
-  const nlohmann::json config = {
+  nlohmann::json config = {
       {"episodes", o.episodes},
       {"file", set.file},
       {"sample", o.sample},
@@ -249,7 +288,14 @@ int run_eval(const EvalOptions& o) {
       {"records", set.records},
       {"brain_latency_s", static_cast<double>(base.params.planner_timing.brain_latency_ns) / 1e9},
       {"cerebellum_latency_s", static_cast<double>(base.params.planner_timing.cerebellum_latency_ns) / 1e9},
-      {"config_digest", firmware::config_digest(base.params)}};
+      {"config_digest", firmware::config_digest(base.params)},
+      {"repeat", o.repeat},
+      {"people_see_robot", base.params.sim.crowd.see_robot},
+      {"depth_noise_per_m", base.params.sim.depth_noise.stddev_per_m},
+      {"depth_dropout", base.params.sim.depth_noise.dropout_prob},
+      {"odometry_yaw_bias_radps", base.params.sim.odometry_drift.yaw_bias_radps},
+      {"odometry_scale_error", base.params.sim.odometry_drift.scale_error}};
+  if (!o.crowd_density.empty()) config["crowd_density_per_m2"] = base.params.mp3d.crowd_density_per_m2;
   if (o.resume && holds_complete_run(o.out_dir, config, tasks.size())) {
     std::printf("ahead eval: %s already holds this run's %zu results%s: skipped (--resume)\n", o.out_dir.c_str(),
                 tasks.size(), o.shard.empty() ? "" : (" (shard " + o.shard + ")").c_str());
@@ -337,6 +383,59 @@ int run_eval(const EvalOptions& o) {
   std::printf(
       "written: %s/{results.jsonl, summary.json, config.yaml, table.md, metrics.png, throughput.json, worst_*.png}\n",
       o.out_dir.c_str());
+  return kExitOk;
+}
+
+// --crowd-density D1,D2,...: the same episodes at each density, each in its own folder
+// (OUT/density-D), then SR and CR_h of every agent against the density (OUT/density.png,
+// density.json, density.md).
+int run_density_sweep(const EvalOptions& o) {
+  if (o.episodes == "builtin")
+    return fail("--crowd-density sets the background crowd of Matterport worlds; the built-in scenarios have their own");
+  for (double d : o.crowd_density) {
+    if (!(d >= 0.0 && d <= 1.0)) return fail("--crowd-density: " + format_number(d) + " is outside [0, 1] people/m^2");
+  }
+  std::vector<std::string> agents;
+  std::string error;
+  if (!parse_agents(o.agents, agents, error)) return fail(error);
+  std::vector<nlohmann::json> summaries;
+  nlohmann::json sweep = nlohmann::json::array();
+  std::string table = "### Crowd density sweep: " + o.episodes + "\n\n| people/m^2 | Agent | SR [95 % CI] | CR_h [95 % CI] | "
+                      "wait (s) | fallbacks | episodes |\n|---|---|---|---|---|---|---|\n";
+  for (double d : o.crowd_density) {
+    EvalOptions one = o;
+    one.crowd_density = {d};
+    one.out_dir = o.out_dir + "/density-" + format_number(d);
+    one.config.settings.push_back("sim.crowd.background_density_ppm2=" + format_number(d));
+    spdlog::info("ahead eval: crowd density {} people/m^2 -> {}", format_number(d), one.out_dir);
+    if (const int rc = run_eval(one); rc != kExitOk) return rc;
+    nlohmann::json summary;
+    try {
+      std::ifstream in(one.out_dir + "/summary.json");
+      summary = nlohmann::json::parse(in).at("agents");
+    } catch (const std::exception& e) {
+      return fail(one.out_dir + "/summary.json: " + e.what());
+    }
+    for (const std::string& a : agents) {
+      if (!summary.contains(a)) continue;
+      const nlohmann::json& s = summary[a];
+      char row[256];
+      std::snprintf(row, sizeof row, "| %s | %s | %.2f [%.2f, %.2f] | %.2f [%.2f, %.2f] | %.1f | %.2f | %d |\n",
+                    format_number(d).c_str(), a.c_str(), s["SR"].get<double>(), s["ci95"]["SR"][0].get<double>(),
+                    s["ci95"]["SR"][1].get<double>(), s["CR_h"].get<double>(), s["ci95"]["CR_h"][0].get<double>(),
+                    s["ci95"]["CR_h"][1].get<double>(), s["wait_time_s"].get<double>(), s["fallbacks"].get<double>(),
+                    s["episodes"].get<int>());
+      table += row;
+    }
+    sweep.push_back({{"crowd_density_per_m2", d}, {"agents", summary}});
+    summaries.push_back(std::move(summary));
+  }
+  if (!write_json_file(o.out_dir + "/density.json", sweep, error) ||
+      !write_file_atomically(o.out_dir + "/density.md", table, error) ||
+      !write_density_plot(o.out_dir + "/density.png", o.crowd_density, summaries, agents, error)) {
+    return fail(error);
+  }
+  std::printf("%s\nwritten: %s/{density.json, density.md, density.png, density-*/}\n", table.c_str(), o.out_dir.c_str());
   return kExitOk;
 }
 
@@ -471,12 +570,28 @@ void add_eval_commands(CLI::App& app, int& exit_code) {
   eval->add_option("--shard", o->shard, "Run only shard I of N (episode index mod N == I), e.g. 0/4");
   eval->add_option("--out", o->out_dir, "Output folder")->capture_default_str();
   eval->add_flag("--no-pictures", o->no_pictures, "Skip the worst-episode pictures");
+  eval->add_option("--repeat", o->repeat,
+                   "Run each episode N times with different crowd seeds (ids get #1..#N): 8 built-in scenarios "
+                   "cannot separate 0.75 from 0.88")
+      ->capture_default_str();
+  eval->add_option("--crowd-density", o->crowd_density,
+                   "A sweep: the same episodes at each background crowd density (people per m^2 of free space; "
+                   "Matterport episodes), e.g. 0.02,0.05,0.1: OUT/density-D/ each, OUT/density.{png,json,md}")
+      ->delimiter(',');
+  eval->add_flag("--people-see-robot", o->people_see_robot, "People avoid the robot (sim.crowd.see_robot=true)");
+  eval->add_option("--depth-noise", o->depth_noise,
+                   "Gaussian depth noise, sigma per metre of depth (sim.depth_noise.stddev_per_m)");
+  eval->add_option("--depth-dropout", o->depth_dropout,
+                   "Probability that a depth pixel reads no return (sim.depth_noise.dropout_prob)");
+  eval->add_option("--odometry-drift", o->odometry_drift,
+                   "Odometry drift YAW_RADPS[,SCALE]: heading error per second and distance scale error "
+                   "(sim.odometry_drift.*)");
   eval->add_flag("--resume", o->resume,
                  "Skip the run when --out already holds its complete results (the same configuration, shard and "
                  "number of runs): a cluster run that lost tasks is finished by rerunning it");
   add_config_options(eval, o->config);
   add_planner_options(eval, o->config);
-  eval->callback([o, &exit_code] { exit_code = run_eval(*o); });
+  eval->callback([o, &exit_code] { exit_code = o->crowd_density.empty() ? run_eval(*o) : run_density_sweep(*o); });
 
   auto m = std::make_shared<MergeOptions>();
   CLI::App* merge = app.add_subcommand("eval-merge", "Merge the results of eval shards into one report");

@@ -129,13 +129,23 @@ void print_episode_outcome(const firmware::SimEpisode& run, const firmware::Epis
   }
   if (!run.world().episode().id.empty() && outcome.planner.contexts > 0) {
     const planning::ControllerStats& p = outcome.planner;
+    std::string fallback_reasons;
+    for (size_t r = 0; r < planning::kFallbackReasons; ++r) {
+      if (p.fallbacks_by_reason[r] == 0) continue;
+      fallback_reasons += (fallback_reasons.empty() ? "" : ", ") + std::to_string(p.fallbacks_by_reason[r]) + " " +
+                          planning::fallback_reason_name(static_cast<planning::FallbackReason>(r));
+    }
+    if (fallback_reasons.empty()) fallback_reasons = "none";
     std::printf(
-        "  planner: %llu contexts, %llu plans (%llu revised, %llu blocked, %llu invalidated), %llu fallbacks, "
+        "  planner: %llu contexts, %llu plans (%llu revised, %llu blocked, %llu held too long, %llu invalidated, %llu "
+        "kept through a new event, %llu handed over), %llu fallbacks (%s), "
         "%llu reflex stops, %llu Brain switches, %llu Brain / %llu Cerebellum errors, decision latency p50 %.2f s max "
         "%.2f s\n",
         static_cast<unsigned long long>(p.contexts), static_cast<unsigned long long>(p.plans_selected),
         static_cast<unsigned long long>(p.plan_revisions), static_cast<unsigned long long>(p.plans_blocked),
-        static_cast<unsigned long long>(p.plans_invalidated), static_cast<unsigned long long>(p.fallbacks),
+        static_cast<unsigned long long>(p.plans_held), static_cast<unsigned long long>(p.plans_invalidated),
+        static_cast<unsigned long long>(p.plans_kept), static_cast<unsigned long long>(p.handovers),
+        static_cast<unsigned long long>(p.fallbacks), fallback_reasons.c_str(),
         static_cast<unsigned long long>(p.reflex_stops), static_cast<unsigned long long>(p.brain_switches),
         static_cast<unsigned long long>(p.brain_errors), static_cast<unsigned long long>(p.cerebellum_errors),
         p.decision_latency.percentile_ns(0.5) * 1e-9, p.decision_latency.max_ns() * 1e-9);

@@ -53,6 +53,7 @@ nlohmann::json summarize(const std::vector<nlohmann::json>& records, const std::
     double n = 0, ne = 0, tcr = 0, cr = 0, sr = 0, tcr_h = 0, cr_h = 0, sr_h = 0, spl = 0, intimate = 0, personal = 0;
     double min_dist = 0, min_dist_n = 0, switches = 0, minutes = 0, fallbacks = 0, reflex = 0, misses = 0, wait = 0,
            failsafe = 0;
+    std::map<std::string, double> fallback_reasons;  // the hierarchical agents' (results.jsonl fallback_reasons)
     for (const nlohmann::json& r : records) {
       if (r.at("agent") != agent) continue;
       ++n;
@@ -75,11 +76,16 @@ nlohmann::json summarize(const std::vector<nlohmann::json>& records, const std::
       switches += r.value("brain_switches", 0);
       minutes += r.at("time_s").get<double>() / 60.0;
       fallbacks += r.value("fallbacks", 0);
+      if (r.contains("fallback_reasons")) {
+        for (const auto& [reason, count] : r["fallback_reasons"].items()) fallback_reasons[reason] += count.get<double>();
+      }
       reflex += r.value("reflex_stops", 0);
       misses += r.value("deadline_misses", 0);
       failsafe += r.value("failsafe_transitions", 0);
     }
     if (n == 0) continue;
+    nlohmann::json reasons = nlohmann::json::object();
+    for (const auto& [reason, count] : fallback_reasons) reasons[reason] = round4(count / n);
     nlohmann::json intervals = nlohmann::json::object();
     for (size_t m = 0; m < std::size(kIntervalMetrics); ++m) {
       std::vector<double> values;
@@ -104,6 +110,7 @@ nlohmann::json summarize(const std::vector<nlohmann::json>& records, const std::
                   {"wait_time_s", round4(wait / n)},
                   {"switches_per_min", minutes > 0 ? round4(switches / minutes) : 0.0},
                   {"fallbacks", round4(fallbacks / n)},
+                  {"fallback_reasons", std::move(reasons)},  // per episode
                   {"reflex_stops", round4(reflex / n)},
                   {"deadline_misses", static_cast<int64_t>(misses)},
                   {"failsafe_transitions", static_cast<int64_t>(failsafe)},
@@ -201,8 +208,8 @@ std::string render_table(const nlohmann::json& s, const std::vector<std::string>
   std::string t = "### " + title + "\n\n";
   t += "| Agent | NE ↓ | TCR ↓ | CR ↓ | SR ↑ | TCR_h ↓ | CR_h ↓ | SR_h ↑ | SPL ↑ | min dist (m) ↑ | intimate ↓ | "
        "personal ↓ "
-       "| switches/min | fallbacks | episodes |\n";
-  t += "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+       "| wait (s) | switches/min | fallbacks | episodes |\n";
+  t += "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   char row[512];
   for (const std::string& agent : agents) {
     if (!s.contains(agent)) continue;
@@ -211,11 +218,11 @@ std::string render_table(const nlohmann::json& s, const std::vector<std::string>
         a["min_human_dist"].is_null() ? "-" : std::to_string(a["min_human_dist"].get<double>()).substr(0, 4);
     std::snprintf(
         row, sizeof row,
-        "| %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %s | %.3f | %.3f | %.1f | %.2f | %d |\n",
+        "| %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %s | %.3f | %.3f | %.1f | %.1f | %.2f | %d |\n",
         agent.c_str(), a["NE"].get<double>(), a["TCR"].get<double>(), a["CR"].get<double>(), a["SR"].get<double>(),
         a["TCR_h"].get<double>(), a["CR_h"].get<double>(), a["SR_h"].get<double>(), a["SPL"].get<double>(),
         dist.c_str(), a["intimate_frac"].get<double>(), a["personal_frac"].get<double>(),
-        a["switches_per_min"].get<double>(), a["fallbacks"].get<double>(), a["episodes"].get<int>());
+        a["wait_time_s"].get<double>(), a["switches_per_min"].get<double>(), a["fallbacks"].get<double>(), a["episodes"].get<int>());
     t += row;
   }
   return t;
@@ -270,6 +277,74 @@ bool write_metric_plots(const std::string& path, const nlohmann::json& s, const 
   return true;
 }
 
+// "0.05", "0.1", "2" (no trailing zeros).
+std::string format_number(double v) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%g", v);
+  return text;
+}
+
+bool write_density_plot(const std::string& path, const std::vector<double>& densities,
+                        const std::vector<nlohmann::json>& summaries, const std::vector<std::string>& agents,
+                        std::string& error) {
+  struct Metric {
+    const char* key;
+    const char* label;
+  };
+  const Metric metrics[] = {{"SR", "SR (up) vs people/m^2"}, {"CR_h", "CR_h (down) vs people/m^2"}};
+  const int panel_w = 520, panel_h = 340, legend_h = 28 * ((static_cast<int>(agents.size()) + 3) / 4);
+  cv::Mat image(panel_h + legend_h, panel_w * 2, CV_8UC3, cv::Scalar(255, 255, 255));
+  const cv::Scalar colors[] = {{180, 120, 60}, {60, 160, 220}, {40, 40, 200},   {90, 90, 200},
+                               {120, 60, 180}, {60, 180, 120}, {140, 140, 140}, {30, 100, 30}};
+  const double d_max = densities.empty() ? 1.0 : *std::max_element(densities.begin(), densities.end());
+  for (int m = 0; m < 2; ++m) {
+    const int x0 = m * panel_w + 50, y0 = 40, w = panel_w - 80, h = panel_h - 90;
+    double top = m == 0 ? 1.0 : 0.0;  // SR on [0, 1]; CR_h up to its largest value
+    for (const nlohmann::json& s : summaries) {
+      for (const std::string& a : agents) {
+        if (s.contains(a)) top = std::max(top, s[a][metrics[m].key].get<double>());
+      }
+    }
+    top = std::max(top, 0.05);
+    cv::putText(image, metrics[m].label, {x0, 24}, cv::FONT_HERSHEY_SIMPLEX, 0.6, {0, 0, 0}, 1, cv::LINE_AA);
+    cv::rectangle(image, {x0, y0}, {x0 + w, y0 + h}, {200, 200, 200});
+    auto at = [&](double d, double v) {
+      return cv::Point(x0 + static_cast<int>(w * d / std::max(d_max, 1e-9)), y0 + h - static_cast<int>(h * v / top));
+    };
+    for (double d : densities) {
+      cv::putText(image, format_number(d), at(d, 0.0) + cv::Point(-12, 18), cv::FONT_HERSHEY_SIMPLEX, 0.4, {0, 0, 0},
+                  1, cv::LINE_AA);
+    }
+    for (double v : {0.0, top / 2, top}) {
+      char label[16];
+      std::snprintf(label, sizeof label, "%.2f", v);
+      cv::putText(image, label, at(0.0, v) + cv::Point(-44, 4), cv::FONT_HERSHEY_SIMPLEX, 0.4, {0, 0, 0}, 1,
+                  cv::LINE_AA);
+    }
+    for (size_t i = 0; i < agents.size(); ++i) {
+      cv::Point previous;
+      for (size_t j = 0; j < densities.size(); ++j) {
+        if (!summaries[j].contains(agents[i])) continue;
+        const cv::Point p = at(densities[j], summaries[j][agents[i]][metrics[m].key].get<double>());
+        cv::circle(image, p, 4, colors[i % 8], cv::FILLED, cv::LINE_AA);
+        if (j > 0) cv::line(image, previous, p, colors[i % 8], 2, cv::LINE_AA);
+        previous = p;
+      }
+    }
+  }
+  for (size_t i = 0; i < agents.size(); ++i) {
+    const int x = 20 + static_cast<int>(i % 4) * (panel_w / 2), y = panel_h + 4 + static_cast<int>(i / 4) * 28;
+    cv::rectangle(image, {x, y}, {x + 14, y + 14}, colors[i % 8], cv::FILLED);
+    cv::putText(image, agents[i], {x + 20, y + 12}, cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0}, 1, cv::LINE_AA);
+  }
+  const std::string tmp = path + ".tmp.png";
+  if (!cv::imwrite(tmp, image) || std::rename(tmp.c_str(), path.c_str()) != 0) {
+    error = "cannot write " + path;
+    return false;
+  }
+  return true;
+}
+
 bool write_eval_reports(const std::string& dir, const std::vector<nlohmann::json>& records,
                         const std::vector<std::string>& agents, const nlohmann::json& config, std::string& error) {
   const nlohmann::json agents_summary = summarize(records, agents);
@@ -280,6 +355,18 @@ bool write_eval_reports(const std::string& dir, const std::vector<nlohmann::json
   if (config.contains("sample") && config["sample"].get<int>() > 0)
     title += ", sample " + std::to_string(config["sample"].get<int>());
   title += ", seed " + std::to_string(config.value("seed", 0ULL));
+  if (config.value("repeat", 1) > 1) title += ", " + std::to_string(config["repeat"].get<int>()) + " crowd seeds each";
+  if (config.contains("crowd_density_per_m2"))
+    title += ", " + format_number(config["crowd_density_per_m2"].get<double>()) + " people/m^2";
+  if (config.value("people_see_robot", false)) title += ", people see the robot";
+  if (config.value("depth_noise_per_m", 0.0) > 0.0)
+    title += ", depth noise " + format_number(config["depth_noise_per_m"].get<double>()) + "/m";
+  if (config.value("depth_dropout", 0.0) > 0.0)
+    title += ", depth dropout " + format_number(config["depth_dropout"].get<double>());
+  if (config.value("odometry_yaw_bias_radps", 0.0) != 0.0 || config.value("odometry_scale_error", 0.0) != 0.0) {
+    title += ", odometry drift " + format_number(config["odometry_yaw_bias_radps"].get<double>()) + " rad/s " +
+             format_number(config["odometry_scale_error"].get<double>() * 100.0) + " %";
+  }
   if (!write_file_atomically(
           dir + "/table.md",
           render_table(agents_summary, agents, title) + render_statistics(agents_summary, paired, agents), error)) {
