@@ -6,8 +6,8 @@
 #pragma once
 
 #include "hal/types.hpp"
-#include "perception/types.hpp"
 #include "perception/local_grid.hpp"
+#include "perception/types.hpp"
 #include "perception/waypoint_predictor.hpp"
 
 namespace ahead::perception {

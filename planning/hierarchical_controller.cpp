@@ -223,7 +223,8 @@ void HierarchicalController::publish_context(int64_t now_ns, const hal::Odometry
 // point of it comes within invalidate_radius_m of an event's keypoints inside the event's
 // window (widened by invalidate_margin_s). behind_s: how old the risk set is.
 bool HierarchicalController::script_meets_events(const hal::Pose2D& pose, const PathRisk& risk,
-                                                 const perception::CandidatePath& path, double behind_s) const noexcept {
+                                                 const perception::CandidatePath& path,
+                                                 double behind_s) const noexcept {
   const Script& script = executor_.script();
   const ExecutorParams& ex = params_.executor;
   double t_s = 0.0, x = pose.x_m, y = pose.y_m, heading = pose.yaw_rad;
@@ -288,7 +289,7 @@ bool HierarchicalController::try_handover(int64_t now_ns, const hal::OdometrySam
   plan_context_ = best->context_id;
   plan_start_ns_ = best_context->stamp_ns;
   plan_level_ = best->path_index < best_context->options.size() ? best_context->options[best->path_index].summary.level
-                                                                 : RiskLevel::kNone;
+                                                                : RiskLevel::kNone;
   held_ns_ = 0;
   ++stats_.handovers;
   return true;

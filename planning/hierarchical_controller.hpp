@@ -53,7 +53,7 @@ struct ControllerParams {
   // would come within this of the event's keypoints during its window (plus margin).
   double invalidate_radius_m = 0.6;
   double invalidate_margin_s = 0.5;
-  double switch_angle_rad = std::numbers::pi / 4;   // a new choice this different is a Brain switch
+  double switch_angle_rad = std::numbers::pi / 4;  // a new choice this different is a Brain switch
   bool use_cerebellum = true;
   bool risk_available = true;
   ExecutorParams executor;
@@ -178,7 +178,7 @@ class HierarchicalController {
   bool in_fallback_ = false;
   FallbackReason plan_end_ = FallbackReason::kScriptDone;  // what ended the last plan
   int64_t plan_end_ns_ = 0;
-  int64_t held_ns_ = 0;                                    // the reflex's current hold of the plan
+  int64_t held_ns_ = 0;  // the reflex's current hold of the plan
   int64_t fallback_since_ns_ = 0;
   bool reflex_holding_ = false;  // for logging the start of a hold only
   bool inputs_fresh_ = true;     // this tick's

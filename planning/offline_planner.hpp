@@ -32,10 +32,10 @@ struct OfflineBrainParams {
   double stop_distance_m = 1.0;       // STOP this close to the goal (success: within 3 m)
   double subgoal_reached_m = 1.0;
   // Blocked-path recovery (see above).
-  double progress_step_m = 0.3;       // route progress of at least this ends a stall
-  double stall_grace_s = 4.0;         // a stall shorter than this costs nothing
-  double stall_cost_mps = 0.25;       // then the stalled direction costs this per second ...
-  double stall_cost_max_m = 6.0;      // ... up to this
+  double progress_step_m = 0.3;          // route progress of at least this ends a stall
+  double stall_grace_s = 4.0;            // a stall shorter than this costs nothing
+  double stall_cost_mps = 0.25;          // then the stalled direction costs this per second ...
+  double stall_cost_max_m = 6.0;         // ... up to this
   double blocked_stop_distance_m = 2.0;  // STOP this close to the goal after ...
   double blocked_stop_after_s = 6.0;     // ... a stall this long
 };
@@ -72,15 +72,15 @@ class OfflineBrain {
 };
 
 struct OfflineCerebellumParams {
-  double cruise_mps = 0.5;        // the executor's forward speed
-  double turn_radps = 1.0;        // the executor's turn rate
-  double event_margin_s = 0.5;    // enter an event's segment this long after it ends
-  double zone_padding_m = 0.5;    // the segment extends this far before and after (the PRA cylinder)
-  double min_turn_deg = 7.5;      // smaller heading changes are not turned
-  double leg_tolerance_m = 0.07;  // keypoints this close to a straight leg are passed on it
-  double detour_patience_s = 6.0;    // a wait longer than this is driven around instead
-  double detour_clearance_m = 0.8;   // a detour passes people's centres at least this far from the robot's
-  double detour_reach_m = 1.0;       // people this close to an event's keypoints are the ones it is about
+  double cruise_mps = 0.5;          // the executor's forward speed
+  double turn_radps = 1.0;          // the executor's turn rate
+  double event_margin_s = 0.5;      // enter an event's segment this long after it ends
+  double zone_padding_m = 0.5;      // the segment extends this far before and after (the PRA cylinder)
+  double min_turn_deg = 7.5;        // smaller heading changes are not turned
+  double leg_tolerance_m = 0.07;    // keypoints this close to a straight leg are passed on it
+  double detour_patience_s = 6.0;   // a wait longer than this is driven around instead
+  double detour_clearance_m = 0.8;  // a detour passes people's centres at least this far from the robot's
+  double detour_reach_m = 1.0;      // people this close to an event's keypoints are the ones it is about
 };
 
 class OfflineCerebellum {

@@ -6,8 +6,8 @@
 
 #include <filesystem>
 #include <fstream>
-#include <set>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -206,8 +206,8 @@ TEST(CliEval, ACrowdDensitySweepRunsTheSameEpisodesAtEachDensity) {
       "--out " +
       dir.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  for (const char* file : {"density.json", "density.md", "density.png", "density-0/summary.json",
-                           "density-0.1/summary.json"}) {
+  for (const char* file :
+       {"density.json", "density.md", "density.png", "density-0/summary.json", "density-0.1/summary.json"}) {
     EXPECT_TRUE(fs::exists(dir / file)) << file;
   }
   const nlohmann::json sweep = nlohmann::json::parse(read_file(dir / "density.json"));

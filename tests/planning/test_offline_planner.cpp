@@ -529,7 +529,6 @@ TEST(OfflineCerebellum, SameInputSameScript) {
   }
 }
 
-
 // ---------------------------------------------------------------------------------
 // Blocked-path recovery (Brain) and detours (Cerebellum).
 

@@ -108,7 +108,7 @@ TEST(SimWorld, OdometryDriftMovesTheReportedPoseAwayFromTheTruthAndOnlyWithDrift
   drive({}, reported, truth, framed);  // no drift: odometry is the truth, bit for bit
   EXPECT_TRUE(reported.x_m == truth.x_m && reported.y_m == truth.y_m && reported.yaw_rad == truth.yaw_rad);
   drive({.yaw_bias_radps = 0.01, .scale_error = 0.05}, reported, truth, framed);
-  EXPECT_NEAR(hal::wrap_angle(reported.yaw_rad - truth.yaw_rad), 0.1, 0.01);  // 0.01 rad/s for 10 s
+  EXPECT_NEAR(hal::wrap_angle(reported.yaw_rad - truth.yaw_rad), 0.1, 0.01);       // 0.01 rad/s for 10 s
   EXPECT_GT(std::hypot(reported.x_m - truth.x_m, reported.y_m - truth.y_m), 0.2);  // 5 % of about 5 m, and more
   EXPECT_TRUE(framed.x_m == reported.x_m && framed.y_m == reported.y_m) << "frames carry the odometry pose";
 }

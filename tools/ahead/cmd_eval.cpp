@@ -48,7 +48,7 @@ struct EvalOptions {
   bool resume = false;
   std::string out_dir = "eval-out";
   bool no_pictures = false;
-  int repeat = 1;                    // each episode with this many crowd seeds
+  int repeat = 1;                     // each episode with this many crowd seeds
   std::vector<double> crowd_density;  // a sweep: the same episodes at each density (people/m^2)
   bool people_see_robot = false;
   std::optional<std::string> depth_noise, depth_dropout, odometry_drift;  // sensor noise (parameter shorthands)
@@ -391,7 +391,8 @@ int run_eval(const EvalOptions& o) {
 // density.json, density.md).
 int run_density_sweep(const EvalOptions& o) {
   if (o.episodes == "builtin")
-    return fail("--crowd-density sets the background crowd of Matterport worlds; the built-in scenarios have their own");
+    return fail(
+        "--crowd-density sets the background crowd of Matterport worlds; the built-in scenarios have their own");
   for (double d : o.crowd_density) {
     if (!(d >= 0.0 && d <= 1.0)) return fail("--crowd-density: " + format_number(d) + " is outside [0, 1] people/m^2");
   }
@@ -400,7 +401,8 @@ int run_density_sweep(const EvalOptions& o) {
   if (!parse_agents(o.agents, agents, error)) return fail(error);
   std::vector<nlohmann::json> summaries;
   nlohmann::json sweep = nlohmann::json::array();
-  std::string table = "### Crowd density sweep: " + o.episodes + "\n\n| people/m^2 | Agent | SR [95 % CI] | CR_h [95 % CI] | "
+  std::string table = "### Crowd density sweep: " + o.episodes +
+                      "\n\n| people/m^2 | Agent | SR [95 % CI] | CR_h [95 % CI] | "
                       "wait (s) | fallbacks | episodes |\n|---|---|---|---|---|---|---|\n";
   for (double d : o.crowd_density) {
     EvalOptions one = o;
@@ -435,7 +437,8 @@ int run_density_sweep(const EvalOptions& o) {
       !write_density_plot(o.out_dir + "/density.png", o.crowd_density, summaries, agents, error)) {
     return fail(error);
   }
-  std::printf("%s\nwritten: %s/{density.json, density.md, density.png, density-*/}\n", table.c_str(), o.out_dir.c_str());
+  std::printf("%s\nwritten: %s/{density.json, density.md, density.png, density-*/}\n", table.c_str(),
+              o.out_dir.c_str());
   return kExitOk;
 }
 

@@ -77,7 +77,8 @@ nlohmann::json summarize(const std::vector<nlohmann::json>& records, const std::
       minutes += r.at("time_s").get<double>() / 60.0;
       fallbacks += r.value("fallbacks", 0);
       if (r.contains("fallback_reasons")) {
-        for (const auto& [reason, count] : r["fallback_reasons"].items()) fallback_reasons[reason] += count.get<double>();
+        for (const auto& [reason, count] : r["fallback_reasons"].items())
+          fallback_reasons[reason] += count.get<double>();
       }
       reflex += r.value("reflex_stops", 0);
       misses += r.value("deadline_misses", 0);
@@ -222,7 +223,8 @@ std::string render_table(const nlohmann::json& s, const std::vector<std::string>
         agent.c_str(), a["NE"].get<double>(), a["TCR"].get<double>(), a["CR"].get<double>(), a["SR"].get<double>(),
         a["TCR_h"].get<double>(), a["CR_h"].get<double>(), a["SR_h"].get<double>(), a["SPL"].get<double>(),
         dist.c_str(), a["intimate_frac"].get<double>(), a["personal_frac"].get<double>(),
-        a["wait_time_s"].get<double>(), a["switches_per_min"].get<double>(), a["fallbacks"].get<double>(), a["episodes"].get<int>());
+        a["wait_time_s"].get<double>(), a["switches_per_min"].get<double>(), a["fallbacks"].get<double>(),
+        a["episodes"].get<int>());
     t += row;
   }
   return t;
@@ -312,8 +314,8 @@ bool write_density_plot(const std::string& path, const std::vector<double>& dens
       return cv::Point(x0 + static_cast<int>(w * d / std::max(d_max, 1e-9)), y0 + h - static_cast<int>(h * v / top));
     };
     for (double d : densities) {
-      cv::putText(image, format_number(d), at(d, 0.0) + cv::Point(-12, 18), cv::FONT_HERSHEY_SIMPLEX, 0.4, {0, 0, 0},
-                  1, cv::LINE_AA);
+      cv::putText(image, format_number(d), at(d, 0.0) + cv::Point(-12, 18), cv::FONT_HERSHEY_SIMPLEX, 0.4, {0, 0, 0}, 1,
+                  cv::LINE_AA);
     }
     for (double v : {0.0, top / 2, top}) {
       char label[16];
