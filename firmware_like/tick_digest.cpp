@@ -77,6 +77,8 @@ uint64_t digest(const perception::PathSet& paths) noexcept {
       h.add(k.position);
       h.add(k.arrival_s);
       h.add(k.s_m);
+      h.add(k.free_left_m);
+      h.add(k.free_right_m);
     }
     h.add(p.direction.view());
   }

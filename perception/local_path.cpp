@@ -56,26 +56,22 @@ void LocalPlanner::plan(const hal::Pose2D& pose, double speed_mps, const Waypoin
   }
 }
 
+Point2 path_direction(const CandidatePath& path, size_t l, double fallback_yaw_rad) noexcept {
+  const Point2& before = path.keypoints[l == 0 ? 0 : l - 1].position;
+  const Point2& after = path.keypoints[std::min(l + 1, kKeypoints - 1)].position;
+  const double dx = after.x_m - before.x_m, dy = after.y_m - before.y_m, length = std::hypot(dx, dy);
+  if (length < 1e-6) return {std::cos(fallback_yaw_rad), std::sin(fallback_yaw_rad)};
+  return {dx / length, dy / length};
+}
+
 void measure_lateral_free_space(const LocalGrid& grid, const hal::Pose2D& pose, CandidatePath& path) noexcept {
   for (size_t l = 0; l < kKeypoints; ++l) {
     Keypoint& k = path.keypoints[l];
-    // The path's direction at the keypoint: from the one before (the robot for the
-    // first) to the one after (itself for the last).
-    const Point2 before = l == 0 ? Point2{pose.x_m, pose.y_m} : path.keypoints[l - 1].position;
-    const Point2 after = l + 1 < kKeypoints ? path.keypoints[l + 1].position : k.position;
-    double ux = after.x_m - before.x_m, uy = after.y_m - before.y_m;
-    const double length = std::hypot(ux, uy);
-    if (length < 1e-6) {
-      ux = std::cos(pose.yaw_rad);
-      uy = std::sin(pose.yaw_rad);
-    } else {
-      ux /= length;
-      uy /= length;
-    }
-    auto free_towards = [&](double side) {
+    const Point2 u = path_direction(path, l, pose.yaw_rad);
+    auto free_towards = [&](double side) {  // side +1: left (the normal (-uy, ux)), -1: right
       double free = 0.0;
       for (double d = kSogmCellM * 0.5; d <= kLateralFreeMaxM + 1e-9; d += kSogmCellM * 0.5) {
-        if (!grid.traversable(k.position.x_m - side * uy * d, k.position.y_m + side * ux * d)) break;
+        if (!grid.traversable(k.position.x_m - side * u.y_m * d, k.position.y_m + side * u.x_m * d)) break;
         free = d;
       }
       return free;

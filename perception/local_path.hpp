@@ -31,7 +31,12 @@ class LocalPlanner {
   hal::BaseLimits limits_;
 };
 
-// Fills each keypoint's free_left_m / free_right_m from the grid (steps of a grid cell).
+// The path's unit direction at keypoint l: from the keypoint before to the one after
+// (itself at either end); along fallback_yaw_rad where they coincide.
+Point2 path_direction(const CandidatePath& path, size_t l, double fallback_yaw_rad) noexcept;
+
+// Fills each keypoint's free_left_m / free_right_m from the grid (half-cell steps), to
+// the left and right of path_direction().
 void measure_lateral_free_space(const LocalGrid& grid, const hal::Pose2D& pose, CandidatePath& path) noexcept;
 
 // Builds the path set for a frame: one path per waypoint, ids 0..K-1.

@@ -54,6 +54,9 @@ void HierarchicalController::reset(const hal::Mission& mission) noexcept {
   fallback_since_ns_ = 0;
   plan_end_ = FallbackReason::kScriptDone;
   plan_end_ns_ = 0;
+  plan_kept_ = false;
+  handover_context_ = 0;
+  handover_path_ = 0;
   held_ns_ = 0;
   reflex_holding_ = false;
   last_risk_stamp_ = 0;
@@ -118,7 +121,7 @@ bool HierarchicalController::decision_due(int64_t now_ns, const hal::OdometrySam
   if (executing() && params_.risk_available && risk != nullptr && risk->stamp_ns > last_risk_stamp_ &&
       risk->frame_sequence == paths.frame_sequence && risk->paths.size() == paths.paths.size()) {
     last_risk_stamp_ = risk->stamp_ns;
-    double best = 1.0;
+    double best = kSamePathM;
     size_t same = paths.paths.size();
     for (size_t k = 0; k < paths.paths.size(); ++k) {
       const double d = std::hypot(paths.paths[k].waypoint.x_m - plan_waypoint_.x_m,
@@ -130,7 +133,15 @@ bool HierarchicalController::decision_due(int64_t now_ns, const hal::OdometrySam
     }
     if (same < paths.paths.size()) {
       const RiskLevel level = risk->paths[same].summary.level;
-      if (level > plan_level_ && level >= RiskLevel::kMedium) {
+      // A plan kept through a high-risk event: every new risk set is checked against it.
+      if (plan_kept_ && level == RiskLevel::kHigh && executor_.active() &&
+          script_meets_events(pose, risk->paths[same], paths.paths[same],
+                              static_cast<double>(now_ns - risk->stamp_ns) * 1e-9)) {
+        end_plan(FallbackReason::kInvalidated, now_ns);
+        ++stats_.plans_invalidated;
+        decision_pending_ = true;
+        pending_reason_ = DecisionReason::kRiskRising;
+      } else if (level > plan_level_ && level >= RiskLevel::kMedium) {
         decision_pending_ = true;
         pending_reason_ = DecisionReason::kRiskRising;
         // A new high-risk event on the plan: a script that would meet it is no longer
@@ -144,6 +155,7 @@ bool HierarchicalController::decision_due(int64_t now_ns, const hal::OdometrySam
             ++stats_.plans_invalidated;
           } else {
             ++stats_.plans_kept;
+            plan_kept_ = true;
           }
         }
       }
@@ -233,7 +245,7 @@ bool HierarchicalController::script_meets_events(const hal::Pose2D& pose, const 
       if (e.source == ObstacleSource::kStatic || e.level < RiskLevel::kMedium) continue;
       const double from = e.t_start_s - behind_s - params_.invalidate_margin_s;
       const double until = e.t_end_s - behind_s + params_.invalidate_margin_s;
-      if (at_s < from || (at_s > until && e.t_end + 1u < kSogmSteps)) continue;  // a lasting event never ends
+      if (at_s < from || (at_s > until && !e.lasts())) continue;  // a lasting event never ends
       for (size_t l = e.s_start; l <= e.s_end && l < kKeypoints; ++l) {
         const hal::Point2& k = path.keypoints[l].position;
         if (std::hypot(k.x_m - px, k.y_m - py) < params_.invalidate_radius_m) return true;
@@ -245,8 +257,8 @@ bool HierarchicalController::script_meets_events(const hal::Pose2D& pose, const 
   for (size_t i = executor_.primitive_index(); i < script.size(); ++i) {
     const Primitive& p = script[i];
     const hal::Pose2D& target = executor_.target(i);
-    if (p.action == Action::kWait) {
-      t_s += p.value;
+    if (p.action == Action::kWait) {  // (the current one: what is left of it)
+      t_s += std::max(0.0, p.value - (i == executor_.primitive_index() ? executor_.elapsed_s() : 0.0));
     } else if (p.action == Action::kTurnLeft || p.action == Action::kTurnRight) {
       t_s += std::abs(hal::wrap_angle(target.yaw_rad - heading)) / ex.turn_radps;
       heading = target.yaw_rad;
@@ -266,31 +278,54 @@ bool HierarchicalController::script_meets_events(const hal::Pose2D& pose, const 
   return false;
 }
 
+void HierarchicalController::adopt_plan(int64_t now_ns, const DecisionContext& ctx, const PathOption& option) noexcept {
+  plan_context_ = ctx.id;
+  held_ns_ = 0;
+  plan_kept_ = false;
+  plan_start_ns_ = ctx.stamp_ns;  // a plan's age counts from what it was planned on
+  plan_level_ = option.summary.level;
+  plan_waypoint_ = option.path.waypoint;
+  const double bearing = std::atan2(option.path.waypoint.y_m - ctx.pose.y_m, option.path.waypoint.x_m - ctx.pose.x_m);
+  if (has_plan_direction_ && std::abs(hal::wrap_angle(bearing - plan_bearing_rad_)) > params_.switch_angle_rad) {
+    ++stats_.brain_switches;
+  }
+  has_plan_direction_ = true;
+  plan_bearing_rad_ = bearing;
+  stats_.decision_latency.record(now_ns - ctx.stamp_ns);
+  ++stats_.plans_selected;
+}
+
 // No plan and the Brain has not answered yet: the newest script written for the plan's
-// direction (a path to within 1 m of its waypoint) on a context at least as new as the
-// end of the plan runs in its place: it saw what ended the plan, and the Brain chose that
-// direction. The Brain's answer, when it comes, is selected as usual.
+// direction (a path to within kSamePathM of its waypoint) on a context at least as new as
+// the end of the plan runs in its place: it saw what ended the plan, and the Brain chose
+// that direction. Not after a plan given up as blocked or held (that direction is the
+// one blocked), never for a context whose Brain answer is known. The Brain's answer, when
+// it comes, runs the script on if it chose the same path, else replaces it.
 bool HierarchicalController::try_handover(int64_t now_ns, const hal::OdometrySample& odometry) noexcept {
-  if (!params_.use_cerebellum || !has_plan_direction_ || executing()) return false;
+  if (!params_.use_cerebellum || !has_plan_direction_ || executing() || plan_end_ == FallbackReason::kHeld ||
+      plan_end_ == FallbackReason::kBlocked)
+    return false;
   const ScriptRecord* best = nullptr;
   const DecisionContext* best_context = nullptr;
   for (const ScriptRecord& record : visible_scripts_) {
-    if (record.context_id <= plan_context_ || record.script.empty() || (best && record.context_id <= best->context_id))
+    if (record.context_id <= plan_context_ || record.context_id <= used_decision_ ||
+        record.context_id <= visible_brain_ || record.script.empty() || (best && record.context_id <= best->context_id))
       continue;
     const DecisionContext* ctx = context_by_id(record.context_id);
-    if (ctx == nullptr || ctx->stamp_ns < plan_end_ns_ || now_ns - ctx->stamp_ns > params_.max_answer_age_ns) continue;
-    if (std::hypot(record.path.waypoint.x_m - plan_waypoint_.x_m, record.path.waypoint.y_m - plan_waypoint_.y_m) >= 1.0)
+    if (ctx == nullptr || ctx->stamp_ns < plan_end_ns_ || now_ns - ctx->stamp_ns > params_.max_answer_age_ns ||
+        record.path_index >= ctx->options.size())
+      continue;
+    if (std::hypot(record.path.waypoint.x_m - plan_waypoint_.x_m, record.path.waypoint.y_m - plan_waypoint_.y_m) >=
+        kSamePathM)
       continue;
     best = &record;
     best_context = ctx;
   }
   if (best == nullptr) return false;
   executor_.start(best->script, best_context->pose, odometry);
-  plan_context_ = best->context_id;
-  plan_start_ns_ = best_context->stamp_ns;
-  plan_level_ = best->path_index < best_context->options.size() ? best_context->options[best->path_index].summary.level
-                                                                : RiskLevel::kNone;
-  held_ns_ = 0;
+  adopt_plan(now_ns, *best_context, best_context->options[best->path_index]);
+  handover_context_ = best->context_id;
+  handover_path_ = best->path_index;
   ++stats_.handovers;
   return true;
 }
@@ -306,7 +341,8 @@ void HierarchicalController::plan_finished(int64_t now_ns, bool blocked) noexcep
 // The reflex's hold of a plan, tick by tick: once it has lasted hold_patience_ns without a
 // break the plan is given up as blocked (someone stands in its way), and decided again.
 void HierarchicalController::give_up_if_held_too_long(int64_t now_ns, double dt_s, bool hold) noexcept {
-  held_ns_ = hold ? held_ns_ + static_cast<int64_t>(dt_s * 1e9) : 0;
+  // Ticks held because the inputs are stale are the failsafe's business, not a blocked way.
+  held_ns_ = hold && inputs_fresh_ ? held_ns_ + static_cast<int64_t>(dt_s * 1e9) : 0;
   if (held_ns_ < params_.hold_patience_ns || !executing()) return;
   end_plan(FallbackReason::kHeld, now_ns);
   ++stats_.plans_held;
@@ -354,7 +390,7 @@ bool HierarchicalController::try_select(int64_t now_ns, const hal::OdometrySampl
         used_decision_ = d.context_id;
       return false;
     }
-    if (executor_.active() && plan_context_ == d.context_id) {  // handed over already: runs on
+    if (d.context_id == handover_context_ && d.choice == handover_path_) {  // handed over already: not restarted
       used_decision_ = d.context_id;
       return true;
     }
@@ -366,19 +402,8 @@ bool HierarchicalController::try_select(int64_t now_ns, const hal::OdometrySampl
     executor_.clear();
     follower_.start(option.path);
   }
-  used_decision_ = plan_context_ = d.context_id;
-  held_ns_ = 0;
-  plan_start_ns_ = ctx->stamp_ns;  // a plan's age counts from what it was planned on
-  plan_level_ = option.summary.level;
-  plan_waypoint_ = option.path.waypoint;
-  const double bearing = std::atan2(option.path.waypoint.y_m - ctx->pose.y_m, option.path.waypoint.x_m - ctx->pose.x_m);
-  if (has_plan_direction_ && std::abs(hal::wrap_angle(bearing - plan_bearing_rad_)) > params_.switch_angle_rad) {
-    ++stats_.brain_switches;
-  }
-  has_plan_direction_ = true;
-  plan_bearing_rad_ = bearing;
-  stats_.decision_latency.record(now_ns - ctx->stamp_ns);
-  ++stats_.plans_selected;
+  used_decision_ = d.context_id;
+  adopt_plan(now_ns, *ctx, option);
   return true;
 }
 

@@ -36,7 +36,7 @@ enum class FallbackReason : uint8_t {
   kInvalidated,  // a new high-risk event on the plan that the rest of its script would meet
   kExpired,      // the plan was older than max_plan_age_ns
 };
-inline constexpr size_t kFallbackReasons = 5;
+inline constexpr size_t kFallbackReasons = static_cast<size_t>(FallbackReason::kExpired) + 1;
 const char* fallback_reason_name(FallbackReason reason);  // "script_done", "blocked", ...
 
 struct ControllerParams {
@@ -122,6 +122,8 @@ class HierarchicalController {
                            double behind_s) const noexcept;
   void plan_finished(int64_t now_ns, bool blocked) noexcept;
   void give_up_if_held_too_long(int64_t now_ns, double dt_s, bool hold) noexcept;
+  // What every newly selected plan records (Brain selection or handover).
+  void adopt_plan(int64_t now_ns, const DecisionContext& context, const PathOption& option) noexcept;
   void end_plan(FallbackReason why, int64_t now_ns) noexcept {
     executor_.clear();
     follower_.clear();
@@ -163,8 +165,9 @@ class HierarchicalController {
   bool decision_pending_ = true;
   size_t subgoal_index_ = 0;
 
-  uint64_t visible_brain_ = 0;  // newest context whose Brain answer is visible
-  BrainDecision decision_;      // that answer (read from the word when it became visible)
+  uint64_t visible_brain_ = 0;               // newest context whose Brain answer is visible
+  BrainDecision decision_;                   // that answer (read from the word when it became visible)
+  static constexpr double kSamePathM = 1.0;  // paths whose waypoints are this close go the same way
   std::array<uint64_t, kMaxPaths> visible_cerebellum_{};
   std::array<ScriptRecord, kMaxPaths> visible_scripts_{};  // each path's newest visible script
   uint64_t used_decision_ = 0;                             // newest Brain decision turned into a plan
@@ -176,6 +179,11 @@ class HierarchicalController {
   bool has_plan_direction_ = false;
   double plan_bearing_rad_ = 0.0;
   bool in_fallback_ = false;
+  bool plan_kept_ = false;  // the plan runs on through a high-risk event: every new risk set is checked
+  // The script a handover started (context 0: none): the Brain's answer for that context
+  // runs it on if it chose that path, and never restarts it.
+  uint64_t handover_context_ = 0;
+  uint8_t handover_path_ = 0;
   FallbackReason plan_end_ = FallbackReason::kScriptDone;  // what ended the last plan
   int64_t plan_end_ns_ = 0;
   int64_t held_ns_ = 0;  // the reflex's current hold of the plan

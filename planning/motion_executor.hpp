@@ -55,6 +55,7 @@ class MotionExecutor {
   const Script& script() const { return script_; }
   size_t primitive_index() const { return index_; }
   const hal::Pose2D& target(size_t i) const { return targets_[i]; }  // the world pose after primitive i
+  double elapsed_s() const { return elapsed_s_; }                    // in the current primitive
   const Primitive* current() const { return active_ && index_ < script_.size() ? &script_[index_] : nullptr; }
 
  private:

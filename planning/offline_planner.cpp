@@ -4,6 +4,8 @@
 #include <cmath>
 #include <numbers>
 
+#include "perception/local_path.hpp"
+
 namespace ahead::planning {
 
 const char* decision_reason_name(DecisionReason reason) {
@@ -93,18 +95,22 @@ BrainDecision OfflineBrain::decide(const DecisionContext& ctx, const hal::Missio
   if (!memory.has_progress || remaining <= memory.best_remaining_m - params_.progress_step_m) {
     memory.has_progress = true;
     memory.best_remaining_m = remaining;
-    memory.progress_stamp_ns = ctx.stamp_ns;
+    memory.progress_stamp_ns = memory.direction_since_ns = ctx.stamp_ns;
+    memory.has_left_direction = false;
   }
-  memory.stall_ns = ctx.stamp_ns - memory.progress_stamp_ns;
-  const double stall_s = static_cast<double>(memory.stall_ns) * 1e-9;
+  const double stall_s = static_cast<double>(ctx.stamp_ns - memory.progress_stamp_ns) * 1e-9;
   const double goal_m = route.empty() ? 0.0 : std::hypot(route.back().x_m - x, route.back().y_m - y);
   if (!route.empty() && (goal_m < params_.stop_distance_m ||
                          (goal_m < params_.blocked_stop_distance_m && stall_s >= params_.blocked_stop_after_s))) {
     d.kind = BrainDecision::Kind::kStop;
     return d;
   }
+  const double direction_stall_s = static_cast<double>(ctx.stamp_ns - memory.direction_since_ns) * 1e-9;
   const double stall_cost_m =
-      std::clamp((stall_s - params_.stall_grace_s) * params_.stall_cost_mps, 0.0, params_.stall_cost_max_m);
+      std::clamp((direction_stall_s - params_.stall_grace_s) * params_.stall_cost_mps, 0.0, params_.stall_cost_max_m);
+  auto near = [&](double bearing, double reference) {
+    return std::abs(hal::wrap_angle(bearing - reference)) < params_.hysteresis_angle_rad;
+  };
   if (ctx.options.empty()) return d;  // kNone: nothing to choose
   double best_score = -1e18;
   for (size_t k = 0; k < ctx.options.size(); ++k) {
@@ -113,9 +119,10 @@ BrainDecision OfflineBrain::decide(const DecisionContext& ctx, const hal::Missio
     double score = remaining - route_distance_m(mission, memory.route_index, end.x_m, end.y_m);
     if (ctx.risk_available) score -= params_.risk_penalty_m[static_cast<size_t>(ctx.options[k].summary.level)];
     const double bearing = std::atan2(path.waypoint.y_m - y, path.waypoint.x_m - x);
-    if (memory.has_previous &&
-        std::abs(hal::wrap_angle(bearing - memory.previous_bearing_rad)) < params_.hysteresis_angle_rad) {
+    if (memory.has_previous && near(bearing, memory.previous_bearing_rad)) {
       score += stall_cost_m > 0.0 ? -stall_cost_m : params_.hysteresis_bonus_m;
+    } else if (memory.has_left_direction && near(bearing, memory.left_bearing_rad)) {
+      score -= memory.left_cost_m;
     }
     if (score > best_score) {
       best_score = score;
@@ -124,8 +131,16 @@ BrainDecision OfflineBrain::decide(const DecisionContext& ctx, const hal::Missio
   }
   d.kind = BrainDecision::Kind::kPath;
   const auto& wp = ctx.options[d.choice].path.waypoint;
+  const double chosen = std::atan2(wp.y_m - y, wp.x_m - x);
+  if (memory.has_previous && stall_cost_m > 0.0 && !near(chosen, memory.previous_bearing_rad)) {
+    // Left a stalled direction: it keeps its cost; the new one starts its own grace.
+    memory.has_left_direction = true;
+    memory.left_bearing_rad = memory.previous_bearing_rad;
+    memory.left_cost_m = stall_cost_m;
+    memory.direction_since_ns = ctx.stamp_ns;
+  }
   memory.has_previous = true;
-  memory.previous_bearing_rad = std::atan2(wp.y_m - y, wp.x_m - x);
+  memory.previous_bearing_rad = chosen;
   return d;
 }
 
@@ -145,27 +160,37 @@ struct Timeline {
 }  // namespace
 
 bool OfflineCerebellum::plan_detour(const DecisionContext& ctx, const perception::CandidatePath& path, size_t first,
-                                    size_t last, std::array<hal::Point2, kKeypoints>& keypoints) const noexcept {
+                                    size_t last, std::array<hal::Point2, kKeypoints>& keypoints,
+                                    std::array<bool, kKeypoints>& shifted) const noexcept {
   const OfflineCerebellumParams& p = params_;
+  for (size_t l = first; l <= last; ++l) {
+    if (shifted[l]) return false;  // another event's detour moved it: one detour per keypoint
+  }
+  // The path's left normal at each keypoint (the side perception measured as free_left_m).
+  std::array<hal::Point2, kKeypoints> normal{};
+  for (size_t l = 0; l < kKeypoints; ++l) {
+    const perception::Point2 u = perception::path_direction(path, l, ctx.pose.yaw_rad);
+    normal[l] = {-u.y_m, u.x_m};
+  }
+  // Where a person is when the robot reaches keypoint l (constant velocity, at most the
+  // forecast's horizon ahead).
+  auto person_at = [&](const PersonNearby& person, size_t l) {
+    const double t = std::min(path.keypoints[l].arrival_s, kSogmSteps * kSogmStepS);
+    return hal::Point2{person.position.x_m + person.velocity_mps.x_m * t,
+                       person.position.y_m + person.velocity_mps.y_m * t};
+  };
   // The sideways shift each side needs (left positive): past every person near the
   // event's keypoints by detour_clearance_m.
   double need_left = 0.0, need_right = 0.0, room_left = perception::kLateralFreeMaxM,
          room_right = perception::kLateralFreeMaxM;
   bool anyone = false;
-  // The path's left normal at each keypoint (as perception measured its free space).
-  std::array<hal::Point2, kKeypoints> normal{};
-  for (size_t l = 0; l < kKeypoints; ++l) {
-    const hal::Point2 before = l == 0 ? hal::Point2{ctx.pose.x_m, ctx.pose.y_m} : path.keypoints[l - 1].position;
-    const hal::Point2 after = l + 1 < kKeypoints ? path.keypoints[l + 1].position : path.keypoints[l].position;
-    const double length = std::max(1e-6, std::hypot(after.x_m - before.x_m, after.y_m - before.y_m));
-    normal[l] = {-(after.y_m - before.y_m) / length, (after.x_m - before.x_m) / length};
-  }
   for (size_t l = first; l <= last; ++l) {
-    const double ux = normal[l].y_m, uy = -normal[l].x_m;
     const hal::Point2& k = path.keypoints[l].position;
     for (const PersonNearby& person : ctx.people) {
-      const double dx = person.position.x_m - k.x_m, dy = person.position.y_m - k.y_m;
-      if (std::hypot(dx, dy) > p.detour_reach_m || std::abs(dx * ux + dy * uy) > p.detour_clearance_m) continue;
+      const hal::Point2 q = person_at(person, l);
+      const double dx = q.x_m - k.x_m, dy = q.y_m - k.y_m;
+      const double along = dx * normal[l].y_m - dy * normal[l].x_m;
+      if (std::hypot(dx, dy) > p.detour_reach_m || std::abs(along) > p.detour_clearance_m) continue;
       const double lateral = dx * normal[l].x_m + dy * normal[l].y_m;
       need_left = std::max(need_left, lateral + p.detour_clearance_m);
       need_right = std::max(need_right, p.detour_clearance_m - lateral);
@@ -178,23 +203,35 @@ bool OfflineCerebellum::plan_detour(const DecisionContext& ctx, const perception
   const bool left_fits = need_left <= room_left, right_fits = need_right <= room_right;
   if (!left_fits && !right_fits) return false;
   const double shift = left_fits && (!right_fits || need_left <= need_right) ? need_left : -need_right;
+  if (shift == 0.0) return false;  // everyone clear already: the event is waited for, not dropped
   auto moved = [&](size_t l, double s) {
     return hal::Point2{path.keypoints[l].position.x_m + s * normal[l].x_m,
                        path.keypoints[l].position.y_m + s * normal[l].y_m};
   };
-  // The shifted keypoints must keep the clearance from everyone (not only those passed).
-  for (size_t l = first; l <= last; ++l) {
-    const hal::Point2 q = moved(l, shift);
+  auto clear_of_everyone = [&](size_t l, const hal::Point2& q) {
     for (const PersonNearby& person : ctx.people) {
-      if (std::hypot(person.position.x_m - q.x_m, person.position.y_m - q.y_m) < p.detour_clearance_m) return false;
+      const hal::Point2 at = person_at(person, l);
+      if (std::hypot(at.x_m - q.x_m, at.y_m - q.y_m) < p.detour_clearance_m) return false;
     }
+    return true;
+  };
+  for (size_t l = first; l <= last; ++l) {
+    if (!clear_of_everyone(l, moved(l, shift))) return false;
   }
-  for (size_t l = first; l <= last; ++l) keypoints[l] = moved(l, shift);
-  // Half the shift at the neighbours, where they have room (a smoother way in and out).
+  for (size_t l = first; l <= last; ++l) {
+    keypoints[l] = moved(l, shift);
+    shifted[l] = true;
+  }
+  // Half the shift at the neighbours, where they have room and keep the clearance (a
+  // smoother way in and out).
   for (const size_t l : {first - 1, last + 1}) {  // (first - 1 wraps past kKeypoints when first is 0)
-    if (l >= kKeypoints) continue;
+    if (l >= kKeypoints || shifted[l]) continue;
     const perception::Keypoint& k = path.keypoints[l];
-    if ((shift > 0 ? k.free_left_m : k.free_right_m) >= std::abs(shift) * 0.5) keypoints[l] = moved(l, shift * 0.5);
+    const hal::Point2 q = moved(l, shift * 0.5);
+    if ((shift > 0 ? k.free_left_m : k.free_right_m) >= std::abs(shift) * 0.5 && clear_of_everyone(l, q)) {
+      keypoints[l] = q;
+      shifted[l] = true;
+    }
   }
   return true;
 }
@@ -205,6 +242,7 @@ Script OfflineCerebellum::write(const DecisionContext& ctx, size_t option) const
   const OfflineCerebellumParams& p = params_;
   std::array<hal::Point2, kKeypoints> keypoints{};  // where the script drives (a detour moves some)
   for (size_t l = 0; l < kKeypoints; ++l) keypoints[l] = path.keypoints[l].position;
+  std::array<bool, kKeypoints> shifted{};
   // Risk zones of people events: the robot must not be in [enter, leave] of the path
   // during [from, until] (seconds from the context).
   struct Zone {
@@ -216,15 +254,14 @@ Script OfflineCerebellum::write(const DecisionContext& ctx, size_t option) const
     for (const RiskEvent& e : opt.events) {
       if (e.source == ObstacleSource::kStatic) continue;
       // An event waiting cannot clear, or only after detour_patience_s: drive around it.
-      const bool lasts = e.t_end + 1u == kSogmSteps;
       const double entry_s =  // when the robot would reach the padded segment
           path.keypoints[std::min<size_t>(e.s_start, kKeypoints - 1)].arrival_s - p.zone_padding_m / p.cruise_mps;
-      if ((lasts || e.t_end_s + p.event_margin_s - entry_s > p.detour_patience_s) &&
-          plan_detour(ctx, path, e.s_start, std::min<size_t>(e.s_end, kKeypoints - 1), keypoints)) {
+      if ((e.lasts() || e.t_end_s + p.event_margin_s - entry_s > p.detour_patience_s) &&
+          plan_detour(ctx, path, e.s_start, std::min<size_t>(e.s_end, kKeypoints - 1), keypoints, shifted)) {
         continue;
       }
       zones.push_back({std::max(0.0, e.s_start_m - p.zone_padding_m), e.s_end_m + p.zone_padding_m,
-                       e.t_start_s - p.event_margin_s, e.t_end_s + p.event_margin_s, e.t_end + 1u == kSogmSteps});
+                       e.t_start_s - p.event_margin_s, e.t_end_s + p.event_margin_s, e.lasts()});
     }
   }
   Timeline tl;

@@ -6,8 +6,10 @@
 // once the robot is within stop_distance_m of the route's last sub-goal.
 // Blocked-path recovery: while the robot makes no route progress (stalled), the
 // direction it keeps choosing costs more the longer the stall lasts and loses its
-// hysteresis bonus, so another candidate wins instead of waiting indefinitely; and a
-// robot stalled within blocked_stop_distance_m of the goal (someone stands there) STOPs.
+// hysteresis bonus, so another candidate wins instead of waiting indefinitely; the
+// direction it left keeps that cost until progress (no flip-flopping back), and the new
+// one gets its own grace. A robot stalled within blocked_stop_distance_m of the goal
+// (someone stands there) STOPs.
 //
 // Cerebellum: turn/forward primitives along the path's keypoints in straight legs (turns
 // in 15 deg steps, forwards in 0.25 m steps), then, for each risk event of a person (R_k), a WAIT before
@@ -33,7 +35,7 @@ struct OfflineBrainParams {
   double subgoal_reached_m = 1.0;
   // Blocked-path recovery (see above).
   double progress_step_m = 0.3;          // route progress of at least this ends a stall
-  double stall_grace_s = 4.0;            // a stall shorter than this costs nothing
+  double stall_grace_s = 6.0;            // a stall shorter than this costs nothing (the Cerebellum waits less)
   double stall_cost_mps = 0.25;          // then the stalled direction costs this per second ...
   double stall_cost_max_m = 6.0;         // ... up to this
   double blocked_stop_distance_m = 2.0;  // STOP this close to the goal after ...
@@ -46,11 +48,16 @@ struct BrainMemory {
   bool has_previous = false;
   double previous_bearing_rad = 0.0;  // world-frame direction of the previous choice
   // Route progress: the least remaining route distance so far and when it was reached
-  // (by progress_step_m or more); a stall is the time since.
+  // (by progress_step_m or more); a stall is the time since (the blocked STOP's clock).
   bool has_progress = false;
   double best_remaining_m = 0.0;
   int64_t progress_stamp_ns = 0;
-  int64_t stall_ns = 0;  // of the last decision
+  // The stall cost's clock: since progress, or since the choice last left a stalled
+  // direction. That direction keeps the cost it had then (until progress), so the new
+  // choice is not given up at once for it.
+  int64_t direction_since_ns = 0;
+  bool has_left_direction = false;
+  double left_bearing_rad = 0.0, left_cost_m = 0.0;
 };
 
 // Advances the next-sub-goal index past the sub-goals the robot is within reached_m of,
@@ -91,9 +98,11 @@ class OfflineCerebellum {
 
  private:
   // Moves keypoints [first, last] sideways past the people near them (on the side with
-  // room; the keypoint before and after by half as much); false: no side has room.
+  // room; the keypoint before and after by half as much) and marks them shifted; false:
+  // no side has room, nobody to pass, or another detour moved one of them already.
   bool plan_detour(const DecisionContext& context, const perception::CandidatePath& path, size_t first, size_t last,
-                   std::array<hal::Point2, kKeypoints>& keypoints) const noexcept;
+                   std::array<hal::Point2, kKeypoints>& keypoints,
+                   std::array<bool, kKeypoints>& shifted) const noexcept;
 
   OfflineCerebellumParams params_;
 };

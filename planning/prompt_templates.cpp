@@ -137,8 +137,9 @@ std::string render_cerebellum_prompt(const DecisionContext& ctx, size_t k) {
   for (const PersonNearby& person : ctx.people) {
     const double dx = person.position.x_m - ctx.pose.x_m, dy = person.position.y_m - ctx.pose.y_m;
     const double vx = person.velocity_mps.x_m, vy = person.velocity_mps.y_m;
-    people += format("- at (%.2f, %.2f), velocity (%.2f, %.2f)\n", c * dx + s * dy, -s * dx + c * dy, c * vx + s * vy,
-                     -s * vx + c * vy);
+    auto shown = [](double v) { return std::abs(v) < 0.005 ? 0.0 : v; };  // no "-0.00"
+    people += format("- at (%.2f, %.2f), velocity (%.2f, %.2f)\n", shown(c * dx + s * dy), shown(-s * dx + c * dy),
+                     shown(c * vx + s * vy), shown(-s * vx + c * vy));
   }
   if (people.empty()) people = "none seen\n";
   people.pop_back();

@@ -22,7 +22,7 @@ void describe_event(const RiskEvent& e, rt::FixedString<111>& out) noexcept {
   } else {
     out.appendf("%s keypoints %u-%u (%.1f-%.1f m)", who, e.s_start + 1u, e.s_end + 1u, e.s_start_m, e.s_end_m);
   }
-  if (e.t_end + 1u == kSogmSteps) {
+  if (e.lasts()) {
     out.appendf(" from %.1f s to beyond %.1f s", e.t_start_s, e.t_end_s);
   } else {
     out.appendf(" between %.1f s and %.1f s", e.t_start_s, e.t_end_s);

@@ -52,6 +52,8 @@ struct RiskEvent {
   float s_start_m = 0.0f, s_end_m = 0.0f;
   float peak = 0.0f;  // peak of U inside the event
   rt::FixedString<111> description;
+  // It reaches the forecast's last step: nothing says when it ends.
+  bool lasts() const noexcept { return t_end + 1u == kSogmSteps; }
 };
 
 struct PathRisk {

@@ -187,6 +187,14 @@ TEST(CliEval, RepeatRunsEachEpisodeWithItsOwnCrowdSeedAndTheOptionsAreRecorded) 
     EXPECT_EQ(by_reason, records[i].at("fallbacks").get<uint64_t>()) << id;
   }
   EXPECT_EQ(seeds.size(), 4u) << "each copy its own crowd seed";
+  // The built-in scenarios' scripted people are not seeded: copy 2 moves their timing, so
+  // a copy is another situation, not a duplicate that would narrow the intervals.
+  for (size_t i = 0; i + 1 < records.size(); i += 2) {
+    EXPECT_FALSE(records[i].at("time_s") == records[i + 1].at("time_s") &&
+                 records[i].at("path_length_m") == records[i + 1].at("path_length_m") &&
+                 records[i].at("min_human_dist_m") == records[i + 1].at("min_human_dist_m"))
+        << records[i].at("episode") << " and its copy ran the same";
+  }
   const nlohmann::json config = nlohmann::json::parse(read_file(dir / "summary.json")).at("config");
   EXPECT_EQ(config.at("repeat").get<int>(), 2);
   EXPECT_TRUE(config.at("people_see_robot").get<bool>());

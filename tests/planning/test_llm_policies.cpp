@@ -825,6 +825,17 @@ TEST(CerebellumPrompt, KeypointsInTheRobotFrameEventsAndTheActionSpace) {
   EXPECT_NEAR(y_left, 0.215, 0.006);
 }
 
+TEST(CerebellumPrompt, PeopleNearbyAndTheFreeSpaceBesideTheKeypointsAreInTheRobotFrame) {
+  Scene scene;                                                // the robot at (2, 1) facing +y
+  scene.context.people.push_back({{2.5, 3.0}, {0.0, -0.5}});  // 2 m ahead, 0.5 m to the right, walking toward it
+  scene.context.options[0].path.keypoints[0].free_left_m = 0.75;
+  scene.context.options[0].path.keypoints[0].free_right_m = 0.25;
+  const std::string prompt = render_cerebellum_prompt(scene.context, 0);
+  EXPECT_EQ(line_starting(prompt, "- at "), "- at (2.00, -0.50), velocity (-0.50, 0.00)") << prompt;
+  EXPECT_EQ(line_starting(prompt, "1: "), "1: (0.25, 0.00) at 0.5 s, free 0.75 m left / 0.25 m right");
+  EXPECT_NE(prompt.find("pass the people it comes from"), std::string::npos);
+}
+
 TEST(CerebellumPrompt, NoEventsIsNoneWithoutPraNotAvailable) {
   Scene scene;
   EXPECT_NE(render_cerebellum_prompt(scene.context, 1).find("## Risk events on this path\nnone\n"), std::string::npos);

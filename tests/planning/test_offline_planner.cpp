@@ -548,9 +548,10 @@ TEST(OfflineBrain, AStallNearTheGoalStopsAfterItsPatienceAndOnlyThen) {
   EXPECT_EQ(decide_at(near, memory, params.blocked_stop_after_s), BrainDecision::Kind::kStop);
   BrainMemory far_memory;  // farther than blocked_stop_distance_m: never
   for (double t = 0.0; t <= 60.0; t += 1.0) EXPECT_EQ(decide_at(far, far_memory, t), BrainDecision::Kind::kPath) << t;
-  // Progress resets the stall: moving closer each second never stops early.
+  // Progress resets the stall: closing in 0.5 m every 2 s, into the last 2 m and for
+  // longer than the patience, never stops early.
   BrainMemory moving;
-  for (int i = 0; i < 5; ++i) {
+  for (int i = 0; i <= 5; ++i) {
     EXPECT_EQ(decide_at({6.0 + 0.5 * i, 0.0, 0.0}, moving, i * 2.0), BrainDecision::Kind::kPath) << i;
   }
 }
@@ -566,8 +567,8 @@ TEST(OfflineBrain, AStalledDirectionCostsMoreUntilAnotherCandidateWins) {
     ctx.stamp_ns = static_cast<int64_t>(t_s * 1e9);
     return ctx;
   };
-  double switched_at = -1.0;
-  for (double t = 0.0; t <= 30.0 && switched_at < 0.0; t += 0.5) {
+  double switched_at = -1.0, t = 0.0;
+  for (; t <= 30.0 && switched_at < 0.0; t += 0.5) {
     if (brain.decide(options_at(t), mission, memory).choice == 1) switched_at = t;
   }
   // The gap is about 1 m of progress: the stalled direction loses it after the grace
@@ -576,6 +577,11 @@ TEST(OfflineBrain, AStalledDirectionCostsMoreUntilAnotherCandidateWins) {
   ASSERT_GT(gap, 0.5);
   EXPECT_GT(switched_at, params.stall_grace_s);
   EXPECT_LE(switched_at, params.stall_grace_s + gap / params.stall_cost_mps + 0.5);
+  // The new direction is kept (no flip back at the next decision): it has its own grace,
+  // and the direction it left keeps its cost.
+  for (; t < switched_at + params.stall_grace_s; t += 0.5) {
+    EXPECT_EQ(brain.decide(options_at(t), mission, memory).choice, 1) << t;
+  }
 }
 
 // Dead-reckoned positions of the robot along a script, every 5 cm of its FORWARDs.
@@ -651,8 +657,9 @@ TEST(OfflineCerebellum, WithoutRoomOnEitherSideTheLastingEventIsApproachedAndWai
   // Nobody near the event (the forecast's spread, no tracked person): nothing to pass.
   const Script nobody = write_with_people(corridor_with_room(1.5, 1.5, {kStandingEvent}), {});
   EXPECT_EQ(nobody.back().action, Action::kWait) << text(nobody);
-  // Someone else where the detour would go: not taken.
-  const Script crowded = write_with_people(corridor_with_room(1.5, 0.0, {kStandingEvent}), {kStanding, {2.25, 0.9}});
+  // Someone else where the detour would go (beyond the reach of the event's keypoints,
+  // so not one to pass, but within the clearance of the shifted ones): not taken.
+  const Script crowded = write_with_people(corridor_with_room(1.5, 0.0, {kStandingEvent}), {kStanding, {2.5, 1.5}});
   EXPECT_EQ(crowded.back().action, Action::kWait) << text(crowded);
 }
 

@@ -220,17 +220,44 @@ bool holds_complete_run(const std::string& dir, const nlohmann::json& config, si
   return results.eof() && lines == runs;
 }
 
+// --repeat: each episode N times in a row (ids #1..#N). Each copy has its own index, so
+// its own crowd seed (walkers, standing sway, sensor noise); copies 2..N also move the
+// scripted people's timing, which no seed reaches: each starts up to 1.5 s later and
+// walks up to 15 % faster or slower (drawn from --seed and the copy), so that the
+// built-in scenarios' copies are different situations, not duplicates. Copy 1 keeps the
+// people as they are (its crowd seed is its own index's, not a plain run's).
+std::vector<sim::Episode> repeat_episodes(const std::vector<sim::Episode>& episodes, int repeat, uint64_t seed) {
+  std::vector<sim::Episode> repeated;
+  repeated.reserve(episodes.size() * static_cast<size_t>(repeat));
+  for (size_t e = 0; e < episodes.size(); ++e) {
+    for (int r = 1; r <= repeat; ++r) {
+      sim::Episode copy = episodes[e];
+      copy.id += "#" + std::to_string(r);
+      rt::Rng rng(rt::derive_seed(rt::derive_seed(seed, e), static_cast<uint64_t>(r)));
+      for (sim::PersonSpec& person : copy.people) {
+        const double delay_s = rng.uniform(0.0, 1.5), speed = rng.uniform(0.85, 1.15);
+        if (r == 1 || person.behavior == sim::PersonBehavior::kStanding) continue;
+        person.start_time_s += delay_s;
+        person.speed_factor *= speed;
+      }
+      repeated.push_back(std::move(copy));
+    }
+  }
+  return repeated;
+}
+
 // The eval options that are parameters: --people-see-robot and the sensor noise.
 std::vector<firmware::ParamOverride> eval_parameter_flags(const EvalOptions& o) {
   std::vector<firmware::ParamOverride> flags;
   if (o.people_see_robot) flags.push_back({"--people-see-robot", "sim.crowd.see_robot", "true"});
   if (o.depth_noise) flags.push_back({"--depth-noise", "sim.depth_noise.stddev_per_m", *o.depth_noise});
   if (o.depth_dropout) flags.push_back({"--depth-dropout", "sim.depth_noise.dropout_prob", *o.depth_dropout});
-  if (o.odometry_drift) {  // YAW_RADPS[,SCALE]
+  if (o.odometry_drift) {  // YAW_RADPS[,SCALE]; errors name the whole value
     const size_t comma = o.odometry_drift->find(',');
-    flags.push_back({"--odometry-drift", "sim.odometry_drift.yaw_bias_radps", o.odometry_drift->substr(0, comma)});
+    const std::string flag = "--odometry-drift " + *o.odometry_drift;
+    flags.push_back({flag, "sim.odometry_drift.yaw_bias_radps", o.odometry_drift->substr(0, comma)});
     if (comma != std::string::npos)
-      flags.push_back({"--odometry-drift", "sim.odometry_drift.scale_error", o.odometry_drift->substr(comma + 1)});
+      flags.push_back({flag, "sim.odometry_drift.scale_error", o.odometry_drift->substr(comma + 1)});
   }
   return flags;
 }
@@ -255,17 +282,7 @@ int run_eval(const EvalOptions& o) {
   const size_t loaded = set.episodes.size();
   sample_episodes(set, o.sample, o.seed);
   if (set.episodes.empty()) return fail("no episodes to run (" + std::to_string(set.excluded) + " excluded)");
-  if (o.repeat > 1) {  // each episode N times in a row; each copy has its own index, so its own crowd seed
-    std::vector<sim::Episode> repeated;
-    repeated.reserve(set.episodes.size() * static_cast<size_t>(o.repeat));
-    for (const sim::Episode& e : set.episodes) {
-      for (int r = 1; r <= o.repeat; ++r) {
-        repeated.push_back(e);
-        repeated.back().id += "#" + std::to_string(r);
-      }
-    }
-    set.episodes = std::move(repeated);
-  }
+  if (o.repeat > 1) set.episodes = repeat_episodes(set.episodes, o.repeat, o.seed);
   std::error_code ec;
   std::filesystem::create_directories(o.out_dir, ec);
   if (ec || !std::filesystem::is_directory(o.out_dir)) return fail("cannot create output folder " + o.out_dir);
@@ -393,6 +410,10 @@ int run_density_sweep(const EvalOptions& o) {
   if (o.episodes == "builtin")
     return fail(
         "--crowd-density sets the background crowd of Matterport worlds; the built-in scenarios have their own");
+  if (!o.shard.empty())
+    return fail(
+        "--crowd-density runs every density in its own folder; shard each density's run instead (--set "
+        "sim.crowd.background_density_ppm2=D --shard I/N)");
   for (double d : o.crowd_density) {
     if (!(d >= 0.0 && d <= 1.0)) return fail("--crowd-density: " + format_number(d) + " is outside [0, 1] people/m^2");
   }

@@ -325,12 +325,14 @@ bool write_density_plot(const std::string& path, const std::vector<double>& dens
     }
     for (size_t i = 0; i < agents.size(); ++i) {
       cv::Point previous;
+      bool has_previous = false;
       for (size_t j = 0; j < densities.size(); ++j) {
         if (!summaries[j].contains(agents[i])) continue;
         const cv::Point p = at(densities[j], summaries[j][agents[i]][metrics[m].key].get<double>());
         cv::circle(image, p, 4, colors[i % 8], cv::FILLED, cv::LINE_AA);
-        if (j > 0) cv::line(image, previous, p, colors[i % 8], 2, cv::LINE_AA);
+        if (has_previous) cv::line(image, previous, p, colors[i % 8], 2, cv::LINE_AA);
         previous = p;
+        has_previous = true;
       }
     }
   }

@@ -31,14 +31,14 @@ std::string render_table(const nlohmann::json& agents_summary, const std::vector
 // Bars per metric across agents (PNG); false with error when it cannot be written.
 [[nodiscard]] bool write_metric_plots(const std::string& path, const nlohmann::json& agents_summary,
                                       const std::vector<std::string>& agents, std::string& error);
-// Writes summary.json, table.md and metrics.png into dir.
 // A density sweep: SR and CR_h of each agent against the crowd density (one summary per
 // density, in the same order).
 [[nodiscard]] bool write_density_plot(const std::string& path, const std::vector<double>& densities,
                                       const std::vector<nlohmann::json>& summaries,
                                       const std::vector<std::string>& agents, std::string& error);
-std::string format_number(double v);
+std::string format_number(double v);  // "0.05", "0.1", "2" (no trailing zeros)
 
+// Writes summary.json, table.md and metrics.png into dir.
 [[nodiscard]] bool write_eval_reports(const std::string& dir, const std::vector<nlohmann::json>& records,
                                       const std::vector<std::string>& agents, const nlohmann::json& config,
                                       std::string& error);
