@@ -278,7 +278,7 @@ bool HierarchicalController::script_meets_events(const hal::Pose2D& pose, const 
   return false;
 }
 
-void HierarchicalController::adopt_plan(int64_t now_ns, const DecisionContext& ctx, const PathOption& option) noexcept {
+void HierarchicalController::adopt_plan(const DecisionContext& ctx, const PathOption& option) noexcept {
   plan_context_ = ctx.id;
   held_ns_ = 0;
   plan_kept_ = false;
@@ -291,7 +291,6 @@ void HierarchicalController::adopt_plan(int64_t now_ns, const DecisionContext& c
   }
   has_plan_direction_ = true;
   plan_bearing_rad_ = bearing;
-  stats_.decision_latency.record(now_ns - ctx.stamp_ns);
   ++stats_.plans_selected;
 }
 
@@ -323,7 +322,7 @@ bool HierarchicalController::try_handover(int64_t now_ns, const hal::OdometrySam
   }
   if (best == nullptr) return false;
   executor_.start(best->script, best_context->pose, odometry);
-  adopt_plan(now_ns, *best_context, best_context->options[best->path_index]);
+  adopt_plan(*best_context, best_context->options[best->path_index]);
   handover_context_ = best->context_id;
   handover_path_ = best->path_index;
   ++stats_.handovers;
@@ -392,6 +391,7 @@ bool HierarchicalController::try_select(int64_t now_ns, const hal::OdometrySampl
     }
     if (d.context_id == handover_context_ && d.choice == handover_path_) {  // handed over already: not restarted
       used_decision_ = d.context_id;
+      stats_.decision_latency.record(now_ns - ctx->stamp_ns);
       return true;
     }
     if (executing()) ++stats_.plan_revisions;
@@ -403,7 +403,8 @@ bool HierarchicalController::try_select(int64_t now_ns, const hal::OdometrySampl
     follower_.start(option.path);
   }
   used_decision_ = d.context_id;
-  adopt_plan(now_ns, *ctx, option);
+  adopt_plan(*ctx, option);
+  stats_.decision_latency.record(now_ns - ctx->stamp_ns);  // the Brain's decisions (not handovers)
   return true;
 }
 

@@ -83,7 +83,7 @@ struct ControllerStats {
   uint64_t stale_inputs_ticks = 0;  // ... of them because its inputs were stale (it fails closed)
   uint64_t stale_answers = 0;       // Brain answers rejected: their context older than max_answer_age_ns
   uint64_t brain_switches = 0;
-  rt::LatencyHistogram decision_latency;  // context published -> its plan selected
+  rt::LatencyHistogram decision_latency;  // context published -> the Brain's choice for it executed
 };
 
 class HierarchicalController {
@@ -123,7 +123,7 @@ class HierarchicalController {
   void plan_finished(int64_t now_ns, bool blocked) noexcept;
   void give_up_if_held_too_long(int64_t now_ns, double dt_s, bool hold) noexcept;
   // What every newly selected plan records (Brain selection or handover).
-  void adopt_plan(int64_t now_ns, const DecisionContext& context, const PathOption& option) noexcept;
+  void adopt_plan(const DecisionContext& context, const PathOption& option) noexcept;
   void end_plan(FallbackReason why, int64_t now_ns) noexcept {
     executor_.clear();
     follower_.clear();

@@ -230,6 +230,30 @@ std::string render_table(const nlohmann::json& s, const std::vector<std::string>
   return t;
 }
 
+namespace {
+// One colour per agent, in the table's order (the plots share them).
+const cv::Scalar kAgentColors[] = {{180, 120, 60}, {60, 160, 220}, {40, 40, 200},   {90, 90, 200},
+                                   {120, 60, 180}, {60, 180, 120}, {140, 140, 140}, {30, 100, 30}};
+
+// Four agents per row from y0, column_w apart.
+void draw_legend(cv::Mat& image, const std::vector<std::string>& agents, int y0, int column_w) {
+  for (size_t i = 0; i < agents.size(); ++i) {
+    const int x = 20 + static_cast<int>(i % 4) * column_w, y = y0 + static_cast<int>(i / 4) * 28;
+    cv::rectangle(image, {x, y}, {x + 14, y + 14}, kAgentColors[i % 8], cv::FILLED);
+    cv::putText(image, agents[i], {x + 20, y + 12}, cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0}, 1, cv::LINE_AA);
+  }
+}
+
+bool write_png(const std::string& path, const cv::Mat& image, std::string& error) {
+  const std::string tmp = path + ".tmp.png";
+  if (!cv::imwrite(tmp, image) || std::rename(tmp.c_str(), path.c_str()) != 0) {
+    error = "cannot write " + path;
+    return false;
+  }
+  return true;
+}
+}  // namespace
+
 bool write_metric_plots(const std::string& path, const nlohmann::json& s, const std::vector<std::string>& agents,
                         std::string& error) {
   struct Metric {
@@ -245,8 +269,6 @@ bool write_metric_plots(const std::string& path, const nlohmann::json& s, const 
   const int panel_w = 420, panel_h = 260, cols = 3, rows = 2,
             legend_h = 28 * ((static_cast<int>(present.size()) + 3) / 4);
   cv::Mat image(panel_h * rows + legend_h, panel_w * cols, CV_8UC3, cv::Scalar(255, 255, 255));
-  const cv::Scalar colors[] = {{180, 120, 60}, {60, 160, 220}, {40, 40, 200},   {90, 90, 200},
-                               {120, 60, 180}, {60, 180, 120}, {140, 140, 140}, {30, 100, 30}};
   for (int m = 0; m < 6; ++m) {
     const int x0 = (m % cols) * panel_w, y0 = (m / cols) * panel_h;
     double top = 1e-9;
@@ -258,25 +280,15 @@ bool write_metric_plots(const std::string& path, const nlohmann::json& s, const 
       const double v = s[present[i]][metrics[m].key].get<double>();
       const int h = static_cast<int>(height * v / top);
       const int bx = x0 + 20 + static_cast<int>(i) * bar_w;
-      cv::rectangle(image, {bx + 4, base - h}, {bx + bar_w - 4, base}, colors[i % 8], cv::FILLED);
+      cv::rectangle(image, {bx + 4, base - h}, {bx + bar_w - 4, base}, kAgentColors[i % 8], cv::FILLED);
       char value[32];
       std::snprintf(value, sizeof value, "%.2f", v);
       cv::putText(image, value, {bx + 4, base - h - 4}, cv::FONT_HERSHEY_SIMPLEX, 0.35, {0, 0, 0}, 1, cv::LINE_AA);
     }
   }
   // Legend: the bars' colours, in the table's order.
-  for (size_t i = 0; i < present.size(); ++i) {
-    const int x = 20 + static_cast<int>(i % 4) * (panel_w * cols / 4),
-              y = panel_h * rows + 8 + static_cast<int>(i / 4) * 28;
-    cv::rectangle(image, {x, y}, {x + 14, y + 14}, colors[i % 8], cv::FILLED);
-    cv::putText(image, present[i], {x + 20, y + 12}, cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0}, 1, cv::LINE_AA);
-  }
-  const std::string tmp = path + ".tmp.png";
-  if (!cv::imwrite(tmp, image) || std::rename(tmp.c_str(), path.c_str()) != 0) {
-    error = "cannot write " + path;
-    return false;
-  }
-  return true;
+  draw_legend(image, present, panel_h * rows + 8, panel_w * cols / 4);
+  return write_png(path, image, error);
 }
 
 // "0.05", "0.1", "2" (no trailing zeros).
@@ -296,8 +308,6 @@ bool write_density_plot(const std::string& path, const std::vector<double>& dens
   const Metric metrics[] = {{"SR", "SR (up) vs people/m^2"}, {"CR_h", "CR_h (down) vs people/m^2"}};
   const int panel_w = 520, panel_h = 340, legend_h = 28 * ((static_cast<int>(agents.size()) + 3) / 4);
   cv::Mat image(panel_h + legend_h, panel_w * 2, CV_8UC3, cv::Scalar(255, 255, 255));
-  const cv::Scalar colors[] = {{180, 120, 60}, {60, 160, 220}, {40, 40, 200},   {90, 90, 200},
-                               {120, 60, 180}, {60, 180, 120}, {140, 140, 140}, {30, 100, 30}};
   const double d_max = densities.empty() ? 1.0 : *std::max_element(densities.begin(), densities.end());
   for (int m = 0; m < 2; ++m) {
     const int x0 = m * panel_w + 50, y0 = 40, w = panel_w - 80, h = panel_h - 90;
@@ -329,24 +339,15 @@ bool write_density_plot(const std::string& path, const std::vector<double>& dens
       for (size_t j = 0; j < densities.size(); ++j) {
         if (!summaries[j].contains(agents[i])) continue;
         const cv::Point p = at(densities[j], summaries[j][agents[i]][metrics[m].key].get<double>());
-        cv::circle(image, p, 4, colors[i % 8], cv::FILLED, cv::LINE_AA);
-        if (has_previous) cv::line(image, previous, p, colors[i % 8], 2, cv::LINE_AA);
+        cv::circle(image, p, 4, kAgentColors[i % 8], cv::FILLED, cv::LINE_AA);
+        if (has_previous) cv::line(image, previous, p, kAgentColors[i % 8], 2, cv::LINE_AA);
         previous = p;
         has_previous = true;
       }
     }
   }
-  for (size_t i = 0; i < agents.size(); ++i) {
-    const int x = 20 + static_cast<int>(i % 4) * (panel_w / 2), y = panel_h + 4 + static_cast<int>(i / 4) * 28;
-    cv::rectangle(image, {x, y}, {x + 14, y + 14}, colors[i % 8], cv::FILLED);
-    cv::putText(image, agents[i], {x + 20, y + 12}, cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0}, 1, cv::LINE_AA);
-  }
-  const std::string tmp = path + ".tmp.png";
-  if (!cv::imwrite(tmp, image) || std::rename(tmp.c_str(), path.c_str()) != 0) {
-    error = "cannot write " + path;
-    return false;
-  }
-  return true;
+  draw_legend(image, agents, panel_h + 4, panel_w / 2);
+  return write_png(path, image, error);
 }
 
 bool write_eval_reports(const std::string& dir, const std::vector<nlohmann::json>& records,
