@@ -280,7 +280,11 @@ bool HierarchicalController::script_meets_events(const hal::Pose2D& pose, const 
 
 void HierarchicalController::adopt_plan(const DecisionContext& ctx, const PathOption& option) noexcept {
   plan_context_ = ctx.id;
-  held_ns_ = 0;
+  // A revision the same way keeps the reflex's hold running (decisions come every few
+  // seconds; a hold of the way must outlast them to be noticed).
+  if (!has_plan_direction_ || std::hypot(option.path.waypoint.x_m - plan_waypoint_.x_m,
+                                         option.path.waypoint.y_m - plan_waypoint_.y_m) >= kSamePathM)
+    held_ns_ = 0;
   plan_kept_ = false;
   plan_start_ns_ = ctx.stamp_ns;  // a plan's age counts from what it was planned on
   plan_level_ = option.summary.level;

@@ -6,6 +6,7 @@
 find_package(nlohmann_json 3 REQUIRED)
 ahead_add_test(planning_unit_tests
   SOURCES test_pra.cpp test_action_script.cpp test_llm_policies.cpp test_offline_planner.cpp test_controller.cpp
+          test_hierarchical_controller.cpp
           test_sampling_planner.cpp
   LIBS ahead_planning ahead_llm ahead_perception ahead_sim_hal nlohmann_json::nlohmann_json Threads::Threads
   LABELS unit)
