@@ -189,7 +189,7 @@ void HierarchicalController::publish_context(int64_t now_ns, const hal::Odometry
     }
     ctx.options.push_back(option);
   }
-  // The nearest tracked people (insertion by distance; at most kMaxTracks of them).
+  // The nearest tracked people, nearest first (sorted by distance, ties by track order).
   ctx.people.clear();
   std::array<std::pair<double, size_t>, kMaxTracks> by_distance{};
   size_t tracked = 0;
