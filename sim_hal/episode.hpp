@@ -1,6 +1,7 @@
 // Episode: everything the simulator needs to run one navigation episode: the world, the
-// people, the start pose, the goal, the route and the instruction. Built by the
-// scenario suite or the Matterport3D/HA-R2R loaders (set-up time, allocates).
+// people, the start pose, the goal, the route and the instruction. Built from scenario
+// files (sim_hal/scenario_file.hpp) or by the Matterport3D/HA-R2R loaders (set-up time,
+// allocates).
 #pragma once
 
 #include <memory>
@@ -12,6 +13,14 @@
 #include "sim_hal/world_map.hpp"
 
 namespace ahead::sim {
+
+// `count` random walkers placed at free points of `region` (seeded), walking to random
+// points of it; `person` gives their speed, radius, whether they see the robot, label.
+struct WalkerGroup {
+  int count = 0;
+  int region = -1;  // index into Episode::regions
+  PersonSpec person;
+};
 
 struct Episode {
   std::string id;    // "builtin:corridor_oncoming", "ha-r2r-de:5593_0", ...
@@ -30,6 +39,11 @@ struct Episode {
   int crowd_count = 0;
   double crowd_density_per_m2 = 0.0;
   int crowd_region = -1;
+  // Scenario files: random walkers placed before the background crowd, and flows.
+  std::vector<WalkerGroup> walker_groups;
+  std::vector<FlowSpec> flows;
+  double time_limit_s = 0.0;  // > 0: replaces SimConfig::episode_limit_s
+  uint64_t seed = 0;          // != 0: mixed into the run's seed for the random parts
 };
 
 }  // namespace ahead::sim

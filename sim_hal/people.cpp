@@ -11,16 +11,29 @@ constexpr double kFeltContactM = 0.01;
 }  // namespace
 
 void Crowd::configure(const CrowdParams& params, const WorldMap& map, const WalkGraph* graph,
-                      std::vector<Region> regions, const std::vector<PersonSpec>& specs, uint64_t seed) {
+                      std::vector<Region> regions, const std::vector<PersonSpec>& specs, uint64_t seed,
+                      const std::vector<FlowSpec>& flows) {
   params_ = params;
   map_ = &map;
   graph_ = graph;
   regions_ = std::move(regions);
   specs_ = specs;
-  agents_.assign(specs.size(), Agent{});
-  states_.assign(specs.size(), PersonState{});
-  forces_.assign(specs.size(), Point2{});
-  for (size_t i = 0; i < specs.size(); ++i) {
+  flows_.clear();
+  for (size_t f = 0; f < flows.size(); ++f) {
+    Flow flow{flows[f], specs_.size(), flows[f].start_s, rt::Rng(rt::derive_seed(seed, 5000 + f))};
+    PersonSpec slot = flows[f].person;
+    slot.behavior = PersonBehavior::kFlow;
+    slot.start_m = 0.5 * (flows[f].from.min_m + flows[f].from.max_m);
+    specs_.insert(specs_.end(), static_cast<size_t>(std::max(0, flows[f].max_active)), slot);
+    flows_.push_back(flow);
+  }
+  flow_counts_ = {};
+  agents_.assign(specs_.size(), Agent{});
+  states_.assign(specs_.size(), PersonState{});
+  forces_.assign(specs_.size(), Point2{});
+  present_.clear();
+  present_.reserve(specs_.size());
+  for (size_t i = 0; i < specs_.size(); ++i) {
     const PersonSpec& spec = specs_[i];
     Agent& a = agents_[i];
     a.rng.reseed(rt::derive_seed(seed, 1000 + i));
@@ -32,9 +45,12 @@ void Crowd::configure(const CrowdParams& params, const WorldMap& map, const Walk
     a.preferred_speed_mps = std::min(speed * spec.speed_factor, params.speed_max_mps);
     a.anchor_m = spec.start_m;
     a.sway_phase = a.rng.uniform(0.0, 2.0 * std::numbers::pi);
+    a.see_robot = spec.see_robot.value_or(params.see_robot);
+    a.sway_m = spec.sway_m.value_or(params.idle_sway_m);
+    a.present = spec.behavior != PersonBehavior::kFlow;
     PersonState& s = states_[i];
     s.position_m = spec.start_m;
-    s.radius_m = params.radius_m;
+    s.radius_m = spec.radius_m.value_or(params.radius_m);
     s.height_m = params.height_m;
     s.id = static_cast<uint16_t>(i);
     s.behavior = spec.behavior;
@@ -51,14 +67,83 @@ void Crowd::configure(const CrowdParams& params, const WorldMap& map, const Walk
       pick_walker_goal(i);
     }
   }
+  for (Flow& flow : flows_) {
+    for (size_t k = 0; k < static_cast<size_t>(std::max(0, flow.spec.max_active)); ++k)
+      agents_[flow.first_slot + k].flow = static_cast<int>(&flow - flows_.data());
+  }
+  int groups = 0;
+  for (const PersonSpec& spec : specs_) groups = std::max(groups, spec.group + 1);
+  group_center_.assign(static_cast<size_t>(groups), Point2{});
+  group_size_.assign(static_cast<size_t>(groups), 0);
+  collect_present();
 }
 
-Point2 Crowd::random_free_point(const Region& region, rt::Rng& rng) const noexcept {
+Point2 Crowd::random_free_point(const Region& region, rt::Rng& rng, double radius_m) const noexcept {
   for (int attempt = 0; attempt < 64; ++attempt) {
     Point2 p = uniform_point(rng, region.min_m, region.max_m);
-    if (map_->clearance_m(p) > params_.radius_m + 0.05) return p;
+    if (map_->clearance_m(p) > radius_m + 0.05) return p;
   }
   return 0.5 * (region.min_m + region.max_m);
+}
+
+void Crowd::collect_present() noexcept {
+  if (flows_.empty()) return;
+  present_.clear();
+  for (size_t i = 0; i < states_.size(); ++i) {
+    if (agents_[i].present) present_.push_back(states_[i]);
+  }
+}
+
+// Someone enters through the flow's free slot, at a free spot of its entry region (away
+// from the present people and the robot). false: no slot or no spot this step.
+bool Crowd::enter(Flow& flow, const Point2& robot_position_m, double robot_radius_m) noexcept {
+  size_t slot = states_.size();
+  for (size_t k = 0; k < static_cast<size_t>(flow.spec.max_active); ++k) {
+    if (!agents_[flow.first_slot + k].present) {
+      slot = flow.first_slot + k;
+      break;
+    }
+  }
+  if (slot == states_.size()) return false;
+  PersonState& s = states_[slot];
+  Agent& a = agents_[slot];
+  for (int attempt = 0; attempt < 16; ++attempt) {
+    const Point2 p = uniform_point(flow.rng, flow.spec.from.min_m, flow.spec.from.max_m);
+    bool free =
+        map_->clearance_m(p) > s.radius_m + 0.05 && norm(p - robot_position_m) > s.radius_m + robot_radius_m + 0.2;
+    for (size_t j = 0; j < states_.size() && free; ++j) {
+      if (agents_[j].present && norm(states_[j].position_m - p) < s.radius_m + states_[j].radius_m + 0.1) free = false;
+    }
+    if (!free) continue;
+    const PersonSpec& spec = specs_[slot];
+    const double speed = spec.preferred_speed_mps >= 0
+                             ? spec.preferred_speed_mps
+                             : std::clamp(a.rng.normal(params_.speed_mean_mps, params_.speed_std_mps),
+                                          params_.speed_min_mps, params_.speed_max_mps);
+    a.preferred_speed_mps = std::min(speed * spec.speed_factor, params_.speed_max_mps);
+    a.goal_m = random_free_point(flow.spec.to, flow.rng, s.radius_m);
+    a.best_goal_distance_m = 1e9;
+    a.present = true;
+    s.position_m = p;
+    s.velocity_mps = Point2{};
+    s.blocked_by_robot = false;
+    return true;
+  }
+  return false;
+}
+
+void Crowd::admit_arrivals(double time_s, const Point2& robot_position_m, double robot_radius_m) noexcept {
+  for (Flow& flow : flows_) {
+    const double interval_s = 1.0 / flow.spec.rate_per_s;
+    while (time_s >= flow.next_arrival_s && (flow.spec.end_s < 0 || flow.next_arrival_s <= flow.spec.end_s)) {
+      if (!enter(flow, robot_position_m, robot_radius_m)) {
+        ++flow_counts_.delayed;  // tried again next step
+        break;
+      }
+      ++flow_counts_.arrived;
+      flow.next_arrival_s += interval_s * (1.0 + flow.spec.jitter * flow.rng.uniform(-1.0, 1.0));
+    }
+  }
 }
 
 void Crowd::pick_walker_goal(size_t i) noexcept {
@@ -66,7 +151,7 @@ void Crowd::pick_walker_goal(size_t i) noexcept {
   Agent& a = agents_[i];
   a.best_goal_distance_m = 1e9;
   if (spec.region >= 0 && static_cast<size_t>(spec.region) < regions_.size()) {
-    a.goal_m = random_free_point(regions_[static_cast<size_t>(spec.region)], a.rng);
+    a.goal_m = random_free_point(regions_[static_cast<size_t>(spec.region)], a.rng, states_[i].radius_m);
     return;
   }
   if (graph_ == nullptr || graph_->size() < 2) {
@@ -93,7 +178,7 @@ Point2 Crowd::current_target(size_t i, double time_s, bool& walking) noexcept {
     case PersonBehavior::kStanding:
       walking = false;
       return a.anchor_m +
-             params_.idle_sway_m * Point2{std::sin(0.6 * time_s + a.sway_phase), std::cos(0.4 * time_s + a.sway_phase)};
+             a.sway_m * Point2{std::sin(0.6 * time_s + a.sway_phase), std::cos(0.4 * time_s + a.sway_phase)};
     case PersonBehavior::kPatrol:
       if (spec.waypoints.empty()) {
         walking = false;
@@ -106,7 +191,8 @@ Point2 Crowd::current_target(size_t i, double time_s, bool& walking) noexcept {
         return a.finished && !spec.waypoints.empty() ? spec.waypoints.back() : spec.start_m;
       }
       return spec.waypoints[a.waypoint];
-    case PersonBehavior::kWalker: return a.goal_m;
+    case PersonBehavior::kWalker:
+    case PersonBehavior::kFlow: return a.goal_m;
   }
   return states_[i].position_m;
 }
@@ -148,16 +234,33 @@ void Crowd::advance_target(size_t i, double time_s) noexcept {
         pick_walker_goal(i);
       }
       break;
+    case PersonBehavior::kFlow:  // at the exit: leaves the world
+      a.present = false;
+      ++flow_counts_.left;
+      break;
   }
 }
 
 void Crowd::step(double dt_s, double time_s, const Point2& robot_position_m, double robot_radius_m) noexcept {
   const CrowdParams& p = params_;
   const size_t n = states_.size();
+  admit_arrivals(time_s, robot_position_m, robot_radius_m);
+  if (!group_center_.empty()) {
+    std::fill(group_center_.begin(), group_center_.end(), Point2{});
+    std::fill(group_size_.begin(), group_size_.end(), 0);
+    for (size_t i = 0; i < n; ++i) {
+      if (const int g = specs_[i].group; g >= 0) {
+        group_center_[static_cast<size_t>(g)] += states_[i].position_m - specs_[i].group_offset_m;
+        ++group_size_[static_cast<size_t>(g)];
+      }
+    }
+    for (size_t g = 0; g < group_center_.size(); ++g) group_center_[g] *= 1.0 / std::max(1, group_size_[g]);
+  }
   // Forces from the current state of everyone (synchronous update: order-independent).
   for (size_t i = 0; i < n; ++i) {
     PersonState& s = states_[i];
     Agent& a = agents_[i];
+    if (!a.present) continue;
     bool walking = true;
     const Point2 target = current_target(i, time_s, walking);
     const Point2 to_target = target - s.position_m;
@@ -168,15 +271,27 @@ void Crowd::step(double dt_s, double time_s, const Point2& robot_position_m, dou
       if (distance < a.best_goal_distance_m - 0.2) {
         a.best_goal_distance_m = distance;
         a.last_progress_time_s = time_s;
-      } else if (specs_[i].behavior == PersonBehavior::kWalker && time_s - a.last_progress_time_s > p.stuck_timeout_s) {
-        pick_walker_goal(i);  // jammed: go somewhere else
-        a.last_progress_time_s = time_s;
+      } else if (time_s - a.last_progress_time_s > p.stuck_timeout_s) {
+        if (specs_[i].behavior == PersonBehavior::kWalker) {
+          pick_walker_goal(i);  // jammed: go somewhere else
+          a.last_progress_time_s = time_s;
+        } else if (specs_[i].behavior == PersonBehavior::kFlow) {
+          a.goal_m = random_free_point(flows_[static_cast<size_t>(a.flow)].spec.to, a.rng, s.radius_m);
+          a.best_goal_distance_m = 1e9;
+          a.last_progress_time_s = time_s;
+        }
       }
     }
-    const double cruise = walking ? a.preferred_speed_mps : 0.3;
-    const double speed = std::min(cruise, distance / p.relaxation_s);
     const Point2 heading = distance > 1e-6 ? to_target / distance : Point2{};
-    Point2 force = (speed * heading - s.velocity_mps) / p.relaxation_s;
+    double cruise = walking ? a.preferred_speed_mps : 0.3;
+    Point2 to_place;  // a walking group's member: from where it is to its place in the group
+    if (const int g = specs_[i].group; g >= 0 && walking) {
+      to_place = group_center_[static_cast<size_t>(g)] + specs_[i].group_offset_m - s.position_m;
+      cruise *= std::clamp(1.0 + dot(to_place, heading) / 0.25, 0.2, 1.3);  // ahead of its place: slower
+      to_place -= dot(to_place, heading) * heading;                         // beside it: steers back
+    }
+    const double speed = std::min(cruise, distance / p.relaxation_s);
+    Point2 force = (speed * heading + to_place / p.relaxation_s - s.velocity_mps) / p.relaxation_s;
 
     const Point2 facing = norm(s.velocity_mps) > 0.1 ? normalized(s.velocity_mps) : heading;
     auto repel = [&](const Point2& other, double other_radius, double strength, double range) {
@@ -189,13 +304,14 @@ void Crowd::step(double dt_s, double time_s, const Point2& robot_position_m, dou
       force += strength * std::exp((s.radius_m + other_radius - dist) / range) * weight * normal;
     };
     for (size_t j = 0; j < n; ++j) {
-      if (j != i) repel(states_[j].position_m, states_[j].radius_m, p.person_strength_mps2, p.person_range_m);
+      if (j != i && agents_[j].present)
+        repel(states_[j].position_m, states_[j].radius_m, p.person_strength_mps2, p.person_range_m);
     }
     // An unseen robot is felt on contact: people then step around it, to their right
     // (the sidestep breaks the symmetry of a head-on meeting).
     const Point2 from_robot = s.position_m - robot_position_m;
     const double robot_gap = norm(from_robot) - s.radius_m - robot_radius_m;
-    if (p.see_robot || robot_gap < kFeltContactM)
+    if (a.see_robot || robot_gap < kFeltContactM)
       repel(robot_position_m, robot_radius_m, p.person_strength_mps2, p.person_range_m);
     if (robot_gap < kFeltContactM && dot(heading, from_robot) < 0.0) {
       force += p.person_strength_mps2 * Point2{heading.y_m, -heading.x_m};
@@ -210,6 +326,7 @@ void Crowd::step(double dt_s, double time_s, const Point2& robot_position_m, dou
 
   for (size_t i = 0; i < n; ++i) {
     PersonState& s = states_[i];
+    if (!agents_[i].present) continue;
     const double max_speed = std::max(1.3 * agents_[i].preferred_speed_mps, 0.3);
     Point2 v = s.velocity_mps + forces_[i] * dt_s;
     if (norm(v) > max_speed) v *= max_speed / norm(v);
@@ -241,6 +358,7 @@ void Crowd::step(double dt_s, double time_s, const Point2& robot_position_m, dou
     s.velocity_mps = (next - s.position_m) / dt_s;
     s.position_m = next;
   }
+  collect_present();
 }
 
 }  // namespace ahead::sim

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -20,7 +21,12 @@ enum class PersonBehavior : uint8_t {
   kPatrol,    // walks back and forth through its waypoints (pacing, vacuuming, ...)
   kWalker,    // walks to random goals (graph nodes, or points of its region), forever
   kScripted,  // waits until start_time_s, then walks its waypoints once (or in a loop)
+  kFlow,      // a slot of a FlowSpec: enters in one region, walks to the other, leaves
 };
+
+// The most people one world may hold: the run view's ground-truth capacity
+// (firmware_like/run_view.hpp). Scenario files are checked against it.
+inline constexpr size_t kMaxPeople = 64;
 
 // A uniform point in the box [lo, hi]. y is drawn before x: the order in which GCC
 // evaluated the arguments of the former Eigen constructor, kept so crowds stay the same.
@@ -55,6 +61,30 @@ struct PersonSpec {
   int region = -1;                    // walker: goals from this region; -1: graph nodes
   std::string label;                  // e.g. "bedroom:A person folding laundry on the bed."
   bool annotated = false;             // placed from the HA-VLN annotations
+  // Unset: the crowd's value (CrowdParams).
+  std::optional<double> radius_m;
+  std::optional<double> sway_m;  // standing: amplitude of the idle motion
+  std::optional<bool> see_robot;
+  // A walking group's member: it keeps group_offset_m from the group's centre by slowing
+  // down when ahead and hurrying when behind (after Moussaid et al. 2010's group
+  // cohesion), instead of each member walking its own path at its own pace.
+  int group = -1;
+  Point2 group_offset_m;
+};
+
+// People entering at a rate: every 1/rate_per_s seconds (each gap varied uniformly by
+// +-jitter of itself) someone appears at a free point of `from` and walks to a point of
+// `to`, where they leave. At most max_active are in the world at once (preallocated
+// slots); an arrival with no free slot waits for one.
+struct FlowSpec {
+  Region from;
+  Region to;
+  double rate_per_s = 0.2;
+  double jitter = 0.5;  // 0: exactly periodic
+  double start_s = 0.0;
+  double end_s = -1.0;  // no arrivals after this (< 0: until the episode ends)
+  int max_active = 8;
+  PersonSpec person;  // speed, radius, whether they see the robot, label
 };
 
 // Trivially copyable snapshot of one person (truth for metrics, rendering, benches).
@@ -66,6 +96,13 @@ struct PersonState {
   uint16_t id = 0;
   PersonBehavior behavior = PersonBehavior::kStanding;
   bool blocked_by_robot = false;  // its last step was stopped by the robot
+};
+
+// Counts of a crowd's flows since configure (for tests and reports).
+struct FlowCounts {
+  uint32_t arrived = 0;  // people who entered
+  uint32_t left = 0;     // people who reached their exit region and left
+  uint32_t delayed = 0;  // steps an arrival waited for a free slot or a free spot
 };
 
 struct CrowdParams {
@@ -90,14 +127,20 @@ struct CrowdParams {
 class Crowd {
  public:
   // Set-up (allocates). graph may be null when no spec uses graph goals.
+  // Flows get max_active slots each, after the specs (ids specs.size() and up).
   void configure(const CrowdParams& params, const WorldMap& map, const WalkGraph* graph, std::vector<Region> regions,
-                 const std::vector<PersonSpec>& specs, uint64_t seed);
+                 const std::vector<PersonSpec>& specs, uint64_t seed, const std::vector<FlowSpec>& flows = {});
   // Advances everyone by dt_s (allocation-free).
   void step(double dt_s, double time_s, const Point2& robot_position_m, double robot_radius_m) noexcept;
 
-  std::span<const PersonState> people() const { return states_; }
-  const PersonSpec& spec(size_t i) const { return specs_[i]; }
+  // The people in the world now (a flow's slot only while someone is in it); PersonState::id
+  // is the slot (0..capacity()-1), stable while the person stays.
+  std::span<const PersonState> people() const {
+    return flows_.empty() ? std::span<const PersonState>(states_) : present_;
+  }
+  size_t capacity() const { return states_.size(); }
   const CrowdParams& params() const { return params_; }
+  FlowCounts flow_counts() const { return flow_counts_; }
 
  private:
   struct Agent {
@@ -112,12 +155,25 @@ class Crowd {
     double last_progress_time_s = 0.0;
     double best_goal_distance_m = 1e9;
     bool finished = false;  // scripted, not looping, last waypoint reached
+    bool present = true;    // false: a flow slot nobody is in
+    bool see_robot = false;
+    double sway_m = 0.0;
+    int flow = -1;  // the flow of a slot
+    rt::Rng rng;
+  };
+  struct Flow {
+    FlowSpec spec;
+    size_t first_slot = 0;
+    double next_arrival_s = 0.0;
     rt::Rng rng;
   };
   Point2 current_target(size_t i, double time_s, bool& walking) noexcept;
   void advance_target(size_t i, double time_s) noexcept;
   void pick_walker_goal(size_t i) noexcept;
-  Point2 random_free_point(const Region& region, rt::Rng& rng) const noexcept;
+  Point2 random_free_point(const Region& region, rt::Rng& rng, double radius_m) const noexcept;
+  void admit_arrivals(double time_s, const Point2& robot_position_m, double robot_radius_m) noexcept;
+  bool enter(Flow& flow, const Point2& robot_position_m, double robot_radius_m) noexcept;
+  void collect_present() noexcept;
 
   CrowdParams params_;
   const WorldMap* map_ = nullptr;
@@ -127,6 +183,11 @@ class Crowd {
   std::vector<Agent> agents_;
   std::vector<PersonState> states_;
   std::vector<Point2> forces_;  // scratch, sized at configure
+  std::vector<Flow> flows_;
+  std::vector<PersonState> present_;  // with flows: the states of the present people
+  std::vector<Point2> group_center_;  // per walking group, this step (sized at configure)
+  std::vector<int> group_size_;
+  FlowCounts flow_counts_;
 };
 
 }  // namespace ahead::sim

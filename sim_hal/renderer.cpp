@@ -1,10 +1,40 @@
 #include "sim_hal/renderer.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 
 namespace ahead::sim {
+namespace {
+
+// Where a column's ray crosses a low box: [enter_m, leave_m] of horizontal range.
+struct BoxSpan {
+  double enter_m = 0.0, leave_m = 0.0, height_m = 0.0;
+};
+constexpr size_t kMaxBoxSpans = 16;  // per column: the nearest 16 boxes a ray crosses are drawn
+
+// Slab test of the ray origin + s * dir (s >= 0) against the box's footprint.
+bool box_span(const LowBox& box, const Point2& origin, const Point2& dir, BoxSpan& out) {
+  double enter = 0.0, leave = std::numeric_limits<double>::infinity();
+  const double o[2] = {origin.x_m, origin.y_m}, d[2] = {dir.x_m, dir.y_m};
+  const double lo[2] = {box.min_m.x_m, box.min_m.y_m}, hi[2] = {box.max_m.x_m, box.max_m.y_m};
+  for (int k = 0; k < 2; ++k) {
+    if (std::abs(d[k]) < 1e-12) {
+      if (o[k] < lo[k] || o[k] > hi[k]) return false;
+      continue;
+    }
+    double a = (lo[k] - o[k]) / d[k], b = (hi[k] - o[k]) / d[k];
+    if (a > b) std::swap(a, b);
+    enter = std::max(enter, a);
+    leave = std::min(leave, b);
+  }
+  if (enter > leave) return false;
+  out = {enter, leave, box.height_m};
+  return true;
+}
+
+}  // namespace
 
 cv::Vec3b person_color(uint16_t id) {
   // Saturated warm colours, distinct from the grey walls and the brown floor.
@@ -48,6 +78,19 @@ void PanoramaRenderer::render(const WorldMap& map, std::span<const PersonState> 
       const Point2 dir{std::cos(azimuth), std::sin(azimuth)};
       const RayHit wall = map.raycast(origin, dir, max_range);
       const double wall_s = wall.hit ? wall.distance_m : std::numeric_limits<double>::infinity();
+      std::array<BoxSpan, kMaxBoxSpans> boxes;
+      size_t box_count = 0;
+      for (const LowBox& box : map.low_boxes()) {
+        BoxSpan span;
+        if (!box_span(box, origin, dir, span) || span.enter_m >= wall_s) continue;
+        if (box_count < boxes.size()) {
+          boxes[box_count++] = span;
+        } else {  // full: the farthest gives way to a nearer one
+          BoxSpan* farthest = std::max_element(
+              boxes.begin(), boxes.end(), [](const BoxSpan& a, const BoxSpan& b) { return a.enter_m < b.enter_m; });
+          if (span.enter_m < farthest->enter_m) *farthest = span;
+        }
+      }
       // Nearest person cylinder along this column (the only one any row can see: the
       // camera is below head height, so rays above a person's head rise past the others).
       double person_s = std::numeric_limits<double>::infinity();
@@ -74,7 +117,25 @@ void PanoramaRenderer::render(const WorldMap& map, std::span<const PersonState> 
         double s;  // horizontal range to the surface hit
         cv::Vec3b color;
         const double z_at_wall = eye_m + wall_s * tan_el;
-        if (person >= 0 && eye_m + person_s * tan_el >= 0.0 && eye_m + person_s * tan_el <= person_height_m) {
+        // The nearest box face or top this pixel's ray meets.
+        double box_s = std::numeric_limits<double>::infinity();
+        bool box_top = false;
+        for (size_t b = 0; b < box_count; ++b) {
+          const BoxSpan& span = boxes[b];
+          const double z_enter = eye_m + span.enter_m * tan_el;
+          if (z_enter >= 0.0 && z_enter <= span.height_m) {
+            if (span.enter_m < box_s) box_s = span.enter_m, box_top = false;
+          } else if (z_enter > span.height_m && tan_el < 0.0) {
+            const double top_s = (span.height_m - eye_m) / tan_el;
+            if (top_s <= span.leave_m && top_s < box_s) box_s = top_s, box_top = true;
+          }
+        }
+        const bool person_here =
+            person >= 0 && eye_m + person_s * tan_el >= 0.0 && eye_m + person_s * tan_el <= person_height_m;
+        if (box_s < (person_here ? person_s : wall_s)) {
+          s = box_s;
+          color = box_top ? kFurnitureTopColor : kFurnitureColor;
+        } else if (person_here) {
           s = person_s;
           color = person_rgb;
         } else if (wall.hit && z_at_wall >= 0.0 && z_at_wall <= ceiling_m) {

@@ -1,8 +1,8 @@
 // PanoramaRenderer: the simulated RGB-D panorama, by ray casting against the walls of
-// the WorldMap (full-height, up to the ceiling), the floor, the ceiling and the people
-// (upright cylinders). Per image column, one 2D grid ray and one circle test per
-// person; per pixel, a few multiplies. Depth is z-depth along the view's optical axis.
-// Fills preallocated frames in place; optional Gaussian depth noise and dropout.
+// the WorldMap (full-height, up to the ceiling), its low boxes (furniture: a front face
+// and a top), the floor, the ceiling and the people (upright cylinders). Per image column, one 2D grid ray and one
+// circle test per person; per pixel, a few multiplies. Depth is z-depth along the view's optical axis. Fills
+// preallocated frames in place; optional Gaussian depth noise and dropout.
 #pragma once
 
 #include <span>
@@ -21,7 +21,7 @@ struct DepthNoise {
 };
 
 // What the renderer hit at a pixel (for ground-truth tests and benches).
-enum class Surface : uint8_t { kNone, kWall, kFloor, kCeiling, kPerson };
+enum class Surface : uint8_t { kNone, kWall, kFloor, kCeiling, kPerson, kFurniture };
 
 class PanoramaRenderer {
  public:
@@ -42,5 +42,7 @@ class PanoramaRenderer {
 cv::Vec3b person_color(uint16_t id);
 inline const cv::Vec3b kFloorColor{70, 90, 110};
 inline const cv::Vec3b kCeilingColor{235, 235, 235};
+inline const cv::Vec3b kFurnitureColor{40, 95, 150};  // a box's sides
+inline const cv::Vec3b kFurnitureTopColor{80, 140, 190};
 
 }  // namespace ahead::sim

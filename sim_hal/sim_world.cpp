@@ -6,29 +6,30 @@
 
 namespace ahead::sim {
 
-void SimWorld::add_background_crowd(std::vector<PersonSpec>& specs, rt::Rng& rng) const {
+// count walkers like `person` (goals from region, or the graph when -1), each at a free
+// point at least 2 m from the robot's start and clear of the people placed before.
+void SimWorld::add_walkers(std::vector<PersonSpec>& specs, int count, int region, const PersonSpec& person,
+                           rt::Rng& rng) const {
   const WorldMap& map = *episode_.map;
-  int count = episode_.crowd_count;
-  if (count < 0) count = static_cast<int>(std::lround(episode_.crowd_density_per_m2 * map.free_area_m2()));
   const Point2 robot{episode_.start.x_m, episode_.start.y_m};
-  const double clearance_needed = config_.crowd.radius_m + 0.05;
+  const double radius_m = person.radius_m.value_or(config_.crowd.radius_m);
+  const double clearance_needed = radius_m + 0.05;
   auto far_enough = [&](const Point2& p) {
     if (norm(p - robot) < 2.0 || map.clearance_m(p) < clearance_needed) return false;
     for (const PersonSpec& s : specs) {
-      if (norm(s.start_m - p) < 2.0 * config_.crowd.radius_m + 0.2) return false;
+      if (norm(s.start_m - p) < radius_m + s.radius_m.value_or(config_.crowd.radius_m) + 0.2) return false;
     }
     return true;
   };
   for (int i = 0; i < count; ++i) {
-    PersonSpec spec;
+    PersonSpec spec = person;
     spec.behavior = PersonBehavior::kWalker;
-    spec.region = episode_.crowd_region;
-    spec.label = "background walker";
+    spec.region = region;
     bool placed = false;
     for (int attempt = 0; attempt < 200 && !placed; ++attempt) {
       Point2 p;
-      if (episode_.crowd_region >= 0) {
-        const Region& r = episode_.regions[static_cast<size_t>(episode_.crowd_region)];
+      if (region >= 0) {
+        const Region& r = episode_.regions[static_cast<size_t>(region)];
         p = uniform_point(rng, r.min_m, r.max_m);
       } else if (episode_.graph && episode_.graph->size() > 0) {
         // Near a random viewpoint, so walkers start on the navigable graph.
@@ -49,6 +50,16 @@ void SimWorld::add_background_crowd(std::vector<PersonSpec>& specs, rt::Rng& rng
   }
 }
 
+void SimWorld::add_background_crowd(std::vector<PersonSpec>& specs, rt::Rng& rng) const {
+  for (const WalkerGroup& group : episode_.walker_groups)
+    add_walkers(specs, group.count, group.region, group.person, rng);
+  int count = episode_.crowd_count;
+  if (count < 0) count = static_cast<int>(std::lround(episode_.crowd_density_per_m2 * episode_.map->free_area_m2()));
+  PersonSpec walker;
+  walker.label = "background walker";
+  add_walkers(specs, count, episode_.crowd_region, walker, rng);
+}
+
 rt::Status SimWorld::configure(const SimConfig& config, const Episode& episode, uint64_t seed) {
   if (!episode.map) return {rt::StatusCode::kInvalidArgument, "episode has no world map"};
   if (config.period_ns <= 0 || config.camera_period_ns <= 0) {
@@ -59,7 +70,9 @@ rt::Status SimWorld::configure(const SimConfig& config, const Episode& episode, 
     return {rt::StatusCode::kInvalidArgument, "camera: 1..12 views of at least 2x2 pixels"};
   }
   config_ = config;
+  if (episode.time_limit_s > 0.0) config_.episode_limit_s = episode.time_limit_s;
   episode_ = episode;
+  if (episode.seed != 0) seed = rt::derive_seed(seed, episode.seed);
   time_ns_ = 0;
   last_frame_ns_ = -1;
   frame_sequence_ = 0;
@@ -73,8 +86,8 @@ rt::Status SimWorld::configure(const SimConfig& config, const Episode& episode, 
   rt::Rng setup_rng(rt::derive_seed(seed, 1));
   std::vector<PersonSpec> specs = episode_.people;
   add_background_crowd(specs, setup_rng);
-  crowd_.configure(config.crowd, *episode_.map, episode_.graph.get(), episode_.regions, specs,
-                   rt::derive_seed(seed, 2));
+  crowd_.configure(config.crowd, *episode_.map, episode_.graph.get(), episode_.regions, specs, rt::derive_seed(seed, 2),
+                   episode_.flows);
   plant_.configure(config.base, episode.start);
   renderer_.configure(config.camera, config.depth_noise);
   noise_rng_.reseed(rt::derive_seed(seed, 3));
@@ -88,13 +101,14 @@ rt::Status SimWorld::configure(const SimConfig& config, const Episode& episode, 
   }
 
   const size_t max_steps =
-      static_cast<size_t>(config.episode_limit_s * 1e9 / static_cast<double>(config.period_ns)) + 8;
+      static_cast<size_t>(config_.episode_limit_s * 1e9 / static_cast<double>(config.period_ns)) + 8;
   trace_ = EpisodeTrace{};
   trace_.robot.reserve(max_steps);
   trace_.collisions.reserve(max_steps);
-  trace_.people.assign(specs.size(), {});
-  for (auto& trail : trace_.people)
-    trail.reserve(static_cast<size_t>(config.episode_limit_s / config.trail_sample_s) + 8);
+  trace_.people.assign(crowd_.capacity(), {});
+  trail_present_.assign(crowd_.capacity(), 0);
+  for (auto& trail : trace_.people)  // a flow's slot: a break (NaN) between its people
+    trail.reserve(2 * static_cast<size_t>(config_.episode_limit_s / config.trail_sample_s) + 8);
   trace_.robot.push_back(plant_.pose());
   drifted_pose_ = plant_.pose();
   next_trail_sample_s_ = 0.0;
@@ -138,10 +152,16 @@ void SimWorld::advance(double dt_s, const DiscreteAction* discrete, const hal::O
     trace_.collisions.push_back({Point2{pose.x_m, pose.y_m}, motion.blocked_by_person});
   }
   if (start_s >= next_trail_sample_s_) {
-    const auto people = crowd_.people();
-    for (size_t i = 0; i < people.size(); ++i) {
+    std::fill(trail_present_.begin(), trail_present_.end(), uint8_t{0});
+    for (const PersonState& p : crowd_.people()) {
+      auto& trail = trace_.people[p.id];
+      trail_present_[p.id] = 1;
+      if (trail.size() < trail.capacity()) trail.push_back(p.position_m);
+    }
+    for (size_t i = 0; i < trace_.people.size(); ++i) {  // a slot left empty: end its trail
       auto& trail = trace_.people[i];
-      if (trail.size() < trail.capacity()) trail.push_back(people[i].position_m);
+      if (!trail_present_[i] && !trail.empty() && std::isfinite(trail.back().x_m) && trail.size() < trail.capacity())
+        trail.push_back(Point2{std::nan(""), std::nan("")});
     }
     next_trail_sample_s_ += config_.trail_sample_s;
   }

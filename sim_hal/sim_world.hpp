@@ -55,7 +55,7 @@ struct EpisodeTrace {
     bool human = false;
   };
   std::vector<hal::Pose2D> robot;           // one per step
-  std::vector<std::vector<Point2>> people;  // per person, sampled every trail_sample_s
+  std::vector<std::vector<Point2>> people;  // per person (slot), sampled every trail_sample_s; NaN: a break
   std::vector<Collision> collisions;        // one per blocked step
 };
 
@@ -117,6 +117,7 @@ class SimWorld final : public hal::Sensors, public hal::Base, public hal::Missio
  private:
   // One of: the plant under the last command, a discrete action, a real base's odometry.
   void advance(double dt_s, const DiscreteAction* discrete, const hal::OdometrySample* measured = nullptr) noexcept;
+  void add_walkers(std::vector<PersonSpec>& specs, int count, int region, const PersonSpec& person, rt::Rng& rng) const;
   void add_background_crowd(std::vector<PersonSpec>& specs, rt::Rng& rng) const;
   void start_due_faults() noexcept;
   void watch_base() noexcept;  // the base firmware's part of a step: state and command timeout
@@ -129,6 +130,7 @@ class SimWorld final : public hal::Sensors, public hal::Base, public hal::Missio
   MetricsAccumulator metrics_;
   hal::Mission mission_;
   EpisodeTrace trace_;
+  std::vector<uint8_t> trail_present_;  // per slot, at the last trail sample (sized at configure)
   rt::Rng noise_rng_;
   int64_t time_ns_ = 0;
   int64_t last_frame_ns_ = -1;

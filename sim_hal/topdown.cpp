@@ -1,6 +1,8 @@
 #include "sim_hal/topdown.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <filesystem>
 
 #include <opencv2/imgcodecs.hpp>
@@ -42,8 +44,7 @@ cv::Scalar trail_color(size_t i) {
   return palette[i % 8];
 }
 
-void draw_static(Canvas& c, const SimWorld& world, const TopdownStyle& style) {
-  const Episode& e = world.episode();
+void draw_static(Canvas& c, const Episode& e, const TopdownStyle& style) {
   const int goal_r = std::max(2, static_cast<int>(style.success_radius_m * c.scale));
   cv::circle(c.image, c.px(e.goal_m), goal_r, cv::Scalar(170, 210, 170), 1, cv::LINE_AA);
   Point2 prev{e.start.x_m, e.start.y_m};
@@ -62,17 +63,103 @@ void draw_robot_path(Canvas& c, const EpisodeTrace& trace, size_t upto) {
   }
 }
 
+void draw_low_boxes(Canvas& c, const WorldMap& map) {
+  for (const LowBox& box : map.low_boxes()) {
+    const cv::Point a = c.px(box.min_m), b = c.px(box.max_m);
+    cv::rectangle(c.image, a, b, cv::Scalar(120, 170, 210), -1);
+    cv::rectangle(c.image, a, b, cv::Scalar(40, 95, 150), 1);
+  }
+}
+
+bool write_png(const std::string& path, const cv::Mat& image, std::string& error) {
+  try {
+    if (!cv::imwrite(path, image)) {
+      error = "cannot write " + path;
+      return false;
+    }
+  } catch (const cv::Exception& e) {
+    error = "cannot write " + path + ": " + e.what();
+    return false;
+  }
+  return true;
+}
+
+void put_text(Canvas& c, const std::string& text, const Point2& at_m, const cv::Scalar& color) {
+  cv::putText(c.image, text, c.px(at_m) + cv::Point(4, -4), cv::FONT_HERSHEY_SIMPLEX, 0.35, color, 1, cv::LINE_AA);
+}
+
+std::string format(const char* f, double v) {
+  char buf[48];
+  std::snprintf(buf, sizeof buf, f, v);
+  return buf;
+}
+
 }  // namespace
+
+cv::Mat draw_scenario(const Scenario& scenario, const TopdownStyle& style) {
+  const Episode& e = scenario.episode;
+  Canvas c = base_canvas(*e.map, style);
+  draw_low_boxes(c, *e.map);
+  for (const LowBox& box : e.map->low_boxes())
+    put_text(c, format("%.2f m", box.height_m), Point2{box.min_m.x_m, box.max_m.y_m}, cv::Scalar(40, 95, 150));
+  for (const Door& d : scenario.doors)
+    cv::rectangle(c.image, c.px(d.min_m()), c.px(d.max_m()), cv::Scalar(0, 170, 230), 2);
+  draw_static(c, e, style);
+  const hal::Pose2D& s = e.start;
+  cv::arrowedLine(c.image, c.px(Point2{s.x_m, s.y_m}),
+                  c.px(Point2{s.x_m + 0.8 * std::cos(s.yaw_rad), s.y_m + 0.8 * std::sin(s.yaw_rad)}),
+                  cv::Scalar(0, 120, 0), 2, cv::LINE_AA, 0, 0.3);
+  const int default_radius_px = std::max(2, static_cast<int>(CrowdParams{}.radius_m * c.scale));
+  auto radius_px = [&](const PersonSpec& p) {
+    return p.radius_m ? std::max(2, static_cast<int>(*p.radius_m * c.scale)) : default_radius_px;
+  };
+  for (size_t i = 0; i < e.people.size(); ++i) {
+    const PersonSpec& p = e.people[i];
+    const cv::Scalar color = trail_color(i);
+    Point2 prev = p.start_m;
+    for (const Point2& w : p.waypoints) {
+      cv::arrowedLine(c.image, c.px(prev), c.px(w), color, 1, cv::LINE_AA, 0,
+                      std::min(0.5, 12.0 / (1 + norm(w - prev) * c.scale)));
+      prev = w;
+    }
+    cv::circle(c.image, c.px(p.start_m), radius_px(p), color, -1, cv::LINE_AA);
+    if (p.start_time_s > 0) put_text(c, format("%.1f s", p.start_time_s), p.start_m, color);
+  }
+  for (const WalkerGroup& g : e.walker_groups) {
+    const Region& r = e.regions[static_cast<size_t>(g.region)];
+    cv::rectangle(c.image, c.px(r.min_m), c.px(r.max_m), cv::Scalar(160, 60, 120), 1);
+    put_text(c, std::to_string(g.count) + " random walkers", Point2{r.min_m.x_m, r.min_m.y_m},
+             cv::Scalar(160, 60, 120));
+  }
+  for (const FlowSpec& f : e.flows) {
+    cv::rectangle(c.image, c.px(f.from.min_m), c.px(f.from.max_m), cv::Scalar(40, 170, 60), 1);
+    cv::rectangle(c.image, c.px(f.to.min_m), c.px(f.to.max_m), cv::Scalar(40, 40, 220), 1);
+    cv::arrowedLine(c.image, c.px(0.5 * (f.from.min_m + f.from.max_m)), c.px(0.5 * (f.to.min_m + f.to.max_m)),
+                    cv::Scalar(40, 120, 40), 2, cv::LINE_AA, 0, 0.05);
+    put_text(c, format("flow %.1f/min", f.rate_per_s * 60.0), 0.5 * (f.from.min_m + f.from.max_m),
+             cv::Scalar(40, 120, 40));
+  }
+  cv::putText(c.image, e.id, cv::Point(8, 20), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  return c.image;
+}
+
+bool write_scenario_png(const std::string& path, const Scenario& scenario, std::string& error,
+                        const TopdownStyle& style) {
+  return write_png(path, draw_scenario(scenario, style), error);
+}
 
 bool write_episode_png(const std::string& path, const SimWorld& world, const std::string& title, std::string& error,
                        const TopdownStyle& style) {
   Canvas c = base_canvas(world.map(), style);
   const EpisodeTrace& trace = world.trace();
-  draw_static(c, world, style);
+  draw_low_boxes(c, world.map());
+  draw_static(c, world.episode(), style);
   for (size_t i = 0; i < trace.people.size(); ++i) {
     const auto& trail = trace.people[i];
-    for (size_t k = 1; k < trail.size(); ++k)
-      cv::line(c.image, c.px(trail[k - 1]), c.px(trail[k]), trail_color(i), 1, cv::LINE_AA);
+    for (size_t k = 1; k < trail.size(); ++k) {
+      if (std::isfinite(trail[k - 1].x_m) && std::isfinite(trail[k].x_m))  // NaN: a flow slot's break
+        cv::line(c.image, c.px(trail[k - 1]), c.px(trail[k]), trail_color(i), 1, cv::LINE_AA);
+    }
   }
   for (const PersonState& p : world.people()) {
     cv::circle(c.image, c.px(p.position_m), std::max(2, static_cast<int>(p.radius_m * c.scale)), trail_color(p.id), -1,
@@ -88,16 +175,7 @@ bool write_episode_png(const std::string& path, const SimWorld& world, const std
              std::max(3, static_cast<int>(world.config().base.radius_m * c.scale)), cv::Scalar(200, 80, 0), -1,
              cv::LINE_AA);
   cv::putText(c.image, title, cv::Point(8, 20), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-  try {
-    if (!cv::imwrite(path, c.image)) {
-      error = "cannot write " + path;
-      return false;
-    }
-  } catch (const cv::Exception& e) {
-    error = "cannot write " + path + ": " + e.what();
-    return false;
-  }
-  return true;
+  return write_png(path, c.image, error);
 }
 
 bool write_episode_mp4(const std::string& path, const SimWorld& world, double fps, std::string& error,
@@ -116,11 +194,11 @@ bool write_episode_mp4(const std::string& path, const SimWorld& world, double fp
   for (size_t f = 0; f < frames; ++f) {
     Canvas c = first;
     c.image = first.image.clone();
-    draw_static(c, world, style);
+    draw_static(c, world.episode(), style);
     const size_t upto = static_cast<size_t>(static_cast<double>(f) * steps_per_sample) + 1;
     draw_robot_path(c, trace, upto);
     for (size_t i = 0; i < trace.people.size(); ++i) {
-      if (f < trace.people[i].size()) {
+      if (f < trace.people[i].size() && std::isfinite(trace.people[i][f].x_m)) {
         cv::circle(c.image, c.px(trace.people[i][f]), std::max(2, static_cast<int>(0.25 * c.scale)), trail_color(i),
                    -1);
       }

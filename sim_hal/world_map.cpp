@@ -15,6 +15,9 @@ void WorldMap::begin(const Point2& min_m, const Point2& max_m, double resolution
   const int rows = std::max(1, static_cast<int>(std::ceil((max_m.y_m - min_m.y_m) / resolution_m)));
   free_ = cv::Mat::zeros(rows, cols, CV_8U);
   clearance_.release();
+  low_.release();
+  low_boxes_.clear();
+  boxes_.clear();
 }
 
 Point2 WorldMap::cell_center_m(int col, int row) const {
@@ -81,9 +84,53 @@ void WorldMap::add_obstacle_disc(const Point2& center_m, double radius_m) {
   });
 }
 
+namespace {
+bool point_in_polygon(const Point2& p, std::span<const Point2> v) {
+  bool inside = false;
+  for (size_t i = 0, j = v.size() - 1; i < v.size(); j = i++) {
+    if ((v[i].y_m > p.y_m) != (v[j].y_m > p.y_m) &&
+        p.x_m < (v[j].x_m - v[i].x_m) * (p.y_m - v[i].y_m) / (v[j].y_m - v[i].y_m) + v[i].x_m) {
+      inside = !inside;
+    }
+  }
+  return inside;
+}
+}  // namespace
+
+void WorldMap::fill_polygon(std::span<const Point2> vertices_m, uint8_t value) {
+  if (vertices_m.size() < 3) return;
+  Point2 lo = vertices_m[0], hi = vertices_m[0];
+  for (const Point2& v : vertices_m) {
+    lo = hal::min_corner(lo, v);
+    hi = hal::max_corner(hi, v);
+  }
+  for_cells_in_box(*this, lo, hi, [&](int c, int row, const Point2& p) {
+    if (point_in_polygon(p, vertices_m)) free_.at<uint8_t>(row, c) = value;
+  });
+}
+
+void WorldMap::add_free_polygon(std::span<const Point2> vertices_m) { fill_polygon(vertices_m, 255); }
+void WorldMap::add_obstacle_polygon(std::span<const Point2> vertices_m) { fill_polygon(vertices_m, 0); }
+
+void WorldMap::add_obstacle_box(const Point2& min_m, const Point2& max_m, double height_m) {
+  add_obstacle_rect(min_m, max_m);
+  boxes_.push_back({min_m, max_m, height_m});
+}
+
 void WorldMap::finish(double floor_z_m, double ceiling_height_m) {
   floor_z_m_ = floor_z_m;
   ceiling_height_m_ = ceiling_height_m;
+  // Boxes below the ceiling: the rays pass their cells (still blocked for motion).
+  low_boxes_.clear();
+  low_.release();
+  for (const LowBox& box : boxes_) {
+    if (box.height_m >= ceiling_height_m) continue;
+    low_boxes_.push_back(box);
+    if (low_.empty()) low_ = cv::Mat::zeros(free_.rows, free_.cols, CV_8U);
+    for_cells_in_box(*this, box.min_m, box.max_m, [&](int c, int row, const Point2& p) {
+      if (in_rect(p, box.min_m, box.max_m) && free_.at<uint8_t>(row, c) == 0) low_.at<uint8_t>(row, c) = 255;
+    });
+  }
   // The border is always wall, so every ray ends and nothing leaves the map.
   free_.row(0).setTo(0);
   free_.row(free_.rows - 1).setTo(0);
@@ -150,7 +197,7 @@ RayHit WorldMap::raycast(const Point2& origin_m, const Point2& dir, double max_r
   int col = static_cast<int>(std::floor(q.x_m));
   int row = static_cast<int>(std::floor(q.y_m));
   RayHit hit;
-  if (!cell_free(col, row)) {
+  if (cell_stops_ray(col, row)) {
     hit.hit = true;
     return hit;
   }
@@ -181,7 +228,7 @@ RayHit WorldMap::raycast(const Point2& origin_m, const Point2& dir, double max_r
       hit.distance_m = max_range_m;
       return hit;
     }
-    if (!cell_free(col, row)) {
+    if (cell_stops_ray(col, row)) {
       hit.distance_m = t;
       hit.hit = true;
       hit.x_face = x_face;

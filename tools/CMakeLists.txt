@@ -20,6 +20,7 @@ add_executable(ahead
   ahead/cmd_episode.cpp
   ahead/cmd_replay.cpp
   ahead/cmd_robot.cpp
+  ahead/cmd_scenario.cpp
   ahead/cmd_eval.cpp
   $<TARGET_OBJECTS:ahead_heap_ops>)  # the loop thread's heap operations, counted by `ahead bench latency`
 target_include_directories(ahead PRIVATE ${CMAKE_BINARY_DIR}/generated)

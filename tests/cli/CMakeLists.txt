@@ -1,9 +1,9 @@
 find_package(nlohmann_json 3 REQUIRED)
 ahead_add_test(cli_tests
-  SOURCES test_cli.cpp test_cli_eval.cpp test_cli_config.cpp
+  SOURCES test_cli.cpp test_cli_eval.cpp test_cli_config.cpp test_cli_scenario.cpp
   LIBS nlohmann_json::nlohmann_json
   LABELS cli)
-target_compile_definitions(cli_tests PRIVATE AHEAD_CLI="$<TARGET_FILE:ahead>")
+target_compile_definitions(cli_tests PRIVATE AHEAD_CLI="$<TARGET_FILE:ahead>" AHEAD_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(cli_tests ahead)
 
 # The eval's bootstrap intervals and paired comparison (tools/ahead/eval_stats.hpp).

@@ -11,9 +11,9 @@ namespace ahead::cli {
 
 void add_bench_episode_options(CLI::App* cmd, BenchEpisodeOptions& o, int default_sample) {
   o.sample = default_sample;
-  cmd->add_option(
-      "--episodes", o.episodes,
-      "builtin | ha-r2r-de:FILE | r2r:FILE (default: HA_val_seen.json if the data folder exists, else builtin)");
+  cmd->add_option("--episodes", o.episodes,
+                  "builtin | scenarios:DIR|FILE | ha-r2r-de:FILE | r2r:FILE, or a comma-separated list (default: "
+                  "HA_val_seen.json if the data folder exists, else builtin)");
   cmd->add_option("--data", o.data_dir, "Data folder")->capture_default_str();
   cmd->add_option("--sample", o.sample, "Episodes drawn with the seed (0: all)")->capture_default_str();
   cmd->add_option("--seed", o.seed, "Seed")->capture_default_str();

@@ -271,7 +271,8 @@ void add_bench_commands(CLI::App& app, int& exit_code) {
   auto sim_options = std::make_shared<SimBenchOptions>();
   CLI::App* simb =
       bench->add_subcommand("sim", "Panorama render time, world step time and simulated seconds per wall second");
-  simb->add_option("--episodes", sim_options->episodes, "builtin | ha-r2r-de:FILE | r2r:FILE")->capture_default_str();
+  simb->add_option("--episodes", sim_options->episodes, "builtin | scenarios:DIR|FILE | ha-r2r-de:FILE | r2r:FILE")
+      ->capture_default_str();
   simb->add_option("--data", sim_options->data_dir, "Data folder")->capture_default_str();
   simb->add_option("--index", sim_options->index, "Only this record (default: all; the most populated is benched)");
   simb->add_option("--renders", sim_options->renders, "Panoramas to time")

@@ -407,9 +407,10 @@ int run_eval(const EvalOptions& o) {
 // (OUT/density-D), then SR and CR_h of every agent against the density (OUT/density.png,
 // density.json, density.md).
 int run_density_sweep(const EvalOptions& o) {
-  if (o.episodes == "builtin")
+  if (!only_matterport_sources(o.episodes))
     return fail(
-        "--crowd-density sets the background crowd of Matterport worlds; the built-in scenarios have their own");
+        "--crowd-density sets the background crowd of Matterport worlds (ha-r2r-de:, r2r:); built-in scenarios and "
+        "scenario files have their own people");
   if (!o.shard.empty())
     return fail(
         "--crowd-density runs every density in its own folder; shard each density's run instead (--set "
@@ -584,7 +585,9 @@ void add_eval_commands(CLI::App& app, int& exit_code) {
   auto o = std::make_shared<EvalOptions>();
   CLI::App* eval =
       app.add_subcommand("eval", "AHead vs the reactive and anticipatory baselines and the paper's ablations");
-  eval->add_option("--episodes", o->episodes, "builtin | ha-r2r-de:FILE | r2r:FILE")->capture_default_str();
+  eval->add_option("--episodes", o->episodes,
+                   "builtin | scenarios:DIR|FILE | ha-r2r-de:FILE | r2r:FILE, or a comma-separated list of them")
+      ->capture_default_str();
   eval->add_option("--data", o->data_dir, "Data folder")->capture_default_str();
   eval->add_option("--sample", o->sample, "Draw N episodes with the seed (0: all; the paper uses 216)")
       ->capture_default_str();

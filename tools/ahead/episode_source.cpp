@@ -3,11 +3,13 @@
 #include <algorithm>
 #include <cstdlib>
 #include <filesystem>
+#include <sstream>
 
 #include "rt/random.hpp"
 
 #include "ahead/version.hpp"
 #include "firmware_like/sim_episode.hpp"
+#include "sim_hal/scenario_file.hpp"
 #include "sim_hal/scenarios.hpp"
 
 namespace ahead::cli {
@@ -21,10 +23,35 @@ bool data_available(const std::string& data_dir) {
   return std::filesystem::is_directory(data_dir + "/Matterport3DSimulator/connectivity");
 }
 
-bool load_episode_set(const std::string& spec, const std::string& data_dir, int only_index, EpisodeSet& out,
-                      std::string& error, const sim::Mp3dWorldParams& world) {
+namespace {
+
+// Scenario files: one, or every *.yaml of a folder (sorted). All are checked before any
+// is used, so a bad file stops the run before it starts.
+bool load_scenario_source(const std::string& path, int only_index, EpisodeSet& out, std::string& error) {
+  std::vector<std::string> files;
+  if (!sim::list_scenario_files(path, files, error)) return false;
+  out.file = path;
+  out.records = static_cast<int>(files.size());
+  if (only_index >= out.records) {
+    error = path + ": index " + std::to_string(only_index) + " out of range (" + std::to_string(out.records) +
+            " scenario files)";
+    return false;
+  }
+  for (size_t i = 0; i < files.size(); ++i) {
+    if (only_index >= 0 && static_cast<int>(i) != only_index) continue;
+    sim::Scenario scenario;
+    if (!sim::load_scenario_file(files[i], scenario, error)) return false;
+    out.episodes.push_back(std::move(scenario.episode));
+  }
+  return true;
+}
+
+bool load_one_source(const std::string& spec, const std::string& data_dir, int only_index, EpisodeSet& out,
+                     std::string& error, const sim::Mp3dWorldParams& world) {
   out = EpisodeSet{};
   out.spec = spec;
+  if (spec.starts_with("scenarios:") && spec.size() > 10)
+    return load_scenario_source(spec.substr(10), only_index, out, error);
   if (spec == "builtin") {
     const auto& scenarios = sim::builtin_scenarios();
     out.records = static_cast<int>(scenarios.size());
@@ -44,7 +71,7 @@ bool load_episode_set(const std::string& spec, const std::string& data_dir, int 
   const size_t colon = spec.find(':');
   const std::string kind = spec.substr(0, colon);
   if (colon == std::string::npos || (kind != "ha-r2r-de" && kind != "r2r") || colon + 1 == spec.size()) {
-    error = "--episodes '" + spec + "': expected builtin, ha-r2r-de:FILE or r2r:FILE";
+    error = "--episodes '" + spec + "': expected builtin, scenarios:DIR|FILE, ha-r2r-de:FILE or r2r:FILE";
     return false;
   }
   // A file given by its path is checked first (its own errors name it); the worlds need
@@ -89,6 +116,38 @@ bool load_episode_set(const std::string& spec, const std::string& data_dir, int 
   return true;
 }
 
+}  // namespace
+
+bool load_episode_set(const std::string& spec, const std::string& data_dir, int only_index, EpisodeSet& out,
+                      std::string& error, const sim::Mp3dWorldParams& world) {
+  if (spec.find(',') == std::string::npos) return load_one_source(spec, data_dir, only_index, out, error, world);
+  if (only_index >= 0) {
+    error = "--index needs a single episode source, not the list '" + spec + "'";
+    return false;
+  }
+  out = EpisodeSet{};
+  out.spec = spec;
+  std::stringstream list(spec);
+  for (std::string part; std::getline(list, part, ',');) {
+    EpisodeSet one;
+    if (!load_one_source(part, data_dir, -1, one, error, world)) return false;
+    out.file += (out.file.empty() ? "" : ",") + one.file;
+    for (sim::Episode& e : one.episodes) out.episodes.push_back(std::move(e));
+    out.excluded += one.excluded;
+    out.records += one.records;
+    for (std::string& reason : one.exclusion_reasons) out.exclusion_reasons.push_back(part + ": " + reason);
+  }
+  return true;
+}
+
+bool only_matterport_sources(const std::string& spec) {
+  std::stringstream list(spec);
+  for (std::string part; std::getline(list, part, ',');) {
+    if (!part.starts_with("ha-r2r-de:") && !part.starts_with("r2r:")) return false;
+  }
+  return true;
+}
+
 void sample_episodes(EpisodeSet& set, int n, uint64_t seed) {
   if (n <= 0 || static_cast<size_t>(n) >= set.episodes.size()) return;
   std::vector<size_t> order(set.episodes.size());
@@ -106,6 +165,7 @@ void sample_episodes(EpisodeSet& set, int n, uint64_t seed) {
 void add_one_episode_options(CLI::App* cmd, OneEpisodeOptions& o, const std::string& default_agent) {
   o.agent = default_agent;
   cmd->add_option("--scenario", o.scenario, "Built-in scenario (ahead episode --list-scenarios)");
+  cmd->add_option("--scenario-file", o.scenario_file, "Scenario file (YAML, docs/scenarios.md)");
   cmd->add_option("--episodes", o.episodes, "Episode file: ha-r2r-de:FILE or r2r:FILE (with --index)");
   cmd->add_option("--index", o.index, "Record index in the episode file");
   cmd->add_option("--data", o.data_dir, "Data folder (Matterport3DSimulator/, HA-VLN/)")->capture_default_str();
@@ -119,11 +179,17 @@ bool load_one_episode(const OneEpisodeOptions& o, const firmware::Parameters& pa
                       std::string& error) {
   const std::string& scenario = o.scenario;
   const std::string& episodes = o.episodes;
-  if (scenario.empty() == episodes.empty()) {
-    error = "give exactly one of --scenario NAME or --episodes SPEC";
+  if (!scenario.empty() + !o.scenario_file.empty() + !episodes.empty() != 1) {
+    error = "give exactly one of --scenario NAME, --scenario-file FILE or --episodes SPEC";
     return false;
   }
   if (!scenario.empty()) return sim::make_builtin_scenario(scenario, out, error);
+  if (!o.scenario_file.empty()) {
+    sim::Scenario file;
+    if (!sim::load_scenario_file(o.scenario_file, file, error)) return false;
+    out = std::move(file.episode);
+    return true;
+  }
   if (o.index < 0) {
     error = "--episodes needs --index I (the record in the file)";
     return false;

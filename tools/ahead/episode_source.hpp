@@ -1,5 +1,7 @@
 // Where episodes come from on the command line: `builtin` (the scenario suite),
-// `ha-r2r-de:FILE` or `r2r:FILE` (resolved under DATA/HA-VLN/... when not a path).
+// `scenarios:DIR|FILE` (scenario files: one, or a folder's *.yaml sorted), `ha-r2r-de:FILE`
+// or `r2r:FILE` (resolved under DATA/HA-VLN/... when not a path), or a comma-separated
+// list of those (their episodes one after the other).
 #pragma once
 
 #include <memory>
@@ -30,20 +32,23 @@ struct EpisodeSet {
 // false with a one-line error (naming the file) on bad input.
 [[nodiscard]] bool load_episode_set(const std::string& spec, const std::string& data_dir, int only_index,
                                     EpisodeSet& out, std::string& error, const sim::Mp3dWorldParams& world = {});
+// Every source of the spec is a Matterport episode file (ha-r2r-de: or r2r:).
+bool only_matterport_sources(const std::string& spec);
 
 // The options of a command that runs one episode (episode, robot): which episode, the
 // agent and the seed.
 struct OneEpisodeOptions {
-  std::string scenario;  // a built-in scenario, or
-  std::string episodes;  // an episode file spec with
-  int index = -1;        // its record index
+  std::string scenario;       // a built-in scenario, or
+  std::string scenario_file;  // a scenario file, or
+  std::string episodes;       // an episode file spec with
+  int index = -1;             // its record index
   std::string data_dir = default_data_dir();
   std::string agent;
   uint64_t seed = 1;
 };
 void add_one_episode_options(CLI::App* cmd, OneEpisodeOptions& o, const std::string& default_agent);
-// The episode: exactly one of the scenario or record `index` of the file. false with a
-// one-line error.
+// The episode: exactly one of the scenario, the scenario file or record `index` of the
+// file. false with a one-line error.
 [[nodiscard]] bool load_one_episode(const OneEpisodeOptions& o, const firmware::Parameters& params, sim::Episode& out,
                                     std::string& error);
 
