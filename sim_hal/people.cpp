@@ -33,6 +33,9 @@ void Crowd::configure(const CrowdParams& params, const WorldMap& map, const Walk
   forces_.assign(specs_.size(), Point2{});
   present_.clear();
   present_.reserve(specs_.size());
+  for (size_t i = 0; i < specs.size(); ++i) {  // kFlow is for a flow's own slots
+    if (specs_[i].behavior == PersonBehavior::kFlow) specs_[i].behavior = PersonBehavior::kStanding;
+  }
   for (size_t i = 0; i < specs_.size(); ++i) {
     const PersonSpec& spec = specs_[i];
     Agent& a = agents_[i];
@@ -98,7 +101,7 @@ void Crowd::collect_present() noexcept {
 // from the present people and the robot). false: no slot or no spot this step.
 bool Crowd::enter(Flow& flow, const Point2& robot_position_m, double robot_radius_m) noexcept {
   size_t slot = states_.size();
-  for (size_t k = 0; k < static_cast<size_t>(flow.spec.max_active); ++k) {
+  for (size_t k = 0; k < static_cast<size_t>(std::max(0, flow.spec.max_active)); ++k) {
     if (!agents_[flow.first_slot + k].present) {
       slot = flow.first_slot + k;
       break;
@@ -134,6 +137,7 @@ bool Crowd::enter(Flow& flow, const Point2& robot_position_m, double robot_radiu
 
 void Crowd::admit_arrivals(double time_s, const Point2& robot_position_m, double robot_radius_m) noexcept {
   for (Flow& flow : flows_) {
+    if (!(flow.spec.rate_per_s > 0.0)) continue;  // no arrivals (the loader refuses such a flow)
     const double interval_s = 1.0 / flow.spec.rate_per_s;
     while (time_s >= flow.next_arrival_s && (flow.spec.end_s < 0 || flow.next_arrival_s <= flow.spec.end_s)) {
       if (!enter(flow, robot_position_m, robot_radius_m)) {
@@ -291,7 +295,9 @@ void Crowd::step(double dt_s, double time_s, const Point2& robot_position_m, dou
       to_place -= dot(to_place, heading) * heading;                         // beside it: steers back
     }
     const double speed = std::min(cruise, distance / p.relaxation_s);
-    Point2 force = (speed * heading + to_place / p.relaxation_s - s.velocity_mps) / p.relaxation_s;
+    Point2 force = specs_[i].group < 0
+                       ? (speed * heading - s.velocity_mps) / p.relaxation_s
+                       : (speed * heading + to_place / p.relaxation_s - s.velocity_mps) / p.relaxation_s;
 
     const Point2 facing = norm(s.velocity_mps) > 0.1 ? normalized(s.velocity_mps) : heading;
     auto repel = [&](const Point2& other, double other_radius, double strength, double range) {

@@ -28,6 +28,7 @@ Point2 Door::max_m() const {
 namespace {
 
 constexpr double kMaxCoordinateM = 1e4;
+constexpr size_t kMaxLowBoxes = 64;
 
 std::string fmt(double v) {
   char buf[32];
@@ -42,14 +43,19 @@ class Reader {
  public:
   Reader(const std::string& source, std::string& error) : source_(source), error_(error) {}
 
+  // The line of `at`, or of the last node read when `at` is not in the file (a missing key).
   bool fail(const YAML::Node& at, const std::string& field, const std::string& why) {
-    const int line = at.IsDefined() ? at.Mark().line : -1;
-    error_ = source_ + ":" + (line >= 0 ? std::to_string(line + 1) + ":" : "") + " " + field + ": " + why;
+    const int line = at.IsDefined() && at.Mark().line >= 0 ? at.Mark().line : last_line_;
+    error_ = source_ + ":" + std::to_string(line + 1) + ": " + (field.empty() ? "(file)" : field) + ": " + why;
     return false;
+  }
+  void seen(const YAML::Node& node) {
+    if (node.IsDefined() && node.Mark().line >= 0) last_line_ = node.Mark().line;
   }
 
   // A map whose keys are all allowed and none given twice.
   bool map(const YAML::Node& node, const std::string& field, const std::vector<std::string>& allowed) {
+    seen(node);
     if (!node.IsMap()) return fail(node, field, "expected a map of keys to values");
     std::set<std::string> seen;
     for (const auto& entry : node) {
@@ -149,6 +155,7 @@ class Reader {
  private:
   const std::string& source_;
   std::string& error_;
+  int last_line_ = 0;
 };
 
 // A person's place at the start and where they are in the file (for the checks).
@@ -185,7 +192,7 @@ struct Loader {
       spec.see_robot = sees;
     }
     if (const YAML::Node n = node["speed_mps"]; n.IsDefined()) {
-      if (!r.number(n, field + ".speed_mps", 0.05, 3.0, spec.preferred_speed_mps)) return false;
+      if (!r.number(n, field + ".speed_mps", 0.05, crowd.speed_max_mps, spec.preferred_speed_mps)) return false;
     }
     return true;
   }
@@ -266,8 +273,8 @@ struct Loader {
     std::vector<Point2> places;
     Point2 center{};
     if (node["members"].IsDefined()) {
-      if (node["center"].IsDefined() || node["count"].IsDefined())
-        return r.fail(node["members"], field + ".members", "give either members or center and count");
+      if (node["center"].IsDefined() || node["count"].IsDefined() || node["spacing_m"].IsDefined())
+        return r.fail(node["members"], field + ".members", "give either members or center, count and spacing_m");
       if (!r.points(node["members"], field + ".members", 2, places)) return false;
       if (places.size() > 4) return r.fail(node["members"], field + ".members", "a group has 2 to 4 members");
       for (const Point2& p : places) center += p / static_cast<double>(places.size());
@@ -289,6 +296,11 @@ struct Loader {
     if (node["waypoints"].IsDefined()) {
       if (!r.points(node["waypoints"], field + ".waypoints", 1, route)) return false;
       if (node["sway_m"].IsDefined()) return r.fail(node["sway_m"], field + ".sway_m", "only for a standing group");
+    } else {
+      for (const char* key : {"start_s", "loop", "speed_mps"}) {
+        if (node[key].IsDefined())
+          return r.fail(node[key], field + "." + key, "only for a walking group (one with waypoints)");
+      }
     }
     double start_s = 0.0, sway = -1.0;
     bool loop = false;
@@ -452,13 +464,18 @@ bool load(const std::string& text, const std::string& source, const std::string&
           std::string& error, const ScenarioCheck& check) {
   out = Scenario{};
   out.source = source;
-  YAML::Node root;
+  std::vector<YAML::Node> documents;
   try {
-    root = YAML::Load(text);
+    documents = YAML::LoadAll(text);
   } catch (const YAML::ParserException& e) {
     error = source + ":" + std::to_string(e.mark.line + 1) + ": malformed YAML: " + e.msg;
     return false;
   }
+  if (documents.size() != 1) {
+    error = source + ":1: (file): expected one YAML document, found " + std::to_string(documents.size());
+    return false;
+  }
+  const YAML::Node root = documents.front();
   Reader r(source, error);
   if (!r.map(root, "",
              {"name", "summary", "instruction", "time_limit_s", "seed", "resolution_m", "ceiling_m", "free", "doors",
@@ -467,8 +484,9 @@ bool load(const std::string& text, const std::string& source, const std::string&
   Episode& e = out.episode;
   out.name = std::filesystem::path(source).stem().string();
   if (const YAML::Node n = root["name"]; n.IsDefined() && !r.text(n, "name", out.name)) return false;
-  if (out.name.empty() || out.name.find_first_of(" \t,:/") != std::string::npos)
-    return r.fail(root["name"], "name", "'" + out.name + "' must be one word without , : or /");
+  if (out.name.empty() || out.name.find_first_of(" \t,:/#") != std::string::npos)
+    return r.fail(root["name"].IsDefined() ? root["name"] : root, "name",
+                  "'" + out.name + "' must be one word without , : / or # (set name: when the file's name is not)");
   if (const YAML::Node n = root["summary"]; n.IsDefined() && !r.text(n, "summary", out.summary)) return false;
   for (const char* key : {"instruction", "free", "robot", "goal"}) {
     if (!root[key].IsDefined()) return r.fail(root, key, "missing");
@@ -594,6 +612,10 @@ bool load(const std::string& text, const std::string& source, const std::string&
     }
   }
   map->finish(0.0, ceiling_m);
+  if (map->low_boxes().size() > kMaxLowBoxes)
+    return r.fail(root["obstacles"], "obstacles",
+                  std::to_string(map->low_boxes().size()) + " boxes lower than the ceiling: at most " +
+                      std::to_string(kMaxLowBoxes) + " (the camera's cost grows with them)");
   e.map = map;
   e.id = id_prefix + out.name;
   e.scan = out.name;
@@ -657,7 +679,9 @@ bool load(const std::string& text, const std::string& source, const std::string&
   e.start = {start.x_m, start.y_m, yaw_rad};
 
   // People, then the checks that need all of them.
-  Loader loader{r, out, CrowdParams{}, {}, {}, {}, 0, 0};
+  CrowdParams crowd;
+  crowd.radius_m = check.person_radius_m;
+  Loader loader{r, out, crowd, {}, {}, {}, 0, 0};
   if (const YAML::Node people = root["people"]; people.IsDefined()) {
     if (!people.IsSequence()) return r.fail(people, "people", "expected a list of people");
     for (size_t i = 0; i < people.size(); ++i) {
@@ -696,12 +720,23 @@ bool load(const std::string& text, const std::string& source, const std::string&
             "waypoint " + fmt(path[k]) + " is outside the free space for a person of radius " + fmt(radius_m) + " m");
     }
   }
+  // People pick random points of a region (64 tries, then its centre): most of it must be free.
   for (const auto& [region, radius_m, node, field] : loader.regions) {
-    bool room = false;
-    for (double y = region.min_m.y_m; y <= region.max_m.y_m && !room; y += resolution_m)
-      for (double x = region.min_m.x_m; x <= region.max_m.x_m && !room; x += resolution_m)
-        room = map->clearance_m(Point2{x, y}) > radius_m + 0.05;
-    if (!room) return r.fail(node, field, "has no free space for a person of radius " + fmt(radius_m) + " m");
+    const Point2 lo_m = hal::max_corner(region.min_m, lo), hi_m = hal::min_corner(region.max_m, hi);
+    size_t cells = 0, room = 0;
+    for (double y = lo_m.y_m; y <= hi_m.y_m; y += resolution_m) {
+      for (double x = lo_m.x_m; x <= hi_m.x_m; x += resolution_m) {
+        ++cells;
+        room += map->clearance_m(Point2{x, y}) > radius_m + 0.05;
+      }
+    }
+    if (cells == 0) return r.fail(node, field, "lies outside the free space");
+    if (room * 4 < cells)
+      return r.fail(node, field,
+                    "is mostly wall: " + std::to_string(room * 100 / cells) +
+                        " % of it has room for a person of radius " + fmt(radius_m) + " m (at least 25 % needed)");
+    if (map->clearance_m(0.5 * (region.min_m + region.max_m)) <= radius_m)
+      return r.fail(node, field, "its centre (where people go when no random point is free) is in a wall");
   }
   return true;
 }
@@ -713,7 +748,7 @@ bool load_scenario_text(const std::string& text, const std::string& source, cons
   try {
     if (load(text, source, id_prefix, out, error, check)) return true;
   } catch (const YAML::Exception& e) {  // a shape the checks above did not foresee
-    error = source + ":" + std::to_string(e.mark.line + 1) + ": unreadable: " + e.msg;
+    error = source + ":" + std::to_string(std::max(0, e.mark.line) + 1) + ": (file): unreadable: " + e.msg;
   }
   out = Scenario{};  // nothing half-loaded
   return false;
@@ -742,9 +777,14 @@ bool list_scenario_files(const std::string& path, std::vector<std::string>& file
     error = path + ": no such scenario file or folder";
     return false;
   }
-  for (const auto& entry : fs::directory_iterator(path, ec)) {
-    const std::string ext = entry.path().extension().string();
-    if (entry.is_regular_file() && (ext == ".yaml" || ext == ".yml")) files.push_back(entry.path().string());
+  for (fs::directory_iterator it(path, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string ext = it->path().extension().string();
+    std::error_code type_ec;
+    if (it->is_regular_file(type_ec) && (ext == ".yaml" || ext == ".yml")) files.push_back(it->path().string());
+  }
+  if (ec) {
+    error = path + ": cannot list the folder: " + ec.message();
+    return false;
   }
   std::sort(files.begin(), files.end());
   if (files.empty()) {

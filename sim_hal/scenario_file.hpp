@@ -33,8 +33,11 @@ struct Scenario {
   std::vector<Door> doors;  // drawn by `ahead scenario --render`
 };
 
+// What the checks assume of the run: the robot's radius (the start, the goal and the
+// route must leave it room) and the radius of a person whose file sets none.
 struct ScenarioCheck {
-  double robot_radius_m = hal::BaseLimits{}.radius_m;  // the route must leave it room
+  double robot_radius_m = hal::BaseLimits{}.radius_m;
+  double person_radius_m = CrowdParams{}.radius_m;
 };
 
 // Parses and checks YAML text; `source` names it in errors ("FILE:LINE: FIELD: why"),

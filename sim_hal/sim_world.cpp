@@ -106,9 +106,8 @@ rt::Status SimWorld::configure(const SimConfig& config, const Episode& episode, 
   trace_.robot.reserve(max_steps);
   trace_.collisions.reserve(max_steps);
   trace_.people.assign(crowd_.capacity(), {});
-  trail_present_.assign(crowd_.capacity(), 0);
-  for (auto& trail : trace_.people)  // a flow's slot: a break (NaN) between its people
-    trail.reserve(2 * static_cast<size_t>(config_.episode_limit_s / config.trail_sample_s) + 8);
+  for (auto& trail : trace_.people)
+    trail.reserve(static_cast<size_t>(config_.episode_limit_s / config.trail_sample_s) + 8);
   trace_.robot.push_back(plant_.pose());
   drifted_pose_ = plant_.pose();
   next_trail_sample_s_ = 0.0;
@@ -151,17 +150,14 @@ void SimWorld::advance(double dt_s, const DiscreteAction* discrete, const hal::O
   if ((motion.blocked_by_wall || motion.blocked_by_person) && trace_.collisions.size() < trace_.collisions.capacity()) {
     trace_.collisions.push_back({Point2{pose.x_m, pose.y_m}, motion.blocked_by_person});
   }
-  if (start_s >= next_trail_sample_s_) {
-    std::fill(trail_present_.begin(), trail_present_.end(), uint8_t{0});
+  if (start_s >= next_trail_sample_s_) {  // one entry per slot and sample: NaN while a flow's slot is empty
+    const Point2 absent{std::nan(""), std::nan("")};
+    for (auto& trail : trace_.people) {
+      if (trail.size() < trail.capacity()) trail.push_back(absent);
+    }
     for (const PersonState& p : crowd_.people()) {
       auto& trail = trace_.people[p.id];
-      trail_present_[p.id] = 1;
-      if (trail.size() < trail.capacity()) trail.push_back(p.position_m);
-    }
-    for (size_t i = 0; i < trace_.people.size(); ++i) {  // a slot left empty: end its trail
-      auto& trail = trace_.people[i];
-      if (!trail_present_[i] && !trail.empty() && std::isfinite(trail.back().x_m) && trail.size() < trail.capacity())
-        trail.push_back(Point2{std::nan(""), std::nan("")});
+      if (!trail.empty() && std::isnan(trail.back().x_m)) trail.back() = p.position_m;
     }
     next_trail_sample_s_ += config_.trail_sample_s;
   }

@@ -130,7 +130,6 @@ class SimWorld final : public hal::Sensors, public hal::Base, public hal::Missio
   MetricsAccumulator metrics_;
   hal::Mission mission_;
   EpisodeTrace trace_;
-  std::vector<uint8_t> trail_present_;  // per slot, at the last trail sample (sized at configure)
   rt::Rng noise_rng_;
   int64_t time_ns_ = 0;
   int64_t last_frame_ns_ = -1;

@@ -71,16 +71,21 @@ void WorldMap::add_free_rect(const Point2& min_m, const Point2& max_m) {
   });
 }
 
+void WorldMap::set_obstacle_cell(int col, int row) {
+  free_.at<uint8_t>(row, col) = 0;
+  if (!low_.empty()) low_.at<uint8_t>(row, col) = 0;  // a wall over a low box's cell stops rays again
+}
+
 void WorldMap::add_obstacle_rect(const Point2& min_m, const Point2& max_m) {
   for_cells_in_box(*this, min_m, max_m, [&](int c, int row, const Point2& p) {
-    if (in_rect(p, min_m, max_m)) free_.at<uint8_t>(row, c) = 0;
+    if (in_rect(p, min_m, max_m)) set_obstacle_cell(c, row);
   });
 }
 
 void WorldMap::add_obstacle_disc(const Point2& center_m, double radius_m) {
   const Point2 r{radius_m, radius_m};
   for_cells_in_box(*this, center_m - r, center_m + r, [&](int c, int row, const Point2& p) {
-    if (norm(p - center_m) <= radius_m) free_.at<uint8_t>(row, c) = 0;
+    if (norm(p - center_m) <= radius_m) set_obstacle_cell(c, row);
   });
 }
 
@@ -105,37 +110,54 @@ void WorldMap::fill_polygon(std::span<const Point2> vertices_m, uint8_t value) {
     hi = hal::max_corner(hi, v);
   }
   for_cells_in_box(*this, lo, hi, [&](int c, int row, const Point2& p) {
-    if (point_in_polygon(p, vertices_m)) free_.at<uint8_t>(row, c) = value;
+    if (!point_in_polygon(p, vertices_m)) return;
+    if (value == 0) {
+      set_obstacle_cell(c, row);
+    } else {
+      free_.at<uint8_t>(row, c) = value;
+    }
   });
 }
 
 void WorldMap::add_free_polygon(std::span<const Point2> vertices_m) { fill_polygon(vertices_m, 255); }
 void WorldMap::add_obstacle_polygon(std::span<const Point2> vertices_m) { fill_polygon(vertices_m, 0); }
 
+// Only cells that were free become see-through: a box against a wall leaves the wall
+// whole. A box as tall as the ceiling (known at finish()) is a wall after all.
 void WorldMap::add_obstacle_box(const Point2& min_m, const Point2& max_m, double height_m) {
-  add_obstacle_rect(min_m, max_m);
+  if (low_.empty()) low_ = cv::Mat::zeros(free_.rows, free_.cols, CV_8U);
+  const auto index = static_cast<uint8_t>(std::min<size_t>(boxes_.size() + 1, 255));
+  for_cells_in_box(*this, min_m, max_m, [&](int c, int row, const Point2& p) {
+    if (!in_rect(p, min_m, max_m)) return;
+    if (free_.at<uint8_t>(row, c) != 0) low_.at<uint8_t>(row, c) = index;
+    free_.at<uint8_t>(row, c) = 0;
+  });
   boxes_.push_back({min_m, max_m, height_m});
 }
 
 void WorldMap::finish(double floor_z_m, double ceiling_height_m) {
   floor_z_m_ = floor_z_m;
   ceiling_height_m_ = ceiling_height_m;
-  // Boxes below the ceiling: the rays pass their cells (still blocked for motion).
   low_boxes_.clear();
-  low_.release();
-  for (const LowBox& box : boxes_) {
-    if (box.height_m >= ceiling_height_m) continue;
-    low_boxes_.push_back(box);
-    if (low_.empty()) low_ = cv::Mat::zeros(free_.rows, free_.cols, CV_8U);
-    for_cells_in_box(*this, box.min_m, box.max_m, [&](int c, int row, const Point2& p) {
-      if (in_rect(p, box.min_m, box.max_m) && free_.at<uint8_t>(row, c) == 0) low_.at<uint8_t>(row, c) = 255;
-    });
+  for (size_t b = 0; b < boxes_.size(); ++b) {
+    if (boxes_[b].height_m < ceiling_height_m) {
+      low_boxes_.push_back(boxes_[b]);
+    } else if (b + 1 < 255) {  // full height: its cells stop rays like a wall's
+      low_.setTo(0, low_ == static_cast<uint8_t>(b + 1));
+    }
   }
+  if (low_boxes_.empty()) low_.release();
   // The border is always wall, so every ray ends and nothing leaves the map.
   free_.row(0).setTo(0);
   free_.row(free_.rows - 1).setTo(0);
   free_.col(0).setTo(0);
   free_.col(free_.cols - 1).setTo(0);
+  if (!low_.empty()) {
+    low_.row(0).setTo(0);
+    low_.row(low_.rows - 1).setTo(0);
+    low_.col(0).setTo(0);
+    low_.col(low_.cols - 1).setTo(0);
+  }
   free_area_m2_ = cv::countNonZero(free_) * resolution_m_ * resolution_m_;
 
   // Distance from free cell centres to the nearest wall cell centre, and from wall

@@ -81,6 +81,7 @@ class WorldMap {
   }
   bool in_cells(int col, int row) const { return col >= 0 && row >= 0 && col < free_.cols && row < free_.rows; }
   void fill_polygon(std::span<const Point2> vertices_m, uint8_t value);
+  void set_obstacle_cell(int col, int row);
 
   Point2 origin_m_;  // world position of the corner of cell (0, 0)
   double resolution_m_ = 0.05;
@@ -91,7 +92,7 @@ class WorldMap {
   cv::Mat clearance_;  // CV_32F, metres, signed
   std::vector<LowBox> low_boxes_;
   std::vector<LowBox> boxes_;  // every box added, sorted out by height at finish()
-  cv::Mat low_;                // CV_8U, 255 = a low box's cell (empty without low boxes)
+  cv::Mat low_;                // CV_8U: 1 + the index of the box that made a free cell see-through (0: not)
 };
 
 }  // namespace ahead::sim

@@ -253,7 +253,7 @@ TEST(CliEval, BadInputIsAClearErrorWithExitTwoBeforeAnyWork) {
       {"eval --sample -1", "--sample"},
       {"eval --backend teleport", "teleport"},
       {"eval --repeat 0", "--repeat"},
-      {"eval --crowd-density 0.05", "built-in scenarios have their own"},
+      {"eval --crowd-density 0.05", "built-in scenarios and scenario files have their own people"},
       {"eval --episodes ha-r2r-de:HA_val_seen.json --crowd-density 2", "outside [0, 1]"},
       {"eval --depth-noise 5", "sim.depth_noise.stddev_per_m"},
       {"eval --odometry-drift 0.001,x", "sim.odometry_drift.scale_error"},

@@ -69,6 +69,14 @@ TEST(CliScenario, BadFileIsRefusedWithFileLineAndFieldBeforeAnythingRuns) {
   const CliRun episode = run_cli("episode --scenario-file " + (dir / "set/b_bad.yaml").string());
   EXPECT_EQ(episode.exit_code, 2) << episode.output;
   EXPECT_EQ(run_cli("scenario --check " + (dir / "missing.yaml").string()).exit_code, 2);
+  write_file(dir / "twice.yaml", "name: b_bad\n" + read_file(kSource / "scenarios/builtin/overtaking.yaml"));
+  fs::remove(dir / "set/b_bad.yaml");
+  fs::copy_file(dir / "twice.yaml", dir / "set/c_twice.yaml");
+  write_file(dir / "set/d_twice.yaml", read_file(dir / "twice.yaml"));
+  const CliRun twice =
+      run_cli("eval --episodes scenarios:" + (dir / "set").string() + " --out " + (dir / "out").string());
+  EXPECT_EQ(twice.exit_code, 2);
+  EXPECT_NE(twice.output.find("scenario:b_bad comes twice"), std::string::npos) << twice.output;
   const CliRun density = run_cli("eval --episodes scenarios:" + (dir / "set/a_good.yaml").string() +
                                  " --crowd-density 0.1 --out " + (dir / "out").string());
   EXPECT_EQ(density.exit_code, 2);

@@ -8,6 +8,7 @@
 
 #include "sim_hal/mp3d.hpp"
 #include "sim_hal/sim_world.hpp"
+#include "tests/sim/world_digest.hpp"
 #include "tests/support/data_dir.hpp"
 
 namespace ahead::sim {
@@ -19,6 +20,31 @@ std::filesystem::path temp_file(const std::string& name, const std::string& cont
   const auto path = std::filesystem::temp_directory_path() / ("ahead_mp3d_" + std::to_string(::getpid()) + "_" + name);
   std::ofstream(path) << content;
   return path;
+}
+
+// Recorded at 8f01b35 (before scenario files changed the crowd and the renderer): the
+// Matterport worlds unfold as they did then (tests/sim/world_digest.hpp).
+TEST(Mp3dData, WorldsUnfoldAsBeforeBitForBit) {
+  AHEAD_REQUIRE_DATA();
+  std::vector<EpisodeRecord> records;
+  std::string error;
+  ASSERT_TRUE(read_episode_file(ha_val_seen(), records, error)) << error;
+  Mp3dDataset data(test::data_dir(), {});
+  ASSERT_TRUE(data.load_annotations(error)) << error;
+  const std::pair<const char*, uint64_t> recorded[] = {
+      {"ha-r2r-de:5593", 0x758d16dd87b8c8dfull}, {"ha-r2r-de:5051", 0xaf9d002f78735b94ull},
+      {"ha-r2r-de:7283", 0x1aa1380d37ad595cull}, {"ha-r2r-de:2327", 0xd31d65323ff03cffull},
+      {"ha-r2r-de:851", 0xf69ea0f562877636ull},  {"ha-r2r-de:2828", 0x5cb569d50b6e023aull}};
+  size_t next = 0;
+  for (size_t i = 0; i < records.size() && next < std::size(recorded); i += 37) {
+    Episode e;
+    std::string message;
+    if (data.build_episode(records[i], ha_val_seen(), e, message) != BuildOutcome::kOk) continue;
+    EXPECT_EQ(e.id, recorded[next].first);
+    EXPECT_EQ(testing::world_digest(e, 300), recorded[next].second) << e.id;
+    ++next;
+  }
+  EXPECT_EQ(next, std::size(recorded));
 }
 
 TEST(Mp3dData, LoadsHaValSeenAndBuildsSingleFloorEpisodes) {

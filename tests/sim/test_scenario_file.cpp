@@ -13,6 +13,7 @@
 #include "sim_hal/sim_world.hpp"
 #include "sim_hal/topdown.hpp"
 #include "tests/sim/reference_scenarios.hpp"
+#include "tests/sim/world_digest.hpp"
 
 namespace ahead::sim {
 namespace {
@@ -33,6 +34,12 @@ void expect_same_people(const std::vector<PersonSpec>& a, const std::vector<Pers
     EXPECT_EQ(a[i].start_time_s, b[i].start_time_s) << name << " person " << i;
     EXPECT_EQ(a[i].preferred_speed_mps, b[i].preferred_speed_mps) << name << " person " << i;
     EXPECT_EQ(a[i].loop, b[i].loop) << name << " person " << i;
+    EXPECT_EQ(a[i].label, b[i].label) << name << " person " << i;
+    EXPECT_EQ(a[i].speed_factor, b[i].speed_factor) << name << " person " << i;
+    EXPECT_EQ(a[i].radius_m, b[i].radius_m) << name << " person " << i;
+    EXPECT_EQ(a[i].sway_m, b[i].sway_m) << name << " person " << i;
+    EXPECT_EQ(a[i].see_robot, b[i].see_robot) << name << " person " << i;
+    EXPECT_EQ(a[i].group, b[i].group) << name << " person " << i;
   }
 }
 
@@ -68,6 +75,23 @@ TEST(ScenarioFiles, BuiltinFilesAreTheCppSuiteTheyReplacedBitForBit) {
       a.step();
       b.step();
     }
+  }
+}
+
+// Recorded at 8f01b35, the last commit before scenario files (the C++ suite and the
+// simulator before flows, groups, per-person radii and low boxes): the files' worlds
+// unfold exactly as the C++ ones did then.
+TEST(ScenarioFiles, BuiltinWorldsUnfoldAsBeforeScenarioFilesBitForBit) {
+  const std::pair<const char*, uint64_t> recorded[] = {
+      {"corridor_oncoming", 0x6bed6cb6cef81a5full}, {"doorway", 0xfa286681b174920aull},
+      {"crossing_flow", 0x75536e24ee2c8319ull},     {"overtaking", 0x2a2228848d3b9237ull},
+      {"standing_group", 0x60b1119b1c45223eull},    {"circle_crossing", 0xeabab4a49b006174ull},
+      {"dense_lobby", 0x476eeb27bdb554fdull},       {"empty_corridor", 0xbf92c939b6529e1aull}};
+  for (const auto& [name, digest] : recorded) {
+    Episode e;
+    std::string error;
+    ASSERT_TRUE(make_builtin_scenario(name, e, error)) << error;
+    EXPECT_EQ(testing::world_digest(e, 600), digest) << name;
   }
 }
 
@@ -179,6 +203,36 @@ goal: [8, 2]
   expect_error("free: [{rect: [0, 0, 4, 4]}]\nrobot: {start: [1, 1]}\ngoal: [3, 3]\n", 1, "instruction", "missing");
   expect_error(kRoom + "people:\n  - behavior: group\n    members: [[5, 3], [6, 3], [7, 3], [8, 3], [9, 3]]\n", 8,
                "people[0].members", "2 to 4 members");
+  // Keys given twice, a map where a number belongs, keys that would be ignored.
+  expect_error(kRoom + "seed: 1\nseed: 2\n", 7, "seed", "given twice");
+  expect_error(kRoom + "time_limit_s: {value: 3}\n", 6, "time_limit_s", "expected a number");
+  expect_error(kRoom + "people:\n  - {behavior: group, members: [[5, 3], [6, 3]], spacing_m: 1}\n", 7,
+               "people[0].members", "either members or center");
+  expect_error(kRoom + "people:\n  - {behavior: group, center: [5, 3], start_s: 2}\n", 7, "people[0].start_s",
+               "only for a walking group");
+  expect_error(kRoom + "people:\n  - {behavior: scripted, waypoints: [[5, 3], [8, 3]], speed_mps: 2.5}\n", 7,
+               "people[0].speed_mps", "outside [0.05, 1.8]");
+  expect_error(kRoom +
+                   "people:\n  - {behavior: flow, from: [0, 0, 1, 6], to: [11, 0, 12, 6], rate_per_min: 10, "
+                   "start_s: 20, end_s: 10}\n",
+               7, "people[0].end_s", "before start_s");
+  expect_error(kRoom + "people:\n  - {behavior: random_walk, region: [20, 20, 30, 30]}\n", 7, "people[0].region",
+               "outside the free space");
+  expect_error(R"(instruction: x
+free: [{rect: [0, 0, 4, 6]}, {rect: [6, 0, 10, 6]}, {rect: [4, 2.8, 6, 3.2]}]
+robot: {start: [1, 1]}
+goal: [8, 3]
+people:
+  - {behavior: random_walk, region: [2, 0.5, 8, 5.5]}
+)",
+               6, "people[0].region", "its centre");
+  std::string boxes = kRoom + "obstacles:\n";
+  for (int i = 0; i < 65; ++i)
+    boxes += "  - {box: [" + std::to_string(2 + i % 8) + ", " + std::to_string(0.1 + 0.08 * (i / 8)) + ", " +
+             std::to_string(2.5 + i % 8) + ", " + std::to_string(0.15 + 0.08 * (i / 8)) + "], height_m: 0.5}\n";
+  expect_error(boxes, 7, "obstacles", "at most 64");
+  EXPECT_NE(load_error(kRoom + "---\n" + kRoom).find("bad.yaml:1: (file): expected one YAML document, found 2"),
+            std::string::npos);
 }
 
 TEST(ScenarioFiles, QueuedEntrantsMayOverlapButNotThoseAlreadyThere) {
@@ -364,6 +418,48 @@ goal: [9, 2]
   }
   EXPECT_GT(table, 0);
   EXPECT_GT(wall_above, 0);
+}
+
+TEST(ScenarioFiles, ABoxAgainstAWallLeavesTheWallWhole) {
+  // Two rooms with a 0.2 m wall between them; a low box across the wall.
+  Scenario s = load_ok(R"(instruction: x
+free: [{rect: [0, 0, 5, 4]}, {rect: [5.2, 0, 10, 4]}]
+doors: [{center: [5.1, 3.5], width_m: 0.8}]
+obstacles:
+  - {box: [4.6, 1.5, 5.6, 2.5], height_m: 0.6}
+robot: {start: [1, 2], yaw_rad: 0}
+goal: [9, 2]
+)");
+  const WorldMap& map = *s.episode.map;
+  const RayHit hit = map.raycast(Point2{1, 2}, Point2{1, 0}, 20);
+  ASSERT_TRUE(hit.hit);
+  EXPECT_NEAR(hit.distance_m, 4.0, 0.06);     // the wall at x = 5, not the far room's wall at 10
+  EXPECT_FALSE(map.is_free(Point2{4.8, 2}));  // the box's part in the first room blocks motion
+}
+
+TEST(ScenarioFiles, FlowTrailsHaveOneSamplePerSlotWithBreaksWhileEmpty) {
+  Scenario s = load_ok(R"(instruction: x
+free: [{rect: [0, 0, 12, 4]}]
+robot: {start: [1, 0.5]}
+goal: [2, 0.5]
+time_limit_s: 40
+people:
+  - {behavior: standing, at: [6, 3.5]}
+  - {behavior: flow, from: [1, 2, 2, 3.5], to: [10, 1, 11.5, 3.5], rate_per_min: 20, max_active: 3, speed_mps: 1.5}
+)");
+  SimWorld world;
+  ASSERT_TRUE(world.configure({}, s.episode, 2));
+  while (!world.done()) world.step();
+  const auto& trails = world.trace().people;
+  ASSERT_EQ(trails.size(), 4u);  // the standing person and three slots
+  bool slot_was_empty = false, slot_was_used = false;
+  for (const auto& trail : trails) {
+    EXPECT_EQ(trail.size(), trails[0].size());  // sample k is the same time for everyone
+    for (const Point2& p : trail) (std::isnan(p.x_m) ? slot_was_empty : slot_was_used) = true;
+  }
+  EXPECT_TRUE(slot_was_empty);
+  EXPECT_TRUE(slot_was_used);
+  EXPECT_GT(world.crowd().flow_counts().left, 5u);
 }
 
 }  // namespace

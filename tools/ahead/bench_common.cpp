@@ -1,5 +1,6 @@
 #include "tools/ahead/bench_common.hpp"
 
+#include <cmath>
 #include <cstdio>
 
 #include <spdlog/spdlog.h>
@@ -30,7 +31,7 @@ bool load_bench_episodes(const BenchEpisodeOptions& o, const char* command, Epis
     std::fprintf(stderr, "ahead bench %s: %s\n", command, error.c_str());
     return false;
   }
-  if (!load_episode_set(spec, o.data_dir, -1, set, error, params.mp3d)) {
+  if (!load_episode_set(spec, o.data_dir, -1, set, error, params.mp3d, scenario_check(params))) {
     std::fprintf(stderr, "ahead bench %s: %s\n", command, error.c_str());
     return false;
   }
@@ -91,23 +92,28 @@ bool run_recording_truth(const sim::Episode& episode, uint64_t seed, const firmw
   truth.positions.clear();
   if (!run.start()) return false;
   for (size_t tick = 0; run.step(); ++tick) {
-    std::vector<hal::Point2>& now = truth.positions.emplace_back();
-    for (const sim::PersonState& p : run.world().people()) now.push_back(p.position_m);
+    truth.positions.push_back(by_slot(run.world(), &sim::PersonState::position_m));
     sample(tick, run);
   }
   run.finish();
   return true;
 }
 
+std::vector<hal::Point2> by_slot(const sim::SimWorld& world, hal::Point2 sim::PersonState::*field) {
+  std::vector<hal::Point2> out(world.crowd().capacity(), hal::Point2{std::nan(""), std::nan("")});
+  for (const sim::PersonState& p : world.people()) out[p.id] = p.*field;
+  return out;
+}
+
 std::vector<bool> people_in_sight(const sim::SimWorld& world, double max_range_m) {
   const hal::Pose2D robot = world.robot_pose();
   const hal::Point2 origin{robot.x_m, robot.y_m};
-  std::vector<bool> in_sight;
+  std::vector<bool> in_sight(world.crowd().capacity(), false);
   for (const sim::PersonState& p : world.people()) {
     const hal::Point2 d = p.position_m - origin;
     const double distance = norm(d);
-    in_sight.push_back(distance < max_range_m &&
-                       (distance < 1e-6 || !world.map().raycast(origin, normalized(d), distance).hit));
+    in_sight[p.id] =
+        distance < max_range_m && (distance < 1e-6 || !world.map().raycast(origin, normalized(d), distance).hit);
   }
   return in_sight;
 }

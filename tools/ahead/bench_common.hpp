@@ -50,7 +50,7 @@ int write_bench_json(const std::string& path, const char* command, const nlohman
 struct PeopleTruth {
   double period_s = 0.0;
   double person_radius_m = 0.0;
-  std::vector<std::vector<hal::Point2>> positions;  // per tick, per person
+  std::vector<std::vector<hal::Point2>> positions;  // per tick, per person slot (NaN: a flow's empty slot)
 
   // The tick `after_s` seconds after `tick` (on the loop period).
   size_t tick_after(size_t tick, double after_s) const {
@@ -65,7 +65,10 @@ bool run_recording_truth(const sim::Episode& episode, uint64_t seed, const firmw
                          const std::function<void(size_t tick, const firmware::SimEpisode& run)>& sample,
                          PeopleTruth& truth);
 
-// Per person: in line of sight of the robot and within max_range_m of it now.
+// Per person slot (PersonState::id, so that a flow's people keep their index over time):
+// the field of the person in it, NaN where the slot is empty.
+std::vector<hal::Point2> by_slot(const sim::SimWorld& world, hal::Point2 sim::PersonState::*field);
+// Per person slot: in line of sight of the robot and within max_range_m of it now.
 std::vector<bool> people_in_sight(const sim::SimWorld& world, double max_range_m = 8.0);
 
 // Calls cell(index) with the row-major index of every cell of the N x N lattice window at

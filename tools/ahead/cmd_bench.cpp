@@ -133,7 +133,7 @@ int run_bench_sim(const SimBenchOptions& o) {
   std::string error;
   firmware::Parameters params;
   if (!load_cli_parameters(o.config, {}, params, error) ||
-      !load_episode_set(o.episodes, o.data_dir, o.index, set, error, params.mp3d)) {
+      !load_episode_set(o.episodes, o.data_dir, o.index, set, error, params.mp3d, scenario_check(params))) {
     std::fprintf(stderr, "ahead bench sim: %s\n", error.c_str());
     return kExitBadInput;
   }

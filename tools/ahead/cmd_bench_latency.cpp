@@ -293,6 +293,7 @@ int run_bench_latency(LatencyBenchOptions o) {
   if (!load_cli_parameters(o.config, {}, options.params, error)) return fail(error);
   sim::Episode episode;
   if (!load_one_episode(o.episode, options.params, episode, error)) return fail(error);
+  episode.time_limit_s = 0.0;  // the bench sets each episode's length (--duration-s), not the file
   if (!o.plot_path.empty() && !std::filesystem::is_directory(std::filesystem::absolute(o.plot_path).parent_path()))
     return fail("the folder of --plot " + o.plot_path + " does not exist");
 

@@ -140,12 +140,8 @@ void evaluate_episode(const sim::Episode& episode, uint64_t seed, const firmware
     // Right after a perception update (the perception phase), every 0.5 s.
     const size_t snapshot_every = recorded.tick_after(0, 0.5);
     if (tick % snapshot_every != firmware::kPerceptionPhase || tick <= 20) return;
-    Snapshot s{tick,
-               std::make_unique<perception::Sogm>(run.perception()->sogm()),
-               run.perception()->tracks(),
-               people_in_sight(run.world()),
-               {}};
-    for (const sim::PersonState& p : run.world().people()) s.velocity.push_back(p.velocity_mps);
+    Snapshot s{tick, std::make_unique<perception::Sogm>(run.perception()->sogm()), run.perception()->tracks(),
+               people_in_sight(run.world()), by_slot(run.world(), &sim::PersonState::velocity_mps)};
     snapshots.push_back(std::move(s));
   };
   if (!run_recording_truth(episode, seed, params, sample, recorded)) return;
@@ -160,6 +156,7 @@ void evaluate_episode(const sim::Episode& episode, uint64_t seed, const firmware
       // The true occupancy: cells whose centre lies inside a person's disc.
       std::array<uint8_t, perception::Sogm::kCellCount> true_cells{};  // 1: a person, 2: a visible one
       for (size_t person = 0; person < truth[future].size(); ++person) {
+        if (std::isnan(truth[future][person].x_m)) continue;  // a flow's empty slot
         const uint8_t value = s.visible[person] ? 2 : 1;
         for_each_cell_in_disc<perception::Sogm::kN>(sogm.origin, truth[future][person], recorded.person_radius_m,
                                                     [&](size_t i) { true_cells[i] = std::max(true_cells[i], value); });
@@ -204,6 +201,7 @@ void evaluate_episode(const sim::Episode& episode, uint64_t seed, const firmware
         const size_t future = recorded.tick_after(s.tick, horizons[h]);
         if (future >= truth.size()) break;
         const hal::Point2& p = truth[future][best];
+        if (std::isnan(p.x_m)) break;  // the person has left (a flow's exit)
         const double err = std::hypot(t.position.x_m + t.velocity_mps.x_m * horizons[h] - p.x_m,
                                       t.position.y_m + t.velocity_mps.y_m * horizons[h] - p.y_m);
         const double oracle = norm(now[best] + s.velocity[best] * horizons[h] - p);
@@ -219,7 +217,7 @@ void evaluate_episode(const sim::Episode& episode, uint64_t seed, const firmware
         }
       }
       const size_t far = recorded.tick_after(s.tick, horizons.back());
-      if (n + 1 == horizons.size() && far < truth.size()) {
+      if (n + 1 == horizons.size() && far < truth.size() && !std::isnan(truth[far][best].x_m)) {
         const hal::Point2& p = truth[far][best];
         totals.fde48_sum += std::hypot(t.position.x_m + t.velocity_mps.x_m * horizons.back() - p.x_m,
                                        t.position.y_m + t.velocity_mps.y_m * horizons.back() - p.y_m);

@@ -178,7 +178,7 @@ void evaluate_pra(const sim::Episode& episode, uint64_t seed, const firmware::Pa
       for (size_t k = 0; k < kSogmSteps; ++k) {
         const size_t future = recorded.tick_after(s.tick, perception::Sogm::step_time_s(k));
         for (size_t person = 0; person < truth[future].size(); ++person) {
-          if (visible_only && !s.visible[person]) continue;
+          if (std::isnan(truth[future][person].x_m) || (visible_only && !s.visible[person])) continue;
           for_each_cell_in_disc<perception::Sogm::kN>(o.origin, truth[future][person], recorded.person_radius_m,
                                                       [&](size_t i) { o.dynamic[k][i] = 1.0f; });
         }

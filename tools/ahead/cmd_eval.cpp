@@ -17,6 +17,7 @@
 #include <sstream>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include <spdlog/spdlog.h>
@@ -223,7 +224,8 @@ bool holds_complete_run(const std::string& dir, const nlohmann::json& config, si
 // --repeat: each episode N times in a row (ids #1..#N). Each copy has its own index, so
 // its own crowd seed (walkers, standing sway, sensor noise); copies 2..N also move the
 // scripted people's timing, which no seed reaches: each starts up to 1.5 s later and
-// walks up to 15 % faster or slower (drawn from --seed and the copy), so that the
+// walks up to 15 % faster or slower (drawn from --seed and the copy; a walking group's
+// members share their draw), so that the
 // built-in scenarios' copies are different situations, not duplicates. Copy 1 keeps the
 // people as they are (its crowd seed is its own index's, not a plain run's).
 std::vector<sim::Episode> repeat_episodes(const std::vector<sim::Episode>& episodes, int repeat, uint64_t seed) {
@@ -234,9 +236,12 @@ std::vector<sim::Episode> repeat_episodes(const std::vector<sim::Episode>& episo
       sim::Episode copy = episodes[e];
       copy.id += "#" + std::to_string(r);
       rt::Rng rng(rt::derive_seed(rt::derive_seed(seed, e), static_cast<uint64_t>(r)));
+      std::map<int, std::pair<double, double>> group_draw;  // a walking group moves as one
       for (sim::PersonSpec& person : copy.people) {
-        const double delay_s = rng.uniform(0.0, 1.5), speed = rng.uniform(0.85, 1.15);
+        double delay_s = rng.uniform(0.0, 1.5), speed = rng.uniform(0.85, 1.15);
         if (r == 1 || person.behavior == sim::PersonBehavior::kStanding) continue;
+        if (person.group >= 0)
+          std::tie(delay_s, speed) = group_draw.try_emplace(person.group, delay_s, speed).first->second;
         person.start_time_s += delay_s;
         person.speed_factor *= speed;
       }
@@ -278,7 +283,8 @@ int run_eval(const EvalOptions& o) {
   base.record_path = o.config.record_path;
   base.seed = o.seed;
   EpisodeSet set;
-  if (!load_episode_set(o.episodes, o.data_dir, -1, set, error, base.params.mp3d)) return fail(error);
+  if (!load_episode_set(o.episodes, o.data_dir, -1, set, error, base.params.mp3d, scenario_check(base.params)))
+    return fail(error);
   const size_t loaded = set.episodes.size();
   sample_episodes(set, o.sample, o.seed);
   if (set.episodes.empty()) return fail("no episodes to run (" + std::to_string(set.excluded) + " excluded)");

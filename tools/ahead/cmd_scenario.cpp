@@ -33,15 +33,17 @@ std::string describe(const sim::Scenario& s) {
   int walkers = 0, flow_slots = 0;
   for (const sim::WalkerGroup& g : e.walker_groups) walkers += g.count;
   for (const sim::FlowSpec& f : e.flows) flow_slots += f.max_active;
-  char buf[256];
-  std::snprintf(
-      buf, sizeof buf,
-      "%s: %zu people, %d random walkers, %zu flows (at most %d in at once); route %.1f m, %zu sub-goals; "
-      "%zu low boxes, %zu doors; time limit %s",
-      e.id.c_str(), e.people.size(), walkers, e.flows.size(), flow_slots, e.shortest_path_m, e.route.size(),
-      e.map->low_boxes().size(), s.doors.size(),
-      e.time_limit_s > 0 ? (std::to_string(static_cast<int>(e.time_limit_s)) + " s").c_str() : "sim.episode_limit_s");
-  return buf;
+  std::string text = e.id + ": " + std::to_string(e.people.size()) + " people";
+  if (walkers > 0) text += " + " + std::to_string(walkers) + " random walkers";
+  if (!e.flows.empty())
+    text += " + " + std::to_string(e.flows.size()) + " flows (up to " + std::to_string(flow_slots) + " at once)";
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "; route %.1f m in %zu sub-goals; %zu low boxes, %zu doors; ", e.shortest_path_m,
+                e.route.size(), e.map->low_boxes().size(), s.doors.size());
+  text += buf;
+  text += e.time_limit_s > 0 ? "time limit " + std::to_string(static_cast<int>(e.time_limit_s)) + " s"
+                             : "time limit sim.episode_limit_s";
+  return text;
 }
 
 int run_scenario_command(const ScenarioCommandOptions& o) {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cstdlib>
 #include <filesystem>
+#include <set>
 #include <sstream>
 
 #include "rt/random.hpp"
@@ -27,7 +28,8 @@ namespace {
 
 // Scenario files: one, or every *.yaml of a folder (sorted). All are checked before any
 // is used, so a bad file stops the run before it starts.
-bool load_scenario_source(const std::string& path, int only_index, EpisodeSet& out, std::string& error) {
+bool load_scenario_source(const std::string& path, int only_index, EpisodeSet& out, std::string& error,
+                          const sim::ScenarioCheck& check) {
   std::vector<std::string> files;
   if (!sim::list_scenario_files(path, files, error)) return false;
   out.file = path;
@@ -40,18 +42,32 @@ bool load_scenario_source(const std::string& path, int only_index, EpisodeSet& o
   for (size_t i = 0; i < files.size(); ++i) {
     if (only_index >= 0 && static_cast<int>(i) != only_index) continue;
     sim::Scenario scenario;
-    if (!sim::load_scenario_file(files[i], scenario, error)) return false;
+    if (!sim::load_scenario_file(files[i], scenario, error, check)) return false;
     out.episodes.push_back(std::move(scenario.episode));
   }
   return true;
 }
 
+// Scenario names identify their results: two files (or sources) with the same one would
+// be two different worlds under one id.
+bool unique_scenario_ids(const EpisodeSet& set, std::string& error) {
+  std::set<std::string> ids;
+  for (const sim::Episode& e : set.episodes) {
+    if ((e.id.starts_with("scenario:") || e.id.starts_with("builtin:")) && !ids.insert(e.id).second) {
+      error = "--episodes '" + set.spec + "': the episode " + e.id +
+              " comes twice (two scenario files with the same name:, or a source given twice)";
+      return false;
+    }
+  }
+  return true;
+}
+
 bool load_one_source(const std::string& spec, const std::string& data_dir, int only_index, EpisodeSet& out,
-                     std::string& error, const sim::Mp3dWorldParams& world) {
+                     std::string& error, const sim::Mp3dWorldParams& world, const sim::ScenarioCheck& check) {
   out = EpisodeSet{};
   out.spec = spec;
   if (spec.starts_with("scenarios:") && spec.size() > 10)
-    return load_scenario_source(spec.substr(10), only_index, out, error);
+    return load_scenario_source(spec.substr(10), only_index, out, error, check) && unique_scenario_ids(out, error);
   if (spec == "builtin") {
     const auto& scenarios = sim::builtin_scenarios();
     out.records = static_cast<int>(scenarios.size());
@@ -118,9 +134,13 @@ bool load_one_source(const std::string& spec, const std::string& data_dir, int o
 
 }  // namespace
 
+sim::ScenarioCheck scenario_check(const firmware::Parameters& params) {
+  return {params.sim.base.radius_m, params.sim.crowd.radius_m};
+}
+
 bool load_episode_set(const std::string& spec, const std::string& data_dir, int only_index, EpisodeSet& out,
-                      std::string& error, const sim::Mp3dWorldParams& world) {
-  if (spec.find(',') == std::string::npos) return load_one_source(spec, data_dir, only_index, out, error, world);
+                      std::string& error, const sim::Mp3dWorldParams& world, const sim::ScenarioCheck& check) {
+  if (spec.find(',') == std::string::npos) return load_one_source(spec, data_dir, only_index, out, error, world, check);
   if (only_index >= 0) {
     error = "--index needs a single episode source, not the list '" + spec + "'";
     return false;
@@ -130,14 +150,14 @@ bool load_episode_set(const std::string& spec, const std::string& data_dir, int 
   std::stringstream list(spec);
   for (std::string part; std::getline(list, part, ',');) {
     EpisodeSet one;
-    if (!load_one_source(part, data_dir, -1, one, error, world)) return false;
+    if (!load_one_source(part, data_dir, -1, one, error, world, check)) return false;
     out.file += (out.file.empty() ? "" : ",") + one.file;
     for (sim::Episode& e : one.episodes) out.episodes.push_back(std::move(e));
     out.excluded += one.excluded;
     out.records += one.records;
     for (std::string& reason : one.exclusion_reasons) out.exclusion_reasons.push_back(part + ": " + reason);
   }
-  return true;
+  return unique_scenario_ids(out, error);
 }
 
 bool only_matterport_sources(const std::string& spec) {
@@ -186,7 +206,7 @@ bool load_one_episode(const OneEpisodeOptions& o, const firmware::Parameters& pa
   if (!scenario.empty()) return sim::make_builtin_scenario(scenario, out, error);
   if (!o.scenario_file.empty()) {
     sim::Scenario file;
-    if (!sim::load_scenario_file(o.scenario_file, file, error)) return false;
+    if (!sim::load_scenario_file(o.scenario_file, file, error, scenario_check(params))) return false;
     out = std::move(file.episode);
     return true;
   }
@@ -195,7 +215,7 @@ bool load_one_episode(const OneEpisodeOptions& o, const firmware::Parameters& pa
     return false;
   }
   EpisodeSet set;
-  if (!load_episode_set(episodes, o.data_dir, o.index, set, error, params.mp3d)) return false;
+  if (!load_episode_set(episodes, o.data_dir, o.index, set, error, params.mp3d, scenario_check(params))) return false;
   if (set.episodes.empty()) {
     error = set.file + ": " + (set.exclusion_reasons.empty() ? "no such episode" : set.exclusion_reasons[0]) +
             " (excluded)";

@@ -13,6 +13,7 @@
 #include "firmware_like/parameters.hpp"
 #include "sim_hal/episode.hpp"
 #include "sim_hal/mp3d.hpp"
+#include "sim_hal/scenario_file.hpp"
 
 namespace ahead::cli {
 
@@ -31,7 +32,10 @@ struct EpisodeSet {
 // Loads every episode of the spec, or only `only_index` (file record index) if >= 0.
 // false with a one-line error (naming the file) on bad input.
 [[nodiscard]] bool load_episode_set(const std::string& spec, const std::string& data_dir, int only_index,
-                                    EpisodeSet& out, std::string& error, const sim::Mp3dWorldParams& world = {});
+                                    EpisodeSet& out, std::string& error, const sim::Mp3dWorldParams& world = {},
+                                    const sim::ScenarioCheck& check = {});
+// What scenario files are checked against in a run with these parameters (radii).
+sim::ScenarioCheck scenario_check(const firmware::Parameters& params);
 // Every source of the spec is a Matterport episode file (ha-r2r-de: or r2r:).
 bool only_matterport_sources(const std::string& spec);
 
