@@ -9,6 +9,8 @@
 namespace ahead::planning {
 namespace {
 
+constexpr double kNearPersonM = 3.0;  // a person this close is remembered in the history
+
 using nlohmann::json;
 
 // The JSON object in an answer: the whole text, or inside a ``` fence.
@@ -174,14 +176,24 @@ PlannerStatus LlmBrainPolicy::decide(const DecisionContext& context, BrainDecisi
     last_error_ = "invalid answer: " + why;
     return PlannerStatus::kInvalidAnswer;
   }
+  // The history keeps the places passed and what was met there: the risk of the path
+  // taken and the people close by (the paper's "key observations").
   char where[96];
   std::snprintf(where, sizeof where, "at (%.1f, %.1f) ", context.pose.x_m, context.pose.y_m);
+  std::string seen;
+  size_t near = 0;
+  for (const PersonNearby& p : context.people) {
+    near += std::hypot(p.position.x_m - context.pose.x_m, p.position.y_m - context.pose.y_m) <= kNearPersonM;
+  }
+  if (near > 0) seen = ", " + std::to_string(near) + (near == 1 ? " person" : " people") + " within 3 m";
   if (out.kind == BrainDecision::Kind::kStop) {
-    remember(std::string(where) + "stopped");
+    remember(std::string(where) + "stopped" + seen);
   } else {
-    const std::string option = describe_option(context, out.choice, mission_, route_index_);
-    history_.previous_plan = option;
-    remember(std::string(where) + "took " + std::string(context.options[out.choice].path.direction.view()));
+    const PathOption& taken = context.options[out.choice];
+    history_.previous_plan = describe_option(context, out.choice, mission_, route_index_);
+    const std::string risk =
+        context.risk_available ? std::string(", risk ") + risk_level_name(taken.summary.level) : std::string();
+    remember(std::string(where) + "took " + std::string(taken.path.direction.view()) + risk + seen);
   }
   return PlannerStatus::kOk;
 }

@@ -198,6 +198,7 @@ TEST(CliEval, RepeatRunsEachEpisodeWithItsOwnCrowdSeedAndTheOptionsAreRecorded) 
   const nlohmann::json config = nlohmann::json::parse(read_file(dir / "summary.json")).at("config");
   EXPECT_EQ(config.at("repeat").get<int>(), 2);
   EXPECT_TRUE(config.at("people_see_robot").get<bool>());
+  EXPECT_TRUE(config.at("route_hint").get<bool>());  // --no-route-hint would have said false
   EXPECT_DOUBLE_EQ(config.at("depth_noise_per_m").get<double>(), 0.01);
   EXPECT_DOUBLE_EQ(config.at("depth_dropout").get<double>(), 0.02);
   EXPECT_DOUBLE_EQ(config.at("odometry_yaw_bias_radps").get<double>(), 0.001);
@@ -257,6 +258,9 @@ TEST(CliEval, BadInputIsAClearErrorWithExitTwoBeforeAnyWork) {
       {"eval --episodes ha-r2r-de:HA_val_seen.json --crowd-density 2", "outside [0, 1]"},
       {"eval --depth-noise 5", "sim.depth_noise.stddev_per_m"},
       {"eval --odometry-drift 0.001,x", "sim.odometry_drift.scale_error"},
+      {"eval --no-route-hint", "the offline planner finds its way by the route hint"},
+      {"eval --set sim.route_hint=false --agents ahead", "the offline planner finds its way by the route hint"},
+      {"eval --no-route-hint --backend openai --agents ahead,reactive", "agent 'reactive' follows the route hint"},
   };
   for (const Case& c : cases) {
     const CliRun r = run_cli(c.args + " --out " + out.string());

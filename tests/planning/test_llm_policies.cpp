@@ -244,7 +244,7 @@ TEST(LlmBrainPolicy, ThePreviousPlanAndHistoryEnterTheNextPromptOnlyForValidAnsw
   EXPECT_EQ(line_starting(prompt, "Previous plan:"),
             "Previous plan: " + describe_option(scene.context, 1, scene.one_goal(), 0));
   EXPECT_EQ(line_starting(prompt, "History"),
-            "History (most recent last): at (2.0, 1.0) took left, 1.7 m, towards an opening");
+            "History (most recent last): at (2.0, 1.0) took left, 1.7 m, towards an opening, risk none");
 
   // reset() forgets.
   policy.reset(scene.one_goal());
@@ -269,11 +269,31 @@ TEST(LlmBrainPolicy, HistoryIsCondensedToItsTokenBudgetKeepingTheMostRecent) {
   EXPECT_LE(history.size(), 120u);
   EXPECT_GT(history.size(), 40u);  // condensed, not emptied
   // Most recent last, whole entries only, oldest dropped.
-  const std::string newest = "at (21.0, 1.0) took forward, 2.0 m, along the corridor";
+  const std::string newest = "at (21.0, 1.0) took forward, 2.0 m, along the corridor, risk high";
   ASSERT_GE(history.size(), newest.size());
   EXPECT_EQ(history.substr(history.size() - newest.size()), newest);
   EXPECT_EQ(history.rfind("at (", 0), 0u) << history;
   EXPECT_EQ(history.find("at (10.0"), std::string::npos) << history;
+}
+
+TEST(LlmBrainPolicy, HistoryRemembersThePeopleCloseByAndWithoutPraNoRisk) {
+  Scene scene;
+  FakeBackend backend;
+  backend.answer(R"({"choice": "1", "reason": "r"})");
+  LlmBrainPolicy policy(backend);
+  policy.reset(scene.one_goal());
+  scene.context.people.push_back({{3.0, 2.5}, {0.0, 0.0}});  // 1.8 m away
+  scene.context.people.push_back({{2.0, 3.9}, {0.0, 0.0}});  // 2.9 m
+  scene.context.people.push_back({{9.0, 1.0}, {0.0, 0.0}});  // 7 m: not remembered
+  BrainDecision d;
+  ASSERT_EQ(policy.decide(scene.context, d), PlannerStatus::kOk);
+  scene.context.risk_available = false;  // the "without PRA" ablation: no risk to remember
+  scene.context.people.clear();
+  ASSERT_EQ(policy.decide(scene.context, d), PlannerStatus::kOk);
+  ASSERT_EQ(policy.decide(scene.context, d), PlannerStatus::kOk);
+  EXPECT_EQ(line_starting(backend.last().messages[0].content, "History"),
+            "History (most recent last): at (2.0, 1.0) took forward, 2.0 m, along the corridor, risk high, 2 people "
+            "within 3 m; at (2.0, 1.0) took forward, 2.0 m, along the corridor");
 }
 
 // ---------------------------------------------------------------------------------

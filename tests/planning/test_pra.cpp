@@ -1,6 +1,7 @@
 // Analytic PRA and the risk-schema compiler on hand-built forecasts.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <memory>
@@ -222,20 +223,33 @@ TEST(RiskCompiler, OverflowKeepsTheMostSevereAndCountsTheRest) {
   for (size_t i = 0; i < r.events.size(); ++i) EXPECT_EQ(r.events[i].id, i + 1);
 }
 
-TEST(RiskCompiler, LevelIsArgmaxOfTheLogitsAndBandsAreExact) {
+TEST(RiskCompiler, LevelsFollowTheDocumentedBandsAndTheSummaryIsTheSoftmaxOfTheLogits) {
+  // The bands as AnalyticPraParams documents them (none < 0.15 <= low < 0.35 <= medium <
+  // 0.6 <= high), written out here rather than derived from the code under test.
   const AnalyticPraParams p;
-  for (double r : {0.0, 0.149, 0.15, 0.3, 0.349, 0.35, 0.59, 0.6, 1.0}) {
-    const auto z = level_logits(r, p);
-    const size_t argmax = static_cast<size_t>(std::max_element(z.begin(), z.end()) - z.begin());
-    EXPECT_EQ(static_cast<RiskLevel>(argmax), level_of(r, p)) << r;
+  const std::pair<double, RiskLevel> expected[] = {
+      {0.0, RiskLevel::kNone},    {0.149, RiskLevel::kNone}, {0.15, RiskLevel::kLow},
+      {0.3, RiskLevel::kLow},     {0.349, RiskLevel::kLow},  {0.35, RiskLevel::kMedium},
+      {0.59, RiskLevel::kMedium}, {0.6, RiskLevel::kHigh},   {1.0, RiskLevel::kHigh}};
+  for (const auto& [peak, level] : expected) {
+    EXPECT_EQ(level_of(peak, p), level) << peak;
+    const auto z = level_logits(peak, p);  // the analytic PRA's logits land in the same band
+    EXPECT_EQ(static_cast<RiskLevel>(std::max_element(z.begin(), z.end()) - z.begin()), level) << peak;
   }
+  // The compiler on hand-written logits: the level is the largest one, the probabilities
+  // are their softmax, computed here by hand.
   PraHeads h = heads_with({});
-  h.z_lvl = level_logits(0.4, p);
+  h.z_lvl = {0.5f, -1.0f, 2.0f, 1.0f};
   const PathRisk out = compile(h);
   EXPECT_EQ(out.summary.level, RiskLevel::kMedium);
-  float total = 0;
-  for (float v : out.summary.level_probability) total += v;
-  EXPECT_NEAR(total, 1.0f, 1e-6);
+  const double e0 = std::exp(0.5), e1 = std::exp(-1.0), e2 = std::exp(2.0), e3 = std::exp(1.0);
+  const double total = e0 + e1 + e2 + e3;
+  EXPECT_NEAR(out.summary.level_probability[0], e0 / total, 1e-6);
+  EXPECT_NEAR(out.summary.level_probability[1], e1 / total, 1e-6);
+  EXPECT_NEAR(out.summary.level_probability[2], e2 / total, 1e-6);  // 0.6103
+  EXPECT_NEAR(out.summary.level_probability[3], e3 / total, 1e-6);
+  h.z_lvl = {3.0f, 0.0f, 0.0f, 0.0f};
+  EXPECT_EQ(compile(h).summary.level, RiskLevel::kNone);
 }
 
 TEST(RiskCompiler, DescriptionTemplate) {

@@ -201,18 +201,36 @@ TEST(HandoffStress, WorkerChannelRealTimeNeverBlocksTheLoop) {
 }
 
 TEST(HandoffStress, WorkerChannelStopsPromptlyWhateverTheWorkerIsDoing) {
+  // Each worker must be out of its loop within the deadline after stop + wake: a lost
+  // wake-up fails the test here (the worker would otherwise sleep until ctest's timeout).
+  constexpr auto kDeadline = std::chrono::seconds(2);
+  auto slowest = std::chrono::steady_clock::duration::zero();
   for (int round = 0; round < 200; ++round) {
     WorkerChannel<Job, Job> channel;
     channel.configure(round % 2 ? TimingMode::kLockstep : TimingMode::kRealTime, 0, 10'000);
-    std::atomic<bool> stop{false};
-    std::thread worker([&] { echo_worker(channel, stop); });
+    std::atomic<bool> stop{false}, finished{false};
+    std::thread worker([&] {
+      echo_worker(channel, stop);
+      finished.store(true, std::memory_order_release);
+    });
     if (round % 3 == 0) {
       channel.submit(0);
     }
+    const auto stopped_at = std::chrono::steady_clock::now();
     stop.store(true);
     channel.wake();
-    worker.join();  // hangs (and the test times out) if a wake-up can be lost
+    while (!finished.load(std::memory_order_acquire) && std::chrono::steady_clock::now() - stopped_at < kDeadline) {
+      std::this_thread::sleep_for(std::chrono::microseconds(100));
+    }
+    const auto took = std::chrono::steady_clock::now() - stopped_at;
+    slowest = std::max(slowest, took);
+    if (!finished.load(std::memory_order_acquire)) {
+      ADD_FAILURE() << "round " << round << ": the worker did not stop within 2 s of stop + wake (a lost wake-up)";
+      channel.wake();  // one more try, so the join below can end and the failure is reported
+    }
+    worker.join();
   }
+  EXPECT_LT(slowest, kDeadline);
 }
 
 }  // namespace

@@ -59,6 +59,7 @@ int run_episode_command(const EpisodeCliOptions& o) {
   if (o.no_route_hint) flags.push_back({"--no-route-hint", "sim.route_hint", "false"});
   if (o.people_see_robot) flags.push_back({"--people-see-robot", "sim.crowd.see_robot", "true"});
   if (!load_cli_parameters(o.config, std::move(flags), options.params, error)) return fail_input(error);
+  if (const std::string why = zero_shot_error(options.params, {o.episode.agent}); !why.empty()) return fail_input(why);
   sim::Episode episode;
   if (!load_one_episode(o.episode, options.params, episode, error)) return fail_input(error);
 

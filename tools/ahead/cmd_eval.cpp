@@ -52,6 +52,7 @@ struct EvalOptions {
   int repeat = 1;                     // each episode with this many crowd seeds
   std::vector<double> crowd_density;  // a sweep: the same episodes at each density (people/m^2)
   bool people_see_robot = false;
+  bool no_route_hint = false;  // the paper's zero-shot setting (an LLM backend)
   std::optional<std::string> depth_noise, depth_dropout, odometry_drift;  // sensor noise (parameter shorthands)
   ConfigCliOptions config;
 };
@@ -255,6 +256,7 @@ std::vector<sim::Episode> repeat_episodes(const std::vector<sim::Episode>& episo
 std::vector<firmware::ParamOverride> eval_parameter_flags(const EvalOptions& o) {
   std::vector<firmware::ParamOverride> flags;
   if (o.people_see_robot) flags.push_back({"--people-see-robot", "sim.crowd.see_robot", "true"});
+  if (o.no_route_hint) flags.push_back({"--no-route-hint", "sim.route_hint", "false"});
   if (o.depth_noise) flags.push_back({"--depth-noise", "sim.depth_noise.stddev_per_m", *o.depth_noise});
   if (o.depth_dropout) flags.push_back({"--depth-dropout", "sim.depth_noise.dropout_prob", *o.depth_dropout});
   if (o.odometry_drift) {  // YAW_RADPS[,SCALE]; errors name the whole value
@@ -280,6 +282,7 @@ int run_eval(const EvalOptions& o) {
   if (o.sample < 0) return fail("--sample must be >= 0");
   firmware::EpisodeOptions base;
   if (!load_cli_parameters(o.config, eval_parameter_flags(o), base.params, error)) return fail(error);
+  if (const std::string why = zero_shot_error(base.params, agents); !why.empty()) return fail(why);
   base.record_path = o.config.record_path;
   base.seed = o.seed;
   EpisodeSet set;
@@ -314,6 +317,7 @@ int run_eval(const EvalOptions& o) {
       {"config_digest", firmware::config_digest(base.params)},
       {"repeat", o.repeat},
       {"people_see_robot", base.params.sim.crowd.see_robot},
+      {"route_hint", base.params.sim.route_hint},
       {"depth_noise_per_m", base.params.sim.depth_noise.stddev_per_m},
       {"depth_dropout", base.params.sim.depth_noise.dropout_prob},
       {"odometry_yaw_bias_radps", base.params.sim.odometry_drift.yaw_bias_radps},
@@ -612,6 +616,9 @@ void add_eval_commands(CLI::App& app, int& exit_code) {
                    "Matterport episodes), e.g. 0.02,0.05,0.1: OUT/density-D/ each, OUT/density.{png,json,md}")
       ->delimiter(',');
   eval->add_flag("--people-see-robot", o->people_see_robot, "People avoid the robot (sim.crowd.see_robot=true)");
+  eval->add_flag("--no-route-hint", o->no_route_hint,
+                 "The paper's zero-shot setting: agents get the instruction, not the route (sim.route_hint=false; "
+                 "needs --backend openai or replay:FILE and AHead agents)");
   eval->add_option("--depth-noise", o->depth_noise,
                    "Gaussian depth noise, sigma per metre of depth (sim.depth_noise.stddev_per_m)");
   eval->add_option("--depth-dropout", o->depth_dropout,

@@ -34,6 +34,9 @@ struct EpisodeSet {
 [[nodiscard]] bool load_episode_set(const std::string& spec, const std::string& data_dir, int only_index,
                                     EpisodeSet& out, std::string& error, const sim::Mp3dWorldParams& world = {},
                                     const sim::ScenarioCheck& check = {});
+// Why these agents cannot run with these parameters' route hint switched off (the
+// zero-shot setting: only AHead agents on a language model can), or "" when they can.
+std::string zero_shot_error(const firmware::Parameters& params, const std::vector<std::string>& agents);
 // What scenario files are checked against in a run with these parameters (radii).
 sim::ScenarioCheck scenario_check(const firmware::Parameters& params);
 // Every source of the spec is a Matterport episode file (ha-r2r-de: or r2r:).
