@@ -99,10 +99,11 @@ void Crowd::collect_present() noexcept {
 
 // Someone enters through the flow's free slot, at a free spot of its entry region (away
 // from the present people and the robot). false: no slot or no spot this step.
-bool Crowd::enter(Flow& flow, const Point2& robot_position_m, double robot_radius_m) noexcept {
+bool Crowd::enter(Flow& flow, double time_s, const Point2& robot_position_m, double robot_radius_m) noexcept {
   size_t slot = states_.size();
   for (size_t k = 0; k < static_cast<size_t>(std::max(0, flow.spec.max_active)); ++k) {
-    if (!agents_[flow.first_slot + k].present) {
+    const Agent& candidate = agents_[flow.first_slot + k];
+    if (!candidate.present && time_s - candidate.left_at_s >= kFlowSlotRestS) {
       slot = flow.first_slot + k;
       break;
     }
@@ -140,7 +141,7 @@ void Crowd::admit_arrivals(double time_s, const Point2& robot_position_m, double
     if (!(flow.spec.rate_per_s > 0.0)) continue;  // no arrivals (the loader refuses such a flow)
     const double interval_s = 1.0 / flow.spec.rate_per_s;
     while (time_s >= flow.next_arrival_s && (flow.spec.end_s < 0 || flow.next_arrival_s <= flow.spec.end_s)) {
-      if (!enter(flow, robot_position_m, robot_radius_m)) {
+      if (!enter(flow, time_s, robot_position_m, robot_radius_m)) {
         ++flow_counts_.delayed;  // tried again next step
         break;
       }
@@ -240,6 +241,7 @@ void Crowd::advance_target(size_t i, double time_s) noexcept {
       break;
     case PersonBehavior::kFlow:  // at the exit: leaves the world
       a.present = false;
+      a.left_at_s = time_s;
       ++flow_counts_.left;
       break;
   }

@@ -75,7 +75,10 @@ struct PersonSpec {
 // People entering at a rate: every 1/rate_per_s seconds (each gap varied uniformly by
 // +-jitter of itself) someone appears at a free point of `from` and walks to a point of
 // `to`, where they leave. At most max_active are in the world at once (preallocated
-// slots); an arrival with no free slot waits for one.
+// slots); an arrival with no free slot waits for one. A slot stays empty
+// kFlowSlotRestS after someone leaves it, so that a slot (PersonState::id) never holds two
+// people within the tools' look-ahead (the benches' 4.8 s) or one trail sample.
+inline constexpr double kFlowSlotRestS = 5.0;
 struct FlowSpec {
   Region from;
   Region to;
@@ -158,7 +161,8 @@ class Crowd {
     bool present = true;    // false: a flow slot nobody is in
     bool see_robot = false;
     double sway_m = 0.0;
-    int flow = -1;  // the flow of a slot
+    int flow = -1;            // the flow of a slot
+    double left_at_s = -1e9;  // ... and when its last person left
     rt::Rng rng;
   };
   struct Flow {
@@ -172,7 +176,7 @@ class Crowd {
   void pick_walker_goal(size_t i) noexcept;
   Point2 random_free_point(const Region& region, rt::Rng& rng, double radius_m) const noexcept;
   void admit_arrivals(double time_s, const Point2& robot_position_m, double robot_radius_m) noexcept;
-  bool enter(Flow& flow, const Point2& robot_position_m, double robot_radius_m) noexcept;
+  bool enter(Flow& flow, double time_s, const Point2& robot_position_m, double robot_radius_m) noexcept;
   void collect_present() noexcept;
 
   CrowdParams params_;

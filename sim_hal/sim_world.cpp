@@ -150,15 +150,11 @@ void SimWorld::advance(double dt_s, const DiscreteAction* discrete, const hal::O
   if ((motion.blocked_by_wall || motion.blocked_by_person) && trace_.collisions.size() < trace_.collisions.capacity()) {
     trace_.collisions.push_back({Point2{pose.x_m, pose.y_m}, motion.blocked_by_person});
   }
-  if (start_s >= next_trail_sample_s_) {  // one entry per slot and sample: NaN while a flow's slot is empty
-    const Point2 absent{std::nan(""), std::nan("")};
-    for (auto& trail : trace_.people) {
-      if (trail.size() < trail.capacity()) trail.push_back(absent);
-    }
-    for (const PersonState& p : crowd_.people()) {
-      auto& trail = trace_.people[p.id];
-      if (!trail.empty() && std::isnan(trail.back().x_m)) trail.back() = p.position_m;
-    }
+  // One entry per slot and sample (NaN while a flow's slot is empty), while they fit.
+  if (start_s >= next_trail_sample_s_ && !trace_.people.empty() &&
+      trace_.people[0].size() < trace_.people[0].capacity()) {
+    for (auto& trail : trace_.people) trail.push_back(Point2{std::nan(""), std::nan("")});
+    for (const PersonState& p : crowd_.people()) trace_.people[p.id].back() = p.position_m;
     next_trail_sample_s_ += config_.trail_sample_s;
   }
   if (time_s() >= config_.episode_limit_s - 1e-9) done_ = true;

@@ -16,6 +16,7 @@ void WorldMap::begin(const Point2& min_m, const Point2& max_m, double resolution
   free_ = cv::Mat::zeros(rows, cols, CV_8U);
   clearance_.release();
   low_.release();
+  box_height_.release();
   low_boxes_.clear();
   boxes_.clear();
 }
@@ -73,7 +74,7 @@ void WorldMap::add_free_rect(const Point2& min_m, const Point2& max_m) {
 
 void WorldMap::set_obstacle_cell(int col, int row) {
   free_.at<uint8_t>(row, col) = 0;
-  if (!low_.empty()) low_.at<uint8_t>(row, col) = 0;  // a wall over a low box's cell stops rays again
+  if (!box_height_.empty()) box_height_.at<float>(row, col) = 0.0f;  // a wall over a box's cell: solid again
 }
 
 void WorldMap::add_obstacle_rect(const Point2& min_m, const Point2& max_m) {
@@ -122,14 +123,15 @@ void WorldMap::fill_polygon(std::span<const Point2> vertices_m, uint8_t value) {
 void WorldMap::add_free_polygon(std::span<const Point2> vertices_m) { fill_polygon(vertices_m, 255); }
 void WorldMap::add_obstacle_polygon(std::span<const Point2> vertices_m) { fill_polygon(vertices_m, 0); }
 
-// Only cells that were free become see-through: a box against a wall leaves the wall
-// whole. A box as tall as the ceiling (known at finish()) is a wall after all.
+// A box's cells keep the height of the tallest box on them, but only cells that were free
+// before any box: a box against a wall leaves the wall whole. Those lower than the
+// ceiling (known at finish()) are seen over.
 void WorldMap::add_obstacle_box(const Point2& min_m, const Point2& max_m, double height_m) {
-  if (low_.empty()) low_ = cv::Mat::zeros(free_.rows, free_.cols, CV_8U);
-  const auto index = static_cast<uint8_t>(std::min<size_t>(boxes_.size() + 1, 255));
+  if (box_height_.empty()) box_height_ = cv::Mat::zeros(free_.rows, free_.cols, CV_32F);
   for_cells_in_box(*this, min_m, max_m, [&](int c, int row, const Point2& p) {
     if (!in_rect(p, min_m, max_m)) return;
-    if (free_.at<uint8_t>(row, c) != 0) low_.at<uint8_t>(row, c) = index;
+    float& height = box_height_.at<float>(row, c);
+    if (free_.at<uint8_t>(row, c) != 0 || height > 0.0f) height = std::max(height, static_cast<float>(height_m));
     free_.at<uint8_t>(row, c) = 0;
   });
   boxes_.push_back({min_m, max_m, height_m});
@@ -139,14 +141,14 @@ void WorldMap::finish(double floor_z_m, double ceiling_height_m) {
   floor_z_m_ = floor_z_m;
   ceiling_height_m_ = ceiling_height_m;
   low_boxes_.clear();
-  for (size_t b = 0; b < boxes_.size(); ++b) {
-    if (boxes_[b].height_m < ceiling_height_m) {
-      low_boxes_.push_back(boxes_[b]);
-    } else if (b + 1 < 255) {  // full height: its cells stop rays like a wall's
-      low_.setTo(0, low_ == static_cast<uint8_t>(b + 1));
-    }
+  low_.release();
+  for (const LowBox& box : boxes_) {
+    if (box.height_m < ceiling_height_m) low_boxes_.push_back(box);
   }
-  if (low_boxes_.empty()) low_.release();
+  if (!low_boxes_.empty()) {
+    low_ = (box_height_ > 0.0f) & (box_height_ < static_cast<float>(ceiling_height_m));
+  }
+  box_height_.release();
   // The border is always wall, so every ray ends and nothing leaves the map.
   free_.row(0).setTo(0);
   free_.row(free_.rows - 1).setTo(0);

@@ -92,7 +92,8 @@ class WorldMap {
   cv::Mat clearance_;  // CV_32F, metres, signed
   std::vector<LowBox> low_boxes_;
   std::vector<LowBox> boxes_;  // every box added, sorted out by height at finish()
-  cv::Mat low_;                // CV_8U: 1 + the index of the box that made a free cell see-through (0: not)
+  cv::Mat box_height_;         // CV_32F while building: the tallest box on a cell that was free (0: none)
+  cv::Mat low_;                // CV_8U, 255: a cell rays pass (a low box's); empty without low boxes
 };
 
 }  // namespace ahead::sim

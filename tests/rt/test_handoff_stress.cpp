@@ -204,7 +204,6 @@ TEST(HandoffStress, WorkerChannelStopsPromptlyWhateverTheWorkerIsDoing) {
   // Each worker must be out of its loop within the deadline after stop + wake: a lost
   // wake-up fails the test here (the worker would otherwise sleep until ctest's timeout).
   constexpr auto kDeadline = std::chrono::seconds(2);
-  auto slowest = std::chrono::steady_clock::duration::zero();
   for (int round = 0; round < 200; ++round) {
     WorkerChannel<Job, Job> channel;
     channel.configure(round % 2 ? TimingMode::kLockstep : TimingMode::kRealTime, 0, 10'000);
@@ -222,15 +221,12 @@ TEST(HandoffStress, WorkerChannelStopsPromptlyWhateverTheWorkerIsDoing) {
     while (!finished.load(std::memory_order_acquire) && std::chrono::steady_clock::now() - stopped_at < kDeadline) {
       std::this_thread::sleep_for(std::chrono::microseconds(100));
     }
-    const auto took = std::chrono::steady_clock::now() - stopped_at;
-    slowest = std::max(slowest, took);
     if (!finished.load(std::memory_order_acquire)) {
       ADD_FAILURE() << "round " << round << ": the worker did not stop within 2 s of stop + wake (a lost wake-up)";
       channel.wake();  // one more try, so the join below can end and the failure is reported
     }
     worker.join();
   }
-  EXPECT_LT(slowest, kDeadline);
 }
 
 }  // namespace

@@ -435,6 +435,15 @@ goal: [9, 2]
   ASSERT_TRUE(hit.hit);
   EXPECT_NEAR(hit.distance_m, 4.0, 0.06);     // the wall at x = 5, not the far room's wall at 10
   EXPECT_FALSE(map.is_free(Point2{4.8, 2}));  // the box's part in the first room blocks motion
+  // A full-height box over part of a low one is solid, whichever comes first in the file.
+  for (const char* order : {"[{box: [2, 0.5, 3, 1.5], height_m: 0.6}, {box: [2.5, 0.5, 3.5, 1.5]}]",
+                            "[{box: [2.5, 0.5, 3.5, 1.5]}, {box: [2, 0.5, 3, 1.5], height_m: 0.6}]"}) {
+    Scenario boxes = load_ok(std::string("instruction: x\nfree: [{rect: [0, 0, 10, 4]}]\nobstacles: ") + order +
+                             "\nrobot: {start: [1, 3], yaw_rad: 0}\ngoal: [9, 3]\n");
+    const RayHit through = boxes.episode.map->raycast(Point2{1, 1}, Point2{1, 0}, 20);
+    ASSERT_TRUE(through.hit) << order;
+    EXPECT_NEAR(through.distance_m, 1.5, 0.06) << order;  // the tall box's face at x = 2.5, not the wall at 10
+  }
 }
 
 TEST(ScenarioFiles, FlowTrailsHaveOneSamplePerSlotWithBreaksWhileEmpty) {

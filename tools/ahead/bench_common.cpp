@@ -31,6 +31,11 @@ bool load_bench_episodes(const BenchEpisodeOptions& o, const char* command, Epis
     std::fprintf(stderr, "ahead bench %s: %s\n", command, error.c_str());
     return false;
   }
+  // The benches drive with the route follower, which needs the route.
+  if (const std::string why = zero_shot_error(params, {"route-follower"}); !why.empty()) {
+    std::fprintf(stderr, "ahead bench %s: %s\n", command, why.c_str());
+    return false;
+  }
   if (!load_episode_set(spec, o.data_dir, -1, set, error, params.mp3d, scenario_check(params))) {
     std::fprintf(stderr, "ahead bench %s: %s\n", command, error.c_str());
     return false;

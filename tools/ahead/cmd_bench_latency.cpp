@@ -291,6 +291,7 @@ int run_bench_latency(LatencyBenchOptions o) {
   std::string error;
   firmware::EpisodeOptions options;
   if (!load_cli_parameters(o.config, {}, options.params, error)) return fail(error);
+  if (const std::string why = zero_shot_error(options.params, {o.episode.agent}); !why.empty()) return fail(why);
   sim::Episode episode;
   if (!load_one_episode(o.episode, options.params, episode, error)) return fail(error);
   episode.time_limit_s = 0.0;  // the bench sets each episode's length (--duration-s), not the file

@@ -115,6 +115,7 @@ int run_robot_command(const RobotCliOptions& o) {
   for (const std::string& path : {o.can_log, o.json_path, o.record_run}) {
     if (const std::string why = output_folder_error(path); !why.empty()) return robot_fail(why);
   }
+  if (const std::string why = zero_shot_error(params, {o.episode.agent}); !why.empty()) return robot_fail(why);
   sim::Episode episode;
   if (!load_one_episode(o.episode, params, episode, error)) return robot_fail(error);
 

@@ -136,15 +136,15 @@ bool load_one_source(const std::string& spec, const std::string& data_dir, int o
 
 std::string zero_shot_error(const firmware::Parameters& params, const std::vector<std::string>& agents) {
   if (params.sim.route_hint) return "";
-  if (params.backend == "offline")
-    return "--no-route-hint (sim.route_hint=false): the offline planner finds its way by the route hint and cannot "
-           "read the instruction; the zero-shot setting needs a language model (--backend openai, or replay:FILE)";
   for (const std::string& name : agents) {
     firmware::AgentSpec spec;
     if (firmware::agent_spec(name, spec) && !spec.hierarchical)
       return "--no-route-hint (sim.route_hint=false): agent '" + name +
              "' follows the route hint and has no language model; use the AHead agents (ahead, ahead-*)";
   }
+  if (params.backend == "offline")
+    return "--no-route-hint (sim.route_hint=false): the offline planner finds its way by the route hint and cannot "
+           "read the instruction; the zero-shot setting needs a language model (--backend openai, or replay:FILE)";
   return "";
 }
 
