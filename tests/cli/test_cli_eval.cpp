@@ -258,7 +258,7 @@ TEST(CliEval, BadInputIsAClearErrorWithExitTwoBeforeAnyWork) {
       {"eval --episodes ha-r2r-de:HA_val_seen.json --crowd-density 2", "outside [0, 1]"},
       {"eval --depth-noise 5", "sim.depth_noise.stddev_per_m"},
       {"eval --odometry-drift 0.001,x", "sim.odometry_drift.scale_error"},
-      {"eval --no-route-hint", "the offline planner finds its way by the route hint"},
+      {"eval --no-route-hint", "follows the route hint and has no language model"},
       {"eval --set sim.route_hint=false --agents ahead", "the offline planner finds its way by the route hint"},
       {"eval --no-route-hint --backend openai --agents ahead,reactive", "agent 'reactive' follows the route hint"},
   };
