@@ -542,6 +542,7 @@ class RecordStage final : public rt::Stage {
     if (sources_.world != nullptr) {
       const std::span<const sim::PersonState> people = sources_.world->people();
       v.has_truth = true;
+      static_assert(sim::kMaxPeople <= kMaxTruthPeople, "a scenario file's people must all fit the view's truth");
       v.truth_count = static_cast<uint32_t>(std::min(people.size(), kMaxTruthPeople));
       for (uint32_t i = 0; i < v.truth_count; ++i) {
         const sim::PersonState& q = people[i];

@@ -456,14 +456,9 @@ std::vector<Point2> plan_route(const WorldMap& map, const Point2& start, const P
   return corners;
 }
 
-}  // namespace
-
-namespace {
-
 bool load(const std::string& text, const std::string& source, const std::string& id_prefix, Scenario& out,
           std::string& error, const ScenarioCheck& check) {
   out = Scenario{};
-  out.source = source;
   std::vector<YAML::Node> documents;
   try {
     documents = YAML::LoadAll(text);

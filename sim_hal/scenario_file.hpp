@@ -28,7 +28,6 @@ struct Door {
 struct Scenario {
   std::string name;  // the file's `name`, else its stem
   std::string summary;
-  std::string source;  // the file (or "builtin:NAME")
   Episode episode;
   std::vector<Door> doors;  // drawn by `ahead scenario --render`
 };
