@@ -18,6 +18,7 @@
 #include "perception/pipeline.hpp"
 #include "planning/hierarchical_controller.hpp"
 #include "planning/llm/llm_backend.hpp"
+#include "planning/llm/llm_policies.hpp"
 #include "planning/offline_planner.hpp"
 #include "planning/planner_workers.hpp"
 #include "planning/pra.hpp"
@@ -50,9 +51,9 @@ struct Parameters {
   planning::ControllerParams controller;
   planning::OfflineBrainParams brain;
   planning::OfflineCerebellumParams cerebellum;
-  planning::PlannerTiming planner_timing;  // modelled latencies (mode and serial follow the agent)
-  size_t brain_history_tokens = 300;       // LLM Brain: condensed history budget
-  std::string backend = "offline";         // offline | openai | replay:FILE
+  planning::PlannerTiming planner_timing;               // modelled latencies (mode and serial follow the agent)
+  planning::LlmBrainOptions llm_brain{.images = true};  // LLM Brain: history budget, views (subgoal: brain's)
+  std::string backend = "offline";                      // offline | openai | replay:FILE
   planning::OpenAiConfig openai;
   planning::SamplingParams sampling;
   GuidanceParams guidance;

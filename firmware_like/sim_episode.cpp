@@ -19,6 +19,7 @@
 #include "planning/route_follower.hpp"
 #include "planning/sampling_planner.hpp"
 #include "rt/clock.hpp"
+#include "sim_hal/view_camera.hpp"
 
 namespace ahead::firmware {
 
@@ -143,8 +144,16 @@ class UnrecordedClock final : public rt::Clock {
 // world's robot follows a real base's newest odometry.
 class SimStepStage final : public rt::Stage {
  public:
-  SimStepStage(hal::Base* real_base, sim::SimWorld& world) : real_base_(real_base), world_(world) {}
+  // views: keeps each tick's world for the Brain's views (null: no views wanted).
+  SimStepStage(hal::Base* real_base, sim::SimWorld& world, sim::SimViewCamera* views)
+      : real_base_(real_base), world_(world), views_(views) {}
   void run(const rt::TickInfo& tick) noexcept override {
+    step(tick);
+    if (views_) views_->capture(tick.release_ns, world_.robot_pose(), world_.people());
+  }
+
+ private:
+  void step(const rt::TickInfo& tick) noexcept {
     const int64_t dt_ns = tick.release_ns - world_time_ns_;
     world_time_ns_ = tick.release_ns;
     if (real_base_ == nullptr) {
@@ -162,9 +171,9 @@ class SimStepStage final : public rt::Stage {
     }
   }
 
- private:
   hal::Base* real_base_;
   sim::SimWorld& world_;
+  sim::SimViewCamera* views_;
   int64_t world_time_ns_ = 0;  // the world starts at 0, the schedule one period later
   hal::OdometrySample odometry_;
   bool have_odometry_ = false;
@@ -629,6 +638,7 @@ struct SimEpisode::Impl {
   AgentProposal proposal;  // agent -> supervisor
   std::unique_ptr<SupervisorStage> supervisor_stage;
   std::unique_ptr<planning::LlmBackend> backend;  // before the workers: they use it
+  std::unique_ptr<sim::SimViewCamera> views;      // ... and this (the LLM Brain's views)
   planning::PlannerWorkers workers;
   std::unique_ptr<planning::HierarchicalController> controller;
   std::unique_ptr<planning::SamplingPlanner> sampling;
@@ -793,7 +803,15 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
     m.replay_step_stage = std::make_unique<ReplayStepStage>(*options.replay, /* -> */ *m.replay_hal);
     stages[Task::kSim] = m.replay_step_stage.get();
   } else {
-    m.sim_stage = std::make_unique<SimStepStage>(options.base, /* -> */ m.world);
+    // The LLM Brain's views (v_k): the world of every tick the Brain may still ask about.
+    // In lockstep it asks within its modelled latency of the request; in real time at once
+    // (the Brain has one request at a time), so a few seconds cover a busy host.
+    if (agent.hierarchical && params.backend != "offline" && params.llm_brain.images) {
+      m.views = std::make_unique<sim::SimViewCamera>();
+      m.views->configure(m.world.map(), m.camera, params.sim.period_ns,
+                         std::max<int64_t>(params.planner_timing.brain_latency_ns, 2'000'000'000) + 1'000'000'000);
+    }
+    m.sim_stage = std::make_unique<SimStepStage>(options.base, m.world, /* -> */ m.views.get());
     stages[Task::kSim] = m.sim_stage.get();
   }
   m.camera_stage = std::make_unique<SimCameraStage>(*m.sensors, /* -> */ m.readings);
@@ -836,8 +854,9 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
     } else {
       std::string why;
       if (options.replay != nullptr) {  // the recording's own exchanges
+        // No world to render the Brain's views from: they are matched by the text alone.
         m.backend = planning::make_replay_backend(options.replay->planner_lines,
-                                                  options.replay->path + " planner exchange", why);
+                                                  options.replay->path + " planner exchange", why, false);
       } else if (params.backend == "openai") {
         m.backend = planning::make_openai_backend(params.openai);
         if (!options.record_path.empty()) {
@@ -857,8 +876,9 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
         m.backend = planning::make_recording_backend(
             std::move(m.backend), [recorder](std::string line) { recorder->planner_exchange(std::move(line)); });
       }
-      brain = std::make_unique<planning::LlmBrainPolicy>(*m.backend, params.brain_history_tokens,
-                                                         params.brain.subgoal_reached_m);
+      planning::LlmBrainOptions brain_options = params.llm_brain;
+      brain_options.subgoal_reached_m = params.brain.subgoal_reached_m;
+      brain = std::make_unique<planning::LlmBrainPolicy>(*m.backend, brain_options, m.views.get());
       for (size_t k = 0; k < cerebellum_workers; ++k)
         cerebellum.push_back(std::make_unique<planning::LlmCerebellumPolicy>(*m.backend));
     }
@@ -1046,6 +1066,7 @@ EpisodeOutcome SimEpisode::finish() {
                  failsafe_state_name(first.to), failsafe_reason_name(first.reason));
   }
   out.brain_requests = m.workers.brain_requests();
+  out.brain_prompts = m.workers.brain_prompts();
   out.cerebellum_requests = m.workers.cerebellum_requests();
   log_requests(m.log_source, "Brain", out.brain_requests);
   log_requests(m.log_source, "Cerebellum", out.cerebellum_requests);

@@ -110,6 +110,7 @@ struct EpisodeOutcome {
   perception::PerceptionCounters perception;
   planning::ControllerStats planner;                                  // the hierarchical agents
   planning::PlannerRequestStats brain_requests, cerebellum_requests;  // ... as the workers saw them
+  planning::PromptStats brain_prompts;                                // what the LLM Brain's requests carried
   uint64_t hal_errors = 0;  // HAL calls that failed (odometry read, velocity command)
   bool map_saved = true;
   rt::RtSetupReport rt_setup;          // what start() achieved (when a setup was requested)

@@ -31,6 +31,25 @@ struct PersonNearby {
 };
 inline constexpr size_t kMaxContextPeople = 8;  // the nearest ones
 
+// What the robot did since the previous context, from odometry: the Brain's previous plan
+// as executed, not as asked for (the reflex may have held it, the fallback replaced it).
+struct ExecutedSteps {
+  double driven_m = 0.0;
+  double turned_left_rad = 0.0;
+  double turned_right_rad = 0.0;
+  double stood_s = 0.0;        // not moving (waits, holds, the fallback)
+  double reflex_held_s = 0.0;  // the safety reflex held the plan
+  double fallback_s = 0.0;     // no plan: the safe fallback's WAIT
+  void add(const ExecutedSteps& o) noexcept {
+    driven_m += o.driven_m;
+    turned_left_rad += o.turned_left_rad;
+    turned_right_rad += o.turned_right_rad;
+    stood_s += o.stood_s;
+    reflex_held_s += o.reflex_held_s;
+    fallback_s += o.fallback_s;
+  }
+};
+
 struct DecisionContext {
   uint64_t id = 0;  // increases with every context the loop publishes; 0 = none
   int64_t stamp_ns = 0;
@@ -40,6 +59,7 @@ struct DecisionContext {
   bool risk_available = true;  // false in the "without PRA" ablation: S_k, R_k withheld
   rt::FixedVector<PathOption, kMaxPaths> options;
   rt::FixedVector<PersonNearby, kMaxContextPeople> people;  // nearest first
+  ExecutedSteps executed;                                   // since the previous context
 };
 
 // The Brain's answer as one atomic word: context id (48 bits) | choice (8) | kind (8).

@@ -60,6 +60,22 @@ void HierarchicalController::reset(const hal::Mission& mission) noexcept {
   held_ns_ = 0;
   reflex_holding_ = false;
   last_risk_stamp_ = 0;
+  executed_ = ExecutedSteps{};
+  has_last_pose_ = false;
+}
+
+void HierarchicalController::note_executed(const hal::Pose2D& pose, double dt_s) noexcept {
+  if (has_last_pose_) {
+    const double moved_m = std::hypot(pose.x_m - last_pose_.x_m, pose.y_m - last_pose_.y_m);
+    const double turned_rad = hal::wrap_angle(pose.yaw_rad - last_pose_.yaw_rad);
+    executed_.driven_m += moved_m;
+    (turned_rad > 0 ? executed_.turned_left_rad : executed_.turned_right_rad) += std::abs(turned_rad);
+    if (moved_m < kStandingMps * dt_s && std::abs(turned_rad) < kStandingRadps * dt_s) executed_.stood_s += dt_s;
+    if (reflex_holding_ && executing()) executed_.reflex_held_s += dt_s;
+    if (in_fallback_) executed_.fallback_s += dt_s;
+  }
+  last_pose_ = pose;
+  has_last_pose_ = true;
 }
 
 const DecisionContext* HierarchicalController::context_by_id(uint64_t id) const noexcept {
@@ -176,6 +192,8 @@ void HierarchicalController::publish_context(int64_t now_ns, const hal::Odometry
   ctx.reason = pending_reason_;
   ctx.pose = odometry.pose;
   ctx.speed_mps = odometry.linear_mps;
+  ctx.executed = executed_;
+  executed_ = ExecutedSteps{};
   const bool risk_matches =
       risk != nullptr && risk->frame_sequence == paths.frame_sequence && risk->paths.size() == paths.paths.size();
   ctx.risk_available = params_.risk_available && risk_matches;
@@ -416,6 +434,7 @@ hal::VelocityCommand HierarchicalController::step(int64_t now_ns, double dt_s, c
                                                   const perception::PerceptionOutputs& perception, const RiskSet* risk,
                                                   bool inputs_fresh) noexcept {
   inputs_fresh_ = inputs_fresh;
+  note_executed(odometry.pose, dt_s);  // the last tick's motion, as its states left it
   poll_workers(now_ns);
   hal::VelocityCommand cmd;
   cmd.stamp_ns = now_ns;

@@ -144,6 +144,8 @@ class HierarchicalController {
     reflex_holding_ = hold;
   }
   const DecisionContext* context_by_id(uint64_t id) const noexcept;
+  // Adds the motion since the last tick to executed_ (what the next context reports).
+  void note_executed(const hal::Pose2D& pose, double dt_s) noexcept;
 
   PlannerWorkers& workers_;
   rt::LogRing* log_ = nullptr;
@@ -191,6 +193,11 @@ class HierarchicalController {
   bool reflex_holding_ = false;  // for logging the start of a hold only
   bool inputs_fresh_ = true;     // this tick's
   int64_t last_risk_stamp_ = 0;
+  ExecutedSteps executed_;  // since the last context
+  hal::Pose2D last_pose_;
+  bool has_last_pose_ = false;
+  static constexpr double kStandingMps = 0.05;    // slower than this (and ...
+  static constexpr double kStandingRadps = 0.05;  // ... turning slower than this) counts as standing
 };
 
 }  // namespace ahead::planning

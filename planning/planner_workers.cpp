@@ -171,6 +171,8 @@ std::string PlannerWorkers::divergence() const {
   return divergence_;
 }
 
+PromptStats PlannerWorkers::brain_prompts() const { return brain_ ? brain_->prompt_stats() : PromptStats{}; }
+
 PlannerRequestStats PlannerWorkers::brain_requests() const {
   std::lock_guard lock(requests_mutex_);
   return brain_requests_;

@@ -68,6 +68,19 @@ struct CerebellumRequest {
   DecisionContext as_context() const noexcept;
 };
 
+// What the Brain's requests carried (LLM policies; kept on the worker thread, read after
+// stop()). Text tokens by the approximation of the history budget: 4 characters each.
+struct PromptStats {
+  uint64_t requests = 0;
+  uint64_t text_tokens = 0;  // summed over the requests
+  uint64_t text_tokens_max = 0;
+  uint64_t images = 0;
+  uint64_t image_bytes = 0;    // PNG bytes, summed
+  uint64_t views_missing = 0;  // views no longer kept: sent blank, marked "no view"
+  double render_s = 0.0;       // rendering and encoding the views, summed per request
+  double render_s_max = 0.0;
+};
+
 // The policies the workers run (offline, or an LLM backend); called on worker threads.
 class BrainPolicy {
  public:
@@ -79,6 +92,7 @@ class BrainPolicy {
   virtual std::string last_error() const { return {}; }
   // Shutdown: make a decide() in progress return soon (abort its transfers). Any thread.
   virtual void abort() noexcept {}
+  virtual PromptStats prompt_stats() const { return {}; }  // (the offline Brain asks nobody)
 };
 
 class CerebellumPolicy {
@@ -179,6 +193,7 @@ class PlannerWorkers {
   // Non-RT (e.g. after stop()): the requests of this episode, per role.
   PlannerRequestStats brain_requests() const;
   PlannerRequestStats cerebellum_requests() const;
+  PromptStats brain_prompts() const;  // after stop(): what the Brain's requests carried
 
  private:
   void run_brain();

@@ -87,11 +87,33 @@ std::string describe_option(const DecisionContext& ctx, size_t k, const hal::Mis
   return text;
 }
 
+std::string describe_previous_plan(const std::string& choice, const ExecutedSteps& since) {
+  constexpr double kDeg = 180.0 / std::numbers::pi;
+  std::string text = choice + "; executed since: " + format("drove %.1f m", since.driven_m);
+  if (since.turned_left_rad * kDeg >= 1.0) text += format(", turned %.0f deg left", since.turned_left_rad * kDeg);
+  if (since.turned_right_rad * kDeg >= 1.0) text += format(", turned %.0f deg right", since.turned_right_rad * kDeg);
+  if (since.stood_s >= 0.05) {
+    text += format(", stood %.1f s", since.stood_s);
+    std::string why;
+    if (since.reflex_held_s >= 0.05) why = format("%.1f s held by the safety reflex", since.reflex_held_s);
+    if (since.fallback_s >= 0.05) {
+      why += (why.empty() ? "" : ", ") + format("%.1f s without a plan", since.fallback_s);
+    }
+    if (!why.empty()) text += " (" + why + ")";
+  }
+  return text;
+}
+
 std::string render_brain_prompt(const DecisionContext& ctx, const hal::Mission& mission, size_t route_index,
-                                const BrainHistory& history) {
+                                const BrainHistory& history, bool views_attached) {
   std::string options;
   for (size_t k = 0; k < ctx.options.size(); ++k) options += describe_option(ctx, k, mission, route_index) + "\n";
   if (options.empty()) options = "none (no path is free)\n";
+  if (views_attached && !ctx.options.empty()) {
+    options +=
+        "Each option's camera view toward its end follows as an image, in option order, labelled with its "
+        "number.\n";
+  }
   options.pop_back();
   std::string route = "not given";
   if (mission.route_hint_enabled && !mission.route.empty()) {

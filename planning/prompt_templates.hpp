@@ -24,8 +24,14 @@ struct BrainHistory {
   std::string entries;  // condensed, most recent last, within the token budget
 };
 
+// views_attached: each option's view follows the text as an image (said after the options).
 std::string render_brain_prompt(const DecisionContext& context, const hal::Mission& mission, size_t route_index,
-                                const BrainHistory& history);
+                                const BrainHistory& history, bool views_attached = false);
+// The previous plan as executed: the choice (as the Brain's history words it) and what the
+// robot did since, e.g. "left, 1.7 m, towards an opening, risk none, from (2.0, 1.0);
+// executed since: drove 1.6 m, turned 30 deg left, stood 2.0 s (1.5 s held by the safety
+// reflex)".
+std::string describe_previous_plan(const std::string& choice, const ExecutedSteps& since);
 std::string render_cerebellum_prompt(const DecisionContext& context, size_t option);
 std::string action_space_text();
 // One option as the Brain reads it: "Option 2: forward-left, 1.8 m, towards an opening |

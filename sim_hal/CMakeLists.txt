@@ -17,6 +17,7 @@ add_library(ahead_sim_hal
   scenarios.cpp
   sim_world.cpp
   topdown.cpp
+  view_camera.cpp
   world_map.cpp)
 target_link_libraries(ahead_sim_hal
   PUBLIC ahead_hal ahead_can_base opencv_core opencv_imgproc

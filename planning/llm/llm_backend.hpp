@@ -15,10 +15,26 @@
 
 namespace ahead::planning {
 
+// An image in a chat message (the Brain's view v_k of an option), sent as a PNG; a
+// recording keeps its size and pixel digest instead of its bytes.
+struct ChatImage {
+  std::string png;  // the PNG file's bytes; empty when read back from a recording
+  int width_px = 0;
+  int height_px = 0;
+  size_t png_bytes = 0;       // size of the PNG as sent
+  uint64_t pixel_digest = 0;  // FNV-1a 64 over the BGR pixels (PNG bytes differ between encoders)
+};
+
 struct ChatMessage {
   std::string role;  // "system", "user" or "assistant"
   std::string content;
+  std::vector<ChatImage> images;  // after the text, in order (the OpenAI vision format)
 };
+
+// "fnv1a64:0123456789abcdef", as recordings write a pixel digest.
+std::string pixel_digest_text(uint64_t digest);
+// Standard base64 (RFC 4648, with padding), for data: URLs.
+std::string base64_encode(const std::string& bytes);
 
 struct LlmRequest {
   std::string planner_role;  // "brain" or "cerebellum": selects the model, tags records
@@ -100,8 +116,10 @@ std::unique_ptr<LlmBackend> make_openai_backend(const OpenAiConfig& config);
 std::unique_ptr<LlmBackend> make_replay_backend(const std::string& jsonl_path, std::string& error);
 // ... from JSONL lines (a run recording's planner exchanges); source names them in errors
 // ("SOURCE:N" for the N-th line).
+// match_images false: the requests' images are not compared with the recorded digests (a
+// run replay, which has no world to render the Brain's views from).
 std::unique_ptr<LlmBackend> make_replay_backend(const std::vector<std::string>& jsonl_lines, const std::string& source,
-                                                std::string& error);
+                                                std::string& error, bool match_images = true);
 // Wraps a backend and appends every exchange to a JSONL file (replayable).
 std::unique_ptr<LlmBackend> make_recording_backend(std::unique_ptr<LlmBackend> inner, const std::string& jsonl_path,
                                                    std::string& error);

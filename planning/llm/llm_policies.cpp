@@ -1,8 +1,14 @@
 #include "planning/llm/llm_policies.hpp"
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
 
+#include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "planning/offline_planner.hpp"
 
@@ -146,27 +152,89 @@ void LlmBrainPolicy::reset(const hal::Mission& mission) {
   mission_ = mission;
   route_index_ = 0;
   history_ = BrainHistory{};
+  choice_.clear();
+  since_choice_ = ExecutedSteps{};
   last_error_.clear();
+  view_error_logged_ = false;
+  stats_ = PromptStats{};
 }
 
 void LlmBrainPolicy::remember(const std::string& entry) {
+  const size_t budget_chars = 4 * options_.history_budget_tokens;
   history_.entries += (history_.entries.empty() ? "" : "; ") + entry;
   // Condense: drop the oldest entries until the history fits its token budget.
-  while (history_.entries.size() > history_budget_chars_) {
+  while (history_.entries.size() > budget_chars) {
     const size_t cut = history_.entries.find("; ");
-    history_.entries = cut == std::string::npos
-                           ? history_.entries.substr(history_.entries.size() - history_budget_chars_)
-                           : history_.entries.substr(cut + 2);
+    history_.entries = cut == std::string::npos ? history_.entries.substr(history_.entries.size() - budget_chars)
+                                                : history_.entries.substr(cut + 2);
   }
 }
 
+// One view per option, toward its waypoint, labelled with the option's number (a view no
+// longer kept is sent blank and says so, so the images stay in option order).
+void LlmBrainPolicy::attach_views(const DecisionContext& context, ChatMessage& message) {
+  const auto started = std::chrono::steady_clock::now();
+  const int px = options_.image_px;
+  const double scale = px / 224.0;
+  const auto label = [&](const std::string& text, cv::Point at) {
+    cv::putText(view_, text, at, cv::FONT_HERSHEY_SIMPLEX, 0.9 * scale, cv::Scalar(0, 0, 0),
+                std::max(1, static_cast<int>(5 * scale)));
+    cv::putText(view_, text, at, cv::FONT_HERSHEY_SIMPLEX, 0.9 * scale, cv::Scalar(255, 255, 255),
+                std::max(1, static_cast<int>(2 * scale)));
+  };
+  for (size_t k = 0; k < context.options.size(); ++k) {
+    const hal::Point2& end = context.options[k].path.waypoint;
+    const double bearing_rad = std::atan2(end.y_m - context.pose.y_m, end.x_m - context.pose.x_m);
+    std::string why;
+    if (!views_->view(context.stamp_ns, bearing_rad, px, view_, why)) {
+      ++stats_.views_missing;
+      if (!view_error_logged_) spdlog::warn("Brain: option {}'s view: {}; sent blank", k + 1, why);
+      view_error_logged_ = true;
+      view_.create(px, px, CV_8UC3);
+      view_.setTo(cv::Scalar(0, 0, 0));
+      label("no view", cv::Point(px / 4, px / 2));
+    }
+    label(std::to_string(k + 1), cv::Point(static_cast<int>(8 * scale), static_cast<int>(30 * scale)));
+    ChatImage image;
+    image.width_px = view_.cols;
+    image.height_px = view_.rows;
+    uint64_t digest = 0xcbf29ce484222325ull;  // FNV-1a 64 over the size and the BGR rows
+    const auto mix = [&digest](const unsigned char* bytes, size_t n) {
+      for (size_t i = 0; i < n; ++i) digest = (digest ^ bytes[i]) * 0x100000001b3ull;
+    };
+    const int32_t size[2] = {view_.cols, view_.rows};
+    mix(reinterpret_cast<const unsigned char*>(size), sizeof size);
+    for (int r = 0; r < view_.rows; ++r) mix(view_.ptr<unsigned char>(r), static_cast<size_t>(view_.cols) * 3);
+    image.pixel_digest = digest;
+    std::vector<unsigned char> png;
+    cv::imencode(".png", view_, png);
+    image.png.assign(png.begin(), png.end());
+    image.png_bytes = image.png.size();
+    stats_.images += 1;
+    stats_.image_bytes += image.png_bytes;
+    message.images.push_back(std::move(image));
+  }
+  const double took_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  stats_.render_s += took_s;
+  stats_.render_s_max = std::max(stats_.render_s_max, took_s);
+}
+
 PlannerStatus LlmBrainPolicy::decide(const DecisionContext& context, BrainDecision& out) {
-  advance_route_index(mission_, context.pose.x_m, context.pose.y_m, subgoal_reached_m_, route_index_);
+  advance_route_index(mission_, context.pose.x_m, context.pose.y_m, options_.subgoal_reached_m, route_index_);
+  since_choice_.add(context.executed);
+  BrainHistory shown = history_;
+  if (!choice_.empty()) shown.previous_plan = describe_previous_plan(choice_, since_choice_);
   LlmRequest request;
   request.planner_role = "brain";
   request.context_id = context.id;
   request.path_index = -1;  // the Brain sees all paths
-  request.messages = {{"user", render_brain_prompt(context, mission_, route_index_, history_)}};
+  ChatMessage message{"user", render_brain_prompt(context, mission_, route_index_, shown, options_.images), {}};
+  if (options_.images && views_ != nullptr) attach_views(context, message);
+  const uint64_t tokens = (message.content.size() + 3) / 4;
+  stats_.requests += 1;
+  stats_.text_tokens += tokens;
+  stats_.text_tokens_max = std::max(stats_.text_tokens_max, tokens);
+  request.messages.push_back(std::move(message));
   request.schema_name = "brain_choice";
   request.json_schema = brain_answer_schema(context.options.size());
   const LlmResponse response = backend_.complete(request);
@@ -178,8 +246,9 @@ PlannerStatus LlmBrainPolicy::decide(const DecisionContext& context, BrainDecisi
   }
   // The history keeps the places passed and what was met there: the risk of the path
   // taken and the people close by (the paper's "key observations").
-  char where[96];
-  std::snprintf(where, sizeof where, "at (%.1f, %.1f) ", context.pose.x_m, context.pose.y_m);
+  char at[64];
+  std::snprintf(at, sizeof at, "(%.1f, %.1f)", context.pose.x_m, context.pose.y_m);
+  const std::string where = std::string("at ") + at + " ";
   std::string seen;
   size_t near = 0;
   for (const PersonNearby& p : context.people) {
@@ -187,13 +256,14 @@ PlannerStatus LlmBrainPolicy::decide(const DecisionContext& context, BrainDecisi
   }
   if (near > 0) seen = ", " + std::to_string(near) + (near == 1 ? " person" : " people") + " within 3 m";
   if (out.kind == BrainDecision::Kind::kStop) {
-    remember(std::string(where) + "stopped" + seen);
+    remember(where + "stopped" + seen);
   } else {
     const PathOption& taken = context.options[out.choice];
-    history_.previous_plan = describe_option(context, out.choice, mission_, route_index_);
     const std::string risk =
         context.risk_available ? std::string(", risk ") + risk_level_name(taken.summary.level) : std::string();
-    remember(std::string(where) + "took " + std::string(taken.path.direction.view()) + risk + seen);
+    choice_ = std::string(taken.path.direction.view()) + risk + ", from " + at;
+    since_choice_ = ExecutedSteps{};
+    remember(where + "took " + std::string(taken.path.direction.view()) + risk + seen);
   }
   return PlannerStatus::kOk;
 }
@@ -205,7 +275,7 @@ PlannerStatus LlmCerebellumPolicy::write(const CerebellumRequest& request, Scrip
   llm.planner_role = "cerebellum";
   llm.context_id = request.context_id;
   llm.path_index = request.option_index;
-  llm.messages = {{"user", render_cerebellum_prompt(request.as_context(), 0)}};
+  llm.messages = {{"user", render_cerebellum_prompt(request.as_context(), 0), {}}};
   llm.schema_name = "action_script";
   llm.json_schema = cerebellum_answer_schema();
   const LlmResponse response = backend_.complete(llm);

@@ -10,6 +10,7 @@
 #include <atomic>
 #include <string>
 
+#include "hal/view_camera.hpp"
 #include "planning/llm/llm_backend.hpp"
 #include "planning/planner_workers.hpp"
 #include "planning/prompt_templates.hpp"
@@ -22,29 +23,45 @@ namespace ahead::planning {
 std::string brain_answer_schema(size_t options);
 std::string cerebellum_answer_schema();
 
+struct LlmBrainOptions {
+  size_t history_budget_tokens = 300;  // the condensed history, at ~4 characters per token
+  double subgoal_reached_m = OfflineBrainParams{}.subgoal_reached_m;  // a route sub-goal is passed this close
+  // v_k: the prompt says each option's view follows, and with a camera each request
+  // carries one image_px x image_px view per option, toward its waypoint, labelled with
+  // its number. (A run replay has the text but no camera: its replay skips the images.)
+  bool images = false;
+  int image_px = 224;
+};
+
 class LlmBrainPolicy final : public BrainPolicy {
  public:
-  // subgoal_reached_m: a route sub-goal counts as passed this close (as the offline Brain's).
-  explicit LlmBrainPolicy(LlmBackend& backend, size_t history_budget_tokens = 300,
-                          double subgoal_reached_m = OfflineBrainParams{}.subgoal_reached_m)
-      : backend_(backend), history_budget_chars_(4 * history_budget_tokens), subgoal_reached_m_(subgoal_reached_m) {}
+  // views: renders the options' views (null: none to send).
+  explicit LlmBrainPolicy(LlmBackend& backend, const LlmBrainOptions& options = {}, hal::ViewCamera* views = nullptr)
+      : backend_(backend), options_(options), views_(views) {}
   void reset(const hal::Mission& mission) override;
   PlannerStatus decide(const DecisionContext& context, BrainDecision& out) override;
   // "<llm error>: <detail>" or "invalid answer: <why>"; on the worker thread after
   // decide(), or after the workers stopped.
   std::string last_error() const override;
   void abort() noexcept override { backend_.abort(); }
+  PromptStats prompt_stats() const override { return stats_; }
 
  private:
   void remember(const std::string& entry);
+  void attach_views(const DecisionContext& context, ChatMessage& message);
 
   LlmBackend& backend_;
-  size_t history_budget_chars_;
-  double subgoal_reached_m_;
+  LlmBrainOptions options_;
+  hal::ViewCamera* views_;
   hal::Mission mission_;
   size_t route_index_ = 0;
   BrainHistory history_;
+  std::string choice_;          // the last valid choice, as the history words it ("": none yet)
+  ExecutedSteps since_choice_;  // what the robot did since
   std::string last_error_;
+  bool view_error_logged_ = false;
+  PromptStats stats_;
+  cv::Mat view_;
 };
 
 class LlmCerebellumPolicy final : public CerebellumPolicy {

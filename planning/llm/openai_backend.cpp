@@ -222,6 +222,18 @@ class OpenAiBackend final : public LlmBackend {
     return done.get();  // the I/O thread is done with the handle once it sets this
   }
 
+  // Text only: "content" is the text. With images, the vision format: a text part, then
+  // one image_url part per image with its PNG as a data: URL.
+  static json message_json(const ChatMessage& m) {
+    if (m.images.empty()) return {{"role", m.role}, {"content", m.content}};
+    json parts = json::array({{{"type", "text"}, {"text", m.content}}});
+    for (const ChatImage& image : m.images) {
+      parts.push_back(
+          {{"type", "image_url"}, {"image_url", {{"url", "data:image/png;base64," + base64_encode(image.png)}}}});
+    }
+    return {{"role", m.role}, {"content", std::move(parts)}};
+  }
+
   bool build_body(const LlmRequest& request, std::string& body, std::string& error) const {
     const std::string* model = request.planner_role == "brain"        ? &config_.brain_model
                                : request.planner_role == "cerebellum" ? &config_.cerebellum_model
@@ -234,7 +246,7 @@ class OpenAiBackend final : public LlmBackend {
                 {"temperature", request.temperature},
                 {"max_tokens", request.max_tokens},
                 {"messages", json::array()}};
-    for (const ChatMessage& m : request.messages) doc["messages"].push_back({{"role", m.role}, {"content", m.content}});
+    for (const ChatMessage& m : request.messages) doc["messages"].push_back(message_json(m));
     if (!request.json_schema.empty()) {
       json schema = json::parse(request.json_schema, nullptr, false);
       if (schema.is_discarded()) {

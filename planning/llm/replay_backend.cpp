@@ -21,10 +21,73 @@ namespace {
 
 using nlohmann::json;
 
+// A message as recorded: its images by size and pixel digest, not their bytes.
 json messages_to_json(const std::vector<ChatMessage>& messages) {
   json out = json::array();
-  for (const ChatMessage& m : messages) out.push_back({{"role", m.role}, {"content", m.content}});
+  for (const ChatMessage& m : messages) {
+    json message = {{"role", m.role}, {"content", m.content}};
+    for (const ChatImage& image : m.images) {
+      message["images"].push_back({{"width", image.width_px},
+                                   {"height", image.height_px},
+                                   {"png_bytes", image.png_bytes},
+                                   {"digest", pixel_digest_text(image.pixel_digest)}});
+    }
+    out.push_back(std::move(message));
+  }
   return out;
+}
+
+// A recorded image: {"width", "height", "png_bytes", "digest": "fnv1a64:<16 hex digits>"}.
+bool parse_image(const json& j, ChatImage& image, std::string& why) {
+  const auto positive = [&](const char* key, int64_t max, int64_t& out) {
+    const auto it = j.find(key);
+    if (it == j.end() || !it->is_number_unsigned() || it->get<uint64_t>() == 0 ||
+        it->get<uint64_t>() > static_cast<uint64_t>(max)) {
+      why = std::string("an image's ") + key + " is not an integer in 1.." + std::to_string(max);
+      return false;
+    }
+    out = static_cast<int64_t>(it->get<uint64_t>());
+    return true;
+  };
+  if (!j.is_object()) {
+    why = "an image is not an object";
+    return false;
+  }
+  int64_t width = 0, height = 0, bytes = 0;
+  if (!positive("width", 8192, width) || !positive("height", 8192, height) ||
+      !positive("png_bytes", int64_t{1} << 40, bytes)) {
+    return false;
+  }
+  const auto digest = j.find("digest");
+  const std::string prefix = "fnv1a64:";
+  if (digest == j.end() || !digest->is_string() || digest->get<std::string>().size() != prefix.size() + 16 ||
+      digest->get<std::string>().rfind(prefix, 0) != 0 ||
+      digest->get<std::string>().find_first_not_of("0123456789abcdef", prefix.size()) != std::string::npos) {
+    why = "an image's digest is not \"fnv1a64:<16 hex digits>\"";
+    return false;
+  }
+  image.width_px = static_cast<int>(width);
+  image.height_px = static_cast<int>(height);
+  image.png_bytes = static_cast<size_t>(bytes);
+  image.pixel_digest = std::stoull(digest->get<std::string>().substr(prefix.size()), nullptr, 16);
+  return true;
+}
+
+// Where two messages' images differ ("" when they do not).
+std::string images_differ(const std::vector<ChatImage>& recorded, const std::vector<ChatImage>& asked) {
+  if (recorded.size() != asked.size()) {
+    return std::to_string(asked.size()) + " images, the recording has " + std::to_string(recorded.size());
+  }
+  for (size_t i = 0; i < asked.size(); ++i) {
+    const ChatImage& r = recorded[i];
+    const ChatImage& a = asked[i];
+    if (r.width_px != a.width_px || r.height_px != a.height_px || r.pixel_digest != a.pixel_digest) {
+      return "image " + std::to_string(i + 1) + " is " + std::to_string(a.width_px) + "x" +
+             std::to_string(a.height_px) + " " + pixel_digest_text(a.pixel_digest) + ", the recording's " +
+             std::to_string(r.width_px) + "x" + std::to_string(r.height_px) + " " + pixel_digest_text(r.pixel_digest);
+    }
+  }
+  return "";
 }
 
 bool error_from_name(const std::string& name, LlmError& error) {
@@ -141,6 +204,17 @@ bool parse_record(const json& doc, std::string& role, Record& record, std::strin
       why = "a message without role and content";
       return false;
     }
+    if (const auto images = m.find("images"); images != m.end()) {
+      if (!images->is_array()) {
+        why = "a message's images are not an array";
+        return false;
+      }
+      for (const json& j : *images) {
+        ChatImage image;
+        if (!parse_image(j, image, why)) return false;
+        message.images.push_back(image);
+      }
+    }
     record.messages.push_back(std::move(message));
   }
   const auto response = doc.find("response");
@@ -161,8 +235,8 @@ bool parse_record(const json& doc, std::string& role, Record& record, std::strin
 
 class ReplayBackend final : public LlmBackend {
  public:
-  ReplayBackend(std::string path, std::map<Key, Queue> keyed, std::map<std::string, Queue> keyless)
-      : path_(std::move(path)), keyed_(std::move(keyed)), keyless_(std::move(keyless)) {}
+  ReplayBackend(std::string path, std::map<Key, Queue> keyed, std::map<std::string, Queue> keyless, bool match_images)
+      : path_(std::move(path)), keyed_(std::move(keyed)), keyless_(std::move(keyless)), match_images_(match_images) {}
 
   LlmResponse complete(const LlmRequest& request) override {
     const auto started = std::chrono::steady_clock::now();
@@ -205,9 +279,13 @@ class ReplayBackend final : public LlmBackend {
            record.messages[differs].content == request.messages[differs].content) {
       ++differs;
     }
+    const std::string where = path_ + ":" + std::to_string(record.line) + ": replay mismatch for " + key + ": message ";
     if (differs < common || record.messages.size() != request.messages.size()) {
-      return mismatch(path_ + ":" + std::to_string(record.line) + ": replay mismatch for " + key + ": message " +
-                      std::to_string(differs) + " differs from the recording");
+      return mismatch(where + std::to_string(differs) + " differs from the recording");
+    }
+    for (size_t m = 0; match_images_ && m < common; ++m) {
+      const std::string why = images_differ(record.messages[m].images, request.messages[m].images);
+      if (!why.empty()) return mismatch(where + std::to_string(m) + "'s images differ from the recording: " + why);
     }
     ++queue.next;
     return record.response;
@@ -224,6 +302,7 @@ class ReplayBackend final : public LlmBackend {
   std::mutex mutex_;  // guards the queues' cursors (the planner threads ask at once)
   std::map<Key, Queue> keyed_;
   std::map<std::string, Queue> keyless_;  // per planner_role
+  const bool match_images_;
 };
 
 }  // namespace
@@ -250,7 +329,7 @@ std::unique_ptr<LlmBackend> make_recording_backend(std::unique_ptr<LlmBackend> i
 }
 
 std::unique_ptr<LlmBackend> make_replay_backend(const std::vector<std::string>& jsonl_lines, const std::string& source,
-                                                std::string& error) {
+                                                std::string& error, bool match_images) {
   std::map<Key, Queue> keyed;
   std::map<std::string, Queue> keyless;
   int line = 0;
@@ -269,7 +348,7 @@ std::unique_ptr<LlmBackend> make_replay_backend(const std::vector<std::string>& 
     Queue& queue = record.keyed ? keyed[Key{role, record.context_id, record.path_index}] : keyless[role];
     queue.records.push_back(std::move(record));
   }
-  return std::make_unique<ReplayBackend>(source, std::move(keyed), std::move(keyless));
+  return std::make_unique<ReplayBackend>(source, std::move(keyed), std::move(keyless), match_images);
 }
 
 std::unique_ptr<LlmBackend> make_replay_backend(const std::string& jsonl_path, std::string& error) {

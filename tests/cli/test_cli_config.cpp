@@ -74,6 +74,9 @@ TEST(CliConfig, BadFilesAndSettingsExitTwoWithOneLine) {
       {"episode --scenario empty_corridor --set sim.route_hint=perhaps", "expects true or false"},
       {"episode --scenario empty_corridor --brain-latency 99",
        "--brain-latency 99: planning.latency.brain_s: 99 is out of range"},
+      {"episode --scenario empty_corridor --brain-images maybe", "--brain-images: maybe not in {on,off}"},
+      {"episode --scenario empty_corridor --set planning.llm.brain_image_px=8",
+       "planning.llm.brain_image_px: 8 is out of range"},
       {"eval --episodes builtin --set robot.radius=0.2 --out " + (dir / "out").string(), "did you mean robot.radius_m"},
   };
   for (const Case& c : cases) {

@@ -171,7 +171,7 @@ TEST(CliEval, RepeatRunsEachEpisodeWithItsOwnCrowdSeedAndTheOptionsAreRecorded) 
   const fs::path dir = fresh_test_dir();
   const CliRun r = run_cli(
       "eval --episodes builtin --sample 2 --repeat 2 --agents ahead --people-see-robot --depth-noise 0.01 "
-      "--depth-dropout 0.02 --odometry-drift 0.001,0.01 --no-pictures --jobs 2 --out " +
+      "--depth-dropout 0.02 --odometry-drift 0.001,0.01 --brain-images off --no-pictures --jobs 2 --out " +
       dir.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::vector<nlohmann::json> records = read_records(dir / "results.jsonl");
@@ -199,6 +199,8 @@ TEST(CliEval, RepeatRunsEachEpisodeWithItsOwnCrowdSeedAndTheOptionsAreRecorded) 
   EXPECT_EQ(config.at("repeat").get<int>(), 2);
   EXPECT_TRUE(config.at("people_see_robot").get<bool>());
   EXPECT_TRUE(config.at("route_hint").get<bool>());  // --no-route-hint would have said false
+  EXPECT_FALSE(config.at("brain_images").get<bool>());
+  EXPECT_EQ(config.at("brain_image_px").get<int>(), 224);
   EXPECT_DOUBLE_EQ(config.at("depth_noise_per_m").get<double>(), 0.01);
   EXPECT_DOUBLE_EQ(config.at("depth_dropout").get<double>(), 0.02);
   EXPECT_DOUBLE_EQ(config.at("odometry_yaw_bias_radps").get<double>(), 0.001);

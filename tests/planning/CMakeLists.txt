@@ -8,7 +8,7 @@ ahead_add_test(planning_unit_tests
   SOURCES test_pra.cpp test_action_script.cpp test_llm_policies.cpp test_offline_planner.cpp test_controller.cpp
           test_hierarchical_controller.cpp
           test_sampling_planner.cpp
-  LIBS ahead_planning ahead_llm ahead_perception ahead_sim_hal nlohmann_json::nlohmann_json Threads::Threads
+  LIBS ahead_planning ahead_llm ahead_perception ahead_sim_hal opencv_imgcodecs nlohmann_json::nlohmann_json Threads::Threads
   LABELS unit)
 target_compile_definitions(planning_unit_tests PRIVATE AHEAD_PLANNING_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden")
 

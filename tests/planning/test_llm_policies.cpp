@@ -8,6 +8,8 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -18,6 +20,8 @@
 #include <vector>
 
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "planning/llm/llm_policies.hpp"
 #include "planning/planner_workers.hpp"
@@ -239,12 +243,29 @@ TEST(LlmBrainPolicy, ThePreviousPlanAndHistoryEnterTheNextPromptOnlyForValidAnsw
     EXPECT_EQ(line_starting(r.messages[0].content, "Previous plan:"), "Previous plan: none yet");
     EXPECT_EQ(line_starting(r.messages[0].content, "History"), "History (most recent last): nothing yet");
   }
+  // The previous plan is the choice and what the robot did since, from the contexts'
+  // executed steps, summed over the contexts since the choice (a failed decision too).
+  scene.context.executed = {
+      .driven_m = 0.9, .turned_left_rad = 20 * std::numbers::pi / 180, .stood_s = 1.5, .reflex_held_s = 1.5};
+  backend.answer(R"({"choice": "9", "reason": "r"})");
+  ASSERT_EQ(policy.decide(scene.context, d), PlannerStatus::kInvalidAnswer);
+  scene.context.executed = {.driven_m = 0.7,
+                            .turned_left_rad = 10 * std::numbers::pi / 180,
+                            .turned_right_rad = 0.004,
+                            .stood_s = 0.5,
+                            .fallback_s = 0.5};
+  backend.answer(R"({"choice": "2", "reason": "r"})");
   ASSERT_EQ(policy.decide(scene.context, d), PlannerStatus::kOk);
   const std::string prompt = backend.last().messages[0].content;
   EXPECT_EQ(line_starting(prompt, "Previous plan:"),
-            "Previous plan: " + describe_option(scene.context, 1, scene.one_goal(), 0));
+            "Previous plan: left, 1.7 m, towards an opening, risk none, from (2.0, 1.0); executed since: drove 1.6 m, "
+            "turned 30 deg left, stood 2.0 s (1.5 s held by the safety reflex, 0.5 s without a plan)");
   EXPECT_EQ(line_starting(prompt, "History"),
             "History (most recent last): at (2.0, 1.0) took left, 1.7 m, towards an opening, risk none");
+  scene.context.executed = {};  // a new choice starts a new summary
+  ASSERT_EQ(policy.decide(scene.context, d), PlannerStatus::kOk);
+  EXPECT_EQ(line_starting(backend.last().messages[0].content, "Previous plan:"),
+            "Previous plan: left, 1.7 m, towards an opening, risk none, from (2.0, 1.0); executed since: drove 0.0 m");
 
   // reset() forgets.
   policy.reset(scene.one_goal());
@@ -256,7 +277,7 @@ TEST(LlmBrainPolicy, HistoryIsCondensedToItsTokenBudgetKeepingTheMostRecent) {
   Scene scene;
   FakeBackend backend;
   backend.answer(R"({"choice": "1", "reason": "r"})");
-  LlmBrainPolicy policy(backend, 30);  // 30 tokens ~ 120 characters
+  LlmBrainPolicy policy(backend, {.history_budget_tokens = 30});  // 30 tokens ~ 120 characters
   policy.reset(scene.one_goal());
   BrainDecision d;
   for (int i = 0; i < 12; ++i) {
@@ -294,6 +315,121 @@ TEST(LlmBrainPolicy, HistoryRemembersThePeopleCloseByAndWithoutPraNoRisk) {
   EXPECT_EQ(line_starting(backend.last().messages[0].content, "History"),
             "History (most recent last): at (2.0, 1.0) took forward, 2.0 m, along the corridor, risk high, 2 people "
             "within 3 m; at (2.0, 1.0) took forward, 2.0 m, along the corridor");
+}
+
+// A camera that paints each view in a colour of its bearing and remembers what it was
+// asked; views of stamps in `gone` are no longer kept.
+class FakeViewCamera final : public hal::ViewCamera {
+ public:
+  struct Ask {
+    int64_t stamp_ns;
+    double bearing_rad;
+    int size_px;
+  };
+  bool view(int64_t stamp_ns, double bearing_rad, int size_px, cv::Mat& bgr, std::string& why) override {
+    asked.push_back({stamp_ns, bearing_rad, size_px});
+    if (stamp_ns == gone_stamp_ns) {
+      why = "gone";
+      return false;
+    }
+    const auto shade = static_cast<unsigned char>(std::lround(128 + 40 * bearing_rad));
+    bgr.create(size_px, size_px, CV_8UC3);
+    bgr.setTo(cv::Scalar(shade, 50, 200));
+    return true;
+  }
+  std::vector<Ask> asked;
+  int64_t gone_stamp_ns = -1;
+};
+
+uint64_t fnv_of_pixels(const cv::Mat& bgr) {
+  uint64_t digest = 0xcbf29ce484222325ull;
+  const auto mix = [&digest](const unsigned char* bytes, size_t n) {
+    for (size_t i = 0; i < n; ++i) digest = (digest ^ bytes[i]) * 0x100000001b3ull;
+  };
+  const int32_t size[2] = {bgr.cols, bgr.rows};
+  mix(reinterpret_cast<const unsigned char*>(size), sizeof size);
+  for (int r = 0; r < bgr.rows; ++r) mix(bgr.ptr<unsigned char>(r), static_cast<size_t>(bgr.cols) * 3);
+  return digest;
+}
+
+TEST(LlmBrainPolicy, WithViewsEachOptionsViewGoesAsADecodablePngOfTheConfiguredSize) {
+  Scene scene;
+  FakeBackend backend;
+  backend.answer(R"({"choice": "1", "reason": "r"})");
+  FakeViewCamera camera;
+  LlmBrainPolicy policy(backend, {.images = true, .image_px = 96}, &camera);
+  policy.reset(scene.one_goal());
+  BrainDecision d;
+  ASSERT_EQ(policy.decide(scene.context, d), PlannerStatus::kOk);
+  const LlmRequest request = backend.last();
+  ASSERT_EQ(request.messages.size(), 1u);
+  const ChatMessage& m = request.messages[0];
+  EXPECT_NE(m.content.find("Each option's camera view toward its end follows as an image, in option order"),
+            std::string::npos);
+  ASSERT_EQ(m.images.size(), scene.context.options.size());
+  ASSERT_EQ(camera.asked.size(), scene.context.options.size());
+  std::vector<uint64_t> digests;
+  for (size_t k = 0; k < m.images.size(); ++k) {
+    const ChatImage& image = m.images[k];
+    // Asked for the context's tick, toward the option's waypoint (world frame), at 96 px.
+    const hal::Point2& end = scene.context.options[k].path.waypoint;
+    EXPECT_EQ(camera.asked[k].stamp_ns, scene.context.stamp_ns);
+    EXPECT_NEAR(camera.asked[k].bearing_rad,
+                std::atan2(end.y_m - scene.context.pose.y_m, end.x_m - scene.context.pose.x_m), 1e-12);
+    EXPECT_EQ(camera.asked[k].size_px, 96);
+    const cv::Mat decoded =
+        cv::imdecode(std::vector<unsigned char>(image.png.begin(), image.png.end()), cv::IMREAD_COLOR);
+    ASSERT_FALSE(decoded.empty()) << "image " << k << " is not a PNG";
+    EXPECT_EQ(image.png.substr(1, 3), "PNG");
+    EXPECT_EQ(decoded.cols, 96);
+    EXPECT_EQ(decoded.rows, 96);
+    EXPECT_EQ(image.width_px, 96);
+    EXPECT_EQ(image.height_px, 96);
+    EXPECT_EQ(image.png_bytes, image.png.size());
+    EXPECT_EQ(image.pixel_digest, fnv_of_pixels(decoded));  // PNG is lossless: the digest is of what is sent
+    // The camera's colour away from the label in the top-left corner.
+    const unsigned char shade = static_cast<unsigned char>(std::lround(128 + 40 * camera.asked[k].bearing_rad));
+    EXPECT_EQ(decoded.at<cv::Vec3b>(80, 80), cv::Vec3b(shade, 50, 200));
+    digests.push_back(image.pixel_digest);
+  }
+  std::sort(digests.begin(), digests.end());
+  EXPECT_EQ(std::unique(digests.begin(), digests.end()), digests.end());  // three different views
+  const PromptStats stats = policy.prompt_stats();
+  EXPECT_EQ(stats.requests, 1u);
+  EXPECT_EQ(stats.images, 3u);
+  EXPECT_EQ(stats.views_missing, 0u);
+  EXPECT_EQ(stats.image_bytes, m.images[0].png.size() + m.images[1].png.size() + m.images[2].png.size());
+  EXPECT_EQ(stats.text_tokens, (m.content.size() + 3) / 4);
+  EXPECT_GT(stats.render_s, 0.0);
+}
+
+TEST(LlmBrainPolicy, ViewsOffSendNoImagesAndAViewNoLongerKeptIsSentBlankInItsPlace) {
+  Scene scene;
+  FakeBackend backend;
+  backend.answer(R"({"choice": "1", "reason": "r"})");
+  FakeViewCamera camera;
+  {
+    LlmBrainPolicy policy(backend, {.images = false}, &camera);
+    policy.reset(scene.one_goal());
+    BrainDecision d;
+    ASSERT_EQ(policy.decide(scene.context, d), PlannerStatus::kOk);
+    EXPECT_TRUE(backend.last().messages[0].images.empty());
+    EXPECT_EQ(backend.last().messages[0].content.find("camera view"), std::string::npos);
+    EXPECT_TRUE(camera.asked.empty());
+  }
+  camera.gone_stamp_ns = scene.context.stamp_ns;
+  LlmBrainPolicy policy(backend, {.images = true, .image_px = 64}, &camera);
+  policy.reset(scene.one_goal());
+  BrainDecision d;
+  ASSERT_EQ(policy.decide(scene.context, d), PlannerStatus::kOk);
+  const std::vector<ChatImage> images = backend.last().messages[0].images;
+  ASSERT_EQ(images.size(), 3u);  // still one per option, in order
+  const cv::Mat blank =
+      cv::imdecode(std::vector<unsigned char>(images[1].png.begin(), images[1].png.end()), cv::IMREAD_COLOR);
+  ASSERT_EQ(blank.cols, 64);
+  EXPECT_EQ(blank.at<cv::Vec3b>(60, 60), cv::Vec3b(0, 0, 0));
+  EXPECT_GT(cv::countNonZero(blank.reshape(1)), 0);  // the "no view" label and the number
+  EXPECT_EQ(policy.prompt_stats().views_missing, 3u);
 }
 
 // ---------------------------------------------------------------------------------

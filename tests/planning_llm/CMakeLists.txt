@@ -8,7 +8,7 @@ ahead_add_test(llm_backend_tests
 # The openai backend in the closed loop (paced real time, the built-in corridor).
 ahead_add_test(llm_loop_tests
   SOURCES fake_chat_server.cpp test_openai_loop.cpp $<TARGET_OBJECTS:ahead_test_support>
-  LIBS ahead_firmware PkgConfig::HTTPLIB nlohmann_json::nlohmann_json spdlog::spdlog Threads::Threads
+  LIBS ahead_firmware opencv_imgcodecs PkgConfig::HTTPLIB nlohmann_json::nlohmann_json spdlog::spdlog Threads::Threads
   LABELS integration)
 # Bounded shutdown of the binary (SIGTERM / SIGINT with an LLM request in flight).
 ahead_add_test(shutdown_tests

@@ -45,7 +45,7 @@ OpenAiConfig config_for(const FakeChatServer& server) {
 LlmRequest ask(const std::string& role, const std::string& question) {
   LlmRequest r;
   r.planner_role = role;
-  r.messages = {{"system", "You are the " + role + "."}, {"user", question}};
+  r.messages = {{"system", "You are the " + role + ".", {}}, {"user", question, {}}};
   return r;
 }
 
@@ -77,6 +77,69 @@ TEST(LlmErrorName, NamesEveryError) {
   EXPECT_STREQ(llm_error_name(LlmError::kTruncated), "truncated");
   EXPECT_STREQ(llm_error_name(LlmError::kReplayMismatch), "replay_mismatch");
   EXPECT_STREQ(llm_error_name(LlmError::kConfig), "config");
+}
+
+// Standard base64 decoding (for checking data: URLs); empty on a bad character.
+std::string base64_decode(const std::string& text) {
+  static const std::string kAlphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  uint32_t group = 0;
+  int bits = 0;
+  for (char c : text) {
+    if (c == '=') break;
+    const size_t v = kAlphabet.find(c);
+    if (v == std::string::npos) return "";
+    group = (group << 6) | static_cast<uint32_t>(v);
+    bits += 6;
+    if (bits >= 8) {
+      bits -= 8;
+      out += static_cast<char>((group >> bits) & 0xff);
+    }
+  }
+  return out;
+}
+
+TEST(Base64, EncodesRfc4648VectorsWithPadding) {
+  EXPECT_EQ(base64_encode(""), "");
+  EXPECT_EQ(base64_encode("f"), "Zg==");
+  EXPECT_EQ(base64_encode("fo"), "Zm8=");
+  EXPECT_EQ(base64_encode("foo"), "Zm9v");
+  EXPECT_EQ(base64_encode("foob"), "Zm9vYg==");
+  EXPECT_EQ(base64_encode("fooba"), "Zm9vYmE=");
+  EXPECT_EQ(base64_encode("foobar"), "Zm9vYmFy");
+  std::string every_byte;
+  for (int b = 0; b < 256; ++b) every_byte += static_cast<char>(b);
+  EXPECT_EQ(base64_decode(base64_encode(every_byte)), every_byte);
+}
+
+// A message with images goes in the vision format: a text part, then one image_url part
+// per image, its bytes as a data:image/png;base64 URL; a message without stays a string.
+TEST(OpenAiBackend, ImagesGoAsImageUrlPartsAfterTheText) {
+  FakeChatServer server;
+  server.on_chat([](const ChatCall&, httplib::Response& res) { reply(res, 200, test::completion_body("ok")); });
+  auto backend = make_openai_backend(config_for(server));
+  LlmRequest request = ask("brain", "which way?");
+  std::string first, second;
+  for (int b = 0; b < 256; ++b) first += static_cast<char>(b);  // any bytes: the backend does not look inside
+  second = "\x89PNG\r\n\x1a\n12";
+  request.messages[1].images = {{first, 8, 8, first.size(), 1}, {second, 4, 4, second.size(), 2}};
+  ASSERT_TRUE(backend->complete(request).ok);
+  const auto calls = server.calls();
+  ASSERT_EQ(calls.size(), 1u);
+  const nlohmann::json& messages = calls[0].body["messages"];
+  ASSERT_EQ(messages.size(), 2u);
+  EXPECT_EQ(messages[0]["content"], "You are the brain.");
+  const nlohmann::json& parts = messages[1]["content"];
+  ASSERT_TRUE(parts.is_array()) << messages[1].dump();
+  ASSERT_EQ(parts.size(), 3u);
+  EXPECT_EQ(parts[0], (nlohmann::json{{"type", "text"}, {"text", "which way?"}}));
+  const std::string prefix = "data:image/png;base64,";
+  for (size_t i = 0; i < 2; ++i) {
+    EXPECT_EQ(parts[i + 1]["type"], "image_url");
+    const std::string url = parts[i + 1]["image_url"]["url"].get<std::string>();
+    ASSERT_EQ(url.rfind(prefix, 0), 0u) << url.substr(0, 40);
+    EXPECT_EQ(base64_decode(url.substr(prefix.size())), i == 0 ? first : second);
+  }
 }
 
 // Request body per role and per schema placement -------------------------------------

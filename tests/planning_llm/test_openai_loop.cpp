@@ -37,6 +37,8 @@
 #include <spdlog/logger.h>
 #include <spdlog/sinks/ostream_sink.h>
 #include <spdlog/spdlog.h>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "firmware_like/run_replay.hpp"
 #include "firmware_like/sim_episode.hpp"
@@ -655,6 +657,189 @@ TEST(OpenAiLoop, AParallelRecordingReplaysTheSameEpisode) {
               static_cast<unsigned long long>(a.brain_requests.requests),
               static_cast<unsigned long long>(a.cerebellum_requests.requests),
               static_cast<unsigned long long>(a.planner.plans_selected), ma.path_length_m);
+}
+
+// The paper's zero-shot setting: no route hint, the Brain sees each option's view and
+// stops the episode itself. A server that takes option 1 until its Brain call `stop_at`,
+// then stop; it checks what each Brain request carried.
+class ZeroShotModel {
+ public:
+  explicit ZeroShotModel(int stop_at) : stop_at_(stop_at) {
+    server_.on_chat([this](const ChatCall& call, httplib::Response& res) { answer(call, res); });
+  }
+  const FakeChatServer& server() const { return server_; }
+  struct BrainCall {
+    std::string text;
+    size_t options = 0;
+    std::vector<cv::Mat> views;  // decoded from the data: URLs
+    bool well_formed = true;     // every image part a data:image/png;base64 URL that decodes
+  };
+  std::vector<BrainCall> brain_calls() const {
+    std::lock_guard lock(mutex_);
+    return brain_calls_;
+  }
+
+ private:
+  static std::string base64_decode(const std::string& text) {
+    static const std::string kAlphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    std::string out;
+    uint32_t group = 0;
+    int bits = 0;
+    for (char c : text) {
+      if (c == '=') break;
+      const size_t v = kAlphabet.find(c);
+      if (v == std::string::npos) return "";
+      group = (group << 6) | static_cast<uint32_t>(v);
+      bits += 6;
+      if (bits >= 8) {
+        bits -= 8;
+        out += static_cast<char>((group >> bits) & 0xff);
+      }
+    }
+    return out;
+  }
+
+  void answer(const ChatCall& call, httplib::Response& res) {
+    res.status = 200;
+    if (call.body.value("model", "") != kBrainModel) {
+      res.set_content(test::completion_body(R"({"script": [{"action": "FORWARD", "value": 0.5}]})"),
+                      "application/json");
+      return;
+    }
+    static const nlohmann::json::json_pointer kChoices("/response_format/json_schema/schema/properties/choice/enum");
+    BrainCall seen;
+    seen.text = test::last_content(call.body);
+    seen.options = call.body.contains(kChoices) ? call.body.at(kChoices).size() - 1 : 0;
+    const nlohmann::json& content = call.body["messages"].back()["content"];
+    const std::string prefix = "data:image/png;base64,";
+    for (size_t i = 1; content.is_array() && i < content.size(); ++i) {
+      const std::string url = content[i].value("/image_url/url"_json_pointer, std::string());
+      const std::string png = url.rfind(prefix, 0) == 0 ? base64_decode(url.substr(prefix.size())) : std::string();
+      cv::Mat view = cv::imdecode(std::vector<unsigned char>(png.begin(), png.end()), cv::IMREAD_COLOR);
+      seen.well_formed = seen.well_formed && content[i].value("type", "") == "image_url" && !view.empty();
+      seen.views.push_back(std::move(view));
+    }
+    size_t calls;
+    {
+      std::lock_guard lock(mutex_);
+      brain_calls_.push_back(std::move(seen));
+      calls = brain_calls_.size();
+    }
+    const std::string choice = static_cast<int>(calls) >= stop_at_ ? "stop" : "1";
+    res.set_content(test::completion_body(R"({"choice": ")" + choice + R"(", "reason": "r"})"), "application/json");
+  }
+
+  const int stop_at_;
+  mutable std::mutex mutex_;
+  std::vector<BrainCall> brain_calls_;
+  FakeChatServer server_;  // last: stopped before the state above goes
+};
+
+struct ZeroShotRun {
+  firmware::EpisodeOutcome outcome;
+  std::vector<hal::Pose2D> robot;  // the trace
+};
+
+constexpr size_t kZeroShotHistoryTokens = 40;
+
+ZeroShotRun run_zero_shot(const std::string& backend, const std::string& base_url, const std::string& record_path) {
+  firmware::EpisodeOptions options = llm_episode_options(backend, base_url, 60.0);
+  options.params.sim.route_hint = false;
+  options.params.llm_brain.history_budget_tokens = kZeroShotHistoryTokens;
+  options.record_path = record_path;
+  ZeroShotRun r;
+  firmware::SimEpisode run;
+  std::string error;
+  const bool set_up = static_cast<bool>(run.setup(scenario("circle_crossing"), options, &error));
+  EXPECT_TRUE(set_up) << error;
+  if (!set_up) return r;
+  EXPECT_TRUE(run.start());
+  while (run.step()) {
+  }
+  std::this_thread::sleep_for(500ms);  // let the last request finish (see run_lockstep)
+  r.outcome = run.finish();
+  r.robot = run.world().trace().robot;
+  return r;
+}
+
+TEST(ZeroShot, TheBrainSeesAViewPerOptionDecidesWithoutTheRouteAndItsEpisodeReplaysBitIdentically) {
+  const std::string path =
+      (std::filesystem::temp_directory_path() / ("ahead_zero_shot_" + std::to_string(getpid()) + ".jsonl")).string();
+  std::filesystem::remove(path);
+  constexpr int kStopAt = 14;
+  ZeroShotRun recorded;
+  std::vector<ZeroShotModel::BrainCall> calls;
+  {
+    ZeroShotModel model(kStopAt);
+    recorded = run_zero_shot("openai", model.server().base_url(), path);
+    calls = model.brain_calls();
+  }
+  const firmware::EpisodeOutcome& a = recorded.outcome;
+  ASSERT_EQ(a.brain_requests.failures + a.cerebellum_requests.failures, 0u)
+      << a.brain_requests.first_error << " / " << a.cerebellum_requests.first_error;
+  // The Brain's stop ended the episode, long before its 60 s.
+  ASSERT_EQ(calls.size(), static_cast<size_t>(kStopAt));
+  EXPECT_TRUE(a.metrics.stopped);
+  EXPECT_LT(a.metrics.time_s, 50.0);
+  size_t longest_history = 0, condensed = 0;
+  for (size_t i = 0; i < calls.size(); ++i) {
+    const ZeroShotModel::BrainCall& c = calls[i];
+    EXPECT_NE(c.text.find("Route hint: not given"), std::string::npos) << "call " << i;
+    EXPECT_NE(c.text.find("Each option's camera view toward its end follows as an image"), std::string::npos);
+    // One decodable 224 x 224 PNG per option, in the vision format.
+    ASSERT_GE(c.options, 1u);
+    EXPECT_TRUE(c.well_formed) << "call " << i;
+    ASSERT_EQ(c.views.size(), c.options) << "call " << i;
+    for (const cv::Mat& v : c.views) {
+      EXPECT_EQ(v.cols, 224);
+      EXPECT_EQ(v.rows, 224);
+    }
+    // The history stays within its budget as the episode goes on (entries are dropped).
+    const std::string prefix = "History (most recent last): ";
+    const size_t at = c.text.find(prefix);
+    ASSERT_NE(at, std::string::npos);
+    const std::string history = c.text.substr(at + prefix.size(), c.text.find('\n', at) - at - prefix.size());
+    longest_history = std::max(longest_history, history.size());
+    EXPECT_LE(history.size(), 4 * kZeroShotHistoryTokens) << history;
+    const size_t entries = history == "nothing yet" ? 0 : 1 + std::count(history.begin(), history.end(), ';');
+    condensed += entries < i;
+    if (i > 0) {
+      EXPECT_EQ(c.text.find("Previous plan: none yet"), std::string::npos) << "call " << i;
+    }
+  }
+  EXPECT_GT(condensed, 0u) << "the budget never had to drop an entry: the test proves nothing";
+  EXPECT_EQ(a.brain_prompts.requests, calls.size());
+  EXPECT_EQ(a.brain_prompts.views_missing, 0u);
+  std::printf(
+      "  zero-shot: %zu Brain requests, history up to %zu characters, %.1f images of %.0f bytes per request, "
+      "text ~%.0f tokens mean, views %.2f ms mean (max %.2f) per request\n",
+      calls.size(), longest_history,
+      static_cast<double>(a.brain_prompts.images) / static_cast<double>(a.brain_prompts.requests),
+      static_cast<double>(a.brain_prompts.image_bytes) / static_cast<double>(a.brain_prompts.images),
+      static_cast<double>(a.brain_prompts.text_tokens) / static_cast<double>(a.brain_prompts.requests),
+      a.brain_prompts.render_s / static_cast<double>(a.brain_prompts.requests) * 1e3,
+      a.brain_prompts.render_s_max * 1e3);
+
+  // Replayed from the recording: every view matches its recorded digest, every tick the same.
+  const ZeroShotRun replayed = run_zero_shot("replay:" + path, "", "");
+  std::filesystem::remove(path);
+  const firmware::EpisodeOutcome& b = replayed.outcome;
+  EXPECT_EQ(b.brain_requests.failures, 0u) << b.brain_requests.first_error;
+  EXPECT_EQ(b.cerebellum_requests.failures, 0u) << b.cerebellum_requests.first_error;
+  EXPECT_EQ(b.brain_requests.requests, a.brain_requests.requests);
+  EXPECT_EQ(b.ticks, a.ticks);
+  EXPECT_EQ(b.metrics.stopped, a.metrics.stopped);
+  EXPECT_EQ(b.metrics.success, a.metrics.success);
+  EXPECT_EQ(b.metrics.NE_m, a.metrics.NE_m);
+  EXPECT_EQ(b.metrics.path_length_m, a.metrics.path_length_m);
+  EXPECT_EQ(b.metrics.min_human_dist_m, a.metrics.min_human_dist_m);
+  ASSERT_EQ(replayed.robot.size(), recorded.robot.size());
+  for (size_t i = 0; i < recorded.robot.size(); ++i) {
+    ASSERT_EQ(replayed.robot[i].x_m, recorded.robot[i].x_m) << "sample " << i;
+    ASSERT_EQ(replayed.robot[i].y_m, recorded.robot[i].y_m) << "sample " << i;
+    ASSERT_EQ(replayed.robot[i].yaw_rad, recorded.robot[i].yaw_rad) << "sample " << i;
+  }
+  EXPECT_GT(a.metrics.path_length_m, 0.5);  // it drove on the answers
 }
 
 // --record-run with an LLM: the exchanges go into the run's file, and `ahead replay`

@@ -47,7 +47,7 @@ LlmRequest ask(const std::string& role, const std::string& question) {
   LlmRequest r;
   r.planner_role = role;
   r.schema_name = role + "_answer";
-  r.messages = {{"system", "You are the " + role + "."}, {"user", question}};
+  r.messages = {{"system", "You are the " + role + ".", {}}, {"user", question, {}}};
   return r;
 }
 
@@ -171,10 +171,103 @@ TEST(ReplayBackend, ChangedPromptIsMismatchNamingFileAndLine) {
   EXPECT_NE(r.detail.find("message 1"), std::string::npos) << r.detail;  // the system message still matches
 
   LlmRequest extra_message = ask("brain", "b2");
-  extra_message.messages.push_back({"assistant", "more"});
+  extra_message.messages.push_back({"assistant", "more", {}});
   EXPECT_EQ(replay->complete(extra_message).error, LlmError::kReplayMismatch);
   // A mismatch does not consume the record.
   EXPECT_TRUE(replay->complete(ask("brain", "b2")).ok);
+}
+
+// Answers "ok" to anything (the inner backend of a recording).
+class OkBackend final : public LlmBackend {
+ public:
+  LlmResponse complete(const LlmRequest&) override {
+    LlmResponse r;
+    r.ok = true;
+    r.content = "ok";
+    return r;
+  }
+  std::string name() const override { return "ok"; }
+};
+
+LlmRequest with_views(uint64_t first_digest) {
+  LlmRequest r = ask("brain", "which way?");
+  r.context_id = 3;
+  r.messages[1].images = {{std::string(1000, 'a'), 224, 224, 1000, first_digest}, {"png", 224, 224, 3, 0xbeef}};
+  return r;
+}
+
+TEST(ReplayBackend, ImagesAreRecordedBySizeAndDigestAndReplayMatchesOnThem) {
+  std::vector<std::string> lines;
+  auto recorder = make_recording_backend(std::make_unique<OkBackend>(),
+                                         [&lines](std::string line) { lines.push_back(std::move(line)); });
+  ASSERT_TRUE(recorder->complete(with_views(0x0123456789abcdefull)).ok);
+  ASSERT_EQ(lines.size(), 1u);
+  const nlohmann::json record = nlohmann::json::parse(lines[0]);
+  EXPECT_FALSE(record["messages"][0].contains("images"));  // a message without images has none
+  const nlohmann::json& images = record["messages"][1]["images"];
+  ASSERT_EQ(images.size(), 2u);
+  EXPECT_EQ(
+      images[0],
+      (nlohmann::json{{"width", 224}, {"height", 224}, {"png_bytes", 1000}, {"digest", "fnv1a64:0123456789abcdef"}}));
+  EXPECT_EQ(images[1]["digest"], "fnv1a64:000000000000beef");
+  EXPECT_EQ(lines[0].find("aaaa"), std::string::npos);  // the bytes are not recorded
+
+  std::string error;
+  auto replay = make_replay_backend(lines, "rec", error);
+  ASSERT_TRUE(replay) << error;
+  LlmResponse r = replay->complete(with_views(0x0123456789abcdeeull));  // one pixel changed, say
+  EXPECT_EQ(r.error, LlmError::kReplayMismatch);
+  EXPECT_NE(r.detail.find("rec:1: replay mismatch for brain context 3: message 1's images differ from the "
+                          "recording: image 1 is 224x224 fnv1a64:0123456789abcdee, the recording's 224x224 "
+                          "fnv1a64:0123456789abcdef"),
+            std::string::npos)
+      << r.detail;
+  LlmRequest fewer = with_views(0x0123456789abcdefull);
+  fewer.messages[1].images.pop_back();
+  r = replay->complete(fewer);
+  EXPECT_EQ(r.error, LlmError::kReplayMismatch);
+  EXPECT_NE(r.detail.find("1 images, the recording has 2"), std::string::npos) << r.detail;
+  EXPECT_TRUE(replay->complete(with_views(0x0123456789abcdefull)).ok);  // the same views replay
+
+  // A run replay matches the text alone (it has no world to render the views from).
+  auto text_only = make_replay_backend(lines, "rec", error, false);
+  ASSERT_TRUE(text_only) << error;
+  LlmRequest no_views = with_views(0);
+  no_views.messages[1].images.clear();
+  EXPECT_TRUE(text_only->complete(no_views).ok);
+}
+
+TEST(ReplayBackend, AMalformedRecordedImageFailsAtLoadNamingTheField) {
+  const std::string good = R"({"planner_role":"brain","messages":[{"role":"user","content":"q","images":[IMAGE]}],)"
+                           R"("response":{"ok":true,"content":"a","error":"none","detail":""}})";
+  const auto with_image = [&good](const std::string& image) {
+    std::string line = good;
+    line.replace(line.find("IMAGE"), 5, image);
+    return line;
+  };
+  std::string error;
+  EXPECT_TRUE(make_replay_backend(
+      {with_image(R"({"width":2,"height":2,"png_bytes":9,"digest":"fnv1a64:00000000000000ff"})")}, "f", error))
+      << error;
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {R"("png")", "an image is not an object"},
+      {R"({"width":0,"height":2,"png_bytes":9,"digest":"fnv1a64:00000000000000ff"})", "width is not an integer"},
+      {R"({"width":2,"height":-2,"png_bytes":9,"digest":"fnv1a64:00000000000000ff"})", "height is not an integer"},
+      {R"({"width":2,"height":2,"digest":"fnv1a64:00000000000000ff"})", "png_bytes is not an integer"},
+      {R"({"width":2,"height":2,"png_bytes":9,"digest":"md5:00"})", "digest is not"},
+      {R"({"width":2,"height":2,"png_bytes":9,"digest":"fnv1a64:00000000000000FG"})", "digest is not"},
+  };
+  for (const auto& [image, why] : bad) {
+    error.clear();
+    EXPECT_FALSE(make_replay_backend({with_image(image)}, "f", error)) << image;
+    EXPECT_NE(error.find("f:1: malformed record: "), std::string::npos) << error;
+    EXPECT_NE(error.find(why), std::string::npos) << image << " -> " << error;
+  }
+  error.clear();
+  std::string not_array = good;
+  not_array.replace(not_array.find("[IMAGE]"), 7, "{}");
+  EXPECT_FALSE(make_replay_backend({not_array}, "f", error));
+  EXPECT_NE(error.find("images are not an array"), std::string::npos) << error;
 }
 
 TEST(ReplayBackend, RunningOutOfRecordsIsMismatch) {
@@ -397,7 +490,7 @@ TEST(KeyedReplay, AMismatchNamesFileLineAndKeyAMissingKeyNamesTheKey) {
   EXPECT_EQ(r.detail,
             file.path() + ":5: replay mismatch for cerebellum context 12 path 3: message 1 differs from the recording");
   LlmRequest extra = keyed("brain", 12, -1);
-  extra.messages.push_back({"assistant", "more"});
+  extra.messages.push_back({"assistant", "more", {}});
   r = replay->complete(extra);
   EXPECT_EQ(r.error, LlmError::kReplayMismatch);
   EXPECT_EQ(r.detail, file.path() + ":1: replay mismatch for brain context 12: message 2 differs from the recording");

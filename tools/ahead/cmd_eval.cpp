@@ -186,6 +186,7 @@ nlohmann::json run_task(const sim::Episode& episode, size_t episode_index, const
   j["decision_latency_p50_s"] = p.decision_latency.count() ? p.decision_latency.percentile_ns(0.5) * 1e-9 : 0.0;
   j["decision_latency_max_s"] = p.decision_latency.count() ? p.decision_latency.max_ns() * 1e-9 : 0.0;
   j["stale_answers"] = p.stale_answers;
+  if (out.brain_prompts.requests > 0) j["brain_prompt"] = brain_prompt_json(out.brain_prompts);
   // The safety layer: with no fault every count is 0 (summary.json sums them per agent).
   j["failsafe_transitions"] = out.failsafe.transitions;
   j["late_commands"] = out.failsafe.late_commands;
@@ -318,6 +319,8 @@ int run_eval(const EvalOptions& o) {
       {"repeat", o.repeat},
       {"people_see_robot", base.params.sim.crowd.see_robot},
       {"route_hint", base.params.sim.route_hint},
+      {"brain_images", base.params.llm_brain.images},
+      {"brain_image_px", base.params.llm_brain.image_px},
       {"depth_noise_per_m", base.params.sim.depth_noise.stddev_per_m},
       {"depth_dropout", base.params.sim.depth_noise.dropout_prob},
       {"odometry_yaw_bias_radps", base.params.sim.odometry_drift.yaw_bias_radps},

@@ -26,6 +26,10 @@ void add_planner_options(CLI::App* cmd, ConfigCliOptions& o) {
       "--schema-placement", o.schema_placement,
       "openai: where the JSON schema goes: response_format (OpenAI), top_level (llama.cpp), guided_json (vLLM), "
       "json_object (Ollama), none (planning.llm.schema_placement)");
+  cmd->add_option("--brain-images", o.brain_images,
+                  "LLM Brain: send each option's view v_k as an image (on, the default) or not, for text-only models "
+                  "(planning.llm.brain_images)")
+      ->check(CLI::IsMember({"on", "off"}));
   cmd->add_option("--brain-latency", o.brain_latency_s,
                   "Modelled Brain latency on the simulated clock, s (planning.latency.brain_s)");
   cmd->add_option("--cerebellum-latency", o.cerebellum_latency_s,
@@ -45,6 +49,10 @@ bool load_cli_parameters(const ConfigCliOptions& o, std::vector<firmware::ParamO
   shorthand("--api-key-env", "planning.llm.api_key_env", o.api_key_env);
   shorthand("--schema-placement", "planning.llm.schema_placement", o.schema_placement);
   shorthand("--brain-latency", "planning.latency.brain_s", o.brain_latency_s);
+  if (o.brain_images) {
+    sources.overrides.push_back(
+        {"--brain-images", "planning.llm.brain_images", *o.brain_images == "on" ? "true" : "false"});
+  }
   shorthand("--cerebellum-latency", "planning.latency.cerebellum_s", o.cerebellum_latency_s);
   for (firmware::ParamOverride& f : command_flags) sources.overrides.push_back(std::move(f));
   firmware::Parameters p;

@@ -21,7 +21,8 @@ struct ConfigCliOptions {
   // Shorthands: unset means the configuration's value.
   std::optional<std::string> backend, llm_url, brain_model, cerebellum_model, api_key_env, schema_placement;
   std::optional<std::string> brain_latency_s, cerebellum_latency_s;
-  std::string record_path;  // --record (a run option, not a parameter)
+  std::optional<std::string> brain_images;  // "on" | "off"
+  std::string record_path;                  // --record (a run option, not a parameter)
 };
 
 void add_config_options(CLI::App* cmd, ConfigCliOptions& o);   // --config, --set

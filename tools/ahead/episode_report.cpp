@@ -150,6 +150,17 @@ void print_episode_outcome(const firmware::SimEpisode& run, const firmware::Epis
         static_cast<unsigned long long>(p.brain_errors), static_cast<unsigned long long>(p.cerebellum_errors),
         p.decision_latency.percentile_ns(0.5) * 1e-9, p.decision_latency.max_ns() * 1e-9);
   }
+  if (const planning::PromptStats& b = outcome.brain_prompts; b.requests > 0) {
+    const double n = static_cast<double>(b.requests);
+    std::printf(
+        "  Brain prompts: %llu requests, text ~%.0f tokens mean (max %llu; 4 characters per token), %.1f images per "
+        "request of %.1f kB mean (%llu views no longer kept), views rendered and encoded in %.1f ms mean (max %.1f) "
+        "per request\n",
+        static_cast<unsigned long long>(b.requests), static_cast<double>(b.text_tokens) / n,
+        static_cast<unsigned long long>(b.text_tokens_max), static_cast<double>(b.images) / n,
+        b.images ? static_cast<double>(b.image_bytes) / static_cast<double>(b.images) * 1e-3 : 0.0,
+        static_cast<unsigned long long>(b.views_missing), b.render_s / n * 1e3, b.render_s_max * 1e3);
+  }
 }
 
 bool report_run_recording(const std::string& path, const firmware::EpisodeOutcome& outcome) {
@@ -173,6 +184,19 @@ bool report_run_recording(const std::string& path, const firmware::EpisodeOutcom
         static_cast<unsigned long long>(outcome.record_view_items_lost));
   }
   return true;
+}
+
+nlohmann::json brain_prompt_json(const planning::PromptStats& s) {
+  if (s.requests == 0) return nullptr;
+  const double n = static_cast<double>(s.requests);
+  return {{"requests", s.requests},
+          {"text_tokens_mean", static_cast<double>(s.text_tokens) / n},
+          {"text_tokens_max", s.text_tokens_max},
+          {"images_per_request", static_cast<double>(s.images) / n},
+          {"image_bytes_mean", s.images ? static_cast<double>(s.image_bytes) / static_cast<double>(s.images) : 0.0},
+          {"views_missing", s.views_missing},
+          {"render_ms_mean", s.render_s / n * 1e3},
+          {"render_ms_max", s.render_s_max * 1e3}};
 }
 
 nlohmann::json stage_worst_us_json(const firmware::EpisodeOutcome& outcome) {
@@ -209,6 +233,7 @@ nlohmann::json episode_json(const firmware::SimEpisode& run, const firmware::Epi
                         {"angular_radps", outcome.final_command.angular_radps}};
   j["base_disabled"] = outcome.base_disabled;
   j["stale_answers"] = outcome.planner.stale_answers;
+  if (outcome.brain_prompts.requests > 0) j["brain_prompt"] = brain_prompt_json(outcome.brain_prompts);
   if (!outcome.planner_divergence.empty()) j["planner_divergence"] = outcome.planner_divergence;
   if (outcome.interrupted) j["interrupted"] = signo == SIGINT ? "SIGINT" : "SIGTERM";
   return j;

@@ -25,6 +25,8 @@ void print_episode_outcome(const firmware::SimEpisode& run, const firmware::Epis
 // writing it failed.
 bool report_run_recording(const std::string& path, const firmware::EpisodeOutcome& outcome);
 // Per stage, its worst compute time in us (CLOCK_MONOTONIC, every mode): "stage_worst_us".
+// What the LLM Brain's requests carried (null when it made none: the offline backend).
+nlohmann::json brain_prompt_json(const planning::PromptStats& stats);
 nlohmann::json stage_worst_us_json(const firmware::EpisodeOutcome& outcome);
 nlohmann::json episode_json(const firmware::SimEpisode& run, const firmware::EpisodeOutcome& outcome,
                             const std::string& agent, uint64_t seed, int signo);
