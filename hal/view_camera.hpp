@@ -15,8 +15,10 @@ class ViewCamera {
  public:
   virtual ~ViewCamera() = default;
   // The colour view (CV_8UC3, BGR, size_px x size_px, the panorama's field of view) from
-  // the robot at stamp_ns (a tick's release time) toward bearing_rad (world frame).
-  // false with a reason when that time's view can no longer be made. Any non-RT thread.
+  // the robot at stamp_ns (a tick's release time), bearing_rad from its heading (left
+  // positive, as the candidate paths' bearings: the robot's own frame, so odometry drift
+  // does not turn the view). false with a reason when that tick's view cannot be made.
+  // Any non-RT thread.
   virtual bool view(int64_t stamp_ns, double bearing_rad, int size_px, cv::Mat& bgr, std::string& why) = 0;
 };
 

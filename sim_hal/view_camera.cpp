@@ -38,9 +38,16 @@ bool SimViewCamera::view(int64_t stamp_ns, double bearing_rad, int size_px, cv::
   std::lock_guard lock(render_mutex_);
   const rt::SlotRead read = ring_[slot_of(stamp_ns)].try_read(read_);
   if (read != rt::SlotRead::kOk || read_.stamp_ns != stamp_ns) {
+    // A slot being written or holding a later tick has been overwritten; an empty one or
+    // one holding an earlier tick has not seen this tick yet.
+    const bool overwritten = read == rt::SlotRead::kBusy || (read == rt::SlotRead::kOk && read_.stamp_ns > stamp_ns);
     char text[128];
-    std::snprintf(text, sizeof text, "no view of t = %.2f s is kept (the last %.1f s are)", stamp_ns * 1e-9,
-                  history_ns_ * 1e-9);
+    if (overwritten) {
+      std::snprintf(text, sizeof text, "the view of t = %.2f s is no longer kept (the last %.1f s are)",
+                    stamp_ns * 1e-9, history_ns_ * 1e-9);
+    } else {
+      std::snprintf(text, sizeof text, "no view of t = %.2f s was captured", stamp_ns * 1e-9);
+    }
     why = text;
     return false;
   }
@@ -52,8 +59,8 @@ bool SimViewCamera::view(int64_t stamp_ns, double bearing_rad, int size_px, cv::
     renderer_.configure(spec);
     frame_.allocate(spec);
   }
-  hal::Pose2D pose = read_.pose;
-  pose.yaw_rad = bearing_rad;
+  hal::Pose2D pose = read_.pose;  // the true pose: the camera sees the world, not the odometry
+  pose.yaw_rad = hal::wrap_angle(pose.yaw_rad + bearing_rad);
   rt::Rng unused(0);  // no depth noise in a planner's view
   renderer_.render(*map_, std::span<const PersonState>(read_.person.data(), read_.people), pose, frame_, unused);
   frame_.rgb[0].copyTo(bgr);

@@ -172,7 +172,7 @@ void LlmBrainPolicy::remember(const std::string& entry) {
 
 // One view per option, toward its waypoint, labelled with the option's number (a view no
 // longer kept is sent blank and says so, so the images stay in option order).
-void LlmBrainPolicy::attach_views(const DecisionContext& context, ChatMessage& message) {
+bool LlmBrainPolicy::attach_views(const DecisionContext& context, ChatMessage& message) {
   const auto started = std::chrono::steady_clock::now();
   const int px = options_.image_px;
   const double scale = px / 224.0;
@@ -183,8 +183,9 @@ void LlmBrainPolicy::attach_views(const DecisionContext& context, ChatMessage& m
                 std::max(1, static_cast<int>(2 * scale)));
   };
   for (size_t k = 0; k < context.options.size(); ++k) {
-    const hal::Point2& end = context.options[k].path.waypoint;
-    const double bearing_rad = std::atan2(end.y_m - context.pose.y_m, end.x_m - context.pose.x_m);
+    const hal::Point2& end = context.options[k].path.waypoint;  // both in the odometry frame
+    const double bearing_rad =
+        hal::wrap_angle(std::atan2(end.y_m - context.pose.y_m, end.x_m - context.pose.x_m) - context.pose.yaw_rad);
     std::string why;
     if (!views_->view(context.stamp_ns, bearing_rad, px, view_, why)) {
       ++stats_.views_missing;
@@ -207,7 +208,10 @@ void LlmBrainPolicy::attach_views(const DecisionContext& context, ChatMessage& m
     for (int r = 0; r < view_.rows; ++r) mix(view_.ptr<unsigned char>(r), static_cast<size_t>(view_.cols) * 3);
     image.pixel_digest = digest;
     std::vector<unsigned char> png;
-    cv::imencode(".png", view_, png);
+    if (!cv::imencode(".png", view_, png) || png.empty()) {
+      last_error_ = "option " + std::to_string(k + 1) + "'s view could not be encoded as PNG";
+      return false;
+    }
     image.png.assign(png.begin(), png.end());
     image.png_bytes = image.png.size();
     stats_.images += 1;
@@ -217,6 +221,7 @@ void LlmBrainPolicy::attach_views(const DecisionContext& context, ChatMessage& m
   const double took_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   stats_.render_s += took_s;
   stats_.render_s_max = std::max(stats_.render_s_max, took_s);
+  return true;
 }
 
 PlannerStatus LlmBrainPolicy::decide(const DecisionContext& context, BrainDecision& out) {
@@ -229,7 +234,7 @@ PlannerStatus LlmBrainPolicy::decide(const DecisionContext& context, BrainDecisi
   request.context_id = context.id;
   request.path_index = -1;  // the Brain sees all paths
   ChatMessage message{"user", render_brain_prompt(context, mission_, route_index_, shown, options_.images), {}};
-  if (options_.images && views_ != nullptr) attach_views(context, message);
+  if (options_.images && views_ != nullptr && !attach_views(context, message)) return PlannerStatus::kBackendError;
   const uint64_t tokens = (message.content.size() + 3) / 4;
   stats_.requests += 1;
   stats_.text_tokens += tokens;

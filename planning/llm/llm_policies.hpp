@@ -48,7 +48,7 @@ class LlmBrainPolicy final : public BrainPolicy {
 
  private:
   void remember(const std::string& entry);
-  void attach_views(const DecisionContext& context, ChatMessage& message);
+  bool attach_views(const DecisionContext& context, ChatMessage& message);  // false: last_error_ says why
 
   LlmBackend& backend_;
   LlmBrainOptions options_;

@@ -1,12 +1,13 @@
 """Exit 0 when two eval folders hold the same results.jsonl and summary.json, apart from
 the figures that measure the host, not the run ("stage_worst_us": compute time on
-CLOCK_MONOTONIC, "deadline_misses": stage runs over budget on it; as
+CLOCK_MONOTONIC, "deadline_misses": stage runs over budget on it, "render_ms_mean" and
+"render_ms_max": the LLM Brain's views rendered and encoded; as
 tests/support/host_timing.hpp). Everything else must be equal, field for field, in the
 same order. Usage: same_results.py DIR_A DIR_B"""
 import json
 import sys
 
-HOST_TIMING = ("stage_worst_us", "deadline_misses")
+HOST_TIMING = ("stage_worst_us", "deadline_misses", "render_ms_mean", "render_ms_max")
 
 
 def without_host_timing(value):

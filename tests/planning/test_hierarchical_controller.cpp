@@ -7,10 +7,14 @@
 // holds too long (given up, no handover back into it).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <memory>
+#include <mutex>
 #include <numbers>
+#include <utility>
+#include <vector>
 
 #include "planning/hierarchical_controller.hpp"
 #include "tests/planning/planning_fixtures.hpp"
@@ -25,13 +29,23 @@ using test::path_through;
 constexpr double kDt = 0.05;
 constexpr int64_t kDtNs = 50'000'000;
 
+// The contexts a Brain was asked about: stamp and the steps executed before it.
+struct SeenContexts {
+  std::mutex mutex;
+  std::vector<std::pair<int64_t, ExecutedSteps>> list;
+};
+
 // Chooses the path `choice` says when the request arrives (set by the test between
 // requests; atomic: the worker thread reads it).
 class ScriptedBrain final : public BrainPolicy {
  public:
-  explicit ScriptedBrain(std::atomic<int>& choice) : choice_(choice) {}
+  ScriptedBrain(std::atomic<int>& choice, SeenContexts& seen) : choice_(choice), seen_(seen) {}
   void reset(const hal::Mission&) override {}
   PlannerStatus decide(const DecisionContext& context, BrainDecision& out) override {
+    {
+      std::lock_guard lock(seen_.mutex);
+      seen_.list.emplace_back(context.stamp_ns, context.executed);
+    }
     out.context_id = context.id;
     out.kind = BrainDecision::Kind::kPath;
     out.choice = static_cast<uint8_t>(choice_.load());
@@ -40,6 +54,7 @@ class ScriptedBrain final : public BrainPolicy {
 
  private:
   std::atomic<int>& choice_;
+  SeenContexts& seen_;
 };
 
 // Path 0: four metres forward. Path 1: a left turn first (so the two are told apart).
@@ -58,7 +73,7 @@ class Selector : public ::testing::Test {
   void SetUp() override {
     std::vector<std::unique_ptr<CerebellumPolicy>> cerebellum;
     for (size_t k = 0; k < kMaxPaths; ++k) cerebellum.push_back(std::make_unique<ScriptedCerebellum>());
-    workers_.start(timing_, mission_, std::make_unique<ScriptedBrain>(choice_), std::move(cerebellum));
+    workers_.start(timing_, mission_, std::make_unique<ScriptedBrain>(choice_, seen_), std::move(cerebellum));
     controller_ = std::make_unique<HierarchicalController>(workers_, ControllerParams{}, limits_);
     controller_->reset(mission_);
     odometry_.pose = {5.0, 0.0, 0.0};  // away from the empty scan's returns at the origin
@@ -93,6 +108,7 @@ class Selector : public ::testing::Test {
       now_ns_ += kDtNs;
       if ((now_ns_ / kDtNs) % 2 == 0) perceive(event);
       odometry_.stamp_ns = now_ns_;
+      poses_.emplace_back(now_ns_, odometry_.pose);
       const hal::VelocityCommand cmd = controller_->step(now_ns_, kDt, odometry_, outputs_, &risk_);
       odometry_.pose.yaw_rad = hal::wrap_angle(odometry_.pose.yaw_rad + cmd.angular_radps * kDt);
       odometry_.pose.x_m += cmd.linear_mps * kDt * std::cos(odometry_.pose.yaw_rad);
@@ -112,6 +128,8 @@ class Selector : public ::testing::Test {
   hal::Mission mission_ = mission_to({{15.0, 0.0}});
   PlannerTiming timing_;  // lockstep: Brain 1.5 s, Cerebellum 0.8 s
   std::atomic<int> choice_{0};
+  SeenContexts seen_;
+  std::vector<std::pair<int64_t, hal::Pose2D>> poses_;  // each tick's odometry, as the controller got it
   PlannerWorkers workers_;
   std::unique_ptr<HierarchicalController> controller_;
 
@@ -154,6 +172,61 @@ TEST_F(Selector, AnEventTheScriptMeetsEndsItAndTheNewestScriptForTheSameWayTakes
   EXPECT_GE(controller_->executor().primitive_index(), index);
   EXPECT_EQ(stats().fallbacks, 1u);
   EXPECT_EQ(stats().decision_latency.count(), 2u) << "the Brain's decisions, not the handover";
+}
+
+// Each context carries what the robot did since the one before, from odometry: summed
+// over the contexts, the distance, the turns left and right and the time standing of the
+// odometry up to the last context; the reflex's hold and the fallback
+// within the ticks they were counted.
+TEST_F(Selector, ContextsCarryTheStepsExecutedSinceThePreviousOne) {
+  run_until(2.0);  // the first plan: forward
+  const RiskEvent blocking = event(1, 3, 0, kSogmSteps - 1);
+  run_until(2.1, &blocking);  // invalidated: the fallback waits until the next script
+  run_until(4.0);
+  // Someone standing 0.5 m ahead: the reflex holds the plan until it is given up.
+  perception::Track person;
+  person.id = 1;
+  person.position = {odometry_.pose.x_m + 0.5 * std::cos(odometry_.pose.yaw_rad),
+                     odometry_.pose.y_m + 0.5 * std::sin(odometry_.pose.yaw_rad)};
+  tracks_.tracks.push_back(person);
+  run_until(10.0);
+  tracks_.tracks.clear();
+  choice_ = 1;  // a left turn, then forward
+  run_until(16.0);
+  ASSERT_GT(stats().reflex_stops, 40u);
+  ASSERT_GT(stats().fallback_ticks, 0u);
+  std::vector<std::pair<int64_t, ExecutedSteps>> seen;
+  {
+    std::lock_guard lock(seen_.mutex);
+    seen = seen_.list;
+  }
+  ASSERT_GE(seen.size(), 4u);
+  std::sort(seen.begin(), seen.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  ExecutedSteps reported;
+  for (const auto& [stamp_ns, executed] : seen) reported.add(executed);
+  // From the odometry the controller got, from the first tick to the last context's.
+  ExecutedSteps expected;
+  for (size_t i = 1; i < poses_.size(); ++i) {
+    if (poses_[i].first > seen.back().first) continue;
+    const hal::Pose2D &a = poses_[i - 1].second, &b = poses_[i].second;
+    const double moved = std::hypot(b.x_m - a.x_m, b.y_m - a.y_m);
+    const double turned = hal::wrap_angle(b.yaw_rad - a.yaw_rad);
+    expected.driven_m += moved;
+    (turned > 0 ? expected.turned_left_rad : expected.turned_right_rad) += std::abs(turned);
+    if (moved < 0.05 * kDt && std::abs(turned) < 0.05 * kDt) expected.stood_s += kDt;
+  }
+  EXPECT_GT(expected.driven_m, 1.0);
+  EXPECT_GT(expected.turned_left_rad, 1.0);  // the left turns
+  EXPECT_NEAR(reported.driven_m, expected.driven_m, 1e-9);
+  EXPECT_NEAR(reported.turned_left_rad, expected.turned_left_rad, 1e-9);
+  EXPECT_NEAR(reported.turned_right_rad, expected.turned_right_rad, 1e-9);
+  EXPECT_NEAR(reported.stood_s, expected.stood_s, 1e-9);
+  // The hold (about the patience, 4 s) and the fallback after it, within the counted ticks.
+  EXPECT_GT(reported.reflex_held_s, 3.0);
+  EXPECT_LE(reported.reflex_held_s, static_cast<double>(stats().reflex_stops) * kDt + 1e-9);
+  EXPECT_GT(reported.fallback_s, 0.0);
+  EXPECT_LE(reported.fallback_s, static_cast<double>(stats().fallback_ticks) * kDt + 1e-9);
+  EXPECT_LE(reported.reflex_held_s + reported.fallback_s, reported.stood_s + 1e-9);  // both stand still
 }
 
 TEST_F(Selector, AHandedOverScriptGivesWayWhenTheBrainChoosesAnotherPath) {

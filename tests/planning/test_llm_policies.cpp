@@ -371,11 +371,15 @@ TEST(LlmBrainPolicy, WithViewsEachOptionsViewGoesAsADecodablePngOfTheConfiguredS
   std::vector<uint64_t> digests;
   for (size_t k = 0; k < m.images.size(); ++k) {
     const ChatImage& image = m.images[k];
-    // Asked for the context's tick, toward the option's waypoint (world frame), at 96 px.
+    // Asked for the context's tick, toward the option's waypoint from the robot's heading
+    // (the robot faces +y: straight ahead is 0, the door on the right negative), at 96 px.
     const hal::Point2& end = scene.context.options[k].path.waypoint;
     EXPECT_EQ(camera.asked[k].stamp_ns, scene.context.stamp_ns);
     EXPECT_NEAR(camera.asked[k].bearing_rad,
-                std::atan2(end.y_m - scene.context.pose.y_m, end.x_m - scene.context.pose.x_m), 1e-12);
+                hal::wrap_angle(std::atan2(end.y_m - scene.context.pose.y_m, end.x_m - scene.context.pose.x_m) -
+                                std::numbers::pi / 2),
+                1e-12);
+    EXPECT_NEAR(camera.asked[k].bearing_rad, scene.context.options[k].path.bearing_rad, 1e-9);
     EXPECT_EQ(camera.asked[k].size_px, 96);
     const cv::Mat decoded =
         cv::imdecode(std::vector<unsigned char>(image.png.begin(), image.png.end()), cv::IMREAD_COLOR);

@@ -74,7 +74,7 @@ std::string completion_body(const std::string& content, const std::string& finis
 
 std::string last_content(const nlohmann::json& body) {
   if (!body.is_object() || !body.contains("messages") || body["messages"].empty()) return "";
-  const nlohmann::json& content = body["messages"].back()["content"];
+  const nlohmann::json content = body["messages"].back().value("content", nlohmann::json());
   if (content.is_string()) return content.get<std::string>();
   // The vision format: the text part of the content parts.
   if (content.is_array()) {

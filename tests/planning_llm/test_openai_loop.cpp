@@ -710,7 +710,7 @@ class ZeroShotModel {
     BrainCall seen;
     seen.text = test::last_content(call.body);
     seen.options = call.body.contains(kChoices) ? call.body.at(kChoices).size() - 1 : 0;
-    const nlohmann::json& content = call.body["messages"].back()["content"];
+    const nlohmann::json content = call.body["messages"].back().value("content", nlohmann::json());
     const std::string prefix = "data:image/png;base64,";
     for (size_t i = 1; content.is_array() && i < content.size(); ++i) {
       const std::string url = content[i].value("/image_url/url"_json_pointer, std::string());

@@ -45,15 +45,18 @@ TEST(SimViewCamera, AViewShowsTheWorldOfItsTickInTheAskedDirectionAndSize) {
   EXPECT_EQ(bgr.at<cv::Vec3b>(48, 48), person_color(7));  // the person of tick 1, straight ahead
   ASSERT_TRUE(views.view(2 * kPeriodNs, 0.0, 96, bgr, why)) << why;
   EXPECT_NE(bgr.at<cv::Vec3b>(48, 48), person_color(7));  // tick 2: only the wall
-  // Tick 3 looking ahead misses the person on the left; looking left (world +y) sees them.
+  // Tick 3 looking ahead misses the person on the left; looking left (+90 deg) sees them.
   ASSERT_TRUE(views.view(3 * kPeriodNs, 0.0, 64, bgr, why)) << why;
   EXPECT_EQ(bgr.cols, 64);
   EXPECT_NE(bgr.at<cv::Vec3b>(32, 32), person_color(9));
   ASSERT_TRUE(views.view(3 * kPeriodNs, std::numbers::pi / 2, 64, bgr, why)) << why;
   EXPECT_EQ(bgr.at<cv::Vec3b>(32, 32), person_color(9));
-  // The robot's heading does not matter: the bearing is in the world frame.
+  // The bearing is from the robot's true heading at that tick: facing 2 rad, the person
+  // on +x is 2 rad to the right.
   views.capture(4 * kPeriodNs, {2.0, 5.0, 2.0}, ahead);
   ASSERT_TRUE(views.view(4 * kPeriodNs, 0.0, 96, bgr, why)) << why;
+  EXPECT_NE(bgr.at<cv::Vec3b>(48, 48), person_color(7));
+  ASSERT_TRUE(views.view(4 * kPeriodNs, -2.0, 96, bgr, why)) << why;
   EXPECT_EQ(bgr.at<cv::Vec3b>(48, 48), person_color(7));
 }
 
@@ -65,42 +68,56 @@ TEST(SimViewCamera, ATickOutsideTheKeptHistoryIsRefusedWithAReason) {
   cv::Mat bgr;
   std::string why;
   EXPECT_FALSE(views.view(kPeriodNs, 0.0, 64, bgr, why));  // nothing captured yet
-  EXPECT_NE(why.find("no view of t = 0.05 s is kept (the last 0.5 s are)"), std::string::npos) << why;
+  EXPECT_NE(why.find("no view of t = 0.05 s was captured"), std::string::npos) << why;
   for (int64_t t = 1; t <= 40; ++t) views.capture(t * kPeriodNs, {2.0, 5.0, 0.0}, {});
   why.clear();
   EXPECT_TRUE(views.view(40 * kPeriodNs, 0.0, 64, bgr, why)) << why;
   EXPECT_TRUE(views.view(29 * kPeriodNs, 0.0, 64, bgr, why)) << why;  // 11 ticks back: still kept
   EXPECT_FALSE(views.view(28 * kPeriodNs, 0.0, 64, bgr, why));        // overwritten by tick 40
-  EXPECT_NE(why.find("no view of t = 1.40 s"), std::string::npos) << why;
+  EXPECT_NE(why.find("the view of t = 1.40 s is no longer kept (the last 0.5 s are)"), std::string::npos) << why;
   EXPECT_FALSE(views.view(41 * kPeriodNs, 0.0, 64, bgr, why));  // not yet captured
+  EXPECT_NE(why.find("no view of t = 2.05 s was captured"), std::string::npos) << why;
 }
 
+// Each tick moves the robot and the person in front of it together, 0.6 m apart from
+// the tick before (more than a person's width): a view mixing one tick's pose with
+// another's people would miss the person. (ThreadSanitizer runs this test too.)
 TEST(SimViewCamera, CaptureOnTheLoopAndRenderOnAPlannerThreadRunAtOnce) {
   const auto map = testing::room(10.0, 10.0);
   SimViewCamera views;
   views.configure(*map, hal::CameraSpec{}, kPeriodNs, 1'000'000'000);
+  const auto y_of = [](int64_t t) { return 2.0 + 0.6 * static_cast<double>(t % 10); };
+  constexpr int64_t kTicks = 3000;
+  constexpr int kLeastRenders = 20;
   std::atomic<int64_t> newest{0};
+  std::atomic<int> rendered{0};
   std::thread loop([&] {
-    const std::vector<PersonState> people = {person_at(5.0, 5.0, 3)};
-    for (int64_t t = 1; t <= 3000; ++t) {
-      views.capture(t * kPeriodNs, {2.0 + 0.001 * static_cast<double>(t % 1000), 5.0, 0.0}, people);
+    std::vector<PersonState> people = {person_at(5.0, 0.0, 3)};
+    for (int64_t t = 1; t <= kTicks; ++t) {
+      people[0].position_m.y_m = y_of(t);
+      views.capture(t * kPeriodNs, {2.0, y_of(t), 0.0}, people);
       newest.store(t, std::memory_order_release);
+      // Halfway, wait (a bounded while) for the planner side to have rendered some views.
+      for (int spin = 0; t == kTicks / 2 && rendered.load() < kLeastRenders && spin < 200000; ++spin) {
+        std::this_thread::yield();
+      }
     }
   });
-  int rendered = 0;
   cv::Mat bgr;
   std::string why;
-  while (newest.load(std::memory_order_acquire) < 3000) {
+  int wrong = 0;
+  while (newest.load(std::memory_order_acquire) < kTicks) {
     const int64_t t = newest.load(std::memory_order_acquire);
     if (t == 0) continue;
-    // A view either renders the whole of its tick (the person is in it) or is refused.
+    // A view either renders its whole tick (the person straight ahead) or is refused.
     if (views.view(t * kPeriodNs, 0.0, 48, bgr, why)) {
-      ++rendered;
-      EXPECT_EQ(bgr.at<cv::Vec3b>(24, 24), person_color(3));
+      rendered.fetch_add(1);
+      wrong += bgr.at<cv::Vec3b>(24, 24) != person_color(3);
     }
   }
   loop.join();
-  EXPECT_GT(rendered, 0);
+  EXPECT_GE(rendered.load(), kLeastRenders);
+  EXPECT_EQ(wrong, 0);
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 // The figures of a run's JSON that measure the host, not the run: compute time on
-// CLOCK_MONOTONIC ("stage_worst_us") and the stage runs over budget on it
-// ("deadline_misses"). Everything else of a lockstep run is the same for a seed.
+// CLOCK_MONOTONIC ("stage_worst_us"), the stage runs over budget on it
+// ("deadline_misses") and the time the LLM Brain's views took to render and encode
+// ("render_ms_mean", "render_ms_max"). Everything else of a lockstep run is the same for a seed.
 #pragma once
 
 #include <fstream>
@@ -14,6 +15,8 @@ inline void erase_host_timing(nlohmann::json& j) {
   if (j.is_object()) {
     j.erase("stage_worst_us");
     j.erase("deadline_misses");
+    j.erase("render_ms_mean");
+    j.erase("render_ms_max");
   }
   if (j.is_structured()) {
     for (nlohmann::json& child : j) erase_host_timing(child);

@@ -24,9 +24,10 @@ void print_episode_outcome(const firmware::SimEpisode& run, const firmware::Epis
 // --record-run FILE: its size, rate and losses on stdout; false (the error on stderr) when
 // writing it failed.
 bool report_run_recording(const std::string& path, const firmware::EpisodeOutcome& outcome);
-// Per stage, its worst compute time in us (CLOCK_MONOTONIC, every mode): "stage_worst_us".
-// What the LLM Brain's requests carried (null when it made none: the offline backend).
+// What the LLM Brain's requests carried (null when it made none: the offline backend);
+// its render times measure the host.
 nlohmann::json brain_prompt_json(const planning::PromptStats& stats);
+// Per stage, its worst compute time in us (CLOCK_MONOTONIC, every mode): "stage_worst_us".
 nlohmann::json stage_worst_us_json(const firmware::EpisodeOutcome& outcome);
 nlohmann::json episode_json(const firmware::SimEpisode& run, const firmware::EpisodeOutcome& outcome,
                             const std::string& agent, uint64_t seed, int signo);
