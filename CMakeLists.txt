@@ -24,6 +24,16 @@ add_library(ahead_warnings INTERFACE)
 target_compile_options(ahead_warnings INTERFACE -Wall -Wextra -Wshadow -Wnon-virtual-dtor
   $<$<BOOL:${AHEAD_WERROR}>:-Werror>)
 
+# libFuzzer (clang only; tools/fuzz): coverage instrumentation everywhere, the fuzzer's
+# main in the fuzz_* targets (fuzz/CMakeLists.txt).
+option(AHEAD_FUZZ "Build the libFuzzer targets (needs clang; see tools/fuzz)" OFF)
+if(AHEAD_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "AHEAD_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+
 if(AHEAD_SANITIZE)
   add_compile_options(-fsanitize=${AHEAD_SANITIZE} -fno-omit-frame-pointer)
   add_link_options(-fsanitize=${AHEAD_SANITIZE})
@@ -56,3 +66,4 @@ add_subdirectory(planning)
 add_subdirectory(firmware_like)
 add_subdirectory(tools)
 add_subdirectory(tests)
+add_subdirectory(fuzz)

@@ -210,7 +210,9 @@ std::string closest_parameter(const std::string& name) {
   return best ? best->name : "";
 }
 
-bool apply_config_text(const std::string& text, const std::string& source, Parameters& p, std::string& error) {
+namespace {
+
+bool apply_config_document(const std::string& text, const std::string& source, Parameters& p, std::string& error) {
   YAML::Node root;
   try {
     root = YAML::Load(text);
@@ -243,6 +245,18 @@ bool apply_config_text(const std::string& text, const std::string& source, Param
   }
   p = std::move(next);
   return true;
+}
+
+}  // namespace
+
+bool apply_config_text(const std::string& text, const std::string& source, Parameters& p, std::string& error) {
+  if (apply_config_document(text, source, p, error)) return true;
+  // One line, whatever the file held: a key or value echoed in the error may carry
+  // control characters (found by fuzzing).
+  for (char& c : error) {
+    if (static_cast<unsigned char>(c) < 0x20) c = '?';
+  }
+  return false;
 }
 
 bool apply_config_file(const std::string& path, Parameters& p, std::string& error) {

@@ -28,6 +28,9 @@ bool read_json(const std::string& path, json& out, std::string& error) {
   } catch (const json::parse_error& e) {
     error = path + ": malformed or truncated JSON (byte " + std::to_string(e.byte) + ")";
     return false;
+  } catch (const json::exception& e) {  // e.g. a number past double's range (out_of_range 406)
+    error = path + ": malformed JSON: " + e.what();
+    return false;
   }
   return true;
 }

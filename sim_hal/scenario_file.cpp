@@ -1,5 +1,6 @@
 #include "sim_hal/scenario_file.hpp"
 
+#include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -456,21 +457,63 @@ std::vector<Point2> plan_route(const WorldMap& map, const Point2& start, const P
   return corners;
 }
 
+// Counts a YAML stream's documents that hold something (not a lone null), up to a bound:
+// Debian's yaml-cpp 0.7 LoadAll() never returns on some malformed input (its parser then
+// yields empty documents forever, jbeder/yaml-cpp#1319; found by fuzzing).
+class DocumentCounter final : public YAML::EventHandler {
+ public:
+  static size_t count(const std::string& text, size_t bound) {
+    std::istringstream in(text);
+    YAML::Parser parser(in);
+    DocumentCounter counter;
+    for (size_t parsed = 0; parsed < 2 * bound && counter.documents_ < bound; ++parsed) {
+      counter.events_ = 0;
+      counter.null_only_ = true;
+      if (!parser.HandleNextDocument(counter)) break;
+      if (counter.events_ > 0 && !counter.null_only_) ++counter.documents_;
+    }
+    return counter.documents_;
+  }
+  void OnDocumentStart(const YAML::Mark&) override {}
+  void OnDocumentEnd() override {}
+  void OnNull(const YAML::Mark&, YAML::anchor_t) override { ++events_; }
+  void OnAlias(const YAML::Mark&, YAML::anchor_t) override { content(); }
+  void OnScalar(const YAML::Mark&, const std::string&, YAML::anchor_t, const std::string&) override { content(); }
+  void OnSequenceStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {
+    content();
+  }
+  void OnSequenceEnd() override {}
+  void OnMapStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {
+    content();
+  }
+  void OnMapEnd() override {}
+
+ private:
+  void content() {
+    ++events_;
+    null_only_ = false;
+  }
+  size_t documents_ = 0;
+  size_t events_ = 0;
+  bool null_only_ = true;
+};
+
 bool load(const std::string& text, const std::string& source, const std::string& id_prefix, Scenario& out,
           std::string& error, const ScenarioCheck& check) {
   out = Scenario{};
-  std::vector<YAML::Node> documents;
+  YAML::Node root;
+  size_t documents = 0;
   try {
-    documents = YAML::LoadAll(text);
+    root = YAML::Load(text);  // the first document
+    documents = DocumentCounter::count(text, 2);
   } catch (const YAML::ParserException& e) {
     error = source + ":" + std::to_string(e.mark.line + 1) + ": malformed YAML: " + e.msg;
     return false;
   }
-  if (documents.size() != 1) {
-    error = source + ":1: (file): expected one YAML document, found " + std::to_string(documents.size());
+  if (documents > 1) {
+    error = source + ":1: (file): expected one YAML document, found more";
     return false;
   }
-  const YAML::Node root = documents.front();
   Reader r(source, error);
   if (!r.map(root, "",
              {"name", "summary", "instruction", "time_limit_s", "seed", "resolution_m", "ceiling_m", "free", "doors",
@@ -746,6 +789,11 @@ bool load_scenario_text(const std::string& text, const std::string& source, cons
     error = source + ":" + std::to_string(std::max(0, e.mark.line) + 1) + ": (file): unreadable: " + e.msg;
   }
   out = Scenario{};  // nothing half-loaded
+  // One line, whatever the file held: a key or value echoed in the error may carry
+  // control characters (found by fuzzing).
+  for (char& c : error) {
+    if (static_cast<unsigned char>(c) < 0x20) c = '?';
+  }
   return false;
 }
 

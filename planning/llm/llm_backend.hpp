@@ -74,6 +74,10 @@ struct LlmResponse {
   double latency_s = 0.0;  // wall time of complete()
 };
 
+// The answer inside a 2xx chat-completions body: ok with the content, or kMalformed /
+// kRefusal / kTruncated with a one-line detail (an excerpt of the body).
+LlmResponse parse_chat_completion(const std::string& body);
+
 class LlmBackend {
  public:
   virtual ~LlmBackend() = default;

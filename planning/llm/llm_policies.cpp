@@ -16,6 +16,9 @@ namespace ahead::planning {
 namespace {
 
 constexpr double kNearPersonM = 3.0;  // a person this close is remembered in the history
+// No primitive's value is anywhere near this (metres, degrees, seconds): checked before
+// the conversion to float, so that every value that reaches validate_script is finite.
+constexpr double kMaxScriptValue = 1e6;
 
 using nlohmann::json;
 
@@ -29,9 +32,8 @@ bool answer_json(const std::string& content, json& out, std::string& why) {
     if (start != std::string::npos && end != std::string::npos && end > start)
       text = text.substr(start + 1, end - start - 1);
   }
-  try {
-    out = json::parse(text);
-  } catch (const json::parse_error&) {
+  out = json::parse(text, nullptr, false);  // no exceptions: a number past double's range is an error too
+  if (out.is_discarded()) {
     why = "answer is not JSON";
     return false;
   }
@@ -118,7 +120,7 @@ bool parse_cerebellum_answer(const std::string& content, Script& out, std::strin
     why = "answer has no script array";
     return false;
   }
-  out.clear();
+  Script script;  // out changes only when the whole answer is valid
   for (const json& p : j["script"]) {
     if (!p.is_object() || !p.contains("action") || !p["action"].is_string()) {
       why = "a primitive without an action";
@@ -134,17 +136,24 @@ bool parse_cerebellum_answer(const std::string& content, Script& out, std::strin
         why = std::string(action_name(primitive.action)) + " without a numeric value";
         return false;
       }
-      primitive.value = p["value"].get<float>();
+      // Range first: a double past float's range would become inf (or 0) in the cast.
+      const double value = p["value"].get<double>();
+      if (!std::isfinite(value) || std::abs(value) > kMaxScriptValue) {
+        why = std::string(action_name(primitive.action)) + " value " + p["value"].dump() + " is out of range";
+        return false;
+      }
+      primitive.value = static_cast<float>(value);
     }
-    if (!out.push_back(primitive)) {
+    if (!script.push_back(primitive)) {
       why = "more than 16 primitives";
       return false;
     }
   }
-  if (const ScriptError e = validate_script(out); e != ScriptError::kNone) {
+  if (const ScriptError e = validate_script(script); e != ScriptError::kNone) {
     why = script_error_name(e);
     return false;
   }
+  out = script;
   return true;
 }
 

@@ -91,8 +91,9 @@ size_t on_header(char* data, size_t size, size_t count, void* user) {
   return size * count;
 }
 
-// The answer inside a 2xx chat-completion body.
-LlmResponse parse_completion(const std::string& body) {
+}  // namespace
+
+LlmResponse parse_chat_completion(const std::string& body) {
   const json doc = json::parse(body, nullptr, false);
   if (doc.is_discarded()) return failure(LlmError::kMalformed, "response body is not JSON: " + one_line(body));
   const auto choices = doc.find("choices");
@@ -124,6 +125,8 @@ LlmResponse parse_completion(const std::string& body) {
   return r;
 }
 
+namespace {
+
 AttemptOutcome classify(CURLcode code, int status, const Transfer& transfer) {
   AttemptOutcome out;
   if (code == CURLE_OPERATION_TIMEDOUT) {
@@ -136,7 +139,7 @@ AttemptOutcome classify(CURLcode code, int status, const Transfer& transfer) {
     out.response = failure(LlmError::kTransport, std::string("transport: ") + why);
     out.retryable = true;
   } else if (status >= 200 && status < 300) {
-    out.response = parse_completion(transfer.response_body);
+    out.response = parse_chat_completion(transfer.response_body);
   } else {
     const bool rate_limited = status == 429;
     out.response = failure(rate_limited ? LlmError::kRateLimited : LlmError::kHttpError,

@@ -2,6 +2,8 @@
 // that read back to the same values, and one clear error for each kind of bad input.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <map>
 #include <set>
 #include <sstream>
@@ -212,6 +214,8 @@ TEST(ConfigYaml, BadInputIsOneLineNamingSourceLineAndKeyAndChangesNothing) {
       {"robot: [1, 2\n", "bad.yaml:2: malformed YAML"},
       {"robot:\n  radius_m: 0.2\n bad indentation: 1\n", "bad.yaml:3: malformed YAML"},
       {"- a list\n", "bad.yaml:1: expected a map"},
+      // Control characters in an echoed key become '?' (found by fuzzing: fuzz/targets/config_yaml.cpp).
+      {"robot:\n  \"radius\\u0007\\tm\": 0.2\n", "bad.yaml:2: robot.radius??m: unknown key"},
   };
   for (const BadCase& c : cases) {
     Parameters p;
@@ -219,6 +223,8 @@ TEST(ConfigYaml, BadInputIsOneLineNamingSourceLineAndKeyAndChangesNothing) {
     EXPECT_FALSE(apply_config_text(c.yaml, "bad.yaml", p, error)) << c.yaml;
     EXPECT_NE(error.find(c.expect), std::string::npos) << c.yaml << "\n  got: " << error << "\n  want: " << c.expect;
     EXPECT_EQ(error.find('\n'), std::string::npos) << "one line: " << error;
+    EXPECT_TRUE(std::none_of(error.begin(), error.end(), [](char ch) { return static_cast<unsigned char>(ch) < 0x20; }))
+        << error;
     EXPECT_EQ(values_of(p), values_of(Parameters{})) << "a rejected file changed values: " << c.yaml;
   }
 }

@@ -317,6 +317,31 @@ TEST(LlmBrainPolicy, HistoryRemembersThePeopleCloseByAndWithoutPraNoRisk) {
             "within 3 m; at (2.0, 1.0) took forward, 2.0 m, along the corridor");
 }
 
+// Found by fuzzing (fuzz/targets/*_answer.cpp): numbers past double's range made the JSON
+// parser throw out of the policy (the worker thread died); values past float's range
+// became inf before the range check; a rejected script left its primitives behind.
+TEST(AnswerParsers, NumbersPastTheRangesAreInvalidAnswersAndARejectedScriptIsUntouched) {
+  BrainDecision d;
+  std::string why;
+  EXPECT_FALSE(parse_brain_answer(".5e308", 3, d, why));  // the fuzzer's regression input, less its first byte
+  EXPECT_FALSE(parse_brain_answer(R"({"choice": 5e999, "reason": "r"})", 3, d, why));
+  EXPECT_EQ(why, "answer is not JSON");
+  EXPECT_EQ(d.kind, BrainDecision::Kind::kNone);
+
+  Script script;
+  script.push_back({Action::kWait, 1.0f});
+  EXPECT_FALSE(parse_cerebellum_answer("8e888", script, why));
+  EXPECT_FALSE(parse_cerebellum_answer(R"({"script": [{"action": "FORWARD", "value": 0.5},
+                                                      {"action": "FORWARD", "value": 1e40}]})",
+                                       script, why));
+  EXPECT_EQ(why, "FORWARD value 1e+40 is out of range");
+  EXPECT_FALSE(parse_cerebellum_answer(R"({"script": [{"action": "FORWARD", "value": 0.5},
+                                                      {"action": "JUMP", "value": 1}]})",
+                                       script, why));
+  ASSERT_EQ(script.size(), 1u);  // untouched by either rejected answer
+  EXPECT_EQ(script[0].action, Action::kWait);
+}
+
 // A camera that paints each view in a colour of its bearing and remembers what it was
 // asked; views of stamps in `gone` are no longer kept.
 class FakeViewCamera final : public hal::ViewCamera {

@@ -153,10 +153,17 @@ TEST(Mp3dFiles, MalformedTruncatedAndWrongShapedFilesAreOneLineErrors) {
   EXPECT_FALSE(read_episode_file(wrong.string(), records, error));
   EXPECT_NE(error.find("wrong type"), std::string::npos);
 
+  // A number past double's range is nlohmann's out_of_range, not a parse_error (found by
+  // fuzzing the answer parsers): an error, never an exception out of the reader.
+  const auto overflow = temp_file("overflow.json", R"([{"scan": "x", "path_id": 1, "heading": 5e999}])");
+  EXPECT_FALSE(read_episode_file(overflow.string(), records, error));
+  EXPECT_NE(error.find(overflow.string() + ": malformed JSON"), std::string::npos) << error;
+  EXPECT_EQ(error.find('\n'), std::string::npos);
+
   EXPECT_FALSE(read_episode_file("/nonexistent/HA_x.json", records, error));
   EXPECT_NE(error.find("no such file"), std::string::npos);
   EXPECT_TRUE(records.empty());  // nothing partly loaded
-  for (const auto& p : {truncated, not_array, missing, wrong}) std::filesystem::remove(p);
+  for (const auto& p : {truncated, not_array, missing, wrong, overflow}) std::filesystem::remove(p);
 }
 
 TEST(Mp3dFiles, ActivityTextMapsToMotion) {

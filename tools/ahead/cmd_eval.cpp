@@ -507,7 +507,7 @@ int run_merge(const MergeOptions& o) {
       nlohmann::json r;
       try {
         r = nlohmann::json::parse(line);
-      } catch (const nlohmann::json::parse_error&) {
+      } catch (const nlohmann::json::exception&) {  // parse errors and numbers out of range
         return fail_merge("" + path + ":" + std::to_string(n) + ": malformed JSON");
       }
       if (!r.contains("agent") || !r.contains("episode") || !r.contains("episode_index")) {

@@ -1,0 +1,2 @@
+format: ahead-run
+agent: ahead

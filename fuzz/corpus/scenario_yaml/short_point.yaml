@@ -1,0 +1,3 @@
+name: broken
+free:
+  - rect: [[0, 0], [1]]

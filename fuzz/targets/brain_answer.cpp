@@ -1,0 +1,28 @@
+// The LLM Brain's answer parser. Input: one byte (the number of options, 1..8), then the
+// answer text. Accepted: stop, or an option that exists; rejected: a reason, and the
+// decision untouched.
+#include <cstdint>
+#include <string>
+
+#include "fuzz/fuzz_check.hpp"
+#include "planning/llm/llm_policies.hpp"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  if (size < 1) return 0;
+  const size_t options = 1 + data[0] % ahead::kMaxPaths;
+  const std::string content(reinterpret_cast<const char*>(data + 1), size - 1);
+  ahead::planning::BrainDecision out;
+  out.context_id = 77;
+  out.choice = 200;
+  std::string why;
+  if (ahead::planning::parse_brain_answer(content, options, out, why)) {
+    FUZZ_CHECK(out.kind == ahead::planning::BrainDecision::Kind::kStop ||
+                   (out.kind == ahead::planning::BrainDecision::Kind::kPath && out.choice < options),
+               content);
+  } else {
+    FUZZ_CHECK(!why.empty(), content);
+    FUZZ_CHECK(out.kind == ahead::planning::BrainDecision::Kind::kNone && out.choice == 200, "partial decision");
+  }
+  FUZZ_CHECK(out.context_id == 77, "the parser does not set the context");
+  return 0;
+}
