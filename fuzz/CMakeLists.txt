@@ -25,7 +25,7 @@ foreach(entry IN LISTS AHEAD_FUZZ_TARGETS)
   endif()
   add_test(NAME fuzz_replay.${name}
     COMMAND fuzz_replay_${name} ${seeds} ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${name})
-  set_tests_properties(fuzz_replay.${name} PROPERTIES LABELS unit)
+  set_tests_properties(fuzz_replay.${name} PROPERTIES LABELS unit TIMEOUT 120)  # a hang fails, not blocks
   if(AHEAD_FUZZ)
     add_executable(fuzz_${name} targets/${name}.cpp)
     target_link_libraries(fuzz_${name} PRIVATE ${parts})

@@ -31,8 +31,9 @@ uint32_t get_u32(const CanFrame& f, int at) {
 // Only our standard data frames: an extended, remote or error frame with the same low
 // bits is someone else's.
 DecodeError check(const CanFrame& f, uint32_t id, uint8_t dlc) {
-  if ((f.id & (CanFrame::kExtendedFlag | CanFrame::kRemoteFlag | CanFrame::kErrorFlag)) != 0 || f.identifier() != id)
-    return DecodeError::kWrongId;
+  // Exactly the id: no flags, and no stray bits above a standard frame's 11 (possible over
+  // UDP; found by fuzzing).
+  if (f.id != id) return DecodeError::kWrongId;
   return f.dlc == dlc ? DecodeError::kNone : DecodeError::kWrongLength;
 }
 

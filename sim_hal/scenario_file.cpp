@@ -457,45 +457,46 @@ std::vector<Point2> plan_route(const WorldMap& map, const Point2& start, const P
   return corners;
 }
 
-// Counts a YAML stream's documents that hold something (not a lone null), up to a bound:
-// Debian's yaml-cpp 0.7 LoadAll() never returns on some malformed input (its parser then
-// yields empty documents forever, jbeder/yaml-cpp#1319; found by fuzzing).
+// Counts a YAML stream's documents. Debian's yaml-cpp 0.7 LoadAll() never returns on some
+// malformed input: its parser stops consuming at an unexpected token and yields empty
+// documents from there forever (jbeder/yaml-cpp#1319; found by fuzzing). A document that
+// starts where the one before it did is that state: the stream is malformed there.
 class DocumentCounter final : public YAML::EventHandler {
  public:
-  static size_t count(const std::string& text, size_t bound) {
+  // false when the parser stuck, with the (1-based) line where.
+  static bool count(const std::string& text, size_t& documents, int& stuck_line) {
     std::istringstream in(text);
     YAML::Parser parser(in);
     DocumentCounter counter;
-    for (size_t parsed = 0; parsed < 2 * bound && counter.documents_ < bound; ++parsed) {
-      counter.events_ = 0;
-      counter.null_only_ = true;
-      if (!parser.HandleNextDocument(counter)) break;
-      if (counter.events_ > 0 && !counter.null_only_) ++counter.documents_;
+    documents = 0;
+    int previous_pos = -1;
+    while (parser.HandleNextDocument(counter)) {
+      // (Every document takes at least a character: more than the text has is stuck too.)
+      if (counter.start_pos_ == previous_pos || documents > text.size()) {
+        stuck_line = counter.start_line_ + 1;
+        return false;
+      }
+      previous_pos = counter.start_pos_;
+      ++documents;
     }
-    return counter.documents_;
+    return true;
   }
-  void OnDocumentStart(const YAML::Mark&) override {}
+  void OnDocumentStart(const YAML::Mark& mark) override {
+    start_pos_ = mark.pos;
+    start_line_ = std::max(0, mark.line);
+  }
   void OnDocumentEnd() override {}
-  void OnNull(const YAML::Mark&, YAML::anchor_t) override { ++events_; }
-  void OnAlias(const YAML::Mark&, YAML::anchor_t) override { content(); }
-  void OnScalar(const YAML::Mark&, const std::string&, YAML::anchor_t, const std::string&) override { content(); }
-  void OnSequenceStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {
-    content();
-  }
+  void OnNull(const YAML::Mark&, YAML::anchor_t) override {}
+  void OnAlias(const YAML::Mark&, YAML::anchor_t) override {}
+  void OnScalar(const YAML::Mark&, const std::string&, YAML::anchor_t, const std::string&) override {}
+  void OnSequenceStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {}
   void OnSequenceEnd() override {}
-  void OnMapStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {
-    content();
-  }
+  void OnMapStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {}
   void OnMapEnd() override {}
 
  private:
-  void content() {
-    ++events_;
-    null_only_ = false;
-  }
-  size_t documents_ = 0;
-  size_t events_ = 0;
-  bool null_only_ = true;
+  int start_pos_ = -1;
+  int start_line_ = 0;
 };
 
 bool load(const std::string& text, const std::string& source, const std::string& id_prefix, Scenario& out,
@@ -503,15 +504,19 @@ bool load(const std::string& text, const std::string& source, const std::string&
   out = Scenario{};
   YAML::Node root;
   size_t documents = 0;
+  int stuck_line = 0;
   try {
     root = YAML::Load(text);  // the first document
-    documents = DocumentCounter::count(text, 2);
+    if (!DocumentCounter::count(text, documents, stuck_line)) {
+      error = source + ":" + std::to_string(stuck_line) + ": malformed YAML: the parser cannot go on from here";
+      return false;
+    }
   } catch (const YAML::ParserException& e) {
     error = source + ":" + std::to_string(e.mark.line + 1) + ": malformed YAML: " + e.msg;
     return false;
   }
-  if (documents > 1) {
-    error = source + ":1: (file): expected one YAML document, found more";
+  if (documents != 1) {
+    error = source + ":1: (file): expected one YAML document, found " + std::to_string(documents);
     return false;
   }
   Reader r(source, error);

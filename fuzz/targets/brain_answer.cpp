@@ -1,5 +1,5 @@
-// The LLM Brain's answer parser. Input: one byte (the number of options, 1..8), then the
-// answer text. Accepted: stop, or an option that exists; rejected: a reason, and the
+// The LLM Brain's answer parser. Input: one byte (the number of options: 1 + the byte
+// modulo kMaxPaths), then the answer text. Accepted: stop, or an option that exists; rejected: a reason, and the
 // decision untouched.
 #include <cstdint>
 #include <string>

@@ -1,7 +1,7 @@
 // The robot base's CAN frames (hal/agilex_protocol.hpp), every decoder on every input:
-// a frame decodes or is refused with a named reason; a decoded frame encodes to a frame
-// that decodes and encodes to the same frame again (compared as frames: the decoded
-// structs have padding).
+// a frame decodes or is refused with a named reason; a decoded frame has the decoder's
+// exact id and length, and encodes to a frame that decodes and encodes to the same frame
+// again (compared as frames: the decoded structs have padding).
 #include <cstdint>
 #include <cstring>
 
@@ -19,6 +19,7 @@ void check(const ahead::hal::CanFrame& frame) {
   FUZZ_CHECK(decode_error_name(e)[0] != '\0', "unnamed decode error");
   if (e != DecodeError::kNone) return;
   const ahead::hal::CanFrame encoded = encode(out);
+  FUZZ_CHECK(encoded.id == frame.id && encoded.dlc == frame.dlc, "decoded a frame of another id or length");
   Frame again{};
   FUZZ_CHECK(decode(encoded, again) == DecodeError::kNone, "a decoded frame does not re-encode");
   FUZZ_CHECK(encode(again) == encoded, "the round trip changed a value");

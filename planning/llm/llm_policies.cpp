@@ -128,7 +128,11 @@ bool parse_cerebellum_answer(const std::string& content, Script& out, std::strin
     }
     Primitive primitive;
     if (!parse_action(p["action"].get<std::string>(), primitive.action)) {
-      why = "action '" + p["action"].get<std::string>() + "' is outside the action space";
+      std::string name = p["action"].get<std::string>();
+      for (char& c : name) {  // the reason is one line, whatever the model wrote
+        if (static_cast<unsigned char>(c) < 0x20) c = '?';
+      }
+      why = "action '" + name + "' is outside the action space";
       return false;
     }
     if (primitive.action != Action::kStop) {

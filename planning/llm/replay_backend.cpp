@@ -226,10 +226,14 @@ bool parse_record(const json& doc, std::string& role, Record& record, std::strin
     return false;
   }
   if (!error_from_name(error_name, record.response.error)) {
-    why = "unknown error \"" + error_name + "\"";
+    why = "unknown error " + json(error_name).dump();  // escaped: the reason is one line
     return false;
   }
   record.response.ok = response->at("ok").get<bool>();
+  if (record.response.ok != (record.response.error == LlmError::kNone)) {
+    why = "response ok is " + std::string(record.response.ok ? "true" : "false") + " but its error is " + error_name;
+    return false;
+  }
   return true;
 }
 

@@ -323,7 +323,7 @@ TEST(LlmBrainPolicy, HistoryRemembersThePeopleCloseByAndWithoutPraNoRisk) {
 TEST(AnswerParsers, NumbersPastTheRangesAreInvalidAnswersAndARejectedScriptIsUntouched) {
   BrainDecision d;
   std::string why;
-  EXPECT_FALSE(parse_brain_answer(".5e308", 3, d, why));  // the fuzzer's regression input, less its first byte
+  EXPECT_FALSE(parse_brain_answer("5e308", 3, d, why));  // the fuzzer's regression input, less its first byte
   EXPECT_FALSE(parse_brain_answer(R"({"choice": 5e999, "reason": "r"})", 3, d, why));
   EXPECT_EQ(why, "answer is not JSON");
   EXPECT_EQ(d.kind, BrainDecision::Kind::kNone);

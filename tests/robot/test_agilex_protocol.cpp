@@ -97,6 +97,9 @@ TEST(AgilexProtocol, BadFramesAreRejectedWithTheirReason) {
   bad = f;
   bad.id |= CanFrame::kRemoteFlag;
   EXPECT_EQ(decode(bad, c), DecodeError::kWrongId);
+  bad = f;
+  bad.id = 0x02041111;  // stray bits above a standard id's 11 (found by fuzzing): not 0x111
+  EXPECT_EQ(decode(bad, c), DecodeError::kWrongId);
   SystemStateFrame s;
   EXPECT_EQ(decode(f, s), DecodeError::kWrongId);
   CanFrame state = encode(SystemStateFrame{});

@@ -231,12 +231,18 @@ people:
     boxes += "  - {box: [" + std::to_string(2 + i % 8) + ", " + std::to_string(0.1 + 0.08 * (i / 8)) + ", " +
              std::to_string(2.5 + i % 8) + ", " + std::to_string(0.15 + 0.08 * (i / 8)) + "], height_m: 0.5}\n";
   expect_error(boxes, 7, "obstacles", "at most 64");
-  EXPECT_NE(load_error(kRoom + "---\n" + kRoom).find("bad.yaml:1: (file): expected one YAML document, found more"),
+  EXPECT_NE(load_error(kRoom + "---\n" + kRoom).find("bad.yaml:1: (file): expected one YAML document, found 2"),
             std::string::npos);
+  EXPECT_NE(load_error(kRoom + "---\n---\n---\n---\n" + kRoom).find("found 5"), std::string::npos);
+  EXPECT_NE(load_error(kRoom + "---\n").find("found 2"), std::string::npos);
+  EXPECT_NE(load_error("# only a comment\n").find("found 0"), std::string::npos);
   // yaml-cpp 0.7's LoadAll() never returned on these (jbeder/yaml-cpp#1319; found by
-  // fuzzing, fuzz/regressions/scenario_yaml/): an error now, at once.
-  EXPECT_NE(load_error(",\n").find("bad.yaml:1: (file): expected a map"), std::string::npos) << load_error(",\n");
-  EXPECT_NE(load_error("# a comment\n, 5, 3]\n  - rect: [1, 2]\n").find("expected a map"), std::string::npos);
+  // fuzzing, fuzz/regressions/scenario_yaml/): an error now, at once, where it stuck.
+  for (const std::string& stuck :
+       {std::string(",\n"), std::string("# a comment\n, 5, 3]\n  - rect: [1, 2]\n"), kRoom + "---\n, anything\n"}) {
+    const std::string why = load_error(stuck);
+    EXPECT_NE(why.find("malformed YAML"), std::string::npos) << stuck << " -> " << why;
+  }
 }
 
 TEST(ScenarioFiles, QueuedEntrantsMayOverlapButNotThoseAlreadyThere) {
