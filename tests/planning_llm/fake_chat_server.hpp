@@ -53,7 +53,10 @@ class FakeChatServer {
 
 // A chat-completion body with one choice.
 std::string completion_body(const std::string& content, const std::string& finish_reason = "stop");
-// The content of the last message of a request body ("" if none).
+// The content of the last message of a request body ("" if none; with content parts,
+// the text part's).
 std::string last_content(const nlohmann::json& body);
+// Standard base64 decoding (for checking data: URLs); empty on a bad character.
+std::string base64_decode(const std::string& text);
 
 }  // namespace ahead::planning::test

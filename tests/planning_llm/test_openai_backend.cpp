@@ -79,26 +79,6 @@ TEST(LlmErrorName, NamesEveryError) {
   EXPECT_STREQ(llm_error_name(LlmError::kConfig), "config");
 }
 
-// Standard base64 decoding (for checking data: URLs); empty on a bad character.
-std::string base64_decode(const std::string& text) {
-  static const std::string kAlphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  std::string out;
-  uint32_t group = 0;
-  int bits = 0;
-  for (char c : text) {
-    if (c == '=') break;
-    const size_t v = kAlphabet.find(c);
-    if (v == std::string::npos) return "";
-    group = (group << 6) | static_cast<uint32_t>(v);
-    bits += 6;
-    if (bits >= 8) {
-      bits -= 8;
-      out += static_cast<char>((group >> bits) & 0xff);
-    }
-  }
-  return out;
-}
-
 TEST(Base64, EncodesRfc4648VectorsWithPadding) {
   EXPECT_EQ(base64_encode(""), "");
   EXPECT_EQ(base64_encode("f"), "Zg==");
@@ -109,7 +89,7 @@ TEST(Base64, EncodesRfc4648VectorsWithPadding) {
   EXPECT_EQ(base64_encode("foobar"), "Zm9vYmFy");
   std::string every_byte;
   for (int b = 0; b < 256; ++b) every_byte += static_cast<char>(b);
-  EXPECT_EQ(base64_decode(base64_encode(every_byte)), every_byte);
+  EXPECT_EQ(test::base64_decode(base64_encode(every_byte)), every_byte);
 }
 
 // A message with images goes in the vision format: a text part, then one image_url part
@@ -138,7 +118,7 @@ TEST(OpenAiBackend, ImagesGoAsImageUrlPartsAfterTheText) {
     EXPECT_EQ(parts[i + 1]["type"], "image_url");
     const std::string url = parts[i + 1]["image_url"]["url"].get<std::string>();
     ASSERT_EQ(url.rfind(prefix, 0), 0u) << url.substr(0, 40);
-    EXPECT_EQ(base64_decode(url.substr(prefix.size())), i == 0 ? first : second);
+    EXPECT_EQ(test::base64_decode(url.substr(prefix.size())), i == 0 ? first : second);
   }
 }
 

@@ -680,25 +680,6 @@ class ZeroShotModel {
   }
 
  private:
-  static std::string base64_decode(const std::string& text) {
-    static const std::string kAlphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    std::string out;
-    uint32_t group = 0;
-    int bits = 0;
-    for (char c : text) {
-      if (c == '=') break;
-      const size_t v = kAlphabet.find(c);
-      if (v == std::string::npos) return "";
-      group = (group << 6) | static_cast<uint32_t>(v);
-      bits += 6;
-      if (bits >= 8) {
-        bits -= 8;
-        out += static_cast<char>((group >> bits) & 0xff);
-      }
-    }
-    return out;
-  }
-
   void answer(const ChatCall& call, httplib::Response& res) {
     res.status = 200;
     if (call.body.value("model", "") != kBrainModel) {
@@ -714,7 +695,8 @@ class ZeroShotModel {
     const std::string prefix = "data:image/png;base64,";
     for (size_t i = 1; content.is_array() && i < content.size(); ++i) {
       const std::string url = content[i].value("/image_url/url"_json_pointer, std::string());
-      const std::string png = url.rfind(prefix, 0) == 0 ? base64_decode(url.substr(prefix.size())) : std::string();
+      const std::string png =
+          url.rfind(prefix, 0) == 0 ? test::base64_decode(url.substr(prefix.size())) : std::string();
       cv::Mat view = cv::imdecode(std::vector<unsigned char>(png.begin(), png.end()), cv::IMREAD_COLOR);
       seen.well_formed = seen.well_formed && content[i].value("type", "") == "image_url" && !view.empty();
       seen.views.push_back(std::move(view));
