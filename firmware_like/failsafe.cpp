@@ -28,6 +28,7 @@ const char* failsafe_reason_name(FailsafeReason reason) {
     case FailsafeReason::kDegradedTooLong: return "degraded_too_long";
     case FailsafeReason::kRecovered: return "recovered";
     case FailsafeReason::kCleared: return "cleared";
+    case FailsafeReason::kOperatorEstop: return "operator_estop";
     case FailsafeReason::kCount: break;
   }
   return "?";
@@ -108,7 +109,9 @@ hal::VelocityCommand FailsafeSupervisor::step(const FailsafeInputs& in) noexcept
     degrade = FailsafeReason::kPlannerUnresponsive;
   }
   FailsafeReason stop = FailsafeReason::kNone;
-  if (!in.workers_healthy) {
+  if (in.operator_estop) {
+    stop = FailsafeReason::kOperatorEstop;
+  } else if (!in.workers_healthy) {
     stop = FailsafeReason::kWorkerFault;
   } else if (in.base.state == hal::BaseState::kEStop) {
     stop = FailsafeReason::kBaseEstop;
@@ -138,7 +141,10 @@ hal::VelocityCommand FailsafeSupervisor::step(const FailsafeInputs& in) noexcept
 
   // The command.
   hal::VelocityCommand out;
-  if (state_ == FailsafeState::kNominal && usable) {
+  if (in.operator_hold) {
+    out = ramp_down(in.period_s);
+    ++stats_.operator_hold_ticks;
+  } else if (state_ == FailsafeState::kNominal && usable) {
     out = proposal;
     last_valid_ = proposal;
   } else if (state_ == FailsafeState::kNominal && late_in_row_ == 1) {

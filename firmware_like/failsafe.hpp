@@ -8,8 +8,10 @@
 //             planner stopped answering: ramp to zero at the base's deceleration and hold.
 //             Back to NOMINAL once every cause has been clear for recover_after_ns; to
 //             SAFE_STOP when a stale input or the overruns last degraded_timeout_ns.
-//   SAFE_STOP a worker thread died, the base reports e-stop or a fault or is lost, or DEGRADED lasted
-//             too long: ramp to zero, hold zero; latched until clear().
+//   SAFE_STOP a worker thread died, the base reports e-stop or a fault or is lost, the operator
+//             sent an e-stop, or DEGRADED lasted too long: ramp to zero, hold zero; latched
+//             until clear().
+// An operator's stop command (hold) ramps to zero and holds in any state, until start.
 // Every transition has a reason, a time stamp, and is counted. Deterministic, RT-safe.
 #pragma once
 
@@ -36,6 +38,7 @@ enum class FailsafeReason : uint8_t {
   kDegradedTooLong,      // a stale input or the overruns lasted degraded_timeout_ns
   kRecovered,            // every cause clear for recover_after_ns
   kCleared,              // clear(): the operator released a SAFE_STOP
+  kOperatorEstop,        // an e-stop command (DDS), latched until clear-faults
   kCount
 };
 const char* failsafe_state_name(FailsafeState state);
@@ -64,6 +67,8 @@ struct FailsafeInputs {
   int64_t planner_request_age_ns = 0;  // oldest planner request in flight (0: none)
   bool workers_healthy = true;
   hal::BaseStatus base;
+  bool operator_estop = false;  // an e-stop command is latched
+  bool operator_hold = false;   // a stop command holds the robot
 };
 
 struct FailsafeTransition {
@@ -84,6 +89,7 @@ struct FailsafeStats {
   uint64_t clamped_commands = 0;                     // agent commands outside the base's limits (clamped)
   uint64_t degraded_ticks = 0;
   uint64_t safe_stop_ticks = 0;
+  uint64_t operator_hold_ticks = 0;  // ticks a stop command held the robot
   size_t logged() const { return transitions < kMaxLogged ? static_cast<size_t>(transitions) : kMaxLogged; }
 };
 

@@ -1,8 +1,10 @@
 #include "firmware_like/parameters.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cmath>
+#include <cstring>
 #include <type_traits>
 #include <utility>
 
@@ -140,6 +142,16 @@ ParamSpec flag(std::string name, Ref<bool> ref, std::string description) {
   return s;
 }
 
+// Interface names and peer addresses: letters, digits and . : - _ , (and spaces between
+// peers) only: they go into CycloneDDS's XML configuration.
+std::string dds_address_error(const std::string& v) {
+  for (const char c : v) {
+    if (std::isalnum(static_cast<unsigned char>(c)) == 0 && std::strchr(".:-_, ", c) == nullptr)
+      return std::string("'") + c + "' is not allowed (letters, digits, '.', ':', '-', '_'; peers separated by ',')";
+  }
+  return {};
+}
+
 ParamSpec text(std::string name, Ref<std::string> ref, std::string description,
                std::function<std::string(const std::string&)> validate = {}) {
   ParamSpec s = spec(std::move(name), ParamType::kText, "", 0, 0, std::move(description));
@@ -223,6 +235,15 @@ std::vector<ParamSpec> make_table() {
       seconds("can.connect_timeout_s", AHEAD_FIELD(can_connect_timeout_ns), 0.1, 60.0,
               "`ahead robot`: the base must send its first state frame within this, else exit 2 (the whole start stays "
               "within 2 s at the default)"),
+      // DDS (`--dds`, docs/dds.md): telemetry and operator commands.
+      integer("dds.domain_id", AHEAD_FIELD(dds.domain_id), "", 0, 230, "the DDS domain (ROS_DOMAIN_ID's meaning)"),
+      text("dds.interface", AHEAD_FIELD(dds.interface),
+           "network interface (name, e.g. lo, or address) DDS uses; empty: CycloneDDS's choice", dds_address_error),
+      flag("dds.multicast", AHEAD_FIELD(dds.multicast), "discover over multicast; false: only through dds.peers"),
+      text("dds.peers", AHEAD_FIELD(dds.peers),
+           "comma-separated addresses for unicast discovery (e.g. 127.0.0.1); empty: none", dds_address_error),
+      milliseconds("dds.telemetry_period_ms", AHEAD_FIELD(dds.telemetry_period_ns), 10.0, 10000.0,
+                   "telemetry is published this often (rounded up to whole loop periods)"),
       integer("emulator.loop_period_us", AHEAD_FIELD(base_firmware.loop_period_us), "us", 1000, 20000,
               "the emulated base firmware's fixed loop period: whole milliseconds dividing its 20 ms frame period"),
       integer("emulator.battery_dv", AHEAD_FIELD(base_firmware.battery_dv), "0.1 V", 0, 65535,

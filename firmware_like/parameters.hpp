@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "firmware_like/dds/dds_params.hpp"
 #include "firmware_like/failsafe.hpp"
 #include "firmware_like/run_view.hpp"
 #include "firmware_like/task_table.hpp"
@@ -62,6 +63,7 @@ struct Parameters {
   int64_t can_connect_timeout_ns = 1'000'000'000;  // `ahead robot`: the base must answer within this
   sim::BaseFirmwareParams base_firmware;           // the emulated base (`ahead base-emulator`)
   RecordViewParams record_view;                    // `--record-run FILE.mcap`: the viewing channels
+  DdsParams dds;                                   // `--dds`: telemetry and commands
 };
 
 // Copies the shared values (robot radius and limits, person radius) into every module's

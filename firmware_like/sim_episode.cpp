@@ -1,4 +1,5 @@
 #include "firmware_like/sim_episode.hpp"
+#include "firmware_like/telemetry.hpp"
 
 #include <algorithm>
 #include <array>
@@ -635,8 +636,11 @@ struct SimEpisode::Impl {
   std::unique_ptr<PerceptionInputStage> perception_input_stage;
   std::unique_ptr<planning::PraStage> pra_stage;
   std::unique_ptr<CommandStage> agent_stage;
-  AgentProposal proposal;  // agent -> supervisor
+  AgentProposal proposal;        // agent -> supervisor
+  OperatorState operator_state;  // operator -> supervisor, telemetry
+  std::unique_ptr<OperatorStage> operator_stage;
   std::unique_ptr<SupervisorStage> supervisor_stage;
+  std::unique_ptr<TelemetryStage> telemetry_stage;
   std::unique_ptr<planning::LlmBackend> backend;  // before the workers: they use it
   std::unique_ptr<sim::SimViewCamera> views;      // ... and this (the LLM Brain's views)
   planning::PlannerWorkers workers;
@@ -911,6 +915,13 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
   if (agent.perception) sources.scan = &m.perception->outputs().scan;
   if (agent.hierarchical) sources.planners = &m.workers;
   if (m.perception) sources.mapping = &m.perception->mapping_worker();
+  if (const OperatorLink* link = options.operator_link) {
+    m.operator_stage = std::make_unique<OperatorStage>(*link->inbox, agent.hierarchical ? &m.workers : nullptr,
+                                                       /* -> */ m.operator_state);
+    stages[Task::kOperator] = m.operator_stage.get();
+    sources.operator_state = &m.operator_state;
+    m.operator_state.hold = link->hold_until_start;
+  }
   m.supervisor_stage =
       std::make_unique<SupervisorStage>(m.clock, params.failsafe, m.limits, params.sim.period_ns,
                                         params.tick_deadline_ns, sources, m.proposal, /* -> */ *m.base);
@@ -928,6 +939,19 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
     m.record_stage = std::make_unique<RecordStage>(outputs, m.recorder.get(), m.replay_hal.get(), m.replay_timing.get(),
                                                    options.replay);
     stages[Task::kRecord] = m.record_stage.get();
+  }
+  if (const OperatorLink* link = options.operator_link) {
+    TelemetrySources telemetry;
+    telemetry.executive = &m.executive;
+    telemetry.supervisor = m.supervisor_stage.get();
+    telemetry.odometry = &m.readings.odometry;
+    telemetry.base_status = &m.readings.base_status;
+    telemetry.controller = m.controller.get();
+    if (m.controller) telemetry.planners = &m.workers;
+    telemetry.operator_state = &m.operator_state;
+    m.telemetry_stage = std::make_unique<TelemetryStage>(telemetry, link->telemetry_period_ns,
+                                                         /* -> */ *link->telemetry, *link->decisions);
+    stages[Task::kTelemetry] = m.telemetry_stage.get();
   }
   if (rt::Status s = stages.register_with(m.executive, params.stage_budget_ns); !s) {
     if (error) *error = std::string("stage table: ") + s.message();

@@ -17,6 +17,7 @@
 #include "firmware_like/parameters.hpp"
 #include "firmware_like/run_record.hpp"
 #include "firmware_like/supervisor_stage.hpp"
+#include "firmware_like/telemetry.hpp"
 #include "perception/pipeline.hpp"
 #include "planning/hierarchical_controller.hpp"
 #include "planning/llm/llm_backend.hpp"
@@ -47,6 +48,17 @@ struct AgentSpec {
 };
 // false when the name is not an agent.
 bool agent_spec(const std::string& name, AgentSpec& out);
+
+// Telemetry out and operator commands in (a DDS bridge on the other side of the rings:
+// firmware_like/dds/dds_bridge.hpp). Null rings are not allowed; the caller keeps them
+// alive for the episode.
+struct OperatorLink {
+  TelemetryRing* telemetry = nullptr;
+  DecisionRing* decisions = nullptr;
+  OperatorInbox* inbox = nullptr;
+  int64_t telemetry_period_ns = 100'000'000;
+  bool hold_until_start = false;  // the robot stands until a start command
+};
 
 struct EpisodeOptions {
   std::string agent = "route-follower";
@@ -85,6 +97,8 @@ struct EpisodeOptions {
   const RunRecording* replay = nullptr;
   hal::Mission replay_mission;  // ... and the recording's mission
   bool replay_timing = false;   // ... a real-time recording: its clock reads and worker polls
+  // `--dds`: the loop's telemetry and the operator's commands. Null: neither stage runs.
+  const OperatorLink* operator_link = nullptr;
 };
 
 // One stage's compute time in an episode, measured on CLOCK_MONOTONIC in every mode.

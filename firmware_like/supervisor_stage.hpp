@@ -9,6 +9,7 @@
 #include <cstdint>
 
 #include "firmware_like/failsafe.hpp"
+#include "firmware_like/operator_commands.hpp"
 #include "hal/base.hpp"
 #include "perception/handoff.hpp"
 #include "perception/mapping_worker.hpp"
@@ -57,6 +58,7 @@ struct SupervisorSources {
   const perception::ScanOutput* scan = nullptr;  // the agent drives on the camera
   const planning::PlannerWorkers* planners = nullptr;
   const perception::MappingWorker* mapping = nullptr;
+  const OperatorState* operator_state = nullptr;  // commands (DDS)
 };
 
 class SupervisorStage final : public rt::Stage {
@@ -93,6 +95,14 @@ class SupervisorStage final : public rt::Stage {
                          (sources_.mapping == nullptr || sources_.mapping->healthy());
     if (sources_.planners != nullptr) in.planner_request_age_ns = sources_.planners->oldest_request_age_ns(in.now_ns);
     in.base = *sources_.base_status;
+    if (const OperatorState* o = sources_.operator_state) {
+      in.operator_estop = o->estop;
+      in.operator_hold = o->hold;
+      if (o->clear_requested) {  // the operator releases a SAFE_STOP and the base's latched faults
+        supervisor_.clear(in.now_ns);
+        hal_errors_.note("clear_faults", base_.clear_faults());
+      }
+    }
     sent_ = supervisor_.step(in);
     // Zero goes out in every state; a base that is not enabled (e-stop, fault) refusing it
     // is what it should do, not a HAL error.

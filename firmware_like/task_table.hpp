@@ -27,8 +27,10 @@ enum class Task : uint8_t {
   kMapping,
   kPra,
   kAgent,
+  kOperator,
   kSupervisor,
   kRecord,
+  kTelemetry,
   kCount
 };
 inline constexpr size_t kTaskCount = static_cast<size_t>(Task::kCount);
@@ -50,6 +52,7 @@ enum class Data : uint16_t {
   kRisk = 1 << 10,       // planning::RiskOutput: S_k, R_k
   kProposal = 1 << 11,   // AgentProposal (supervisor_stage.hpp): the agent's command, on time or not
   kCommand = 1 << 12,    // hal::VelocityCommand sent to hal::Base (the supervisor's last word)
+  kOperator = 1 << 13,   // OperatorState (operator_commands.hpp): what the operator's commands set
 };
 
 struct DataSet {
@@ -149,18 +152,30 @@ inline constexpr std::array<TaskRow, kTaskCount> kRows = {{
      {.name = "agent", .budget_ns = 2'000 * us},
      /* reads */ kReadings | kScan | kPaths | kFreeSpace | kDetections | kTracks | kSogm | kRisk,
      /* writes */ kProposal},
+    // The operator's commands (`--dds`): handed over by the DDS reader thread, applied in
+    // order; e-stop reaches the supervisor in the same tick.
+    {Task::kOperator,
+     {.name = "operator"},
+     /* reads */ {},
+     /* writes */ kOperator},
     // The failsafe supervisor has the last word on what the base gets; it always runs (no
     // budget) and judges the agent's command late past the agent's budget or the tick's
     // deadline (loop.tick_deadline_ms).
     {Task::kSupervisor,
      {.name = "supervisor"},
-     /* reads */ kReadings | kScan | kProposal,
+     /* reads */ kReadings | kScan | kProposal | kOperator,
      /* writes */ kCommand},
     // Run recordings (--record-run) and their replay: the tick's HAL calls and outputs to
     // the recorder, or checked against the recording. Runs last: it sees the tick's command.
     {Task::kRecord,
      {.name = "record"},
      /* reads */ kWorld | kReadings | kPaths | kTracks | kSogm | kStaticMap | kRisk | kCommand,
+     /* writes */ {}},
+    // Telemetry (`--dds`): fixed-size records into rings that the DDS publisher thread
+    // empties; never waits (a full ring drops and counts).
+    {Task::kTelemetry,
+     {.name = "telemetry"},
+     /* reads */ kReadings | kRisk | kCommand | kOperator,
      /* writes */ {}},
 }};
 

@@ -33,6 +33,9 @@ struct BaseStatus {
   int64_t stamp_ns = 0;
   BaseState state = BaseState::kDisabled;
   uint16_t fault_bits = 0;
+  // What a real base reports besides (telemetry only; the loop does not read them).
+  uint8_t control_mode = 0;  // AgileX: 0 standby, 1 CAN, 2 remote control
+  float battery_v = -1.0f;   // -1: not reported (the simulated base)
 };
 
 class Base {

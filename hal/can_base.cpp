@@ -210,6 +210,8 @@ rt::Status CanBase::read_status(BaseStatus& out) noexcept {
   out.state = state_now();
   out.stamp_ns = state_stamp_ns_ < 0 ? -1 : to_loop_clock(state_stamp_ns_);
   out.fault_bits = static_cast<uint16_t>(state_.fault_bits | host_fault_bits_);
+  out.control_mode = static_cast<uint8_t>(state_.mode);
+  out.battery_v = state_stamp_ns_ < 0 ? -1.0f : static_cast<float>(state_.battery_dv) * 0.1f;
   stats_.last_state_ns = out.stamp_ns;
   if (out.state == BaseState::kLost && !lost_) {
     ++stats_.lost_events;

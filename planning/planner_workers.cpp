@@ -25,6 +25,12 @@ void OfflineBrainPolicy::reset(const hal::Mission& mission) {
 
 PlannerStatus OfflineBrainPolicy::decide(const DecisionContext& context, BrainDecision& out) {
   out = brain_.decide(context, mission_, memory_);
+  if (out.kind == BrainDecision::Kind::kStop) {
+    reason_ = "the goal is reached";
+  } else if (out.kind == BrainDecision::Kind::kPath) {
+    reason_ = std::string("the most progress along the route for its risk (") +
+              (context.risk_available ? risk_level_name(context.options[out.choice].summary.level) : "not given") + ")";
+  }
   return out.kind == BrainDecision::Kind::kNone ? PlannerStatus::kNoOption : PlannerStatus::kOk;
 }
 
@@ -213,6 +219,11 @@ void PlannerWorkers::brain_loop() {
     }
     maybe_hang(0, job);
     if (stop_.load(std::memory_order_acquire)) return;
+    if (instruction_.version() != instruction_seen_) {
+      rt::FixedString<1023> text;
+      while (instruction_.try_read(text, &instruction_seen_) == rt::SlotRead::kBusy) std::this_thread::yield();
+      brain_->set_instruction(text.view());
+    }
     ack.status = brain_->decide(*context, d);
     {
       std::lock_guard lock(requests_mutex_);
@@ -221,6 +232,10 @@ void PlannerWorkers::brain_loop() {
     }
     if (ack.status == PlannerStatus::kOk) {
       d.context_id = context->id;
+      BrainReason reason;
+      reason.context_id = context->id;
+      reason.text.assign(brain_->reason());
+      brain_reason_.write(reason);
       decision_.publish(d);
     }
     ack.latency_s = seconds_since(t0);

@@ -13,12 +13,15 @@
 #include <memory>
 #include <mutex>
 #include <string>
+#include <string_view>
 #include <thread>
 #include <vector>
 
 #include "hal/mission.hpp"
 #include "planning/decision.hpp"
 #include "planning/offline_planner.hpp"
+#include "rt/fixed_string.hpp"
+#include "rt/versioned_slot.hpp"
 #include "rt/worker_channel.hpp"
 
 namespace ahead::planning {
@@ -81,15 +84,26 @@ struct PromptStats {
   double render_s_max = 0.0;
 };
 
+// The Brain's reason for its decision about one context (telemetry: the Plan topic).
+inline constexpr size_t kMaxBrainReasonBytes = 159;
+struct BrainReason {
+  uint64_t context_id = 0;
+  rt::FixedString<kMaxBrainReasonBytes> text;
+};
+
 // The policies the workers run (offline, or an LLM backend); called on worker threads.
 class BrainPolicy {
  public:
   virtual ~BrainPolicy() = default;
   virtual void reset(const hal::Mission& mission) = 0;  // a new episode
+  // The operator's new instruction, for the decisions from now on (worker thread).
+  virtual void set_instruction(std::string_view text) = 0;
   // The decision for the context (context_id set); status kOk or why not.
   virtual PlannerStatus decide(const DecisionContext& context, BrainDecision& out) = 0;
   // One line on the last failed decide() (empty: only the status is known).
   virtual std::string last_error() const { return {}; }
+  // Why the last successful decide() chose what it did, one line (empty: not said).
+  virtual std::string reason() const { return {}; }
   // Shutdown: make a decide() in progress return soon (abort its transfers). Any thread.
   virtual void abort() noexcept {}
   virtual PromptStats prompt_stats() const { return {}; }  // (the offline Brain asks nobody)
@@ -110,12 +124,15 @@ class OfflineBrainPolicy final : public BrainPolicy {
  public:
   explicit OfflineBrainPolicy(const OfflineBrainParams& params = {}) : brain_(params) {}
   void reset(const hal::Mission& mission) override;
+  void set_instruction(std::string_view text) override { mission_.instruction.assign(text); }
   PlannerStatus decide(const DecisionContext& context, BrainDecision& out) override;
+  std::string reason() const override { return reason_; }
 
  private:
   OfflineBrain brain_;
   hal::Mission mission_;
   BrainMemory memory_;
+  std::string reason_;
 };
 
 class OfflineCerebellumPolicy final : public CerebellumPolicy {
@@ -176,6 +193,9 @@ class PlannerWorkers {
     brain_throw_from_job_.store(brain_channel_.submitted() + 1, std::memory_order_release);
   }
   void inject_hang() noexcept;
+  // The operator's new instruction (loop side, wait-free): the Brain's requests taken
+  // from now on read it.
+  void set_instruction(std::string_view text) noexcept { instruction_.write(rt::FixedString<1023>(text)); }
   // Real time, for record and replay (rt::PollTrace): channel 0 the Brain's, 1 + k the
   // Cerebellum's. Set-up time.
   void set_poll_trace(rt::PollTrace* trace) noexcept {
@@ -188,6 +208,9 @@ class PlannerWorkers {
   BrainChannel& brain_channel() { return brain_channel_; }
   CerebellumChannel& cerebellum_channel(size_t k) { return cerebellum_channels_[k]; }
   const BrainDecisionWord& decision() const { return decision_; }
+  // The Brain's reason for its newest decision (wait-free; false while being written or
+  // when none was given).
+  bool brain_reason(BrainReason& out) const noexcept { return brain_reason_.try_read(out) == rt::SlotRead::kOk; }
   const ScriptPool& scripts() const { return scripts_; }
   const PlannerTiming& timing() const { return timing_; }
   // Non-RT (e.g. after stop()): the requests of this episode, per role.
@@ -228,6 +251,9 @@ class PlannerWorkers {
   uint64_t brain_jobs_ = 0;                                           // Brain thread
   std::array<uint64_t, kMaxPaths> cerebellum_jobs_{};                 // each channel's thread
   std::atomic<bool> diverged_{false};
+  rt::VersionedSlot<rt::FixedString<1023>> instruction_;  // the operator's newest instruction
+  rt::VersionedSlot<BrainReason> brain_reason_;           // written before the decision it explains
+  uint64_t instruction_seen_ = 0;                         // its version the Brain has (Brain thread)
   static_assert(std::atomic<bool>::is_always_lock_free);
   std::string fault_;                  // under requests_mutex_
   std::string divergence_;             // under requests_mutex_

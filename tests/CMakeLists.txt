@@ -40,6 +40,7 @@ add_subdirectory(cli)
 add_subdirectory(planning_llm)
 add_subdirectory(firmware)
 add_subdirectory(robot)
+add_subdirectory(dds)
 add_subdirectory(timing)
 
 # An MCAP recording read back by an independent reader (npm's @mcap/core) and validated

@@ -17,6 +17,9 @@ add_executable(ahead
   ahead/cmd_bench_perception.cpp
   ahead/cmd_bench_planning.cpp
   ahead/cmd_config.cpp
+  ahead/cmd_dds.cpp
+  ahead/cmd_dds_keys.cpp
+  ahead/dds_options.cpp
   ahead/cmd_episode.cpp
   ahead/cmd_replay.cpp
   ahead/cmd_robot.cpp
@@ -24,4 +27,4 @@ add_executable(ahead
   ahead/cmd_eval.cpp
   $<TARGET_OBJECTS:ahead_heap_ops>)  # the loop thread's heap operations, counted by `ahead bench latency`
 target_include_directories(ahead PRIVATE ${CMAKE_BINARY_DIR}/generated)
-target_link_libraries(ahead PRIVATE CLI11::CLI11 ahead_firmware ahead_can ahead_cli_support spdlog::spdlog ahead_warnings)
+target_link_libraries(ahead PRIVATE CLI11::CLI11 ahead_firmware ahead_dds ahead_can ahead_cli_support spdlog::spdlog ahead_warnings)

@@ -1,6 +1,7 @@
 // The LLM Brain's answer parser. Input: one byte (the number of options: 1 + the byte
-// modulo kMaxPaths), then the answer text. Accepted: stop, or an option that exists; rejected: a reason, and the
-// decision untouched.
+// modulo kMaxPaths), then the answer text. Accepted: stop, or an option that exists, and
+// the Brain's reason on one line within its bound; rejected: a reason, and the decision
+// untouched.
 #include <cstdint>
 #include <string>
 
@@ -14,11 +15,13 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   ahead::planning::BrainDecision out;
   out.context_id = 77;
   out.choice = 200;
-  std::string why;
-  if (ahead::planning::parse_brain_answer(content, options, out, why)) {
+  std::string why, reason = "stale";
+  if (ahead::planning::parse_brain_answer(content, options, out, why, &reason)) {
     FUZZ_CHECK(out.kind == ahead::planning::BrainDecision::Kind::kStop ||
                    (out.kind == ahead::planning::BrainDecision::Kind::kPath && out.choice < options),
                content);
+    FUZZ_CHECK(reason.size() <= ahead::planning::kMaxBrainReasonBytes, "reason too long");
+    for (const char c : reason) FUZZ_CHECK(static_cast<unsigned char>(c) >= 0x20, "a control character in the reason");
   } else {
     FUZZ_CHECK(!why.empty(), content);
     FUZZ_CHECK(out.kind == ahead::planning::BrainDecision::Kind::kNone && out.choice == 200, "partial decision");

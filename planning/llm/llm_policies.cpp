@@ -80,12 +80,22 @@ std::string cerebellum_answer_schema() {
       .dump();
 }
 
-bool parse_brain_answer(const std::string& content, size_t options, BrainDecision& out, std::string& why) {
+bool parse_brain_answer(const std::string& content, size_t options, BrainDecision& out, std::string& why,
+                        std::string* reason) {
   json j;
   if (!answer_json(content, j, why)) return false;
   if (!j.contains("choice")) {
     why = "answer has no choice";
     return false;
+  }
+  if (reason != nullptr) {
+    reason->clear();
+    if (j.contains("reason") && j["reason"].is_string()) {
+      *reason = j["reason"].get<std::string>().substr(0, kMaxBrainReasonBytes);
+      for (char& ch : *reason) {
+        if (static_cast<unsigned char>(ch) < 0x20) ch = '?';
+      }
+    }
   }
   const json& c = j["choice"];
   long index = -1;
@@ -258,7 +268,7 @@ PlannerStatus LlmBrainPolicy::decide(const DecisionContext& context, BrainDecisi
   const LlmResponse response = backend_.complete(request);
   if (!response.ok) return failure(response, last_error_);
   std::string why;
-  if (!parse_brain_answer(response.content, context.options.size(), out, why)) {
+  if (!parse_brain_answer(response.content, context.options.size(), out, why, &reason_)) {
     last_error_ = "invalid answer: " + why;
     return PlannerStatus::kInvalidAnswer;
   }

@@ -18,7 +18,10 @@
 namespace ahead::planning {
 
 // Parsers of the models' answers (tolerant of a ```json fence, strict about content).
-[[nodiscard]] bool parse_brain_answer(const std::string& content, size_t options, BrainDecision& out, std::string& why);
+// reason (if not null) gets the Brain's "reason" on one line (control characters as
+// '?'), at most kMaxBrainReasonBytes; empty when the answer has none.
+[[nodiscard]] bool parse_brain_answer(const std::string& content, size_t options, BrainDecision& out, std::string& why,
+                                      std::string* reason = nullptr);
 [[nodiscard]] bool parse_cerebellum_answer(const std::string& content, Script& out, std::string& why);
 std::string brain_answer_schema(size_t options);
 std::string cerebellum_answer_schema();
@@ -39,10 +42,12 @@ class LlmBrainPolicy final : public BrainPolicy {
   explicit LlmBrainPolicy(LlmBackend& backend, const LlmBrainOptions& options = {}, hal::ViewCamera* views = nullptr)
       : backend_(backend), options_(options), views_(views) {}
   void reset(const hal::Mission& mission) override;
+  void set_instruction(std::string_view text) override { mission_.instruction.assign(text); }
   PlannerStatus decide(const DecisionContext& context, BrainDecision& out) override;
   // "<llm error>: <detail>" or "invalid answer: <why>"; on the worker thread after
   // decide(), or after the workers stopped.
   std::string last_error() const override;
+  std::string reason() const override { return reason_; }
   void abort() noexcept override { backend_.abort(); }
   PromptStats prompt_stats() const override { return stats_; }
 
@@ -59,6 +64,7 @@ class LlmBrainPolicy final : public BrainPolicy {
   std::string choice_;          // the last valid choice, as the history words it ("": none yet)
   ExecutedSteps since_choice_;  // what the robot did since
   std::string last_error_;
+  std::string reason_;  // the last valid answer's
   bool view_error_logged_ = false;
   PromptStats stats_;
   cv::Mat view_;

@@ -37,3 +37,9 @@ ahead_add_test(mcap_recording_tests
   SOURCES test_mcap_recording.cpp $<TARGET_OBJECTS:ahead_test_support>
   LIBS ahead_firmware ahead_sim_hal nlohmann_json::nlohmann_json ZLIB::ZLIB
   LABELS tsan)
+
+# Operator commands and telemetry stages without DDS (firmware_like/telemetry.hpp).
+ahead_add_test(operator_tests
+  SOURCES test_operator.cpp $<TARGET_OBJECTS:ahead_test_support>
+  LIBS ahead_firmware ahead_sim_hal
+  LABELS integration)

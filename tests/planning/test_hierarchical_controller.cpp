@@ -33,6 +33,8 @@ constexpr int64_t kDtNs = 50'000'000;
 struct SeenContexts {
   std::mutex mutex;
   std::vector<std::pair<int64_t, ExecutedSteps>> list;
+  // What set_instruction() was given, in order, with the number of decisions before it.
+  std::vector<std::pair<std::string, size_t>> instructions;
 };
 
 // Chooses the path `choice` says when the request arrives (set by the test between
@@ -41,6 +43,10 @@ class ScriptedBrain final : public BrainPolicy {
  public:
   ScriptedBrain(std::atomic<int>& choice, SeenContexts& seen) : choice_(choice), seen_(seen) {}
   void reset(const hal::Mission&) override {}
+  void set_instruction(std::string_view text) override {
+    std::lock_guard lock(seen_.mutex);
+    seen_.instructions.emplace_back(text, seen_.list.size());
+  }
   PlannerStatus decide(const DecisionContext& context, BrainDecision& out) override {
     {
       std::lock_guard lock(seen_.mutex);
@@ -227,6 +233,26 @@ TEST_F(Selector, ContextsCarryTheStepsExecutedSinceThePreviousOne) {
   EXPECT_GT(reported.fallback_s, 0.0);
   EXPECT_LE(reported.fallback_s, static_cast<double>(stats().fallback_ticks) * kDt + 1e-9);
   EXPECT_LE(reported.reflex_held_s + reported.fallback_s, reported.stood_s + 1e-9);  // both stand still
+}
+
+// The operator's instruction (firmware's OperatorStage calls set_instruction from the
+// loop) reaches the Brain's policy before its next decision, once.
+TEST_F(Selector, AnOperatorsInstructionReachesTheBrainBeforeItsNextDecision) {
+  run_until(2.0);
+  size_t decided = 0;
+  {
+    std::lock_guard lock(seen_.mutex);
+    decided = seen_.list.size();
+    ASSERT_GT(decided, 0u);
+    EXPECT_TRUE(seen_.instructions.empty());
+  }
+  workers_.set_instruction("wait by the door");
+  run_until(8.0);
+  std::lock_guard lock(seen_.mutex);
+  ASSERT_EQ(seen_.instructions.size(), 1u) << "given once, whatever the number of decisions after";
+  EXPECT_EQ(seen_.instructions[0].first, "wait by the door");
+  EXPECT_GE(seen_.instructions[0].second, decided);
+  EXPECT_GT(seen_.list.size(), seen_.instructions[0].second) << "a decision after it";
 }
 
 TEST_F(Selector, AHandedOverScriptGivesWayWhenTheBrainChoosesAnotherPath) {

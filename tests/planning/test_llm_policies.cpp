@@ -317,6 +317,20 @@ TEST(LlmBrainPolicy, HistoryRemembersThePeopleCloseByAndWithoutPraNoRisk) {
             "within 3 m; at (2.0, 1.0) took forward, 2.0 m, along the corridor");
 }
 
+// The Brain's reason reaches the Plan topic: one line, bounded, empty when not given.
+TEST(AnswerParsers, TheBrainsReasonIsKeptOnOneLineWithinItsBound) {
+  BrainDecision d;
+  std::string why, reason;
+  ASSERT_TRUE(parse_brain_answer(R"({"choice": 2, "reason": "fewer people\non the left"})", 3, d, why, &reason));
+  EXPECT_EQ(reason, "fewer people?on the left");
+  ASSERT_TRUE(parse_brain_answer(R"({"choice": "stop"})", 3, d, why, &reason));
+  EXPECT_EQ(reason, "");
+  ASSERT_TRUE(parse_brain_answer(R"({"choice": 1, "reason": ")" + std::string(400, 'r') + R"("})", 3, d, why, &reason));
+  EXPECT_EQ(reason.size(), kMaxBrainReasonBytes);
+  ASSERT_TRUE(parse_brain_answer(R"({"choice": 1, "reason": 5})", 3, d, why, &reason));
+  EXPECT_EQ(reason, "") << "not a string: none";
+}
+
 // Found by fuzzing (fuzz/targets/*_answer.cpp): numbers past double's range made the JSON
 // parser throw out of the policy (the worker thread died); values past float's range
 // became inf before the range check; a rejected script left its primitives behind.

@@ -25,6 +25,7 @@
 #include "hal/agilex_protocol.hpp"
 #include "hal/can_udp.hpp"
 #include "hal/candump_log.hpp"
+#include "tests/support/cli_runner.hpp"
 #include "tests/support/process.hpp"
 
 namespace ahead::test {
@@ -214,6 +215,41 @@ TEST_F(RobotProcesses, TheControllerDrivesTheEmulatedBaseToTheGoal) {
   EXPECT_EQ(exit["lost_contact"], 0) << "the robot's disable puts the base in standby: no watchdog after it";
   EXPECT_EQ(exit["bad_checksum"], 0);
   EXPECT_EQ(events(log, "mode").back()["mode"], "standby");
+}
+
+// `ahead robot --dds`: the CAN base's state in the telemetry, and an operator's e-stop
+// stops the base (docs/dds.md).
+TEST_F(RobotProcesses, WithDdsTheBaseIsInTheTelemetryAndAnOperatorEstopStopsIt) {
+  const std::string dds = "--domain 61 --set dds.interface=lo --set dds.multicast=false --set dds.peers=127.0.0.1";
+  start_emulator();
+  std::vector<std::string> extra = {"--agent", "route-follower", "--dds"};
+  std::istringstream words(dds);
+  for (std::string w; words >> w;) extra.push_back(w);
+  start_robot("empty_corridor", extra);
+  ASSERT_TRUE(wait_until_moving(path("emulator.jsonl"), 100, 10s)) << outputs();
+  const CliRun monitor = run_cli("monitor --json --count 3 --duration 20 " + dds);
+  ASSERT_EQ(monitor.exit_code, 0) << monitor.output << outputs();
+  nlohmann::json telemetry;
+  std::istringstream lines(monitor.output);
+  for (std::string line; std::getline(lines, line);) {
+    const nlohmann::json j = nlohmann::json::parse(line, nullptr, false);
+    if (!j.is_discarded() && j.value("topic", "") == "telemetry") telemetry = j;
+  }
+  ASSERT_FALSE(telemetry.is_null()) << monitor.output;
+  EXPECT_EQ(telemetry["base"]["state"], "enabled");
+  EXPECT_EQ(telemetry["base"]["mode"], 1) << "CAN control";
+  EXPECT_NEAR(telemetry["base"]["battery_v"].get<double>(), 25.2, 1e-4) << "the emulator's battery";
+  const CliRun estop = run_cli("command --estop " + dds);
+  ASSERT_EQ(estop.exit_code, 0) << estop.output << outputs();
+  // SAFE_STOP (operator_estop) holds 1 s (--exit-after-safe-stop), then the robot ends: exit 1.
+  EXPECT_EQ(wait_exit(robot_, 20s), 1) << outputs();
+  robot_ = -1;
+  EXPECT_NE(read_text(path("robot.out")).find("ended in SAFE_STOP (operator_estop)"), std::string::npos) << outputs();
+  const std::vector<nlohmann::json> log = stop_emulator();
+  const std::vector<nlohmann::json> stopped = events(log, "stopped");
+  ASSERT_FALSE(stopped.empty()) << "the base came to rest";
+  EXPECT_EQ(stopped.front()["fault_bits"], 0) << "stopped by the controller's ramp, not by the base's watchdog";
+  EXPECT_EQ(events(log, "exit").at(0)["lost_contact"], 0);
 }
 
 TEST_F(RobotProcesses, KillingTheControllerStopsTheBaseWithinItsWatchdogAndTheRamp) {

@@ -14,6 +14,7 @@
 #include "sim_hal/topdown.hpp"
 #include "tools/ahead/commands.hpp"
 #include "tools/ahead/config_options.hpp"
+#include "tools/ahead/dds_options.hpp"
 #include "tools/ahead/episode_report.hpp"
 #include "tools/ahead/episode_source.hpp"
 #include "tools/ahead/output.hpp"
@@ -37,6 +38,7 @@ struct EpisodeCliOptions {
   std::string record_run;
   std::vector<std::string> inject;
   ConfigCliOptions config;
+  DdsCliOptions dds;
 };
 
 int fail_input(const std::string& message) {
@@ -79,6 +81,13 @@ int run_episode_command(const EpisodeCliOptions& o) {
     options.faults.push_back(fault);
   }
   options.interrupt = &g_signal;
+  apply_dds_options(o.dds, options.params);
+  ControllerDds dds;
+  if (o.dds.enabled) {
+    if (!o.real_time) return fail_input("--dds needs --real-time (a lockstep run does not wait for anyone)");
+    if (!dds.start(options.params, o.dds, error)) return fail_input(error);
+    options.operator_link = dds.link();
+  }
   install_stop_signals();
   firmware::SimEpisode run;
   std::string why;
@@ -87,6 +96,7 @@ int run_episode_command(const EpisodeCliOptions& o) {
   const firmware::EpisodeOutcome outcome = run.run();
 
   print_episode_outcome(run, outcome, o.episode.agent, o.episode.seed, g_signal.load());
+  if (o.dds.enabled) dds.finish();
   if (!o.record_run.empty() && !report_run_recording(o.record_run, outcome)) return kExitFailure;
   if (!outcome.map_saved) {
     std::fprintf(stderr, "ahead episode: cannot write the map to %s\n", o.save_map.c_str());
@@ -152,6 +162,7 @@ void add_episode_command(CLI::App& app, int& exit_code) {
                   "camera-freeze, camera-nan, worker-throw, llm-hang, stage-overrun, base-estop")
       ->take_all();
   add_config_options(cmd, o->config);
+  add_dds_options(cmd, o->dds, true, "controller");
   add_planner_options(cmd, o->config);
   cmd->callback([o, &exit_code] { exit_code = run_episode_command(*o); });
 }

@@ -22,6 +22,7 @@
 #include "tools/ahead/bench_common.hpp"
 #include "tools/ahead/commands.hpp"
 #include "tools/ahead/config_options.hpp"
+#include "tools/ahead/dds_options.hpp"
 #include "tools/ahead/episode_report.hpp"
 #include "tools/ahead/episode_source.hpp"
 #include "tools/ahead/output.hpp"
@@ -99,6 +100,7 @@ struct RobotCliOptions {
   bool clear_faults = false;
   int priority = 80;
   ConfigCliOptions config;
+  DdsCliOptions dds;
 };
 
 int robot_fail(const std::string& message) {
@@ -111,6 +113,7 @@ int run_robot_command(const RobotCliOptions& o) {
   firmware::EpisodeOptions options;
   if (!load_cli_parameters(o.config, {}, options.params, error)) return robot_fail(error);
   firmware::resolve_shared(options.params);
+  apply_dds_options(o.dds, options.params);
   const firmware::Parameters& params = options.params;
   for (const std::string& path : {o.can_log, o.json_path, o.record_run}) {
     if (const std::string why = output_folder_error(path); !why.empty()) return robot_fail(why);
@@ -165,6 +168,14 @@ int run_robot_command(const RobotCliOptions& o) {
   options.rt_setup = &rt_request;
   options.end_after_safe_stop_ns = o.safe_stop_exit_s < 0 ? -1 : rt::s_to_ns(o.safe_stop_exit_s);
   options.interrupt = &g_signal;
+  ControllerDds dds;
+  if (o.dds.enabled) {
+    if (!dds.start(params, o.dds, error)) {
+      (void)base.disable();
+      return robot_fail(error);
+    }
+    options.operator_link = dds.link();
+  }
   install_stop_signals();
   firmware::SimEpisode run;
   std::string why;
@@ -182,6 +193,7 @@ int run_robot_command(const RobotCliOptions& o) {
   if (recorder) recorder->stop();
 
   print_episode_outcome(run, outcome, o.episode.agent, o.episode.seed, g_signal.load());
+  if (o.dds.enabled) dds.finish();
   const bool recorded = o.record_run.empty() || report_run_recording(o.record_run, outcome);
   const hal::CanBaseStats& c = base.stats();
   const hal::CanBusStats& b = loop_bus->stats();
@@ -323,6 +335,7 @@ void add_robot_commands(CLI::App& app, int& exit_code) {
       ->check(CLI::Range(0, 99));
   add_config_options(cmd, o->config);
   add_planner_options(cmd, o->config);
+  add_dds_options(cmd, o->dds, true, "controller");
   cmd->callback([o, &exit_code] { exit_code = run_robot_command(*o); });
 
   auto e = std::make_shared<EmulatorCliOptions>();

@@ -83,11 +83,11 @@ void print_episode_outcome(const firmware::SimEpisode& run, const firmware::Epis
     const firmware::FailsafeStats& f = outcome.failsafe;
     std::printf(
         "  failsafe: %llu transitions, %llu late / %llu held / %llu invalid / %llu clamped commands, "
-        "%llu degraded / %llu safe-stop ticks\n",
+        "%llu degraded / %llu safe-stop / %llu operator-hold ticks\n",
         static_cast<unsigned long long>(f.transitions), static_cast<unsigned long long>(f.late_commands),
         static_cast<unsigned long long>(f.held_commands), static_cast<unsigned long long>(f.invalid_commands),
         static_cast<unsigned long long>(f.clamped_commands), static_cast<unsigned long long>(f.degraded_ticks),
-        static_cast<unsigned long long>(f.safe_stop_ticks));
+        static_cast<unsigned long long>(f.safe_stop_ticks), static_cast<unsigned long long>(f.operator_hold_ticks));
     for (size_t i = 0; i < f.logged(); ++i) {
       const firmware::FailsafeTransition& t = f.log[i];
       std::printf("    %7.2f s  %s -> %s (%s)\n", rt::ns_to_s(t.t_ns), firmware::failsafe_state_name(t.from),

@@ -44,6 +44,7 @@ int run_ahead(int argc, char** argv) {
   ahead::cli::add_episode_command(app, exit_code);
   ahead::cli::add_eval_commands(app, exit_code);
   ahead::cli::add_robot_commands(app, exit_code);
+  ahead::cli::add_dds_commands(app, exit_code);
   ahead::cli::add_replay_command(app, exit_code);
   ahead::cli::add_scenario_command(app, exit_code);
 
