@@ -22,7 +22,6 @@ const char* command_result_name(CommandResult result) {
     case CommandResult::kTooLong: return "refused: the instruction is longer than 1023 bytes";
     case CommandResult::kWrongDomain: return "refused: meant for another DDS domain";
     case CommandResult::kUnsupported: return "refused: this agent has no Brain to read an instruction";
-    case CommandResult::kInboxFull: return "refused: more commands at once than the loop takes";
   }
   return "?";
 }

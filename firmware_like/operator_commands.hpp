@@ -26,7 +26,6 @@ enum class CommandResult : uint8_t {
   kTooLong = 4,      // an instruction past OperatorCommand::kMaxInstructionBytes
   kWrongDomain = 5,  // meant for another domain (a relayed sample)
   kUnsupported = 6,  // this controller cannot do it (an instruction to an agent without a Brain)
-  kInboxFull = 7,    // more commands than the loop takes per tick (counted, not queued)
 };
 const char* command_result_name(CommandResult result);
 

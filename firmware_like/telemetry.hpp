@@ -45,7 +45,8 @@ struct TelemetryRecord {
   uint8_t last_command_code = 0;
   CommandResult last_command_result = CommandResult::kNone;
   uint64_t commands_accepted = 0, commands_rejected = 0;
-  uint64_t telemetry_dropped = 0;  // records this ring could not take so far
+  uint64_t telemetry_dropped = 0;  // records the telemetry ring could not take so far
+  uint64_t decisions_dropped = 0;  // ... and the decision ring
 };
 
 // One decision as it became the plan: its context's options (paths, S_k, R_k), the
@@ -186,6 +187,7 @@ class TelemetryStage final : public rt::Stage {
     r.commands_accepted = o.accepted;
     r.commands_rejected = o.rejected;
     r.telemetry_dropped = telemetry_.dropped();
+    r.decisions_dropped = decisions_.dropped();
   }
 
   TelemetrySources sources_;

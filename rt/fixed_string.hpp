@@ -1,6 +1,7 @@
 // FixedString: a NUL-terminated string with inline capacity N (bytes, excluding the
-// NUL). Never allocates; text that does not fit is truncated and the truncation
-// reported, so prompt phrases and names can cross threads as plain bytes.
+// NUL). Never allocates; text that does not fit is truncated (at a UTF-8 character
+// boundary) and the truncation reported, so prompt phrases and names can cross threads
+// as plain bytes.
 #pragma once
 
 #include <algorithm>
@@ -10,6 +11,14 @@
 #include <string_view>
 
 namespace ahead::rt {
+
+// The longest prefix of text of at most max_bytes that does not split a UTF-8 sequence.
+constexpr std::string_view utf8_prefix(std::string_view text, size_t max_bytes) noexcept {
+  if (text.size() <= max_bytes) return text;
+  size_t n = max_bytes;
+  while (n > 0 && (static_cast<unsigned char>(text[n]) & 0xC0) == 0x80) --n;  // text[n]: a continuation byte
+  return text.substr(0, n);
+}
 
 template <size_t N>
 class FixedString {
@@ -26,7 +35,7 @@ class FixedString {
     return append(text);
   }
   bool append(std::string_view text) noexcept {
-    const size_t n = std::min(text.size(), N - size_);
+    const size_t n = utf8_prefix(text, N - size_).size();
     std::memcpy(chars_ + size_, text.data(), n);
     size_ += n;
     chars_[size_] = '\0';

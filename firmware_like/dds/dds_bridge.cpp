@@ -15,6 +15,7 @@
 
 #include "ahead_msgs.h"
 #include "planning/action_script.hpp"
+#include "rt/fixed_string.hpp"
 #include "rt/time.hpp"
 
 #ifndef AHEAD_DDS_SECURITY_DIR
@@ -24,11 +25,13 @@
 namespace ahead::firmware::dds {
 namespace {
 
+// Cut at a character boundary: a split UTF-8 sequence would make the text invalid for
+// every reader (nlohmann's dump throws on it).
 template <size_t N>
 void copy_text(char (&out)[N], std::string_view text) {
-  const size_t n = std::min(text.size(), N - 1);
-  std::memcpy(out, text.data(), n);
-  out[n] = '\0';
+  const std::string_view cut = rt::utf8_prefix(text, N - 1);
+  std::memcpy(out, cut.data(), cut.size());
+  out[cut.size()] = '\0';
 }
 
 std::string dds_error(const std::string& what, dds_return_t rc) { return what + ": " + dds_strretcode(rc); }
@@ -37,17 +40,23 @@ std::string dds_error(const std::string& what, dds_return_t rc) { return what + 
 // for refusing a certificate or document goes there, not into the return code).
 class CycloneLog {
  public:
+  // The sink is set and reset outside our mutex: CycloneDDS calls sink() holding its own
+  // log lock, so taking ours around dds_set_log_sink would invert the lock order.
   CycloneLog() {
-    std::lock_guard lock(mutex());
-    active() = this;
+    {
+      std::lock_guard lock(mutex());
+      active() = this;
+    }
     dds_set_log_mask(DDS_LC_ERROR | DDS_LC_WARNING | DDS_LC_FATAL);
     dds_set_log_sink(&CycloneLog::sink, nullptr);
   }
   ~CycloneLog() {
+    dds_set_log_sink(nullptr, nullptr);  // CycloneDDS's default sink again
     std::lock_guard lock(mutex());
-    dds_set_log_sink(nullptr, nullptr);
-    active() = nullptr;
+    if (active() == this) active() = nullptr;
   }
+  CycloneLog(const CycloneLog&) = delete;
+  CycloneLog& operator=(const CycloneLog&) = delete;
   std::string text() const {
     std::lock_guard lock(mutex());
     return lines_;
@@ -124,13 +133,20 @@ void* decision_qos() {
   dds_qset_durability(q, DDS_DURABILITY_TRANSIENT_LOCAL);
   return q;
 }
-// Commands: reliable, transient-local, keep-last 1: one written before the controller
-// started reaches it when it does.
+// Commands: reliable, transient-local, keep-last 1 (a writer's one command): one written
+// before the controller started reaches it when it does. The type has no key, so every
+// writer's samples are one instance: the controller's reader keeps the last 32 of them,
+// so that an e-stop is not replaced by another operator's command before it is taken.
 void* command_qos() {
   dds_qos_t* q = dds_create_qos();
   dds_qset_reliability(q, DDS_RELIABILITY_RELIABLE, DDS_SECS(1));
   dds_qset_history(q, DDS_HISTORY_KEEP_LAST, 1);
   dds_qset_durability(q, DDS_DURABILITY_TRANSIENT_LOCAL);
+  return q;
+}
+void* command_reader_qos() {
+  auto* q = static_cast<dds_qos_t*>(command_qos());
+  dds_qset_history(q, DDS_HISTORY_KEEP_LAST, 32);
   return q;
 }
 
@@ -196,7 +212,9 @@ std::string cyclone_config_xml(const DdsParams& p) {
     x << "<Peer address=\"" << xml_escape(peer) << "\"/>";
   }
   if (any) x << "</Peers>";
-  x << "</Discovery></Domain></CycloneDDS>";
+  // Samples past 64 KiB are dropped by CycloneDDS with a warning: an instruction (1023
+  // bytes at most) still arrives whole when it is too long, and is refused with its reason.
+  x << "</Discovery><Internal><MaxSampleSize>65536B</MaxSampleSize></Internal></Domain></CycloneDDS>";
   return x.str();
 }
 
@@ -375,6 +393,7 @@ void fill_telemetry(const TelemetryRecord& r, bool secure, ahead_msg_dds__Teleme
   t.commands_accepted = r.commands_accepted;
   t.commands_rejected = r.commands_rejected;
   t.telemetry_dropped = r.telemetry_dropped;
+  t.decisions_dropped = r.decisions_dropped;
 }
 
 struct RiskReportBuffers {
@@ -487,7 +506,8 @@ nlohmann::json telemetry_json(const void* sample) {
                         {"reason", t.last_command_reason}}},
                       {"commands_accepted", t.commands_accepted},
                       {"commands_rejected", t.commands_rejected},
-                      {"telemetry_dropped", t.telemetry_dropped}};
+                      {"telemetry_dropped", t.telemetry_dropped},
+                      {"decisions_dropped", t.decisions_dropped}};
   if (t.has_base)
     j["base"] = {
         {"state", t.base_state}, {"fault_bits", t.base_fault_bits}, {"mode", t.base_mode}, {"battery_v", t.battery_v}};
@@ -556,7 +576,7 @@ bool ControllerBridge::start(const DdsParams& params, const SecurityFiles& secur
   if ((telemetry_writer_ = participant_.endpoint(true, kTelemetryTopic, telemetry_qos, error)) < 0 ||
       (plan_writer_ = participant_.endpoint(true, kPlanTopic, decision_qos, error)) < 0 ||
       (risk_writer_ = participant_.endpoint(true, kRiskReportTopic, decision_qos, error)) < 0 ||
-      (command_reader_ = participant_.endpoint(false, kCommandTopic, command_qos, error)) < 0) {
+      (command_reader_ = participant_.endpoint(false, kCommandTopic, command_reader_qos, error)) < 0) {
     participant_.close();
     return false;
   }

@@ -32,8 +32,9 @@ struct SecurityFiles {
   std::string identity;  // controller, operator or monitor (or another that dds-keys made)
   bool enabled() const { return !dir.empty(); }
 };
-// false (and which file, and why) when a file is missing or unreadable, or a document
-// is not signed by the permissions CA, or a certificate or permission is not valid now.
+// false (and which file, and why) when a file is missing or unreadable. Signatures and
+// validity are CycloneDDS's to check, when the participant is created (Participant::open
+// puts its reason in the error).
 bool check_security_files(const SecurityFiles& files, std::string& error);
 
 // The CycloneDDS configuration (XML) for these settings: interface, multicast, peers.

@@ -91,7 +91,7 @@ bool parse_brain_answer(const std::string& content, size_t options, BrainDecisio
   if (reason != nullptr) {
     reason->clear();
     if (j.contains("reason") && j["reason"].is_string()) {
-      *reason = j["reason"].get<std::string>().substr(0, kMaxBrainReasonBytes);
+      *reason = rt::utf8_prefix(j["reason"].get<std::string>(), kMaxBrainReasonBytes);
       for (char& ch : *reason) {
         if (static_cast<unsigned char>(ch) < 0x20) ch = '?';
       }

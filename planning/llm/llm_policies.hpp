@@ -19,7 +19,8 @@ namespace ahead::planning {
 
 // Parsers of the models' answers (tolerant of a ```json fence, strict about content).
 // reason (if not null) gets the Brain's "reason" on one line (control characters as
-// '?'), at most kMaxBrainReasonBytes; empty when the answer has none.
+// '?'), at most kMaxBrainReasonBytes cut at a character boundary; empty when the answer
+// has none.
 [[nodiscard]] bool parse_brain_answer(const std::string& content, size_t options, BrainDecision& out, std::string& why,
                                       std::string* reason = nullptr);
 [[nodiscard]] bool parse_cerebellum_answer(const std::string& content, Script& out, std::string& why);

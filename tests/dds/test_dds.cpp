@@ -3,7 +3,9 @@
 // across processes (`ahead episode --real-time --dds`, `ahead monitor`, `ahead command`).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdlib>
 #include <filesystem>
@@ -22,12 +24,14 @@
 #include "tests/support/alloc_counter.hpp"
 #include "tests/support/builtin_scenario.hpp"
 #include "tests/support/cli_runner.hpp"
+#include "tests/support/dds_domains.hpp"
 #include "tests/support/process.hpp"
 
 namespace ahead::firmware::dds {
 namespace {
 
 using namespace std::chrono_literals;
+namespace domain = test::dds_domain;
 
 // Loopback only, unicast discovery to 127.0.0.1; a domain of its own per test.
 DdsParams loopback(uint32_t domain) {
@@ -84,9 +88,11 @@ TEST(DdsBridge, TelemetryReachesAClientWithItsFields) {
   auto rings = std::make_unique<Rings>();
   ControllerBridge bridge;
   std::string error;
-  ASSERT_TRUE(bridge.start(loopback(41), {}, rings->telemetry, rings->decisions, rings->inbox, error)) << error;
+  ASSERT_TRUE(
+      bridge.start(loopback(domain::kTelemetryFields), {}, rings->telemetry, rings->decisions, rings->inbox, error))
+      << error;
   Client client;
-  ASSERT_TRUE(client.open(loopback(41), {}, false, error)) << error;
+  ASSERT_TRUE(client.open(loopback(domain::kTelemetryFields), {}, false, error)) << error;
   TelemetryRecord r;
   r.tick = 12;
   r.stamp_ns = 600'000'000;
@@ -128,12 +134,14 @@ TEST(DdsBridge, TelemetryReachesAClientWithItsFields) {
 TEST(DdsBridge, ACommandWrittenBeforeTheControllerStartedStillReachesIt) {
   Client client;
   std::string error;
-  ASSERT_TRUE(client.open(loopback(42), {}, true, error)) << error;
+  ASSERT_TRUE(client.open(loopback(domain::kCommandBeforeStart), {}, true, error)) << error;
   ASSERT_TRUE(client.send(31, CommandCode::kEstop, "", error)) << error;
   std::this_thread::sleep_for(300ms);  // written, and nobody there to read it
   auto rings = std::make_unique<Rings>();
   ControllerBridge bridge;
-  ASSERT_TRUE(bridge.start(loopback(42), {}, rings->telemetry, rings->decisions, rings->inbox, error)) << error;
+  ASSERT_TRUE(
+      bridge.start(loopback(domain::kCommandBeforeStart), {}, rings->telemetry, rings->decisions, rings->inbox, error))
+      << error;
   const std::vector<OperatorCommand> got = wait_for_commands(rings->inbox, 1, 10s);
   ASSERT_EQ(got.size(), 1u) << "transient-local: the late reader gets the sample";
   EXPECT_EQ(got[0].seq, 31u);
@@ -145,11 +153,14 @@ TEST(DdsBridge, MalformedAndUnauthorisedCommandsArriveRefusedWithTheirReasonAndA
   auto rings = std::make_unique<Rings>();
   ControllerBridge bridge;
   std::string error;
-  ASSERT_TRUE(bridge.start(loopback(43), {}, rings->telemetry, rings->decisions, rings->inbox, error)) << error;
+  ASSERT_TRUE(
+      bridge.start(loopback(domain::kMalformedCommands), {}, rings->telemetry, rings->decisions, rings->inbox, error))
+      << error;
   Client client;
-  ASSERT_TRUE(client.open(loopback(43), {}, true, error)) << error;
+  ASSERT_TRUE(client.open(loopback(domain::kMalformedCommands), {}, true, error)) << error;
   ASSERT_TRUE(wait_matched(client, 10s));
   // Keep-last 1 per writer: wait for each before the next.
+  constexpr uint32_t kOwn = domain::kMalformedCommands;
   struct Case {
     uint8_t code;
     uint32_t domain;
@@ -157,12 +168,12 @@ TEST(DdsBridge, MalformedAndUnauthorisedCommandsArriveRefusedWithTheirReasonAndA
     CommandResult expected;
   };
   const std::vector<Case> cases = {
-      {9, 43, "", CommandResult::kMalformed},
-      {static_cast<uint8_t>(CommandCode::kInstruction), 43, std::string(5000, 'x'), CommandResult::kTooLong},
-      {static_cast<uint8_t>(CommandCode::kEstop), 44, "", CommandResult::kWrongDomain},
-      {static_cast<uint8_t>(CommandCode::kStart), 43, "", CommandResult::kInsecure},
-      {static_cast<uint8_t>(CommandCode::kInstruction), 43, "go", CommandResult::kInsecure},
-      {static_cast<uint8_t>(CommandCode::kEstop), 43, "", CommandResult::kAccepted},
+      {9, kOwn, "", CommandResult::kMalformed},
+      {static_cast<uint8_t>(CommandCode::kInstruction), kOwn, std::string(5000, 'x'), CommandResult::kTooLong},
+      {static_cast<uint8_t>(CommandCode::kEstop), kOwn + 1, "", CommandResult::kWrongDomain},
+      {static_cast<uint8_t>(CommandCode::kStart), kOwn, "", CommandResult::kInsecure},
+      {static_cast<uint8_t>(CommandCode::kInstruction), kOwn, "go", CommandResult::kInsecure},
+      {static_cast<uint8_t>(CommandCode::kEstop), kOwn, "", CommandResult::kAccepted},
   };
   uint32_t seq = 100;
   for (const Case& c : cases) {
@@ -172,10 +183,36 @@ TEST(DdsBridge, MalformedAndUnauthorisedCommandsArriveRefusedWithTheirReasonAndA
     EXPECT_EQ(got[0].seq, seq);
     EXPECT_EQ(got[0].verdict, c.expected) << "seq " << seq << ": " << command_result_name(got[0].verdict);
   }
+  // Past CycloneDDS's MaxSampleSize (64 KiB, our configuration): dropped by DDS, never
+  // allocated on the bridge's side.
+  const bool written =
+      client.send_raw(++seq, static_cast<uint8_t>(CommandCode::kInstruction), kOwn, std::string(100'000, 'y'), error);
+  EXPECT_EQ(wait_for_commands(rings->inbox, 1, 1s).size(), 0u) << "written: " << written << " " << error;
   const BridgeCounts counts = bridge.counts();
   EXPECT_EQ(counts.commands_received, cases.size());
   EXPECT_EQ(counts.commands_refused, cases.size() - 1);
   EXPECT_EQ(counts.inbox_full, 0u);
+}
+
+// Commands from two operators at once: the type has no key, so they are one instance;
+// the controller's reader keeps enough of its history that neither is lost.
+TEST(DdsBridge, CommandsFromTwoWritersAtOnceBothArrive) {
+  auto rings = std::make_unique<Rings>();
+  ControllerBridge bridge;
+  std::string error;
+  ASSERT_TRUE(bridge.start(loopback(domain::kTwoWriters), {}, rings->telemetry, rings->decisions, rings->inbox, error))
+      << error;
+  Client a, b;
+  ASSERT_TRUE(a.open(loopback(domain::kTwoWriters), {}, true, error)) << error;
+  ASSERT_TRUE(b.open(loopback(domain::kTwoWriters), {}, true, error)) << error;
+  ASSERT_TRUE(wait_matched(a, 10s) && wait_matched(b, 10s));
+  ASSERT_TRUE(a.send(1, CommandCode::kEstop, "", error)) << error;
+  ASSERT_TRUE(b.send(2, CommandCode::kStart, "", error)) << error;  // right after: refused (no security), but seen
+  std::vector<OperatorCommand> got = wait_for_commands(rings->inbox, 2, 10s);
+  ASSERT_EQ(got.size(), 2u) << "the e-stop was not replaced by the second command";
+  std::sort(got.begin(), got.end(), [](const OperatorCommand& x, const OperatorCommand& y) { return x.seq < y.seq; });
+  EXPECT_EQ(got[0].verdict, CommandResult::kAccepted);
+  EXPECT_EQ(got[1].verdict, CommandResult::kInsecure);
 }
 
 // The loop in lockstep with the bridge and a client sending commands: the e-stop takes
@@ -184,9 +221,10 @@ TEST(DdsLoop, EstopStopsTheRobotAtTheNextTickAndTheLoopAllocatesNothing) {
   auto rings = std::make_unique<Rings>();
   ControllerBridge bridge;
   std::string error;
-  ASSERT_TRUE(bridge.start(loopback(45), {}, rings->telemetry, rings->decisions, rings->inbox, error)) << error;
+  ASSERT_TRUE(bridge.start(loopback(domain::kLoopEstop), {}, rings->telemetry, rings->decisions, rings->inbox, error))
+      << error;
   Client client;
-  ASSERT_TRUE(client.open(loopback(45), {}, true, error)) << error;
+  ASSERT_TRUE(client.open(loopback(domain::kLoopEstop), {}, true, error)) << error;
   ASSERT_TRUE(wait_matched(client, 10s));
   // Lockstep: the test sends, waits until the bridge handed the command over (the inbox
   // holds it), then steps one tick.
@@ -281,8 +319,8 @@ TEST(DdsSecurity, TamperedOrExpiredDocumentsAreAClearErrorAtStartUp) {
   auto rings = std::make_unique<Rings>();
   ControllerBridge bridge;
   std::string error;
-  EXPECT_FALSE(bridge.start(loopback(51), {(dir / "keys").string(), "controller"}, rings->telemetry, rings->decisions,
-                            rings->inbox, error));
+  EXPECT_FALSE(bridge.start(loopback(domain::kBadDocuments), {(dir / "keys").string(), "controller"}, rings->telemetry,
+                            rings->decisions, rings->inbox, error));
   EXPECT_NE(error.find("DDS Security refused the participant"), std::string::npos) << error;
   EXPECT_NE(error.find("PKCS7"), std::string::npos) << error;
   // Permissions that expired.
@@ -291,11 +329,28 @@ TEST(DdsSecurity, TamperedOrExpiredDocumentsAreAClearErrorAtStartUp) {
                                              "2021-01-01T00:00:00");
   ASSERT_EQ(expired.exit_code, 0) << expired.output;
   Client client;
-  EXPECT_FALSE(client.open(loopback(51), {(dir / "expired").string(), "operator"}, true, error));
+  EXPECT_FALSE(client.open(loopback(domain::kBadDocuments), {(dir / "expired").string(), "operator"}, true, error));
   EXPECT_NE(error.find("validity period expired"), std::string::npos) << error;
+  // Permissions not valid yet.
+  const test::CliRun future = test::run_cli("dds-keys --out " + (dir / "future").string() +
+                                            " --identities operator --valid-from 2090-01-01T00:00:00 --valid-until "
+                                            "2091-01-01T00:00:00");
+  ASSERT_EQ(future.exit_code, 0) << future.output;
+  EXPECT_FALSE(client.open(loopback(domain::kBadDocuments), {(dir / "future").string(), "operator"}, true, error));
+  EXPECT_NE(error.find("has not started yet"), std::string::npos) << error;
+  // A tampered governance document.
+  const std::filesystem::path governance = dir / "keys" / "governance.p7s";
+  std::string g = test::read_text(governance);
+  const size_t rule = g.find("<enable_read_access_control>true");
+  ASSERT_NE(rule, std::string::npos);
+  g.replace(rule + 28, 4, "fals");
+  std::ofstream(governance) << g;
+  EXPECT_FALSE(client.open(loopback(domain::kBadDocuments), {(dir / "keys").string(), "operator"}, true, error));
+  EXPECT_NE(error.find("DDS Security refused the participant"), std::string::npos) << error;
+  EXPECT_NE(error.find("PKCS7"), std::string::npos) << error;
   // From the command line: exit 2 naming the folder and the reason; nothing runs.
-  const test::CliRun run =
-      test::run_cli("command --estop --dds-secure " + (dir / "expired").string() + " " + loopback_flags(51));
+  const test::CliRun run = test::run_cli("command --estop --dds-secure " + (dir / "expired").string() + " " +
+                                         loopback_flags(domain::kBadDocuments));
   EXPECT_EQ(run.exit_code, 2) << run.output;
   EXPECT_NE(run.output.find("validity period expired"), std::string::npos) << run.output;
   std::filesystem::remove_all(dir);
@@ -361,13 +416,21 @@ std::vector<nlohmann::json> json_lines(const std::string& text, const std::strin
 TEST(DdsProcesses, MonitorReceivesTelemetryAtTenHertzAndACommandedEstopEndsInSafeStop) {
   const std::filesystem::path dir = test::fresh_test_dir();
   Controller controller;
-  start_controller(controller, 46, "", dir);
-  const test::CliRun monitor = test::run_cli("monitor --json --count 20 --duration 30 " + loopback_flags(46));
+  start_controller(controller, domain::kMonitorAndEstop, "", dir);
+  const test::CliRun monitor =
+      test::run_cli("monitor --json --count 20 --duration 30 " + loopback_flags(domain::kMonitorAndEstop));
   ASSERT_EQ(monitor.exit_code, 0) << monitor.output << test::read_text(controller.log);
   const std::vector<nlohmann::json> telemetry = json_lines(monitor.output, "telemetry");
   ASSERT_EQ(telemetry.size(), 20u);
-  const double span_s = telemetry.back()["t_s"].get<double>() - telemetry.front()["t_s"].get<double>();
-  EXPECT_NEAR(span_s / 19.0, 0.1, 0.02) << "10 Hz on the controller's clock";
+  // Each sample 0.1 s after the one before on the controller's clock, but for a few the
+  // best-effort topic or a slow monitor may miss (then 0.2 s, 0.3 s...).
+  int at_period = 0;
+  for (size_t i = 1; i < telemetry.size(); ++i) {
+    const double gap_s = telemetry[i]["t_s"].get<double>() - telemetry[i - 1]["t_s"].get<double>();
+    EXPECT_NEAR(gap_s / 0.1, std::round(gap_s / 0.1), 1e-6) << "a whole number of 100 ms periods";
+    at_period += std::abs(gap_s - 0.1) < 1e-6;
+  }
+  EXPECT_GE(at_period, 15) << "of 19 intervals, 10 Hz";
   const std::vector<nlohmann::json> plans = json_lines(monitor.output, "plan");
   ASSERT_GE(plans.size(), 1u) << "the latest plan (transient-local)";
   EXPECT_NE(plans.back()["brain_reason"].get<std::string>().find("the most progress along the route"),
@@ -376,10 +439,10 @@ TEST(DdsProcesses, MonitorReceivesTelemetryAtTenHertzAndACommandedEstopEndsInSaf
   EXPECT_GE(json_lines(monitor.output, "risk_report").size(), 1u);
 
   // Without DDS Security: start is refused with its reason, estop accepted.
-  const test::CliRun start = test::run_cli("command --start " + loopback_flags(46));
+  const test::CliRun start = test::run_cli("command --start " + loopback_flags(domain::kMonitorAndEstop));
   EXPECT_EQ(start.exit_code, 1) << start.output;
   EXPECT_NE(start.output.find("only estop is accepted without DDS Security"), std::string::npos) << start.output;
-  const test::CliRun estop = test::run_cli("command --estop " + loopback_flags(46));
+  const test::CliRun estop = test::run_cli("command --estop " + loopback_flags(domain::kMonitorAndEstop));
   EXPECT_EQ(estop.exit_code, 0) << estop.output;
   EXPECT_NE(estop.output.find("accepted"), std::string::npos) << estop.output;
   EXPECT_NE(estop.output.find("SAFE_STOP"), std::string::npos) << estop.output;
@@ -399,26 +462,27 @@ TEST(DdsProcesses, ASecureControllerTakesInstructionsFromItsOperatorOnly) {
   const std::filesystem::path dir = test::fresh_test_dir();
   Controller controller;
   const std::string secure = " --dds-secure " + keys().string();
-  start_controller(controller, 52, "--hold-until-start" + secure, dir);
+  start_controller(controller, domain::kSecureProcesses, "--hold-until-start" + secure, dir);
   const test::CliRun monitor =
-      test::run_cli("monitor --json --count 3 --duration 30" + secure + " " + loopback_flags(52));
+      test::run_cli("monitor --json --count 3 --duration 30" + secure + " " + loopback_flags(domain::kSecureProcesses));
   ASSERT_EQ(monitor.exit_code, 0) << monitor.output << test::read_text(controller.log);
   const std::vector<nlohmann::json> telemetry = json_lines(monitor.output, "telemetry");
   ASSERT_FALSE(telemetry.empty());
   EXPECT_EQ(telemetry.back()["secure"], true);
   EXPECT_EQ(telemetry.back()["failsafe"]["operator_hold"], true) << "--hold-until-start";
-  const test::CliRun instruction =
-      test::run_cli("command --instruction 'wait by the door'" + secure + " " + loopback_flags(52));
+  const test::CliRun instruction = test::run_cli("command --instruction 'wait by the door'" + secure + " " +
+                                                 loopback_flags(domain::kSecureProcesses));
   EXPECT_EQ(instruction.exit_code, 0) << instruction.output;
-  const test::CliRun start = test::run_cli("command --start" + secure + " " + loopback_flags(52));
+  const test::CliRun start = test::run_cli("command --start" + secure + " " + loopback_flags(domain::kSecureProcesses));
   EXPECT_EQ(start.exit_code, 0) << start.output;
   // Authenticated but not permitted to publish commands: refused before anything is sent.
   const test::CliRun as_monitor =
-      test::run_cli("command --stop --identity monitor" + secure + " " + loopback_flags(52));
+      test::run_cli("command --stop --identity monitor" + secure + " " + loopback_flags(domain::kSecureProcesses));
   EXPECT_EQ(as_monitor.exit_code, 2) << as_monitor.output;
   EXPECT_NE(as_monitor.output.find("identity monitor"), std::string::npos) << as_monitor.output;
   EXPECT_NE(as_monitor.output.find("Not Allowed By Security"), std::string::npos) << as_monitor.output;
-  const test::CliRun stranger = test::run_cli("command --estop --timeout 2 " + loopback_flags(52));
+  const test::CliRun stranger =
+      test::run_cli("command --estop --timeout 2 " + loopback_flags(domain::kSecureProcesses));
   EXPECT_EQ(stranger.exit_code, 3) << "an unauthenticated e-stop is never matched: " << stranger.output;
   EXPECT_EQ(controller.stop(), 128 + SIGINT);
   const std::string log = test::read_text(controller.log);
@@ -427,17 +491,44 @@ TEST(DdsProcesses, ASecureControllerTakesInstructionsFromItsOperatorOnly) {
   std::filesystem::remove_all(dir);
 }
 
+// A command written before the controller started reaches it (transient local), across
+// processes: `ahead command` waits, the controller starts, takes it and acknowledges it.
+TEST(DdsProcesses, AnEstopSentBeforeTheControllerStartedStopsItOnceItRuns) {
+  const std::filesystem::path dir = test::fresh_test_dir();
+  std::vector<std::string> args = {ahead(), "command", "--estop", "--timeout", "30"};
+  for (const std::string& a : split(loopback_flags(domain::kCommandBeforeControllerProcess))) args.push_back(a);
+  const pid_t command = test::spawn(args, (dir / "command.log").string());
+  std::this_thread::sleep_for(1s);  // written, nobody there yet
+  Controller controller;
+  start_controller(controller, domain::kCommandBeforeControllerProcess, "", dir);
+  EXPECT_EQ(test::wait_exit(command, 40s), 0)
+      << test::read_text(dir / "command.log") << test::read_text(controller.log);
+  EXPECT_NE(test::read_text(dir / "command.log").find("accepted"), std::string::npos);
+  EXPECT_EQ(controller.stop(), 128 + SIGINT) << test::read_text(controller.log);
+  const nlohmann::json episode = nlohmann::json::parse(test::read_text(dir / "episode.json"));
+  ASSERT_FALSE(episode["failsafe"].empty());
+  EXPECT_EQ(episode["failsafe"][0]["reason"], "operator_estop");
+  EXPECT_LT(episode["failsafe"][0]["t_s"].get<double>(), 2.0) << "taken at start-up";
+  std::filesystem::remove_all(dir);
+}
+
 TEST(DdsProcesses, CommandExitsThreeWhenNoControllerAnswersAndMonitorSaysNoneIsSeen) {
   const auto t0 = std::chrono::steady_clock::now();
-  const test::CliRun command = test::run_cli("command --estop --timeout 1.5 " + loopback_flags(47));
+  const test::CliRun command = test::run_cli("command --estop --timeout 1.5 " + loopback_flags(domain::kNoController));
   EXPECT_EQ(command.exit_code, 3) << command.output;
   EXPECT_NE(command.output.find("no controller acknowledged"), std::string::npos) << command.output;
   EXPECT_LT(std::chrono::steady_clock::now() - t0, 10s);
-  const test::CliRun monitor = test::run_cli("monitor --duration 2 --wait 1 " + loopback_flags(47));
+  const test::CliRun monitor = test::run_cli("monitor --duration 2 --wait 1 " + loopback_flags(domain::kNoController));
   EXPECT_EQ(monitor.exit_code, 3) << monitor.output;
-  EXPECT_NE(monitor.output.find("no controller seen on DDS domain 47"), std::string::npos) << monitor.output;
-  EXPECT_EQ(test::run_cli("episode --scenario circle_crossing --dds " + loopback_flags(47)).exit_code, 2)
+  EXPECT_NE(monitor.output.find("no controller seen on DDS domain " + std::to_string(domain::kNoController)),
+            std::string::npos)
+      << monitor.output;
+  EXPECT_EQ(
+      test::run_cli("episode --scenario circle_crossing --dds " + loopback_flags(domain::kNoController)).exit_code, 2)
       << "--dds needs --real-time";
+  const test::CliRun without = test::run_cli("episode --scenario circle_crossing --real-time --dds-secure /tmp");
+  EXPECT_EQ(without.exit_code, 2) << without.output;
+  EXPECT_NE(without.output.find("--dds-secure needs --dds"), std::string::npos) << without.output;
 }
 
 }  // namespace

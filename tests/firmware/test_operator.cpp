@@ -277,28 +277,42 @@ TEST(OperatorLoop, LoopAllocatesNothingWithTheOperatorAndTelemetryStages) {
   DecisionRing decisions;
   OperatorInbox inbox;
   OperatorLink link{&telemetry, &decisions, &inbox, 100'000'000, false};
-  // A consumer thread as the bridge's, so the rings never fill.
+  // A thread as the bridge's: it empties the rings and, once the counting has started
+  // (after the 20 warm-up ticks: 10 telemetry records), hands over one command of each
+  // kind, an instruction among them.
   std::atomic<bool> stop{false};
-  std::thread consumer([&] {
+  std::atomic<int> handed{0};
+  std::thread bridge([&] {
     TelemetryRecord r;
     auto d = std::make_unique<DecisionRecord>();
+    int records = 0;
+    const CommandCode codes[] = {CommandCode::kStop,  CommandCode::kStart,       CommandCode::kInstruction,
+                                 CommandCode::kEstop, CommandCode::kClearFaults, CommandCode::kStart};
     while (!stop.load()) {
-      while (telemetry.try_pop(r) || decisions.try_pop(*d)) {
+      while (telemetry.try_pop(r)) ++records;
+      while (decisions.try_pop(*d)) {
       }
-      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      const int next = handed.load();
+      if (records >= 12 + 4 * next && next < 6) {
+        const CommandCode c = codes[next];
+        ASSERT_TRUE(inbox.try_push(command(static_cast<uint32_t>(next + 1), c, CommandResult::kAccepted,
+                                           c == CommandCode::kInstruction ? "wait by the door" : "")));
+        handed.store(next + 1);
+      }
+      std::this_thread::sleep_for(std::chrono::microseconds(200));
     }
   });
   EpisodeOptions options;
   options.agent = "ahead";
   options.operator_link = &link;
-  for (uint32_t i = 1; i <= 3; ++i)
-    ASSERT_TRUE(inbox.try_push(command(i, i == 2 ? CommandCode::kStop : CommandCode::kStart)));
   const test::EpisodeHeapOps counted = test::count_episode_heap_ops(test::builtin_scenario("doorway"), options);
   stop = true;
-  consumer.join();
+  bridge.join();
+  EXPECT_EQ(handed.load(), 6) << "every command handed over while counting";
   EXPECT_GT(counted.counted_ticks, 200);
   EXPECT_EQ(counted.ops.allocations, 0u);
   EXPECT_EQ(counted.ops.frees, 0u);
+  EXPECT_GE(counted.outcome.failsafe.transitions, 2u) << "the e-stop and the clear were applied";
 }
 
 }  // namespace

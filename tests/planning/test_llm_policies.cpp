@@ -327,6 +327,10 @@ TEST(AnswerParsers, TheBrainsReasonIsKeptOnOneLineWithinItsBound) {
   EXPECT_EQ(reason, "");
   ASSERT_TRUE(parse_brain_answer(R"({"choice": 1, "reason": ")" + std::string(400, 'r') + R"("})", 3, d, why, &reason));
   EXPECT_EQ(reason.size(), kMaxBrainReasonBytes);
+  // Cut at a character boundary: a split UTF-8 sequence would break every JSON writer downstream.
+  const std::string euros = std::string(158, 'r') + "\xe2\x82\xac";  // 161 bytes, the euro sign across the bound
+  ASSERT_TRUE(parse_brain_answer(R"({"choice": 1, "reason": ")" + euros + R"("})", 3, d, why, &reason));
+  EXPECT_EQ(reason, std::string(158, 'r'));
   ASSERT_TRUE(parse_brain_answer(R"({"choice": 1, "reason": 5})", 3, d, why, &reason));
   EXPECT_EQ(reason, "") << "not a string: none";
 }

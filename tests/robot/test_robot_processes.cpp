@@ -26,6 +26,7 @@
 #include "hal/can_udp.hpp"
 #include "hal/candump_log.hpp"
 #include "tests/support/cli_runner.hpp"
+#include "tests/support/dds_domains.hpp"
 #include "tests/support/process.hpp"
 
 namespace ahead::test {
@@ -220,7 +221,8 @@ TEST_F(RobotProcesses, TheControllerDrivesTheEmulatedBaseToTheGoal) {
 // `ahead robot --dds`: the CAN base's state in the telemetry, and an operator's e-stop
 // stops the base (docs/dds.md).
 TEST_F(RobotProcesses, WithDdsTheBaseIsInTheTelemetryAndAnOperatorEstopStopsIt) {
-  const std::string dds = "--domain 61 --set dds.interface=lo --set dds.multicast=false --set dds.peers=127.0.0.1";
+  const std::string dds = "--domain " + std::to_string(dds_domain::kRobotProcesses) +
+                          " --set dds.interface=lo --set dds.multicast=false --set dds.peers=127.0.0.1";
   start_emulator();
   std::vector<std::string> extra = {"--agent", "route-follower", "--dds"};
   std::istringstream words(dds);

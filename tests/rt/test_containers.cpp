@@ -50,6 +50,18 @@ TEST(FixedString, TruncatesAndReportsIt) {
   static_assert(std::is_trivially_copyable_v<FixedString<8>>);
 }
 
+TEST(FixedString, TruncatesAtACharacterBoundaryNotInsideAUtf8Sequence) {
+  FixedString<4> s;
+  EXPECT_FALSE(s.assign("ab\xc3\xa9z"));  // "abéz": the 2-byte é would end at byte 4, z past it
+  EXPECT_EQ(s.view(), "ab\xc3\xa9");
+  EXPECT_FALSE(s.assign("abc\xc3\xa9"));  // é would be split: dropped whole
+  EXPECT_EQ(s.view(), "abc");
+  EXPECT_FALSE(s.assign("\xe2\x82\xac\xe2\x82\xac"));  // two 3-byte euro signs: one fits
+  EXPECT_EQ(s.view(), "\xe2\x82\xac");
+  EXPECT_EQ(utf8_prefix("abcdef", 3), "abc");
+  EXPECT_EQ(utf8_prefix("ab", 3), "ab");
+}
+
 TEST(FixedString, AppendfFormatsAndTruncates) {
   FixedString<16> s("k=");
   EXPECT_TRUE(s.appendf("%d,%.1f", 42, 2.25));

@@ -109,8 +109,8 @@ int run_monitor(const MonitorCliOptions& o) {
       last_seen = rt::monotonic_now_ns();
       said_none = false;
       const std::string topic = j["topic"];
-      if (o.json) {
-        std::printf("%s\n", j.dump().c_str());
+      if (o.json) {  // text from an LLM may hold invalid UTF-8: replaced, not an exception
+        std::printf("%s\n", j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace).c_str());
         std::fflush(stdout);
       }
       if (topic == "plan")

@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <regex>
 #include <string>
 #include <vector>
 
@@ -170,10 +171,25 @@ int run_keys(const KeysCliOptions& o) {
       return fail("--identities " + spec + ": a name is letters, digits, '_' and '-'");
     identities.push_back({name, role});
   }
+  const auto is_utc = [](const std::string& t) {
+    return t.empty() || std::regex_match(t, std::regex(R"(\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d)"));
+  };
+  if (!is_utc(o.valid_from) || !is_utc(o.valid_until))
+    return fail("--valid-from / --valid-until: UTC as YYYY-MM-DDTHH:MM:SS, e.g. 2027-01-31T12:00:00");
   const fs::path dir(o.out);
-  if (fs::exists(dir / "identity_ca.pem") && !o.force)
-    return fail(o.out + " holds keys already (--force replaces them all)");
   std::error_code ec;
+  if (fs::exists(dir / "identity_ca.pem")) {
+    if (!o.force) return fail(o.out + " holds keys already (--force replaces them all)");
+    // What dds-keys made, and every identity signed by the old CAs; nothing else.
+    for (const char* f : {"identity_ca.pem", "permissions_ca.pem", "governance.xml", "governance.p7s", "private"})
+      fs::remove_all(dir / f, ec);
+    std::vector<fs::path> old_identities;
+    for (const fs::directory_entry& e : fs::directory_iterator(dir, ec)) {
+      if (e.is_directory() && fs::exists(e.path() / "cert.pem") && fs::exists(e.path() / "permissions.p7s"))
+        old_identities.push_back(e.path());
+    }
+    for (const fs::path& p : old_identities) fs::remove_all(p, ec);
+  }
   fs::create_directories(dir / "private", ec);
   if (ec) return fail("cannot create " + (dir / "private").string() + ": " + ec.message());
   fs::permissions(dir / "private", fs::perms::owner_all, ec);
@@ -185,6 +201,7 @@ int run_keys(const KeysCliOptions& o) {
   const auto now = std::chrono::system_clock::now();
   const std::string from = o.valid_from.empty() ? utc(now - std::chrono::hours(1)) : o.valid_from;
   const std::string until = o.valid_until.empty() ? utc(now + std::chrono::hours(24) * o.days) : o.valid_until;
+  if (from >= until) return fail("the permissions would never be valid: " + from + " is not before " + until);
   const std::string days = std::to_string(o.days);
   const auto key = [&](const fs::path& path) {
     return openssl("genpkey -algorithm EC -pkeyopt ec_paramgen_curve:prime256v1 -out " + quote(path.string()), log,
@@ -258,7 +275,7 @@ void add_dds_keys_command(CLI::App& app, int& exit_code) {
   cmd->add_option("--valid-from", o->valid_from,
                   "Permissions valid from (UTC, YYYY-MM-DDTHH:MM:SS; default: an hour ago)");
   cmd->add_option("--valid-until", o->valid_until, "Permissions valid until (UTC; default: --days from now)");
-  cmd->add_flag("--force", o->force, "Replace the keys in --out");
+  cmd->add_flag("--force", o->force, "Replace the keys in --out (the whole folder: every identity of the old CAs)");
   cmd->callback([o, &exit_code] { exit_code = run_keys(*o); });
 }
 

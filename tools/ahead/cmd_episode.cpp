@@ -81,6 +81,7 @@ int run_episode_command(const EpisodeCliOptions& o) {
     options.faults.push_back(fault);
   }
   options.interrupt = &g_signal;
+  if (const std::string why = dds_options_error(o.dds); !why.empty()) return fail_input(why);
   apply_dds_options(o.dds, options.params);
   ControllerDds dds;
   if (o.dds.enabled) {

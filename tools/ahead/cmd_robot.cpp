@@ -113,6 +113,7 @@ int run_robot_command(const RobotCliOptions& o) {
   firmware::EpisodeOptions options;
   if (!load_cli_parameters(o.config, {}, options.params, error)) return robot_fail(error);
   firmware::resolve_shared(options.params);
+  if (const std::string why = dds_options_error(o.dds); !why.empty()) return robot_fail(why);
   apply_dds_options(o.dds, options.params);
   const firmware::Parameters& params = options.params;
   for (const std::string& path : {o.can_log, o.json_path, o.record_run}) {

@@ -21,6 +21,16 @@ void add_dds_options(CLI::App* cmd, DdsCliOptions& o, bool controller, const cha
       std::string("--dds-secure: the identity (a folder of DIR) to use (default: ") + default_identity + ")");
 }
 
+std::string dds_options_error(const DdsCliOptions& o) {
+  if (o.enabled) return {};
+  for (const auto& [given, name] :
+       {std::pair{!o.secure_dir.empty(), "--dds-secure"}, std::pair{!o.identity.empty(), "--identity"},
+        std::pair{o.domain >= 0, "--domain"}, std::pair{o.hold_until_start, "--hold-until-start"}}) {
+    if (given) return std::string(name) + " needs --dds";
+  }
+  return {};
+}
+
 void apply_dds_options(const DdsCliOptions& o, firmware::Parameters& params) {
   if (o.domain >= 0) params.dds.domain_id = static_cast<uint32_t>(o.domain);
 }
@@ -49,11 +59,11 @@ void ControllerDds::finish() {
   const firmware::dds::BridgeCounts c = bridge_.counts();
   std::printf(
       "  DDS: %llu telemetry samples, %llu plans and risk reports published; %llu commands received, %llu refused, "
-      "%llu lost (inbox full), %llu write errors, %llu telemetry records dropped by the loop\n",
+      "%llu lost (inbox full), %llu write errors; the loop dropped %llu telemetry and %llu decision records\n",
       static_cast<unsigned long long>(c.telemetry_written), static_cast<unsigned long long>(c.decisions_written),
       static_cast<unsigned long long>(c.commands_received), static_cast<unsigned long long>(c.commands_refused),
       static_cast<unsigned long long>(c.inbox_full), static_cast<unsigned long long>(c.write_errors),
-      static_cast<unsigned long long>(telemetry_->dropped()));
+      static_cast<unsigned long long>(telemetry_->dropped()), static_cast<unsigned long long>(decisions_->dropped()));
 }
 
 }  // namespace ahead::cli

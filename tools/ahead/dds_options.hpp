@@ -25,6 +25,8 @@ struct DdsCliOptions {
 
 // controller: --dds and --hold-until-start too; default_identity: the role's in dds-keys.
 void add_dds_options(CLI::App* cmd, DdsCliOptions& o, bool controller, const char* default_identity);
+// A controller's DDS options without --dds ("" when fine).
+std::string dds_options_error(const DdsCliOptions& o);
 // The parameters with --domain applied, and the security files of the options.
 void apply_dds_options(const DdsCliOptions& o, firmware::Parameters& params);
 firmware::dds::SecurityFiles security_files(const DdsCliOptions& o, const char* default_identity);

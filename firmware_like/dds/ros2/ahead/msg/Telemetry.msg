@@ -40,3 +40,4 @@ string<=127 last_command_reason
 uint64 commands_accepted
 uint64 commands_rejected
 uint64 telemetry_dropped
+uint64 decisions_dropped
