@@ -12,7 +12,11 @@ set(AHEAD_FUZZ_TARGETS
   "scenario_yaml ahead_sim_hal"
   "can_frames ahead_can_base"
   "cannelloni_packet ahead_can"
-  "candump_line ahead_can")
+  "candump_line ahead_can"
+  "dds_command ahead_firmware"
+  "episode_json ahead_sim_hal"
+  "connectivity_json ahead_sim_hal"
+  "annotations_json ahead_sim_hal")
 add_custom_target(ahead_fuzz_targets)
 foreach(entry IN LISTS AHEAD_FUZZ_TARGETS)
   separate_arguments(parts UNIX_COMMAND "${entry}")
@@ -23,9 +27,21 @@ foreach(entry IN LISTS AHEAD_FUZZ_TARGETS)
   if(name STREQUAL "scenario_yaml")  # the repository's own scenario files seed it too
     list(APPEND seeds ${CMAKE_SOURCE_DIR}/scenarios)
   endif()
+  # The dataset's own files, read where they are at run time (never copied here).
+  set(data ${CMAKE_SOURCE_DIR}/../shared/data)
+  if(name STREQUAL "episode_json" AND EXISTS ${data}/HA-VLN/HA-R2R-DE)
+    list(APPEND seeds ${data}/HA-VLN/HA-R2R-DE)
+  elseif(name STREQUAL "connectivity_json" AND EXISTS ${data}/Matterport3DSimulator/connectivity)
+    list(APPEND seeds ${data}/Matterport3DSimulator/connectivity)
+  elseif(name STREQUAL "annotations_json" AND EXISTS ${data}/HA-VLN/human-annotations/human_motion_text.json)
+    list(APPEND seeds ${data}/HA-VLN/human-annotations/human_motion_text.json)
+  endif()
   add_test(NAME fuzz_replay.${name}
     COMMAND fuzz_replay_${name} ${seeds} ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${name})
   set_tests_properties(fuzz_replay.${name} PROPERTIES LABELS unit TIMEOUT 120)  # a hang fails, not blocks
+  if(TARGET ahead_asan_tests)
+    add_dependencies(ahead_asan_tests fuzz_replay_${name})
+  endif()
   if(AHEAD_FUZZ)
     add_executable(fuzz_${name} targets/${name}.cpp)
     target_link_libraries(fuzz_${name} PRIVATE ${parts})

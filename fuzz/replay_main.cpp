@@ -1,6 +1,6 @@
-// The corpus replay that ctest runs (no libFuzzer needed): feeds every file under the
-// folders given on the command line to the target's LLVMFuzzerTestOneInput, once each,
-// in name order. A broken contract aborts (the test fails, naming the file it read).
+// The corpus replay that ctest runs (no libFuzzer needed): feeds every file given on the
+// command line, and every file under the folders given, to the target's
+// LLVMFuzzerTestOneInput, once each, in name order. A broken contract aborts (the test fails, naming the file it read).
 #include <algorithm>
 #include <cstdint>
 #include <cstdio>
@@ -16,8 +16,12 @@ int main(int argc, char** argv) {
   std::vector<std::filesystem::path> files;
   for (int i = 1; i < argc; ++i) {
     const std::filesystem::path dir = argv[i];
+    if (std::filesystem::is_regular_file(dir)) {
+      files.push_back(dir);
+      continue;
+    }
     if (!std::filesystem::is_directory(dir)) {
-      std::fprintf(stderr, "%s: not a folder\n", argv[i]);
+      std::fprintf(stderr, "%s: not a file or folder\n", argv[i]);
       return 2;
     }
     for (const auto& entry : std::filesystem::recursive_directory_iterator(dir)) {

@@ -17,19 +17,32 @@ namespace {
 
 using nlohmann::json;
 
-bool read_json(const std::string& path, json& out, std::string& error) {
+bool read_text_file(const std::string& path, std::string& out, std::string& error) {
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     error = path + ": cannot open (" + (std::filesystem::exists(path) ? "unreadable" : "no such file") + ")";
     return false;
   }
+  out.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  return true;
+}
+
+// A key from the file in an error message: one line whatever it holds.
+std::string one_line_text(std::string text) {
+  for (char& c : text) {
+    if (static_cast<unsigned char>(c) < 0x20) c = '?';
+  }
+  return text;
+}
+
+bool parse_json_text(const std::string& text, const std::string& name, json& out, std::string& error) {
   try {
-    out = json::parse(in);
+    out = json::parse(text);
   } catch (const json::parse_error& e) {
-    error = path + ": malformed or truncated JSON (byte " + std::to_string(e.byte) + ")";
+    error = name + ": malformed or truncated JSON (byte " + std::to_string(e.byte) + ")";
     return false;
   } catch (const json::exception& e) {  // e.g. a number past double's range (out_of_range 406)
-    error = path + ": malformed JSON: " + e.what();
+    error = name + ": malformed JSON: " + e.what();
     return false;
   }
   return true;
@@ -96,8 +109,14 @@ std::string resolve_episode_file(const std::string& data_dir, EpisodeFormat form
 }
 
 bool read_episode_file(const std::string& path, std::vector<EpisodeRecord>& out, std::string& error) {
+  std::string text;
+  return read_text_file(path, text, error) && parse_episode_json(text, path, out, error);
+}
+
+bool parse_episode_json(const std::string& text, const std::string& path, std::vector<EpisodeRecord>& out,
+                        std::string& error) {
   json doc;
-  if (!read_json(path, doc, error)) return false;
+  if (!parse_json_text(text, path, doc, error)) return false;
   if (!doc.is_array()) {
     error = path + ": expected a JSON array of episodes";
     return false;
@@ -122,6 +141,10 @@ bool read_episode_file(const std::string& path, std::vector<EpisodeRecord>& out,
     if (!e["scan"].is_string() || !e["path_id"].is_number_integer() || !e["path"].is_array() ||
         !e["heading"].is_number() || !e["instructions"].is_array()) {
       error = where + ": wrong type (scan string, path_id integer, path array, heading number, instructions array)";
+      return false;
+    }
+    if (!e["path_id"].is_number_unsigned() || e["path_id"].get<uint64_t>() > static_cast<uint64_t>(INT32_MAX)) {
+      error = where + ": path_id must be an integer in [0, 2147483647]";
       return false;
     }
     r.scan = e["scan"].get<std::string>();
@@ -163,28 +186,39 @@ std::string Mp3dDataset::annotations_path() const {
   return data_dir_ + "/HA-VLN/human-annotations/human_motion_text.json";
 }
 
-bool Mp3dDataset::load_annotations(std::string& error) {
-  if (annotations_loaded_) return true;
+bool parse_annotations_json(const std::string& text, const std::string& path,
+                            std::map<std::string, std::vector<AnnotatedHuman>>& out, std::string& error) {
   json doc;
-  const std::string path = annotations_path();
-  if (!read_json(path, doc, error)) return false;
+  if (!parse_json_text(text, path, doc, error)) return false;
   if (!doc.is_object()) {
     error = path + ": expected an object {scan: {viewpoint: [description, model, heading]}}";
     return false;
   }
+  std::map<std::string, std::vector<AnnotatedHuman>> humans;  // out changes only when all is valid
   for (const auto& [scan, viewpoints] : doc.items()) {
     if (!viewpoints.is_object()) {
-      error = path + ": scan " + scan + " is not an object";
+      error = path + ": scan " + one_line_text(scan) + " is not an object";
       return false;
     }
     for (const auto& [vp, entry] : viewpoints.items()) {
       if (!entry.is_array() || entry.size() < 3 || !entry[0].is_string() || !entry[2].is_number()) {
-        error = path + ": " + scan + "/" + vp + ": expected [description, model, heading_deg]";
+        error = path + ": " + one_line_text(scan) + "/" + one_line_text(vp) +
+                ": expected [description, model, heading_deg]";
         return false;
       }
-      humans_[scan].push_back({vp, entry[0].get<std::string>(), entry[2].get<double>()});
+      humans[scan].push_back({vp, entry[0].get<std::string>(), entry[2].get<double>()});
     }
   }
+  out = std::move(humans);
+  return true;
+}
+
+bool Mp3dDataset::load_annotations(std::string& error) {
+  if (annotations_loaded_) return true;
+  std::string text;
+  if (!read_text_file(annotations_path(), text, error) ||
+      !parse_annotations_json(text, annotations_path(), humans_, error))
+    return false;
   annotations_loaded_ = true;
   return true;
 }
@@ -194,27 +228,46 @@ bool Mp3dDataset::scan_graph(const std::string& scan, const ScanGraph*& out, std
     out = it->second.get();
     return true;
   }
-  json doc;
   const std::string path = connectivity_path(scan);
   if (!std::filesystem::exists(path)) {
     error = path + ": unknown scan '" + scan + "' (no connectivity graph)";
     return false;
   }
-  if (!read_json(path, doc, error)) return false;
+  std::string text;
+  auto graph = std::make_unique<ScanGraph>();
+  if (!read_text_file(path, text, error) ||
+      !parse_connectivity_json(text, path, scan, params_.layer_gap_m, *graph, error))
+    return false;
+  out = graph.get();
+  graphs_[scan] = std::move(graph);
+  return true;
+}
+
+bool parse_connectivity_json(const std::string& text, const std::string& path, const std::string& scan,
+                             double layer_gap_m, ScanGraph& out, std::string& error) {
+  json doc;
+  if (!parse_json_text(text, path, doc, error)) return false;
   if (!doc.is_array() || doc.empty()) {
     error = path + ": expected a non-empty array of viewpoints";
     return false;
   }
-  auto graph = std::make_unique<ScanGraph>();
+  ScanGraph built;
+  ScanGraph* graph = &built;
   graph->scan = scan;
   const size_t n = doc.size();
+  const auto number = [](const json& j) { return j.is_number() && std::abs(j.get<double>()) <= kMaxMp3dCoordinateM; };
   for (size_t i = 0; i < n; ++i) {
     const json& v = doc[i];
-    if (!v.is_object() || !v.contains("image_id") || !v.contains("pose") || !v.contains("included") ||
-        !v.contains("unobstructed") || !v.contains("height") || !v["pose"].is_array() || v["pose"].size() != 16 ||
-        !v["unobstructed"].is_array() || v["unobstructed"].size() != n) {
-      error = path + ": viewpoint " + std::to_string(i) + " lacks image_id/pose[16]/included/unobstructed[" +
-              std::to_string(n) + "]/height";
+    bool ok = v.is_object() && v.contains("image_id") && v["image_id"].is_string() && v.contains("pose") &&
+              v["pose"].is_array() && v["pose"].size() == 16 && v.contains("included") && v["included"].is_boolean() &&
+              v.contains("unobstructed") && v["unobstructed"].is_array() && v["unobstructed"].size() == n &&
+              v.contains("height") && number(v["height"]);
+    for (size_t k : {3, 7, 11}) ok = ok && number(v["pose"][k]);
+    for (size_t j = 0; ok && j < n; ++j) ok = v["unobstructed"][j].is_boolean();
+    if (!ok) {
+      error = path + ": viewpoint " + std::to_string(i) + " lacks image_id (text), pose[16] (numbers within " +
+              std::to_string(static_cast<int>(kMaxMp3dCoordinateM)) + " m), included (true/false), unobstructed[" +
+              std::to_string(n) + "] (true/false) or height";
       return false;
     }
     ScanViewpoint vp;
@@ -247,13 +300,12 @@ bool Mp3dDataset::scan_graph(const std::string& scan, const ScanGraph*& out, std
   double previous = -std::numeric_limits<double>::infinity();
   for (int i : order) {
     ScanViewpoint& vp = graph->viewpoints[static_cast<size_t>(i)];
-    if (vp.floor_z_m - previous > params_.layer_gap_m) ++layer;
+    if (vp.floor_z_m - previous > layer_gap_m) ++layer;
     vp.layer = layer;
     previous = vp.floor_z_m;
   }
   graph->layer_count = layer + 1;
-  out = graph.get();
-  graphs_[scan] = std::move(graph);
+  out = std::move(built);
   return true;
 }
 

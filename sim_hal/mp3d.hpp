@@ -46,6 +46,9 @@ struct EpisodeRecord {
 
 // Reads a whole episode file; false with a one-line error naming the file otherwise.
 [[nodiscard]] bool read_episode_file(const std::string& path, std::vector<EpisodeRecord>& out, std::string& error);
+// The same from the file's text (name: the file, for the errors); out changes only on success.
+[[nodiscard]] bool parse_episode_json(const std::string& text, const std::string& name, std::vector<EpisodeRecord>& out,
+                                      std::string& error);
 
 struct ScanViewpoint {
   std::string id;
@@ -69,6 +72,17 @@ struct AnnotatedHuman {
   std::string description;  // "region:activity"
   double heading_deg = 0.0;
 };
+
+// A viewpoint's coordinates and camera height are within this of the origin (a building;
+// a file that says otherwise is refused rather than turned into a world of that size).
+inline constexpr double kMaxMp3dCoordinateM = 10'000.0;
+
+// The parsers of the dataset's JSON files, from their text (name: the file, for the
+// errors); out changes only on success. Mp3dDataset reads the files with them.
+[[nodiscard]] bool parse_connectivity_json(const std::string& text, const std::string& name, const std::string& scan,
+                                           double layer_gap_m, ScanGraph& out, std::string& error);
+[[nodiscard]] bool parse_annotations_json(const std::string& text, const std::string& name,
+                                          std::map<std::string, std::vector<AnnotatedHuman>>& out, std::string& error);
 
 enum class BuildOutcome { kOk, kExcluded, kError };
 

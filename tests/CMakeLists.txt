@@ -6,6 +6,8 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 add_custom_target(ahead_tsan_tests)
+# The unit and rt tests and the fuzz replays: what CI runs again under ASan + UBSan (tools/test).
+add_custom_target(ahead_asan_tests)
 get_filename_component(AHEAD_TEST_DATA_DIR ${CMAKE_SOURCE_DIR}/../shared/data ABSOLUTE)
 
 # ahead_add_test(NAME [SERIAL] SOURCES ... LIBS ... LABELS ...); SERIAL: its tests run
@@ -27,6 +29,9 @@ function(ahead_add_test name)
   gtest_discover_tests(${name} PROPERTIES LABELS "${T_LABELS}" TIMEOUT 600 RUN_SERIAL ${serial} DISCOVERY_TIMEOUT 60)
   if("tsan" IN_LIST T_LABELS)
     add_dependencies(ahead_tsan_tests ${name})
+  endif()
+  if("unit" IN_LIST T_LABELS OR "rt" IN_LIST T_LABELS)
+    add_dependencies(ahead_asan_tests ${name})
   endif()
 endfunction()
 

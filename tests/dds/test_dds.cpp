@@ -250,14 +250,30 @@ TEST(DdsLoop, EstopStopsTheRobotAtTheNextTickAndTheLoopAllocatesNothing) {
   if (counting) test::start_counting_heap_ops();
   ASSERT_TRUE(run.step());
   EXPECT_EQ(run.failsafe_state(), FailsafeState::kSafeStop) << "the first tick after the command arrived";
-  for (int i = 0; i < 40; ++i) ASSERT_TRUE(run.step());
+  for (int i = 0; i < 20; ++i) ASSERT_TRUE(run.step());
+  test::HeapOps middle{};
+  if (counting) middle = test::stop_counting_heap_ops();
+  // Malformed commands while the loop runs: refused, counted, nothing changes.
+  ASSERT_TRUE(client.send_raw(8, 9, domain::kLoopEstop, "", error)) << error;
+  const auto refused_by = std::chrono::steady_clock::now() + 10s;
+  while (bridge.counts().commands_refused < 1 && std::chrono::steady_clock::now() < refused_by)
+    std::this_thread::sleep_for(1ms);
+  ASSERT_TRUE(client.send_raw(9, static_cast<uint8_t>(CommandCode::kInstruction), domain::kLoopEstop,
+                              std::string(5000, 'x'), error))
+      << error;
+  while (bridge.counts().commands_refused < 2 && std::chrono::steady_clock::now() < refused_by)
+    std::this_thread::sleep_for(1ms);
+  EXPECT_EQ(bridge.counts().commands_refused, 2u);
+  if (counting) test::start_counting_heap_ops();
+  for (int i = 0; i < 20; ++i) ASSERT_TRUE(run.step());
   if (counting) {
     const test::HeapOps after = test::stop_counting_heap_ops();
-    EXPECT_EQ(before.allocations + after.allocations, 0u);
-    EXPECT_EQ(before.frees + after.frees, 0u);
+    EXPECT_EQ(before.allocations + middle.allocations + after.allocations, 0u);
+    EXPECT_EQ(before.frees + middle.frees + after.frees, 0u);
   }
+  EXPECT_EQ(run.failsafe_state(), FailsafeState::kSafeStop) << "refused commands changed nothing";
   const EpisodeOutcome out = run.finish();
-  ASSERT_GE(out.failsafe.transitions, 1u);
+  ASSERT_EQ(out.failsafe.transitions, 1u);
   EXPECT_EQ(out.failsafe.log[0].reason, FailsafeReason::kOperatorEstop);
   EXPECT_EQ(out.final_command.linear_mps, 0.0);
   // The acknowledgement reached the client.
@@ -265,9 +281,10 @@ TEST(DdsLoop, EstopStopsTheRobotAtTheNextTickAndTheLoopAllocatesNothing) {
   const auto ack_end = std::chrono::steady_clock::now() + 5s;
   while (!acked && std::chrono::steady_clock::now() < ack_end) {
     for (const nlohmann::json& j : client.take(100'000'000))
-      acked = acked || (j["topic"] == "telemetry" && j["command_ack"]["seq"] == 7 && j["command_ack"]["result"] == 1);
+      acked = acked || (j["topic"] == "telemetry" && j["command_ack"]["seq"] == 9 && j["commands_rejected"] == 2 &&
+                        j["commands_accepted"] == 1);
   }
-  EXPECT_TRUE(acked);
+  EXPECT_TRUE(acked) << "the last refusal acknowledged, the counts in the telemetry";
 }
 
 // ---- DDS Security ----

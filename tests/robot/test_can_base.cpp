@@ -6,6 +6,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <string>
 
@@ -202,6 +203,55 @@ TEST(CanBase, ABusThatRefusesOurFramesIsAHostFault) {
   EXPECT_EQ(s.fault_bits & kBaseFaultCanBus, kBaseFaultCanBus);
   EXPECT_GE(r.base.stats().commands_dropped, static_cast<uint64_t>(kCanTxDropsToFault));
   EXPECT_GE(refused, static_cast<int>(kCanTxDropsToFault));
+}
+
+// The fault matrix's figures (README): how long a bus-off and a transmit queue that stays
+// full (ENOBUFS on SocketCAN) take to become the host fault that stops the loop
+// (SAFE_STOP base_fault in the same tick: Supervisor.DeadWorkersAndBaseFaults...).
+TEST(CanBase, ABusOffIsAHostFaultAtTheNextCommand) {
+  Rig r;
+  r.base_ticks(10);
+  r.enable_and_wait();
+  for (int i = 0; i < 5; ++i) ASSERT_TRUE(r.control_tick(0.3, 0.0));
+  r.base_alive = false;  // a data frame read after the error frame would end the bus-off
+  const int64_t at_ns = r.clock.now_ns();
+  CanFrame bus_off;
+  bus_off.id = CanFrame::kErrorFlag | kCanErrBusOff;
+  bus_off.dlc = 8;
+  ASSERT_TRUE(r.bus.b().send(bus_off, std::numeric_limits<int64_t>::max()));
+  (void)r.control_tick(0.3, 0.0);  // reads the error frame; the command's send sees the bus off
+  const BaseStatus s = r.status();
+  EXPECT_EQ(s.state, BaseState::kFault);
+  EXPECT_EQ(s.fault_bits & kBaseFaultCanBus, kBaseFaultCanBus);
+  EXPECT_LE(r.clock.now_ns() - at_ns, 50 * kMs) << "within one 50 ms control tick";
+  EXPECT_EQ(r.base.send_velocity(VelocityCommand{0, 0.3, 0, false}).code(), rt::StatusCode::kUnavailable);
+  std::printf("bus-off: host fault 0x%04x %lld ms after the error frame\n", static_cast<unsigned>(s.fault_bits),
+              static_cast<long long>((r.clock.now_ns() - at_ns) / kMs));
+}
+
+TEST(CanBase, ATransmitQueueThatStaysFullIsAHostFaultAfterFiveDropsInARow) {
+  Rig r;
+  r.base_ticks(10);
+  r.enable_and_wait();
+  // Nobody drains the base's side: fill the queue until the first command is dropped.
+  int sent = 0;
+  while (r.base.send_velocity(VelocityCommand{r.clock.now_ns(), 0.1, 0, false}) && sent < 100000) ++sent;
+  const int64_t first_drop_ns = r.clock.now_ns();
+  int ticks = 0;
+  BaseStatus s = r.status();
+  while (s.state != BaseState::kFault && ticks < 20) {  // then one command per 50 ms tick
+    r.clock.advance_ns(50 * kMs);
+    ++ticks;
+    (void)r.base.send_velocity(VelocityCommand{r.clock.now_ns(), 0.1, 0, false});
+    s = r.status();
+  }
+  EXPECT_EQ(s.state, BaseState::kFault);
+  EXPECT_EQ(s.fault_bits & kBaseFaultCanBus, kBaseFaultCanBus);
+  EXPECT_EQ(r.base.stats().commands_dropped, static_cast<uint64_t>(kCanTxDropsToFault));
+  EXPECT_EQ(ticks, static_cast<int>(kCanTxDropsToFault) - 1) << "the fifth drop in a row";
+  std::printf("full transmit queue: %d commands queued, host fault %lld ms after the first drop (%u drops in a row)\n",
+              sent, static_cast<long long>((r.clock.now_ns() - first_drop_ns) / kMs),
+              static_cast<unsigned>(kCanTxDropsToFault));
 }
 
 TEST(CanBase, DisableSendsZeroThenStandby) {
