@@ -124,7 +124,7 @@ int run_monitor(const MonitorCliOptions& o) {
     }
     if (!said_none && rt::monotonic_now_ns() - last_seen > rt::s_to_ns(o.wait_s)) {
       std::fprintf(stderr,
-                   "ahead monitor: no controller seen on DDS domain %u for %.0f s (%u matched; is it running with "
+                   "ahead monitor: no controller seen on DDS domain %u for %.1f s (%u matched; is it running with "
                    "--dds, on this domain%s?)\n",
                    params.dds.domain_id, o.wait_s, client.controllers_matched(),
                    o.dds.secure_dir.empty() ? ", without --dds-secure" : ", with the same --dds-secure keys");
