@@ -36,7 +36,7 @@ class FixedString {
   }
   bool append(std::string_view text) noexcept {
     const size_t n = utf8_prefix(text, N - size_).size();
-    std::memcpy(chars_ + size_, text.data(), n);
+    if (n > 0) std::memcpy(chars_ + size_, text.data(), n);  // an empty view's data() may be null (UB for memcpy)
     size_ += n;
     chars_[size_] = '\0';
     return n == text.size();

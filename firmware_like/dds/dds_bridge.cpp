@@ -30,7 +30,7 @@ namespace {
 template <size_t N>
 void copy_text(char (&out)[N], std::string_view text) {
   const std::string_view cut = rt::utf8_prefix(text, N - 1);
-  std::memcpy(out, cut.data(), cut.size());
+  if (!cut.empty()) std::memcpy(out, cut.data(), cut.size());  // an empty view's data() may be null
   out[cut.size()] = '\0';
 }
 

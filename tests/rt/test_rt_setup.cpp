@@ -33,9 +33,11 @@ TEST(RtSetup, ReportMatchesTheThreadsRealState) {
     cpu_set_t set;
     ASSERT_EQ(sched_getaffinity(0, sizeof(set), &set), 0);
     EXPECT_EQ(report.cpu_affinity.took_effect, CPU_COUNT(&set) == 1 && CPU_ISSET(0, &set));
+#ifndef __SANITIZE_ADDRESS__  // ASan intercepts mlockall as a no-op that returns 0
     if (report.memory_lock.took_effect) {
       EXPECT_GT(locked_kib(), 0);
     }
+#endif
     EXPECT_TRUE(report.stack_prefault.took_effect) << report.stack_prefault.detail.c_str();
     for (const RtSetupStep* s : {&report.memory_lock, &report.stack_prefault, &report.heap_prefault,
                                  &report.fifo_scheduling, &report.cpu_affinity}) {
