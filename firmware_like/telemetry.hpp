@@ -33,7 +33,8 @@ struct TelemetryRecord {
   std::array<int64_t, rt::Executive::kMaxStages> stage_last_ns{};    // -1: did not run this tick
   std::array<int64_t, rt::Executive::kMaxStages> stage_worst_ns{};
   std::array<uint64_t, rt::Executive::kMaxStages> stage_misses{};
-  int64_t tick_worst_ns = 0;
+  int64_t tick_ns = 0;        // this tick's compute, the controller's stages (as tick_worst_ns)
+  int64_t tick_worst_ns = 0;  // the executive's tick_compute(): the simulator's stages left out
   uint64_t deadline_misses = 0, cycle_slips = 0;
   bool has_primitive = false;
   planning::Primitive primitive;
@@ -156,10 +157,12 @@ class TelemetryStage final : public rt::Stage {
     r.failsafe_transitions = supervisor.stats().transitions;
     const rt::Executive& e = *sources_.executive;
     r.stage_count = static_cast<uint32_t>(e.stage_count());
+    r.tick_ns = 0;
     for (size_t i = 0; i < e.stage_count(); ++i) {
       const rt::StageStats& s = e.stage_stats(i);
       r.stage_names[i] = e.stage_spec(i).name;
       r.stage_last_ns[i] = s.runs > 0 && s.last_tick == tick.tick ? s.last_time_ns : -1;
+      if (!e.stage_spec(i).simulator && r.stage_last_ns[i] > 0) r.tick_ns += r.stage_last_ns[i];
       r.stage_worst_ns[i] = static_cast<int64_t>(s.time_ns.max());
       r.stage_misses[i] = s.misses;
     }

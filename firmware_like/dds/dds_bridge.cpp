@@ -367,9 +367,7 @@ void fill_telemetry(const TelemetryRecord& r, bool secure, ahead_msg_dds__Teleme
   t.stages._buffer = stages.data();
   t.stages._length = t.stages._maximum = r.stage_count;
   t.stages._release = false;
-  int64_t tick_ns = 0;
-  for (uint32_t i = 0; i < r.stage_count; ++i) tick_ns += std::max<int64_t>(0, r.stage_last_ns[i]);
-  t.tick_last_ns = tick_ns;
+  t.tick_last_ns = r.tick_ns;
   t.tick_worst_ns = r.tick_worst_ns;
   t.deadline_misses = r.deadline_misses;
   t.cycle_slips = r.cycle_slips;
