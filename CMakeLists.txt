@@ -34,6 +34,11 @@ if(AHEAD_FUZZ)
   add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
+# LibTorch (Debian's libtorch-dev): the learned PRA's training tool (tools/pra_train) and
+# the LibTorch side of `ahead bench pra --vs-libtorch`. Off by default: the default build,
+# the loop and tools/test do not need Torch (tools/pra_train/README.md).
+option(AHEAD_WITH_TORCH "Build tools/pra_train and ahead's LibTorch comparison (needs libtorch-dev)" OFF)
+
 if(AHEAD_SANITIZE)
   add_compile_options(-fsanitize=${AHEAD_SANITIZE} -fno-omit-frame-pointer)
   add_link_options(-fsanitize=${AHEAD_SANITIZE})

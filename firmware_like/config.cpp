@@ -323,6 +323,8 @@ bool check_consistency(const Parameters& p, std::string& error) {
       {"planning.pra.medium_at", p.pra.medium_at, "planning.pra.high_at", p.pra.high_at},
       {"planning.risk_compiler.grow_at", p.risk_compiler.grow_at, "planning.risk_compiler.seed_at",
        p.risk_compiler.seed_at},
+      {"planning.pra.learned.grow_at", p.learned_risk_compiler.grow_at, "planning.pra.learned.seed_at",
+       p.learned_risk_compiler.seed_at},
       {"camera.min_depth_m", p.sim.camera.min_depth_m, "camera.max_depth_m", p.sim.camera.max_depth_m},
       {"loop.period_s", static_cast<double>(p.sim.period_ns), "sim.camera_period_s",
        static_cast<double>(p.sim.camera_period_ns)},

@@ -455,6 +455,20 @@ std::vector<ParamSpec> make_table() {
               "lockstep: the map becomes visible this long after its scan"),
 
       // Path-risk association and the risk schema.
+      choice("planning.pra.kind", AHEAD_FIELD(pra_selection.kind),
+             std::vector<std::pair<std::string, planning::PraKind>>{{"analytic", planning::PraKind::kAnalytic},
+                                                                    {"learned", planning::PraKind::kLearned}},
+             "the PRA: analytic (the virtual-cylinder integral) or learned (the paper's network, "
+             "planning/LEARNED_PRA.md)"),
+      text("planning.pra.weights", AHEAD_FIELD(pra_selection.weights),
+           "learned PRA: its weights file (empty: the weights built with the source, "
+           "planning/weights/learned_pra.bin)"),
+      choice("planning.pra.on_weights_error", AHEAD_FIELD(pra_selection.on_weights_error),
+             std::vector<std::pair<std::string, planning::PraWeightsErrorPolicy>>{
+                 {"refuse", planning::PraWeightsErrorPolicy::kRefuse},
+                 {"analytic", planning::PraWeightsErrorPolicy::kAnalytic}},
+             "learned PRA whose weights do not load: refuse to start (exit 2), or run the analytic PRA and "
+             "report it"),
       real("planning.pra.margin_m", AHEAD_FIELD(pra.margin_m), "m", 0.0, 2.0,
            "virtual cylinder radius = robot + person radius + this"),
       real("planning.pra.static_radius_m", AHEAD_FIELD(pra.static_radius_m), "m", 0.0, 1.0,
@@ -468,6 +482,12 @@ std::vector<ParamSpec> make_table() {
       real("planning.pra.high_at", AHEAD_FIELD(pra.high_at), "", 0.0, 1.0, "... HIGH"),
       real("planning.pra.source_at", AHEAD_FIELD(pra.source_at), "", 0.0, 1.0,
            "an obstacle-source flag is set at this peak aligned occupancy"),
+      real("planning.pra.learned.seed_at", AHEAD_FIELD(learned_risk_compiler.seed_at), "", 0.0, 1.0,
+           "learned PRA: a risk event starts where its U reaches this ..."),
+      real("planning.pra.learned.grow_at", AHEAD_FIELD(learned_risk_compiler.grow_at), "", 0.0, 1.0,
+           "... and extends while it stays above this"),
+      real("planning.pra.learned.relevant_at", AHEAD_FIELD(learned_risk_compiler.relevant_at), "", 0.0, 1.0,
+           "learned PRA: an event counts where its arrival-aligned U reaches this"),
       real("planning.risk_compiler.seed_at", AHEAD_FIELD(risk_compiler.seed_at), "", 0.0, 1.0,
            "a risk event starts where per-keypoint risk reaches this ..."),
       real("planning.risk_compiler.grow_at", AHEAD_FIELD(risk_compiler.grow_at), "", 0.0, 1.0,

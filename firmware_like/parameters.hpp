@@ -18,6 +18,7 @@
 #include "hal/can_base.hpp"
 #include "perception/pipeline.hpp"
 #include "planning/hierarchical_controller.hpp"
+#include "planning/learned_pra.hpp"
 #include "planning/llm/llm_backend.hpp"
 #include "planning/llm/llm_policies.hpp"
 #include "planning/offline_planner.hpp"
@@ -48,7 +49,15 @@ struct Parameters {
   double person_radius_m = 0.25;          // shared: simulated people and the controller's model of them
   perception::PerceptionParams perception;
   planning::AnalyticPraParams pra;
+  planning::PraSelection pra_selection;  // analytic or learned (and its weights)
   planning::CompilerParams risk_compiler;
+  // The learned PRA's U is a probability, not the analytic occupancy share: its events'
+  // thresholds are its own (chosen on training episodes; planning/LEARNED_PRA.md).
+  planning::CompilerParams learned_risk_compiler{.seed_at = 0.6f, .grow_at = 0.25f, .relevant_at = 0.4f};
+  // The compiler settings of the PRA these parameters select.
+  const planning::CompilerParams& selected_risk_compiler() const {
+    return pra_selection.kind == planning::PraKind::kLearned ? learned_risk_compiler : risk_compiler;
+  }
   planning::ControllerParams controller;
   planning::OfflineBrainParams brain;
   planning::OfflineCerebellumParams cerebellum;

@@ -651,7 +651,9 @@ struct SimEpisode::Impl {
   rt::RtSetupReport rt_report;
   rt::LogRing log_ring;  // the loop's log (executive, controller), drained by log_drain
   LogDrain log_drain;
-  std::string log_source;  // "<agent> <episode id>": the prefix of this episode's log lines
+  std::string log_source;     // "<agent> <episode id>": the prefix of this episode's log lines
+  std::string pra_fallback;   // the learned PRA's weights failed: why the analytic one runs
+  const char* pra_kind = "";  // "analytic" | "learned" ("": no PRA in this run)
   // Fault injections the loop applies (threads, stages), in time order, and the next due.
   std::vector<sim::FaultInjection> loop_faults;
   size_t next_loop_fault = 0;
@@ -837,9 +839,18 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
     stages[Task::kForecast] = &p.forecast_stage();
     stages[Task::kMapping] = &p.mapping_stage();
     const perception::PerceptionOutputs out = p.outputs();
+    std::string why;
+    auto pra = planning::make_path_risk_associator(params.pra_selection, params.pra, why, m.pra_fallback);
+    if (!pra) {
+      if (error) *error = why;
+      return {rt::StatusCode::kInvalidArgument, "learned PRA"};
+    }
+    if (!m.pra_fallback.empty()) spdlog::warn("{}: {}; running the analytic PRA", m.log_source, m.pra_fallback);
+    // A command that checked the weights before its episodes fell back already.
+    if (m.pra_fallback.empty()) m.pra_fallback = params.pra_selection.fallback_reason;
+    m.pra_kind = dynamic_cast<const planning::LearnedPra*>(pra.get()) ? "learned" : "analytic";
     m.pra_stage = std::make_unique<planning::PraStage>(out.scan, out.paths, out.sogm_of, /* -> */ m.risk,
-                                                       std::make_unique<planning::AnalyticPra>(params.pra), params.pra,
-                                                       params.risk_compiler);
+                                                       std::move(pra), params.pra, params.selected_risk_compiler());
     stages[Task::kPra] = m.pra_stage.get();
   }
 
@@ -1075,6 +1086,13 @@ EpisodeOutcome SimEpisode::finish() {
     for (size_t i = 0; i < m.supervisor_stage->fault_count(); ++i) out.faults.push_back(m.supervisor_stage->fault(i));
   }
   if (!m.workers.healthy()) spdlog::error("{}: {}", m.log_source, m.workers.fault());
+  out.pra_fallback = m.pra_fallback;
+  out.pra = m.pra_kind;
+  if (m.pra_stage) {
+    if (const auto* learned = dynamic_cast<const planning::LearnedPra*>(&m.pra_stage->pra())) {
+      out.pra_non_finite_outputs = learned->non_finite_outputs();
+    }
+  }
   if (m.controller && m.controller->stats().replay_mismatches > 0) {
     out.planner_divergence = m.workers.divergence();
     spdlog::error("{}: the run left the planner recording at {:.2f} s and was ended: {}", m.log_source,

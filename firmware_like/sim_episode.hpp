@@ -138,6 +138,11 @@ struct EpisodeOutcome {
   // the run ended at the tick that saw it. Empty: no divergence.
   std::string planner_divergence;
   bool real_time = false;  // paced on the monotonic clock
+  // planning.pra.kind learned whose weights did not load, with on_weights_error
+  // analytic: why the analytic PRA ran instead. Empty otherwise.
+  std::string pra_fallback;
+  std::string pra;                      // the PRA that ran: "analytic" | "learned" ("": none)
+  uint64_t pra_non_finite_outputs = 0;  // learned: paths given the most cautious heads
   // --record-run: what the recorder lost (real time, ring full) and its error, if any.
   uint64_t record_ticks_lost = 0;
   uint64_t record_bytes = 0;

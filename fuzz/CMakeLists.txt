@@ -16,7 +16,8 @@ set(AHEAD_FUZZ_TARGETS
   "dds_command ahead_firmware"
   "episode_json ahead_sim_hal"
   "connectivity_json ahead_sim_hal"
-  "annotations_json ahead_sim_hal")
+  "annotations_json ahead_sim_hal"
+  "pra_weights ahead_planning")
 add_custom_target(ahead_fuzz_targets)
 foreach(entry IN LISTS AHEAD_FUZZ_TARGETS)
   separate_arguments(parts UNIX_COMMAND "${entry}")
@@ -35,6 +36,9 @@ foreach(entry IN LISTS AHEAD_FUZZ_TARGETS)
     list(APPEND seeds ${data}/Matterport3DSimulator/connectivity)
   elseif(name STREQUAL "annotations_json" AND EXISTS ${data}/HA-VLN/human-annotations/human_motion_text.json)
     list(APPEND seeds ${data}/HA-VLN/human-annotations/human_motion_text.json)
+  endif()
+  if(name STREQUAL "pra_weights")  # the committed weights, read where they are
+    list(APPEND seeds ${CMAKE_SOURCE_DIR}/planning/weights/learned_pra.bin)
   endif()
   add_test(NAME fuzz_replay.${name}
     COMMAND fuzz_replay_${name} ${seeds} ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${name})

@@ -38,6 +38,12 @@ std::array<float, kRiskLevels> level_logits(double peak_risk, const AnalyticPraP
   return z;
 }
 
+float arrival_alignment(const AnalyticPraParams& p, double arrival_s, size_t step) noexcept {
+  const double sigma = p.arrival_sigma_s + p.arrival_sigma_per_s * std::max(0.0, arrival_s);
+  const double dt = perception::Sogm::step_time_s(step) - arrival_s;
+  return static_cast<float>(std::exp(-0.5 * dt * dt / (sigma * sigma)));
+}
+
 namespace {
 
 // Calls f(cell index) for the SOGM cells whose centre lies within radius of (x, y).
@@ -77,7 +83,6 @@ size_t AnalyticPra::associate(const perception::Sogm& sogm, const perception::Pa
     for (size_t l = 0; l < kKeypoints; ++l) {
       const perception::Keypoint& kp = path.keypoints[l];
       const double arrival_s = kp.arrival_s - path_age_s;  // from the forecast's "now"
-      const double sigma = params_.arrival_sigma_s + params_.arrival_sigma_per_s * std::max(0.0, arrival_s);
       float wall = 0.0f;
       for_cells_in_cylinder(sogm, kp.position.x_m, kp.position.y_m, r_static,
                             [&](size_t i) { wall = std::max(wall, sogm.static_occupancy[i]); });
@@ -96,8 +101,7 @@ size_t AnalyticPra::associate(const perception::Sogm& sogm, const perception::Pa
         for (size_t c = 1; c < kObstacleSources; ++c) {
           if (sources[c] > sources[static_cast<size_t>(dominant)]) dominant = static_cast<ObstacleSource>(c);
         }
-        const double dt = perception::Sogm::step_time_s(j) - arrival_s;
-        const float align = static_cast<float>(std::exp(-0.5 * dt * dt / (sigma * sigma)));
+        const float align = arrival_alignment(params_, arrival_s, j);
         h.U[l][j] = occupied;
         h.U_source[l][j] = dominant;
         h.U_aligned[l][j] = occupied * align;

@@ -54,6 +54,11 @@ class AnalyticPra final : public PathRiskAssociator {
   AnalyticPraParams params_;
 };
 
+// How likely the robot is at a keypoint at forecast step `step` when it is expected
+// there `arrival_s` after the forecast's now: a Gaussian in time whose spread grows with
+// the arrival time (U_aligned = U x this; shared by the analytic and learned PRAs).
+float arrival_alignment(const AnalyticPraParams& params, double arrival_s, size_t step) noexcept;
+
 // Level logits of a peak risk r: z_c = -(r - centre_c)^2 / (2 w^2) with centres in the
 // middle of each band, so argmax softmax(z) is the band r falls in (shared with tests).
 std::array<float, kRiskLevels> level_logits(double peak_risk, const AnalyticPraParams& params) noexcept;

@@ -29,6 +29,7 @@ class PraStage final : public rt::Stage {
 
   uint64_t compiled() const { return compiled_; }
   uint64_t overruns() const { return overruns_; }
+  const PathRiskAssociator& pra() const { return *pra_; }
 
  private:
   const perception::ScanOutput& scan_;

@@ -28,3 +28,10 @@ add_executable(ahead
   $<TARGET_OBJECTS:ahead_heap_ops>)  # the loop thread's heap operations, counted by `ahead bench latency`
 target_include_directories(ahead PRIVATE ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(ahead PRIVATE CLI11::CLI11 ahead_firmware ahead_dds ahead_can ahead_cli_support spdlog::spdlog ahead_warnings)
+
+if(AHEAD_WITH_TORCH)
+  add_subdirectory(pra_train)
+  # `ahead bench pra --vs-libtorch`: the same weights in LibTorch.
+  target_link_libraries(ahead PRIVATE ahead_pra_torch)
+  target_compile_definitions(ahead PRIVATE AHEAD_WITH_TORCH=1)
+endif()

@@ -16,3 +16,12 @@ ahead_add_test(planning_script_pool_stress_tests
   SOURCES test_script_pool_stress.cpp
   LIBS ahead_planning Threads::Threads
   LABELS tsan)
+
+# The learned PRA: weights file, Eigen network, parity with the training tool's golden
+# vectors (committed beside the weights: no LibTorch needed).
+ahead_add_test(learned_pra_tests
+  SOURCES test_learned_pra.cpp $<TARGET_OBJECTS:ahead_test_support>
+  LIBS ahead_planning ahead_perception
+  LABELS unit)
+target_compile_definitions(learned_pra_tests PRIVATE
+  AHEAD_PRA_GOLDEN="${CMAKE_SOURCE_DIR}/planning/weights/learned_pra_golden.bin")

@@ -40,7 +40,6 @@ struct LatencyBenchOptions {
   OneEpisodeOptions episode;
   double duration_s = 60.0;
   double warmup_s = 2.0;
-  std::string pra = "analytic";
   int load_threads = 0;
   int cpu = -2;  // -2: the last CPU; -1: no pinning
   int priority = 80;
@@ -238,7 +237,7 @@ bool write_plot(const std::string& path, const LatencyFigures& f, std::string& e
 }
 
 nlohmann::json figures_json(const LatencyFigures& f, const LatencyBenchOptions& o, const rt::KernelInfo& kernel,
-                            const std::string& episode_id) {
+                            const std::string& episode_id, const firmware::Parameters& params) {
   nlohmann::json stages = nlohmann::json::object();
   for (const StageFigures& s : f.stages) {
     nlohmann::json j = latency_json(s.compute);
@@ -250,7 +249,7 @@ nlohmann::json figures_json(const LatencyFigures& f, const LatencyBenchOptions& 
   }
   return {{"episode", episode_id},
           {"agent", o.episode.agent},
-          {"pra", o.pra},
+          {"pra", params.pra_selection.kind == planning::PraKind::kLearned ? "learned" : "analytic"},
           {"seed", o.episode.seed},
           {"duration_s", f.measured_s},
           {"episodes", f.episodes},
@@ -285,7 +284,6 @@ int run_bench_latency(LatencyBenchOptions o) {
     std::fprintf(stderr, "ahead bench latency: %s\n", message.c_str());
     return kExitBadInput;
   };
-  if (o.pra != "analytic") return fail("--pra " + o.pra + ": only the analytic PRA is built (the learned one is not)");
   if (o.duration_s <= 0 || o.warmup_s < 0) return fail("--duration-s must be positive and --warmup-s not negative");
   if (o.episode.scenario.empty() && o.episode.episodes.empty()) o.episode.scenario = kDefaultScenario;
   std::string error;
@@ -371,7 +369,7 @@ int run_bench_latency(LatencyBenchOptions o) {
     }
     std::printf("  plot: %s\n", o.plot_path.c_str());
   }
-  const int code = write_bench_json(o.json_path, "latency", figures_json(f, o, kernel, episode.id));
+  const int code = write_bench_json(o.json_path, "latency", figures_json(f, o, kernel, episode.id, options.params));
   if (code != kExitOk) return code;
   return g_signal.load() != 0 ? 128 + g_signal.load() : kExitOk;
 }
@@ -387,7 +385,6 @@ void add_latency_bench_command(CLI::App& bench, int& exit_code) {
   add_one_episode_options(cmd, o->episode, "ahead");
   cmd->add_option("--duration-s", o->duration_s, "Seconds measured (episodes back to back)")->capture_default_str();
   cmd->add_option("--warmup-s", o->warmup_s, "Seconds at the start of each episode left out")->capture_default_str();
-  cmd->add_option("--pra", o->pra, "PRA: analytic (learned: not built yet)")->capture_default_str();
   cmd->add_option("--load-threads", o->load_threads, "Background threads that load the CPUs and memory meanwhile")
       ->capture_default_str()
       ->check(CLI::Range(0, 64));

@@ -192,6 +192,7 @@ nlohmann::json run_task(const sim::Episode& episode, size_t episode_index, const
   j["late_commands"] = out.failsafe.late_commands;
   j["invalid_commands"] = out.failsafe.invalid_commands;
   j["hal_errors"] = out.hal_errors;
+  if (out.pra == "learned") j["pra_non_finite_outputs"] = out.pra_non_finite_outputs;
   return j;
 }
 
@@ -319,6 +320,7 @@ int run_eval(const EvalOptions& o) {
       {"repeat", o.repeat},
       {"people_see_robot", base.params.sim.crowd.see_robot},
       {"route_hint", base.params.sim.route_hint},
+      {"pra", base.params.pra_selection.kind == planning::PraKind::kLearned ? "learned" : "analytic"},
       {"brain_images", base.params.llm_brain.images},
       {"brain_image_px", base.params.llm_brain.image_px},
       {"depth_noise_per_m", base.params.sim.depth_noise.stddev_per_m},
@@ -326,6 +328,8 @@ int run_eval(const EvalOptions& o) {
       {"odometry_yaw_bias_radps", base.params.sim.odometry_drift.yaw_bias_radps},
       {"odometry_scale_error", base.params.sim.odometry_drift.scale_error}};
   if (!o.crowd_density.empty()) config["crowd_density_per_m2"] = base.params.mp3d.crowd_density_per_m2;
+  if (!base.params.pra_selection.fallback_reason.empty())
+    config["pra_fallback"] = base.params.pra_selection.fallback_reason;
   if (o.resume && holds_complete_run(o.out_dir, config, tasks.size())) {
     std::printf("ahead eval: %s already holds this run's %zu results%s: skipped (--resume)\n", o.out_dir.c_str(),
                 tasks.size(), o.shard.empty() ? "" : (" (shard " + o.shard + ")").c_str());

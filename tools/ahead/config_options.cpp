@@ -2,6 +2,10 @@
 
 #include <filesystem>
 
+#include <spdlog/spdlog.h>
+
+#include "planning/learned_pra.hpp"
+
 namespace ahead::cli {
 
 void add_config_options(CLI::App* cmd, ConfigCliOptions& o) {
@@ -30,10 +34,18 @@ void add_planner_options(CLI::App* cmd, ConfigCliOptions& o) {
                   "LLM Brain: send each option's view v_k as an image (on, the default) or not, for text-only models "
                   "(planning.llm.brain_images)")
       ->check(CLI::IsMember({"on", "off"}));
+  add_pra_option(cmd, o);
   cmd->add_option("--brain-latency", o.brain_latency_s,
                   "Modelled Brain latency on the simulated clock, s (planning.latency.brain_s)");
   cmd->add_option("--cerebellum-latency", o.cerebellum_latency_s,
                   "Modelled Cerebellum latency on the simulated clock, s (planning.latency.cerebellum_s)");
+}
+
+void add_pra_option(CLI::App* cmd, ConfigCliOptions& o) {
+  cmd->add_option("--pra", o.pra,
+                  "Path-risk association: analytic, or learned (the paper's network; planning.pra.kind, weights in "
+                  "planning.pra.weights)")
+      ->check(CLI::IsMember({"analytic", "learned"}));
 }
 
 bool load_cli_parameters(const ConfigCliOptions& o, std::vector<firmware::ParamOverride> command_flags,
@@ -54,6 +66,7 @@ bool load_cli_parameters(const ConfigCliOptions& o, std::vector<firmware::ParamO
         {"--brain-images", "planning.llm.brain_images", *o.brain_images == "on" ? "true" : "false"});
   }
   shorthand("--cerebellum-latency", "planning.latency.cerebellum_s", o.cerebellum_latency_s);
+  shorthand("--pra", "planning.pra.kind", o.pra);
   for (firmware::ParamOverride& f : command_flags) sources.overrides.push_back(std::move(f));
   firmware::Parameters p;
   if (!firmware::load_parameters(sources, p, error)) return false;
@@ -65,6 +78,15 @@ bool load_cli_parameters(const ConfigCliOptions& o, std::vector<firmware::ParamO
   if (!o.record_path.empty() && backend != "openai") {
     error = "--record needs the openai backend (planning.backend is " + backend + ")";
     return false;
+  }
+  if (p.pra_selection.kind == planning::PraKind::kLearned) {
+    std::string fallback;
+    if (!planning::make_path_risk_associator(p.pra_selection, p.pra, error, fallback)) return false;
+    if (!fallback.empty()) {
+      spdlog::warn("{}; running the analytic PRA (planning.pra.on_weights_error: analytic)", fallback);
+      p.pra_selection.kind = planning::PraKind::kAnalytic;
+      p.pra_selection.fallback_reason = fallback;
+    }
   }
   out = std::move(p);
   return true;

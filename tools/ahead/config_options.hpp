@@ -22,14 +22,18 @@ struct ConfigCliOptions {
   std::optional<std::string> backend, llm_url, brain_model, cerebellum_model, api_key_env, schema_placement;
   std::optional<std::string> brain_latency_s, cerebellum_latency_s;
   std::optional<std::string> brain_images;  // "on" | "off"
+  std::optional<std::string> pra;           // "analytic" | "learned"
   std::string record_path;                  // --record (a run option, not a parameter)
 };
 
 void add_config_options(CLI::App* cmd, ConfigCliOptions& o);   // --config, --set
-void add_planner_options(CLI::App* cmd, ConfigCliOptions& o);  // --backend, --record, --llm-url, ...
+void add_planner_options(CLI::App* cmd, ConfigCliOptions& o);  // --backend, --record, --llm-url, ..., --pra
+void add_pra_option(CLI::App* cmd, ConfigCliOptions& o);       // --pra (in add_planner_options too)
 // Loads the parameters (command_flags: the command's own shorthands, e.g. --no-route-hint)
 // and checks what the table cannot (a replay file exists, --record needs openai); false
-// with a one-line error.
+// with a one-line error. A learned PRA's weights are loaded once here: an error under
+// planning.pra.on_weights_error refuse fails; under analytic it is logged once and the
+// parameters select the analytic PRA (pra_selection.fallback_reason says why).
 [[nodiscard]] bool load_cli_parameters(const ConfigCliOptions& o, std::vector<firmware::ParamOverride> command_flags,
                                        firmware::Parameters& out, std::string& error);
 

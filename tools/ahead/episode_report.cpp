@@ -235,6 +235,9 @@ nlohmann::json episode_json(const firmware::SimEpisode& run, const firmware::Epi
   j["stale_answers"] = outcome.planner.stale_answers;
   if (outcome.brain_prompts.requests > 0) j["brain_prompt"] = brain_prompt_json(outcome.brain_prompts);
   if (!outcome.planner_divergence.empty()) j["planner_divergence"] = outcome.planner_divergence;
+  if (!outcome.pra.empty()) j["pra"] = outcome.pra;
+  if (outcome.pra == "learned") j["pra_non_finite_outputs"] = outcome.pra_non_finite_outputs;
+  if (!outcome.pra_fallback.empty()) j["pra_fallback"] = outcome.pra_fallback;
   if (outcome.interrupted) j["interrupted"] = signo == SIGINT ? "SIGINT" : "SIGTERM";
   return j;
 }

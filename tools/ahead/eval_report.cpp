@@ -365,6 +365,8 @@ bool write_eval_reports(const std::string& dir, const std::vector<nlohmann::json
     title += ", " + format_number(config["crowd_density_per_m2"].get<double>()) + " people/m^2";
   if (config.value("people_see_robot", false)) title += ", people see the robot";
   if (!config.value("route_hint", true)) title += ", no route hint (zero-shot)";
+  if (config.value("pra", std::string("analytic")) == "learned") title += ", learned PRA";
+  if (config.contains("pra_fallback")) title += ", analytic PRA (the learned one's weights failed)";
   if (config.value("depth_noise_per_m", 0.0) > 0.0)
     title += ", depth noise " + format_number(config["depth_noise_per_m"].get<double>()) + "/m";
   if (config.value("depth_dropout", 0.0) > 0.0)
