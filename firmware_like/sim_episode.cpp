@@ -848,9 +848,12 @@ rt::Status SimEpisode::setup(const sim::Episode& episode, const EpisodeOptions& 
     if (!m.pra_fallback.empty()) spdlog::warn("{}: {}; running the analytic PRA", m.log_source, m.pra_fallback);
     // A command that checked the weights before its episodes fell back already.
     if (m.pra_fallback.empty()) m.pra_fallback = params.pra_selection.fallback_reason;
-    m.pra_kind = dynamic_cast<const planning::LearnedPra*>(pra.get()) ? "learned" : "analytic";
-    m.pra_stage = std::make_unique<planning::PraStage>(out.scan, out.paths, out.sogm_of, /* -> */ m.risk,
-                                                       std::move(pra), params.pra, params.selected_risk_compiler());
+    const bool learned = dynamic_cast<const planning::LearnedPra*>(pra.get()) != nullptr;
+    m.pra_kind = learned ? "learned" : "analytic";
+    m.pra_stage = std::make_unique<planning::PraStage>(
+        out.scan, out.paths, out.sogm_of, /* -> */ m.risk, std::move(pra), params.pra,
+        // the thresholds of the PRA that runs (a fallback's are analytic)
+        learned ? params.learned_risk_compiler : params.risk_compiler);
     stages[Task::kPra] = m.pra_stage.get();
   }
 
