@@ -54,10 +54,6 @@ struct Parameters {
   // The learned PRA's U is a probability, not the analytic occupancy share: its events'
   // thresholds are its own (chosen on training episodes; planning/LEARNED_PRA.md).
   planning::CompilerParams learned_risk_compiler{.seed_at = 0.6f, .grow_at = 0.25f, .relevant_at = 0.4f};
-  // The compiler settings of the PRA these parameters select.
-  const planning::CompilerParams& selected_risk_compiler() const {
-    return pra_selection.kind == planning::PraKind::kLearned ? learned_risk_compiler : risk_compiler;
-  }
   planning::ControllerParams controller;
   planning::OfflineBrainParams brain;
   planning::OfflineCerebellumParams cerebellum;

@@ -160,6 +160,8 @@ int run_bench_pra(const PraBenchOptions& o) {
     return kExitBadInput;
   }
   const auto* learned_pra = dynamic_cast<const planning::LearnedPra*>(pra.get());
+  // The thresholds of the PRA that runs (as the episode's wiring chooses them).
+  const planning::CompilerParams& compiler = learned_pra ? params.learned_risk_compiler : params.risk_compiler;
   std::array<planning::PraHeads, kMaxPaths> scratch;
   auto risk = std::make_unique<planning::RiskSet>();
   rt::LatencyHistogram time;
@@ -174,7 +176,7 @@ int run_bench_pra(const PraBenchOptions& o) {
     for (int i = 0; i < o.iterations + kWarmupCalls; ++i) {
       if (i % 100 == 0) random_crowd(rng, forecaster, *sogm);
       const int64_t t0 = rt::monotonic_now_ns();
-      planning::associate_and_compile(*pra, *sogm, paths, params.pra, params.selected_risk_compiler(), scratch, *risk);
+      planning::associate_and_compile(*pra, *sogm, paths, params.pra, compiler, scratch, *risk);
       const int64_t took_ns = rt::monotonic_now_ns() - t0;
       if (i >= kWarmupCalls) time.record(took_ns);
       // Idle as long as the call took: a SCHED_FIFO thread that never sleeps is throttled
